@@ -1,0 +1,760 @@
+#include <doctest/doctest.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <random>
+#include <set>
+#include <thread>
+
+#include "store/job_store.hpp"
+
+using namespace grainflow::store;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A fresh directory under the system temporary directory, removed with its contents.
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device random;
+    do {
+      path_ = fs::temp_directory_path() / ("grainflow-test-store-" + std::to_string(random()));
+    } while (!fs::create_directory(path_));
+  }
+  ~TempDir() {
+    std::error_code ignored;
+    fs::remove_all(path_, ignored);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  fs::path path_;
+};
+
+Job new_job(const std::string& id, std::optional<std::string> key = std::nullopt,
+            std::string fingerprint = "fp") {
+  Job job;
+  job.id = id;
+  job.params_json = R"({"job":")" + id + R"("})";
+  job.idempotency_key = std::move(key);
+  job.request_fingerprint = std::move(fingerprint);
+  job.periods_total = 40;
+  job.created_at_ms = 1'700'000'000'000;
+  return job;
+}
+
+std::int64_t query_int(const std::string& path, const std::string& sql) {
+  Connection db(path);
+  Statement st = db.prepare(sql);
+  REQUIRE(st.step());
+  return st.column_int64(0);
+}
+
+std::vector<std::string> ids(const std::vector<Job>& jobs) {
+  std::vector<std::string> out;
+  for (const Job& job : jobs) out.push_back(job.id);
+  return out;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return std::equal(a.begin(), a.end(), b.begin(), b.end(), [](double x, double y) {
+    return std::bit_cast<std::uint64_t>(x) == std::bit_cast<std::uint64_t>(y);
+  });
+}
+
+// Values whose bits a lossy encoding would change.
+std::vector<double> awkward_doubles(std::size_t n) {
+  const double specials[] = {0.1,
+                             -0.0,
+                             std::numeric_limits<double>::denorm_min(),
+                             std::numeric_limits<double>::max(),
+                             -std::numeric_limits<double>::infinity(),
+                             std::bit_cast<double>(std::uint64_t{0x7ff8'0000'dead'beef}),  // NaN
+                             1.0 / 3.0,
+                             -123456.789e-300};
+  std::vector<double> values(n);
+  for (std::size_t i = 0; i < n; ++i) values[i] = specials[i % std::size(specials)];
+  return values;
+}
+
+}  // namespace
+
+TEST_CASE("migrations from an empty file set user_version 1 and reopening is a no-op") {
+  TempDir dir;
+  const std::string path = dir.file("jobs.db");
+  std::string schema_before;
+  {
+    JobStore store(path);
+    store.create_job(new_job("a"));
+  }
+  CHECK(query_int(path, "PRAGMA user_version") == 1);
+  {
+    Connection db(path);
+    Statement st = db.prepare("PRAGMA journal_mode");
+    REQUIRE(st.step());
+    CHECK(st.column_text(0) == "wal");
+  }
+  const auto schema = [&] {
+    Connection db(path);
+    Statement st = db.prepare("SELECT group_concat(sql, ';') FROM sqlite_schema");
+    REQUIRE(st.step());
+    return st.column_text(0);
+  };
+  schema_before = schema();
+  CHECK(schema_before.find("STRICT") != std::string::npos);
+  {
+    JobStore store(path);
+    CHECK(store.get_job("a").has_value());
+  }
+  CHECK(query_int(path, "PRAGMA user_version") == 1);
+  CHECK(schema() == schema_before);
+  CHECK(query_int(path, "SELECT count(*) FROM jobs") == 1);
+}
+
+TEST_CASE("a database with a newer user_version than the code knows is refused") {
+  TempDir dir;
+  const std::string path = dir.file("future.db");
+  Connection(path).exec("PRAGMA user_version = 2");
+  try {
+    JobStore store(path);
+    FAIL("opening a newer schema succeeded");
+  } catch (const Error& e) {
+    CHECK(std::string(e.what()).find("newer") != std::string::npos);
+    CHECK(std::string(e.what()).find(path) != std::string::npos);
+  }
+  CHECK(query_int(path, "PRAGMA user_version") == 2);
+}
+
+TEST_CASE("create_job and get_job round-trip every field") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+
+  Job input = new_job("job-ü-1", "key-1", "sha256:abc");
+  input.params_json = "{\"text\": \"quotes ' \\\" and\\nnewline\", \"n\": 3}";
+  // Fields that belong to the job's life, not its request: create_job must not take them.
+  input.seq = 99;
+  input.state = JobState::running;
+  input.progress = 0.5;
+  input.periods_done = 7;
+  input.started_at_ms = 5;
+  input.finished_at_ms = 6;
+  input.error = "no";
+  input.attempts = 3;
+  input.cancel_requested = true;
+  input.result_json = "{}";
+
+  CreateOutcome outcome = store.create_job(input);
+  CHECK(outcome.created);
+  const Job& job = outcome.job;
+  CHECK(job.id == input.id);
+  CHECK(job.seq >= 1);
+  CHECK(job.seq != 99);
+  CHECK(job.state == JobState::queued);
+  CHECK(job.params_json == input.params_json);
+  CHECK(job.idempotency_key == input.idempotency_key);
+  CHECK(job.request_fingerprint == input.request_fingerprint);
+  CHECK(job.progress == 0);
+  CHECK(job.periods_done == 0);
+  CHECK(job.periods_total == input.periods_total);
+  CHECK(job.created_at_ms == input.created_at_ms);
+  CHECK(job.started_at_ms == std::nullopt);
+  CHECK(job.finished_at_ms == std::nullopt);
+  CHECK(job.error == std::nullopt);
+  CHECK(job.attempts == 0);
+  CHECK(job.cancel_requested == false);
+  CHECK(job.result_json == std::nullopt);
+
+  std::optional<Job> fetched = store.get_job(input.id);
+  REQUIRE(fetched);
+  CHECK(*fetched == job);
+
+  Job keyless = new_job("job-2");
+  keyless.params_json = "";
+  keyless.request_fingerprint = "";
+  CreateOutcome second = store.create_job(keyless);
+  CHECK(second.job.seq > job.seq);
+  CHECK(second.job.idempotency_key == std::nullopt);
+  CHECK(second.job.params_json.empty());
+  CHECK(store.get_job("job-2") == second.job);
+
+  CHECK(store.get_job("missing") == std::nullopt);
+}
+
+TEST_CASE("a duplicate job id throws store::Error") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("same"));
+  try {
+    store.create_job(new_job("same"));
+    FAIL("duplicate id accepted");
+  } catch (const Error& e) {
+    CHECK(e.code() == SQLITE_CONSTRAINT);
+  }
+}
+
+TEST_CASE("the same idempotency key and fingerprint return the existing job") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  CreateOutcome first = store.create_job(new_job("a", "key", "fp-1"));
+  CreateOutcome again = store.create_job(new_job("b", "key", "fp-1"));
+  CHECK(first.created);
+  CHECK_FALSE(again.created);
+  CHECK(again.job == first.job);
+  CHECK(store.get_job("b") == std::nullopt);
+  CHECK(store.queue_depth() == 1);
+}
+
+TEST_CASE("the same idempotency key with a different fingerprint throws IdempotencyConflict") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("a", "key", "fp-1"));
+  CHECK_THROWS_AS(store.create_job(new_job("b", "key", "fp-2")), IdempotencyConflict);
+  CHECK(store.get_job("b") == std::nullopt);
+  CHECK(store.queue_depth() == 1);
+  // Without a key there is nothing to compare.
+  CHECK(store.create_job(new_job("c", std::nullopt, "fp-1")).created);
+}
+
+TEST_CASE("list_jobs returns newest first and filters by state") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  for (const char* id : {"a", "b", "c", "d"}) store.create_job(new_job(id));
+  store.claim_next(10);  // a
+  store.claim_next(10);  // b
+
+  JobPage all = store.list_jobs(std::nullopt, 10, std::nullopt);
+  CHECK(ids(all.jobs) == std::vector<std::string>{"d", "c", "b", "a"});
+  CHECK(all.next_before_seq == std::nullopt);
+
+  CHECK(ids(store.list_jobs(JobState::running, 10, std::nullopt).jobs) ==
+        std::vector<std::string>{"b", "a"});
+  CHECK(ids(store.list_jobs(JobState::queued, 10, std::nullopt).jobs) ==
+        std::vector<std::string>{"d", "c"});
+  CHECK(store.list_jobs(JobState::failed, 10, std::nullopt).jobs.empty());
+  CHECK_THROWS_AS(store.list_jobs(std::nullopt, 0, std::nullopt), std::invalid_argument);
+}
+
+TEST_CASE("list_jobs pages via next_before_seq cover every row exactly once") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  constexpr int kJobs = 23;
+  for (int i = 0; i < kJobs; ++i) store.create_job(new_job("job-" + std::to_string(i)));
+  for (int i = 0; i < 8; ++i) store.claim_next(10);  // job-0 .. job-7 running
+
+  const auto collect = [&](std::optional<JobState> state, std::int64_t page_size) {
+    std::vector<Job> seen;
+    std::optional<std::int64_t> before;
+    int pages = 0;
+    do {
+      JobPage page = store.list_jobs(state, page_size, before);
+      CHECK(static_cast<std::int64_t>(page.jobs.size()) <= page_size);
+      if (page.next_before_seq) CHECK(static_cast<std::int64_t>(page.jobs.size()) == page_size);
+      seen.insert(seen.end(), page.jobs.begin(), page.jobs.end());
+      before = page.next_before_seq;
+      ++pages;
+    } while (before);
+    return std::pair{seen, pages};
+  };
+
+  auto [all, pages] = collect(std::nullopt, 5);
+  CHECK(pages == 5);
+  REQUIRE(all.size() == kJobs);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    CHECK(all[i].id == "job-" + std::to_string(kJobs - 1 - static_cast<int>(i)));
+  }
+
+  auto [queued, queued_pages] = collect(JobState::queued, 5);
+  CHECK(queued_pages == 3);
+  CHECK(queued.size() == kJobs - 8);
+  const std::vector<std::string> queued_ids = ids(queued);
+  CHECK(std::set<std::string>(queued_ids.begin(), queued_ids.end()).size() == queued_ids.size());
+
+  // An exact multiple of the page size ends without an empty extra page.
+  auto [running, running_pages] = collect(JobState::running, 4);
+  CHECK(running_pages == 2);
+  CHECK(running.size() == 8);
+}
+
+TEST_CASE("claim_next takes the oldest queued job and marks it running") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("first"));
+  store.create_job(new_job("second"));
+
+  std::optional<Job> claimed = store.claim_next(5000);
+  REQUIRE(claimed);
+  CHECK(claimed->id == "first");
+  CHECK(claimed->state == JobState::running);
+  CHECK(claimed->started_at_ms == 5000);
+  CHECK(claimed->attempts == 1);
+  CHECK(claimed->progress == 0);
+  CHECK(store.get_job("first") == claimed);
+  CHECK(store.get_job("second")->state == JobState::queued);
+  CHECK(store.claim_next(5001)->id == "second");
+}
+
+TEST_CASE("claim_next returns nullopt when no job is queued") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  CHECK(store.claim_next(1) == std::nullopt);
+  store.create_job(new_job("only"));
+  CHECK(store.claim_next(1).has_value());
+  CHECK(store.claim_next(2) == std::nullopt);
+}
+
+TEST_CASE("claim_next skips jobs with cancel requested") {
+  TempDir dir;
+  const std::string path = dir.file("jobs.db");
+  JobStore store(path);
+  store.create_job(new_job("flagged"));
+  store.create_job(new_job("cancelled"));
+  store.create_job(new_job("ready"));
+  // The API never leaves a queued job flagged; set the flag directly to exercise the guard.
+  Connection(path).exec("UPDATE jobs SET cancel_requested = 1 WHERE id = 'flagged'");
+  store.request_cancel("cancelled", 10);
+
+  CHECK(store.claim_next(20)->id == "ready");
+  CHECK(store.claim_next(21) == std::nullopt);
+}
+
+TEST_CASE("update_progress records the progress of a running job only") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("run"));
+  store.create_job(new_job("wait"));
+  store.claim_next(1);
+
+  store.update_progress("run", 0.25, 10, 40);
+  Job job = *store.get_job("run");
+  CHECK(job.progress == 0.25);
+  CHECK(job.periods_done == 10);
+  CHECK(job.periods_total == 40);
+
+  store.update_progress("wait", 0.5, 20, 40);
+  CHECK(store.get_job("wait")->progress == 0);
+  CHECK_THROWS_AS(store.update_progress("run", 1.5, 60, 40), Error);
+}
+
+TEST_CASE("request_cancel of a queued job cancels it at once") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("q"));
+  std::optional<Job> job = store.request_cancel("q", 777);
+  REQUIRE(job);
+  CHECK(job->state == JobState::cancelled);
+  CHECK(job->finished_at_ms == 777);
+  CHECK(job->cancel_requested);
+  CHECK(store.get_job("q") == job);
+  CHECK(store.queue_depth() == 0);
+}
+
+TEST_CASE("request_cancel of a running job flags it for its worker") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("r"));
+  store.claim_next(1);
+  CHECK_FALSE(store.is_cancel_requested("r"));
+
+  std::optional<Job> job = store.request_cancel("r", 50);
+  REQUIRE(job);
+  CHECK(job->state == JobState::running);
+  CHECK(job->cancel_requested);
+  CHECK(job->finished_at_ms == std::nullopt);
+  CHECK(store.is_cancel_requested("r"));
+
+  CHECK(store.finish_job("r", JobState::cancelled, 60, std::nullopt, std::nullopt, {}));
+  Job done = *store.get_job("r");
+  CHECK(done.state == JobState::cancelled);
+  CHECK(done.finished_at_ms == 60);
+  CHECK(done.result_json == std::nullopt);
+  CHECK(done.error == std::nullopt);
+}
+
+TEST_CASE("request_cancel leaves a terminal job unchanged and ignores unknown ids") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("done"));
+  store.claim_next(1);
+  store.finish_job("done", JobState::succeeded, 2, "{\"ok\":true}", std::nullopt, {});
+  Job before = *store.get_job("done");
+
+  CHECK(store.request_cancel("done", 3) == before);
+  CHECK(store.get_job("done") == before);
+  CHECK(store.request_cancel("nope", 3) == std::nullopt);
+  CHECK(store.is_cancel_requested("nope"));  // a deleted job's worker must stop
+}
+
+TEST_CASE("finish_job success stores the result and arrays bit-exactly with their shape") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("s"));
+  store.claim_next(100);
+  store.update_progress("s", 0.9, 36, 40);
+
+  const DoubleArray flow{{3, 4}, awkward_doubles(12)};
+  const DoubleArray row_flow{{5}, awkward_doubles(5)};
+  const DoubleArray empty{{0, 4}, {}};
+  const std::vector<std::pair<std::string, DoubleArray>> arrays = {
+      {"flow", flow}, {"row_flow", row_flow}, {"empty", empty}};
+  CHECK(store.finish_job("s", JobState::succeeded, 200, "{\"mass\": 1.5}", "ignored", arrays));
+
+  Job job = *store.get_job("s");
+  CHECK(job.state == JobState::succeeded);
+  CHECK(job.progress == 1);
+  CHECK(job.finished_at_ms == 200);
+  CHECK(job.result_json == "{\"mass\": 1.5}");
+  CHECK(job.error == std::nullopt);
+
+  for (const auto& [name, expected] : arrays) {
+    CAPTURE(name);
+    std::optional<DoubleArray> got = store.get_array("s", name);
+    REQUIRE(got);
+    CHECK(got->shape == expected.shape);
+    CHECK(same_bits(got->data, expected.data));
+  }
+  CHECK(store.get_array("s", "missing") == std::nullopt);
+  CHECK(std::isnan(store.get_array("s", "flow")->data[5]));
+}
+
+TEST_CASE("finish_job failure stores the error and nothing else") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("f"));
+  store.claim_next(100);
+  store.update_progress("f", 0.5, 20, 40);
+  CHECK(store.finish_job("f", JobState::failed, 300, "{}", "particles escaped the vessel",
+                         {{"flow", DoubleArray{{1}, {1.0}}}}));
+
+  Job job = *store.get_job("f");
+  CHECK(job.state == JobState::failed);
+  CHECK(job.error == "particles escaped the vessel");
+  CHECK(job.result_json == std::nullopt);
+  CHECK(job.progress == 0.5);
+  CHECK(job.finished_at_ms == 300);
+  CHECK(store.get_array("f", "flow") == std::nullopt);
+}
+
+TEST_CASE("finish_job changes nothing unless the job is running") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("queued"));
+  CHECK_FALSE(store.finish_job("queued", JobState::succeeded, 1, "{}", std::nullopt, {}));
+  CHECK(store.get_job("queued")->state == JobState::queued);
+  CHECK_FALSE(store.finish_job("unknown", JobState::failed, 1, std::nullopt, "x", {}));
+  store.claim_next(1);
+  CHECK_THROWS_AS(store.finish_job("queued", JobState::running, 1, std::nullopt, std::nullopt, {}),
+                  std::invalid_argument);
+}
+
+TEST_CASE("finish_job rejects an array whose shape does not match its data") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("s"));
+  store.claim_next(1);
+  CHECK_THROWS_AS(store.finish_job("s", JobState::succeeded, 2, "{}", std::nullopt,
+                                   {{"flow", DoubleArray{{2, 2}, {1, 2, 3}}}}),
+                  std::invalid_argument);
+  CHECK(store.get_job("s")->state == JobState::running);
+}
+
+TEST_CASE("snapshots round-trip through add, list and get") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("s"));
+  store.claim_next(1);
+
+  std::vector<Snapshot> added;
+  for (std::int64_t i = 0; i < 3; ++i) {
+    const std::int64_t particles = 10 + i;
+    Snapshot snapshot{{i, i * 5, 0.125 * static_cast<double>(i), -0.3 - static_cast<double>(i),
+                       particles, i == 2 ? "final" : "periodic"},
+                      {{particles, 4}, awkward_doubles(static_cast<std::size_t>(particles * 4))}};
+    store.add_snapshot("s", snapshot);
+    added.push_back(snapshot);
+  }
+
+  std::vector<SnapshotMeta> metas = store.list_snapshots("s");
+  REQUIRE(metas.size() == 3);
+  for (std::size_t i = 0; i < metas.size(); ++i) CHECK(metas[i] == added[i].meta);
+
+  std::optional<Snapshot> got = store.get_snapshot("s", 1);
+  REQUIRE(got);
+  CHECK(got->meta == added[1].meta);
+  CHECK(got->state.shape == std::vector<std::int64_t>{11, 4});
+  CHECK(same_bits(got->state.data, added[1].state.data));
+
+  CHECK(store.get_snapshot("s", 7) == std::nullopt);
+  CHECK(store.list_snapshots("other").empty());
+  CHECK_THROWS_AS(store.add_snapshot("s", added[0]), Error);        // index already taken
+  CHECK_THROWS_AS(store.add_snapshot("unknown", added[0]), Error);  // no such job
+}
+
+TEST_CASE("delete_job removes the job with its arrays and snapshots") {
+  TempDir dir;
+  const std::string path = dir.file("jobs.db");
+  JobStore store(path);
+  store.create_job(new_job("gone"));
+  store.create_job(new_job("kept"));
+  for (const char* id : {"gone", "kept"}) {
+    store.claim_next(1);
+    store.add_snapshot(id, {{0, 0, 0, 0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
+    store.finish_job(id, JobState::succeeded, 2, "{}", std::nullopt,
+                     {{"flow", DoubleArray{{1}, {1}}}});
+  }
+
+  CHECK(store.delete_job("gone"));
+  CHECK(store.get_job("gone") == std::nullopt);
+  CHECK(store.get_array("gone", "flow") == std::nullopt);
+  CHECK(store.list_snapshots("gone").empty());
+  CHECK(query_int(path, "SELECT count(*) FROM job_arrays WHERE job_id = 'gone'") == 0);
+  CHECK(query_int(path, "SELECT count(*) FROM job_snapshots WHERE job_id = 'gone'") == 0);
+
+  CHECK(store.get_array("kept", "flow").has_value());
+  CHECK(store.list_snapshots("kept").size() == 1);
+  CHECK_FALSE(store.delete_job("gone"));
+}
+
+TEST_CASE("recover_orphans after a restart requeues running jobs and fails those at max_attempts") {
+  TempDir dir;
+  const std::string path = dir.file("jobs.db");
+  constexpr std::int64_t kMaxAttempts = 2;
+  {
+    JobStore store(path);
+    for (const char* id : {"a", "b", "c", "d"}) store.create_job(new_job(id));
+    store.claim_next(10);  // a
+    store.claim_next(10);  // b
+    store.add_snapshot("a", {{0, 0, 0, 0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
+  }  // the service stops with a and b running
+  {
+    JobStore store(path);
+    CHECK(store.recover_orphans(kMaxAttempts, 20) == 2);
+    Job a = *store.get_job("a");
+    CHECK(a.state == JobState::queued);
+    CHECK(a.attempts == 1);
+    CHECK(a.started_at_ms == std::nullopt);
+    CHECK(store.queue_depth() == 4);
+
+    std::optional<Job> again = store.claim_next(30);
+    REQUIRE(again);
+    CHECK(again->id == "a");
+    CHECK(again->attempts == 2);
+    CHECK(store.list_snapshots("a").empty());  // left from the first attempt
+    store.claim_next(30);  // b, attempt 2
+    store.claim_next(30);  // c, attempt 1
+  }  // stops again with a, b, c running
+  {
+    JobStore store(path);
+    CHECK(store.recover_orphans(kMaxAttempts, 40) == 1);
+    for (const char* id : {"a", "b"}) {
+      Job job = *store.get_job(id);
+      CHECK(job.state == JobState::failed);
+      CHECK(job.error == "abandoned after 2 attempts (the service stopped while it ran)");
+      CHECK(job.finished_at_ms == 40);
+    }
+    CHECK(store.get_job("c")->state == JobState::queued);
+    CHECK(store.get_job("c")->attempts == 1);
+    CHECK(store.get_job("d")->state == JobState::queued);
+    CHECK(store.recover_orphans(kMaxAttempts, 50) == 0);
+  }
+}
+
+TEST_CASE("recover_orphans finishes a cancel-requested orphan as cancelled") {
+  TempDir dir;
+  const std::string path = dir.file("jobs.db");
+  {
+    JobStore store(path);
+    store.create_job(new_job("x"));
+    store.claim_next(1);
+    store.request_cancel("x", 2);
+  }
+  JobStore store(path);
+  CHECK(store.recover_orphans(3, 5) == 0);
+  Job job = *store.get_job("x");
+  CHECK(job.state == JobState::cancelled);
+  CHECK(job.finished_at_ms == 5);
+}
+
+TEST_CASE("count_by_state and queue_depth count jobs by state") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  std::map<JobState, std::int64_t> empty = store.count_by_state();
+  CHECK(empty.size() == 5);
+  for (const auto& [state, count] : empty) CHECK(count == 0);
+
+  for (const char* id : {"a", "b", "c", "d"}) store.create_job(new_job(id));
+  store.claim_next(1);
+  store.request_cancel("d", 1);
+  std::map<JobState, std::int64_t> counts = store.count_by_state();
+  CHECK(counts[JobState::queued] == 2);
+  CHECK(counts[JobState::running] == 1);
+  CHECK(counts[JobState::cancelled] == 1);
+  CHECK(counts[JobState::succeeded] == 0);
+  CHECK(store.queue_depth() == 2);
+}
+
+TEST_CASE("job states convert to and from text") {
+  for (JobState state : {JobState::queued, JobState::running, JobState::succeeded,
+                         JobState::failed, JobState::cancelled}) {
+    CHECK(parse_job_state(to_string(state)) == state);
+  }
+  CHECK(to_string(JobState::cancelled) == "cancelled");
+  CHECK(parse_job_state("Queued") == std::nullopt);
+  CHECK_FALSE(is_terminal(JobState::queued));
+  CHECK_FALSE(is_terminal(JobState::running));
+  CHECK(is_terminal(JobState::succeeded));
+  CHECK(is_terminal(JobState::failed));
+  CHECK(is_terminal(JobState::cancelled));
+}
+
+TEST_CASE("opening a file that is not a database throws store::Error with a message") {
+  TempDir dir;
+  const std::string path = dir.file("garbage.db");
+  {
+    std::ofstream out(path, std::ios::binary);
+    std::mt19937 random(42);
+    for (int i = 0; i < 8192; ++i) out.put(static_cast<char>(random()));
+  }
+  try {
+    JobStore store(path);
+    FAIL("garbage opened as a database");
+  } catch (const Error& e) {
+    CHECK(e.code() == SQLITE_NOTADB);
+    const std::string message = e.what();
+    CHECK(message.find(path) != std::string::npos);
+    CHECK(message.find("not a database") != std::string::npos);
+  }
+}
+
+TEST_CASE("opening a database in a missing directory throws store::Error with a message") {
+  TempDir dir;
+  const std::string path = dir.file("no/such/dir/jobs.db");
+  try {
+    JobStore store(path);
+    FAIL("opened a database in a missing directory");
+  } catch (const Error& e) {
+    CHECK(e.code() == SQLITE_CANTOPEN);
+    CHECK(std::string(e.what()).find(path) != std::string::npos);
+  }
+}
+
+TEST_CASE("Transaction rolls back unless committed") {
+  TempDir dir;
+  const std::string path = dir.file("plain.db");
+  Connection db(path);
+  db.exec("CREATE TABLE t (v INTEGER) STRICT");
+  {
+    Transaction tx(db);
+    db.exec("INSERT INTO t VALUES (1)");
+  }
+  {
+    Transaction tx(db);
+    db.exec("INSERT INTO t VALUES (2)");
+    tx.commit();
+  }
+  Statement st = db.prepare("SELECT group_concat(v) FROM t");
+  REQUIRE(st.step());
+  CHECK(st.column_text(0) == "2");
+}
+
+TEST_CASE("SQLite failures throw store::Error with the result code and the SQL") {
+  TempDir dir;
+  Connection db(dir.file("plain.db"));
+  try {
+    db.prepare("SELECT nope FROM nowhere");
+    FAIL("bad SQL prepared");
+  } catch (const Error& e) {
+    CHECK(e.code() == SQLITE_ERROR);
+    CHECK(std::string(e.what()).find("SELECT nope FROM nowhere") != std::string::npos);
+  }
+  db.exec("CREATE TABLE t (v INTEGER NOT NULL) STRICT");
+  Statement st = db.prepare("INSERT INTO t VALUES (?1)");
+  st.bind(1, std::optional<std::int64_t>());
+  CHECK_THROWS_AS(st.step(), Error);
+}
+
+TEST_CASE("concurrent creators and workers lose no job and claim none twice") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  constexpr int kCreators = 4;
+  constexpr int kJobsEach = 50;
+  constexpr int kWorkers = 2;
+
+  std::mutex mutex;
+  std::vector<std::string> claimed;
+  std::vector<std::string> errors;  // doctest assertions stay on the main thread
+  const auto record_error = [&](const std::exception& e) {
+    std::lock_guard lock(mutex);
+    errors.emplace_back(e.what());
+  };
+  std::atomic<int> creators_left{kCreators};
+
+  std::vector<std::thread> threads;
+  for (int c = 0; c < kCreators; ++c) {
+    threads.emplace_back([&, c] {
+      try {
+        for (int i = 0; i < kJobsEach; ++i) {
+          const std::string id = std::string("c").append(std::to_string(c)).append("-").append(std::to_string(i));
+          store.create_job(new_job(id, "key-" + id));
+          if (!store.get_job(id)) throw std::runtime_error("created job not readable: " + id);
+          store.list_jobs(std::nullopt, 10, std::nullopt);
+        }
+      } catch (const std::exception& e) {
+        record_error(e);
+      }
+      --creators_left;
+    });
+  }
+  for (int w = 0; w < kWorkers; ++w) {
+    threads.emplace_back([&] {
+      try {
+        for (;;) {
+          // Read before claiming: if creators were done then, an empty queue stays empty.
+          const bool creators_done = creators_left == 0;
+          std::optional<Job> job = store.claim_next(2000);
+          if (!job) {
+            if (creators_done) return;
+            std::this_thread::yield();
+            continue;
+          }
+          store.update_progress(job->id, 0.5, 20, 40);
+          store.add_snapshot(job->id, {{0, 20, 1.0, 0.0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
+          const double seq = static_cast<double>(job->seq);
+          if (!store.finish_job(job->id, JobState::succeeded, 3000, "{}", std::nullopt,
+                                {{"flow", DoubleArray{{1}, {seq}}}})) {
+            throw std::runtime_error("could not finish " + job->id);
+          }
+          std::lock_guard lock(mutex);
+          claimed.push_back(job->id);
+        }
+      } catch (const std::exception& e) {
+        record_error(e);
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+
+  CHECK(errors.empty());
+  for (const std::string& error : errors) MESSAGE(error);
+  constexpr std::size_t kTotal = kCreators * kJobsEach;
+  CHECK(claimed.size() == kTotal);
+  CHECK(std::set<std::string>(claimed.begin(), claimed.end()).size() == kTotal);
+  CHECK(store.count_by_state()[JobState::succeeded] == static_cast<std::int64_t>(kTotal));
+  CHECK(store.queue_depth() == 0);
+  JobPage page = store.list_jobs(std::nullopt, 1000, std::nullopt);
+  REQUIRE(page.jobs.size() == kTotal);
+  for (const Job& job : page.jobs) {
+    CHECK(job.attempts == 1);
+    CHECK(store.get_array(job.id, "flow")->data == std::vector<double>{static_cast<double>(job.seq)});
+  }
+}
