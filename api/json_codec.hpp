@@ -1,0 +1,39 @@
+#pragma once
+// The JSON form of parameters and results, shared by the CLI and the HTTP API.
+
+#include "sim/params.hpp"
+#include "sim/run.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <vector>
+
+namespace grainflow::api {
+
+using nlohmann::json;
+
+struct ParsedParams {
+  sim::Params params;
+  std::vector<sim::FieldError> errors;  // unknown fields, wrong types, out-of-range values
+};
+
+// A JSON object of parameters named as in sim::param_table(); absent ones
+// keep their defaults. Every problem is reported, none thrown.
+ParsedParams params_from_json(const json& body);
+
+// Every parameter that is set, by name.
+json params_to_json(const sim::Params&);
+
+json derived_to_json(const sim::Derived&);
+
+// J, R, Ybar, surface_height, derived quantities, settling and counts.
+json result_to_json(const sim::RunResult&);
+
+// The flow field: cell size, grid size, per cell X, Y, jx, jy, and J(Y).
+json flow_to_json(const sim::FlowField&, const std::vector<double>& row_flow, double cell_size);
+
+json snapshot_to_json(const sim::Snapshot&);
+
+json field_errors_to_json(const std::vector<sim::FieldError>&);
+
+}  // namespace grainflow::api

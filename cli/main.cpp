@@ -1,0 +1,144 @@
+// grainflow: the command-line entry point.
+//   grainflow run [--name value ...]   one run, printed as one JSON object
+
+#include "api/json_codec.hpp"
+#include "sim/params.hpp"
+#include "sim/run.hpp"
+
+#include <charconv>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace {
+
+using namespace grainflow;
+
+constexpr int usage_error = 2;
+
+std::string option_name(std::string_view param) {
+  std::string s(param);
+  for (char& c : s)
+    if (c == '_') c = '-';
+  return "--" + s;
+}
+
+void print_main_help() {
+  std::cout << "grainflow: DEM simulation of elastically induced convection in a vibrated granular bed\n"
+               "(Taguchi, PRL 68, 1367, 1992)\n\n"
+               "Usage:\n"
+               "  grainflow run [options]   run one simulation and print its result as JSON\n"
+               "  grainflow --help          this text; 'grainflow run --help' lists the run options\n";
+}
+
+void print_run_help() {
+  std::cout << "Usage: grainflow run [options]\n\n"
+               "Runs one simulation and prints one JSON object: the parameters as used, the derived\n"
+               "quantities, J, R, Ybar, surface_height, the flow field, steps, sim_time, wall_seconds.\n"
+               "Units: particle mass 1, gravity 1 (unless --gravity), lengths as the diameter.\n\n"
+               "Options (default in brackets):\n";
+  for (const sim::ParamInfo& p : sim::param_table()) {
+    std::string left = "  " + option_name(p.name) + (p.type == sim::ParamType::text ? " NAME" : " X");
+    if (left.size() < 30) left.resize(30, ' ');
+    std::cout << left << p.help << " [" << p.default_text << "]\n";
+  }
+  std::cout << "  --snapshots                   also print the snapshots (positions and velocities)\n"
+               "  --help                        this text\n";
+}
+
+std::optional<sim::ParamValue> parse_value(const sim::ParamInfo& info, const std::string& text) {
+  if (info.type == sim::ParamType::text) return sim::ParamValue{text};
+  if (info.type == sim::ParamType::integer) {
+    std::int64_t v;
+    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+    return sim::ParamValue{v};
+  }
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size()) return std::nullopt;
+  return sim::ParamValue{v};
+}
+
+int fail(const std::string& message) {
+  std::cerr << "grainflow: " << message << " (see 'grainflow run --help')\n";
+  return usage_error;
+}
+
+int run_command(const std::vector<std::string>& args) {
+  sim::Params params;
+  bool with_snapshots = false;
+  std::vector<sim::FieldError> errors;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      print_run_help();
+      return 0;
+    }
+    if (a == "--snapshots") {
+      with_snapshots = true;
+      continue;
+    }
+    if (a.rfind("--", 0) != 0) return fail("unexpected argument '" + a + "'");
+    std::string name = a.substr(2), value;
+    if (auto eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name.resize(eq);
+    } else if (i + 1 < args.size()) {
+      value = args[++i];
+    } else {
+      return fail("option '" + a + "' needs a value");
+    }
+    for (char& c : name)
+      if (c == '-') c = '_';
+    const sim::ParamInfo* info = sim::find_param(name);
+    if (!info) return fail("unknown option '" + a + "'");
+    auto v = parse_value(*info, value);
+    if (!v) return fail("option " + option_name(name) + ": '" + value + "' is not " +
+                        (info->type == sim::ParamType::integer ? "an integer" : "a number"));
+    if (auto err = sim::assign(params, name, *v)) errors.push_back(*err);
+  }
+  sim::merge_errors(errors, sim::validate(params));
+  if (!errors.empty()) {
+    std::string line;
+    for (const auto& e : errors) line += (line.empty() ? "" : "; ") + option_name(e.field) + " " + e.message;
+    return fail(line);
+  }
+
+  api::json snapshots = api::json::array();
+  sim::RunControl control;
+  if (with_snapshots)
+    control.on_snapshot = [&](const sim::Snapshot& s) { snapshots.push_back(api::snapshot_to_json(s)); };
+  const sim::RunResult r = sim::run(params, control);
+  api::json out = api::result_to_json(r);
+  out["params"] = api::params_to_json(sim::with_defaults(params));
+  out["field"] = api::flow_to_json(r.flow, r.row_flow, params.diameter);
+  if (with_snapshots) out["snapshots"] = std::move(snapshots);
+  std::cout << out.dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty()) {
+    print_main_help();
+    return usage_error;
+  }
+  if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+    print_main_help();
+    return 0;
+  }
+  if (args[0] == "run") {
+    try {
+      return run_command({args.begin() + 1, args.end()});
+    } catch (const std::exception& e) {
+      std::cerr << "grainflow: the run failed: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  return fail("unknown command '" + args[0] + "'");
+}

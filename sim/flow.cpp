@@ -1,0 +1,83 @@
+#include "sim/flow.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+namespace grainflow::sim {
+
+Cell cell_of(double x, double y_in_vessel, double d, int columns) {
+  const double X = std::floor(x / d), Y = std::floor(y_in_vessel / d);
+  return {int(std::clamp(X, 0.0, double(columns - 1))), int(std::clamp(Y, 0.0, double(max_rows - 1)))};
+}
+
+FlowAccumulator::FlowAccumulator(int columns) { sum_.columns = columns; }
+
+void FlowAccumulator::add(const Cell& c, int dX, int dY) {
+  if (c.Y >= sum_.rows) {
+    sum_.rows = c.Y + 1;
+    sum_.jx.resize(std::size_t(sum_.rows * sum_.columns), 0.0);
+    sum_.jy.resize(std::size_t(sum_.rows * sum_.columns), 0.0);
+  }
+  const std::size_t k = std::size_t(c.Y * sum_.columns + c.X);
+  sum_.jx[k] += dX;
+  sum_.jy[k] += dY;
+}
+
+void FlowAccumulator::add_interval(const CellSample& before, const CellSample& after) {
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    const Cell a = before[i], b = after[i];
+    if (a == b) continue;  // |n_i(t_n) - n_i(t_{n-1})| = 0 in every cell
+    const int dX = b.X - a.X, dY = b.Y - a.Y;
+    add(a, dX, dY);
+    add(b, dX, dY);
+  }
+  ++intervals_;
+}
+
+FlowField FlowAccumulator::field() const {
+  FlowField f = sum_;
+  if (intervals_ > 0) {
+    for (double& v : f.jx) v /= intervals_;
+    for (double& v : f.jy) v /= intervals_;
+  }
+  return f;
+}
+
+FlowField measure_flow(const std::vector<CellSample>& samples, int columns) {
+  FlowAccumulator acc(columns);
+  for (std::size_t n = 1; n < samples.size(); ++n) acc.add_interval(samples[n - 1], samples[n]);
+  return acc.field();
+}
+
+double total_flow(const FlowField& f) {
+  double s = 0;
+  for (std::size_t k = 0; k < f.jx.size(); ++k) s += f.jx[k] * f.jx[k] + f.jy[k] * f.jy[k];
+  return std::sqrt(s);
+}
+
+std::vector<double> row_flow(const FlowField& f) {
+  std::vector<double> rows(std::size_t(f.rows), 0.0);
+  for (int Y = 0; Y < f.rows; ++Y) {
+    double s = 0;
+    for (int X = 0; X < f.columns; ++X) s += f.Jx(X, Y) * f.Jx(X, Y) + f.Jy(X, Y) * f.Jy(X, Y);
+    rows[std::size_t(Y)] = std::sqrt(s);
+  }
+  return rows;
+}
+
+double convection_radius(const std::vector<double>& J_Y, int Ybar) {
+  double w = 0, wY = 0;
+  for (int Y = std::max(Ybar, 0); Y < int(J_Y.size()); ++Y) {
+    w += J_Y[std::size_t(Y)];
+    wY += J_Y[std::size_t(Y)] * Y;
+  }
+  if (w <= 0) return 0;
+  const double mean = wY / w;
+  double var = 0;
+  for (int Y = std::max(Ybar, 0); Y < int(J_Y.size()); ++Y)
+    var += J_Y[std::size_t(Y)] * (Y - mean) * (Y - mean);
+  return std::sqrt(var / w);
+}
+
+}  // namespace grainflow::sim

@@ -1,0 +1,69 @@
+#pragma once
+// The stroboscopic flow measurement (MODEL.md, "Measurement"), as pure
+// functions of the cells the particles occupy at the sampling times.
+//
+// Cells are d x d squares in vessel coordinates: X = floor(x/d),
+// Y = floor((y - y_b(t))/d). Cells are clamped to the grid [choice]: a
+// particle overlapping a wall counts in the cell beside it, the last column
+// absorbs the remainder when W is not a multiple of d, and a particle above
+// max_rows counts in the top row.
+
+#include <cstdint>
+#include <vector>
+
+namespace grainflow::sim {
+
+inline constexpr int max_rows = 4096;
+
+struct Cell {
+  int X, Y;
+  bool operator==(const Cell&) const = default;
+};
+
+// One sampling time: the cell of each particle, indexed by particle id.
+using CellSample = std::vector<Cell>;
+
+Cell cell_of(double x, double y_in_vessel, double d, int columns);
+
+// J(X,Y) on a grid of columns x rows, row-major: index Y * columns + X.
+struct FlowField {
+  int columns = 0, rows = 0;
+  std::vector<double> jx, jy;
+
+  double Jx(int X, int Y) const { return jx[std::size_t(Y * columns + X)]; }
+  double Jy(int X, int Y) const { return jy[std::size_t(Y * columns + X)]; }
+};
+
+// Sums the cell-to-cell flow over measured intervals. A particle that moved
+// from cell A to cell B adds its displacement in cells to both A and B:
+//
+//   J(X,Y) = (1/M) sum_n sum_i |n_i(X,Y;t_n) - n_i(X,Y;t_{n-1})|
+//                  * (X_i(t_n) - X_i(t_{n-1}), Y_i(t_n) - Y_i(t_{n-1}))
+class FlowAccumulator {
+ public:
+  explicit FlowAccumulator(int columns);
+  void add_interval(const CellSample& before, const CellSample& after);
+  int intervals() const { return intervals_; }
+  // The sum divided by the number of intervals M (zero when M = 0).
+  FlowField field() const;
+
+ private:
+  void add(const Cell& c, int dX, int dY);
+  FlowField sum_;
+  int intervals_ = 0;
+};
+
+// J(X,Y) of consecutive samples: M = samples.size() - 1 intervals.
+FlowField measure_flow(const std::vector<CellSample>& samples, int columns);
+
+// J = sqrt(sum_{X,Y} |J(X,Y)|^2)
+double total_flow(const FlowField&);
+
+// J(Y) = sqrt(sum_X |J(X,Y)|^2), one entry per row.
+std::vector<double> row_flow(const FlowField&);
+
+// R^2 = <(Y - <Y>)^2> with weights J(Y) over the rows Y >= Ybar; 0 where the
+// weights sum to zero.
+double convection_radius(const std::vector<double>& row_flow, int Ybar);
+
+}  // namespace grainflow::sim

@@ -1,0 +1,25 @@
+#pragma once
+// Time integration (MODEL.md, "Time integration"): an adaptive step
+// dt = min(dt_max, alpha / max_i |v_i|), shortened to land exactly on the
+// times the run must stop at, and two integrators:
+//   verlet: velocity Verlet, kick-drift-kick. The velocity-dependent forces
+//           at the new positions use the half-kicked velocity, as LAMMPS
+//           does (the spec leaves this open) [choice].
+//   euler:  semi-implicit Euler: v += a dt, then x += v dt.
+
+#include "sim/params.hpp"
+#include "sim/system.hpp"
+
+#include <cstdint>
+
+namespace grainflow::sim {
+
+double adaptive_dt(const System&, double dt_max, double alpha);
+
+// One step of length dt.
+void step(System&, Integrator, double dt);
+
+// Steps until s.t == t_end exactly. Returns the number of steps taken.
+std::int64_t advance_to(System&, Integrator, double dt_max, double alpha, double t_end);
+
+}  // namespace grainflow::sim

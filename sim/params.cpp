@@ -1,0 +1,308 @@
+#include "sim/params.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <functional>
+#include <limits>
+#include <sstream>
+
+namespace grainflow::sim {
+
+std::string_view to_string(Integrator i) {
+  return i == Integrator::verlet ? "verlet" : "euler";
+}
+
+std::optional<Integrator> parse_integrator(std::string_view s) {
+  if (s == "verlet") return Integrator::verlet;
+  if (s == "euler") return Integrator::euler;
+  return std::nullopt;
+}
+
+namespace {
+
+// Seeds stay below 2^53 so that every JSON client reads them back exactly.
+constexpr std::int64_t max_seed = (std::int64_t{1} << 53) - 1;
+
+using Field = std::variant<int Params::*, std::uint64_t Params::*, double Params::*,
+                           std::optional<double> Params::*, Integrator Params::*>;
+
+// A closed or half-open interval: the allowed range of one parameter.
+struct Range {
+  double lo, hi;
+  bool lo_open = false;
+  bool hi_open = false;
+
+  bool contains(double v) const {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+  std::string text() const {
+    std::ostringstream s;
+    s.precision(12);
+    s << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
+    return s.str();
+  }
+};
+
+struct Entry {
+  ParamInfo info;
+  Field field;
+  Range range;  // unused for text parameters
+};
+
+const std::vector<Entry>& entries() {
+  static const std::vector<Entry> table = {
+      {{"particles", ParamType::integer, "100", "number of disks N"},
+       &Params::particles, {1, 1'000'000}},
+      {{"width", ParamType::real, "26", "vessel width W between the side walls"},
+       &Params::width, {0, 1e6, true}},
+      {{"diameter", ParamType::real, "2", "disk diameter d"}, &Params::diameter, {0, 1e3, true}},
+      {{"restitution", ParamType::real, "0.9", "restitution coefficient e of a head-on collision"},
+       &Params::restitution, {0, 1, true}},
+      {{"collision_time", ParamType::real, "0.1", "duration t_col of a head-on collision"},
+       &Params::collision_time, {0, 10, true}},
+      {{"stiffness", ParamType::real, "from e, t_col",
+        "contact stiffness k (give with damping, instead of restitution and collision_time)"},
+       &Params::stiffness, {0, 1e12, true}},
+      {{"damping", ParamType::real, "from e, t_col", "contact damping eta (give with stiffness)"},
+       &Params::damping, {0, 1e6}},
+      {{"side_damping", ParamType::real, "20", "damping eta_w of the side walls"},
+       &Params::side_damping, {0, 1e6}},
+      {{"bottom_damping", ParamType::real, "eta", "damping eta_w of the bottom"},
+       &Params::bottom_damping, {0, 1e6}},
+      {{"amplitude", ParamType::real, "1.1", "vibration amplitude b"},
+       &Params::amplitude, {0, 1e3, true}},
+      {{"gamma", ParamType::real, "1.44", "dimensionless acceleration Gamma = b omega0^2 / g"},
+       &Params::gamma, {0, 1e3, true}},
+      {{"omega0", ParamType::real, "from gamma", "angular frequency of the vibration (instead of gamma)"},
+       &Params::omega0, {0, 1e4, true}},
+      {{"gravity", ParamType::real, "1", "gravitational acceleration g"}, &Params::gravity, {0, 1e3}},
+      {{"alpha", ParamType::real, "0.01", "largest displacement of any particle in one step"},
+       &Params::alpha, {0, 10, true}},
+      {{"dt_max", ParamType::real, "t_col/50", "largest time step"}, &Params::dt_max, {0, 1, true}},
+      {{"integrator", ParamType::text, "verlet", "time integrator: verlet or euler"},
+       &Params::integrator, {0, 0}},
+      {{"periods_transient", ParamType::integer, "50", "vibration periods before measuring"},
+       &Params::periods_transient, {0, 100'000}},
+      {{"periods_measure", ParamType::integer, "200", "measured intervals M (one period each)"},
+       &Params::periods_measure, {1, 100'000}},
+      {{"snapshot_every", ParamType::integer, "10",
+        "periods between snapshots at the sampling phase; 0 keeps the settled state only"},
+       &Params::snapshot_every, {0, 100'000}},
+      {{"seed", ParamType::integer, "1", "seed of the initial random velocities"},
+       &Params::seed, {0, double(max_seed)}},
+      {{"lattice_spacing", ParamType::real, "2.2", "spacing of the initial square lattice"},
+       &Params::lattice_spacing, {0, 1e3, true}},
+      {{"initial_speed", ParamType::real, "0.1", "largest initial velocity component"},
+       &Params::initial_speed, {0, 1e3}},
+      {{"settle_energy", ParamType::real, "1e-6",
+        "settling ends when the kinetic energy per particle is below this"},
+       &Params::settle_energy, {0, 1e3}},
+      {{"settle_time_max", ParamType::real, "300", "longest settling time"},
+       &Params::settle_time_max, {0, 1e6}},
+  };
+  return table;
+}
+
+const Entry* find_entry(std::string_view name) {
+  for (const Entry& e : entries())
+    if (e.info.name == name) return &e;
+  return nullptr;
+}
+
+std::optional<double> numeric(const Params& p, const Field& f) {
+  return std::visit(
+      [&](auto member) -> std::optional<double> {
+        using T = std::decay_t<decltype(p.*member)>;
+        if constexpr (std::is_same_v<T, std::optional<double>>) return p.*member;
+        else if constexpr (std::is_same_v<T, Integrator>) return std::nullopt;
+        else return double(p.*member);
+      },
+      f);
+}
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+const std::vector<ParamInfo>& param_table() {
+  static const std::vector<ParamInfo> infos = [] {
+    std::vector<ParamInfo> v;
+    for (const Entry& e : entries()) v.push_back(e.info);
+    return v;
+  }();
+  return infos;
+}
+
+const ParamInfo* find_param(std::string_view name) {
+  const Entry* e = find_entry(name);
+  return e ? &e->info : nullptr;
+}
+
+std::optional<FieldError> assign(Params& p, std::string_view name, const ParamValue& v) {
+  const Entry* e = find_entry(name);
+  if (!e) return FieldError{std::string(name), "unknown parameter"};
+  const std::string field(name);
+  switch (e->info.type) {
+    case ParamType::text: {
+      const auto* s = std::get_if<std::string>(&v);
+      auto parsed = s ? parse_integrator(*s) : std::nullopt;
+      if (!parsed) return FieldError{field, "must be one of: verlet, euler"};
+      p.integrator = *parsed;
+      return std::nullopt;
+    }
+    case ParamType::integer: {
+      const auto* i = std::get_if<std::int64_t>(&v);
+      if (!i) return FieldError{field, "must be an integer"};
+      // The struct's integer fields are narrower than the value given, so the
+      // range is checked before the value is stored.
+      if (!e->range.contains(double(*i)))
+        return FieldError{field, "must be in " + e->range.text() + ", got " + std::to_string(*i)};
+      std::visit(
+          [&](auto member) {
+            using T = std::decay_t<decltype(p.*member)>;
+            if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::uint64_t>)
+              p.*member = T(*i);
+          },
+          e->field);
+      return std::nullopt;
+    }
+    case ParamType::real: {
+      double d;
+      if (const auto* x = std::get_if<double>(&v)) d = *x;
+      else if (const auto* i = std::get_if<std::int64_t>(&v)) d = double(*i);
+      else return FieldError{field, "must be a number"};
+      std::visit(
+          [&](auto member) {
+            using T = std::decay_t<decltype(p.*member)>;
+            if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::optional<double>>)
+              p.*member = d;
+          },
+          e->field);
+      return std::nullopt;
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<ParamValue> value_of(const Params& p, std::string_view name) {
+  const Entry* e = find_entry(name);
+  if (!e) return std::nullopt;
+  if (e->info.type == ParamType::text) return ParamValue{std::string(to_string(p.integrator))};
+  auto v = numeric(p, e->field);
+  if (!v) return std::nullopt;
+  if (e->info.type == ParamType::integer) return ParamValue{std::int64_t(*v)};
+  return ParamValue{*v};
+}
+
+std::vector<FieldError> validate(const Params& p) {
+  std::vector<FieldError> errors;
+  auto fail = [&](std::string_view field, std::string message) {
+    errors.push_back({std::string(field), std::move(message)});
+  };
+
+  for (const Entry& e : entries()) {
+    if (e.info.type == ParamType::text) continue;
+    auto v = numeric(p, e.field);
+    if (!v) continue;
+    if (!std::isfinite(*v) || !e.range.contains(*v))
+      fail(e.info.name, "must be in " + e.range.text() + ", got " + fmt(*v));
+  }
+  if (!errors.empty()) return errors;  // the cross-field checks below assume sane values
+
+  const bool contact_direct = p.stiffness || p.damping;
+  if (contact_direct && (p.restitution || p.collision_time))
+    fail(p.stiffness ? "stiffness" : "damping",
+         "give either restitution and collision_time or stiffness and damping, not both");
+  else if (contact_direct && !p.stiffness)
+    fail("stiffness", "is required together with damping");
+  else if (contact_direct && !p.damping)
+    fail("damping", "is required together with stiffness");
+  else if (contact_direct && *p.damping * *p.damping >= 2 * *p.stiffness)
+    fail("damping", "must satisfy damping^2 < 2 stiffness (an underdamped contact), got " +
+                        fmt(*p.damping) + " with stiffness " + fmt(*p.stiffness));
+  if (p.gamma && p.omega0) fail("omega0", "give either gamma or omega0, not both");
+  if (p.gravity == 0 && !p.omega0)
+    fail("omega0", "is required when gravity is 0 (Gamma = b omega0^2 / g is then undefined)");
+  if (p.width < p.diameter)
+    fail("width", "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.width));
+  if (p.lattice_spacing < p.diameter)
+    fail("lattice_spacing",
+         "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.lattice_spacing));
+  if (!errors.empty()) return errors;
+
+  const Derived d = derive(p);
+  if (d.dt_max > d.t_col / 10)
+    fail("dt_max", "must be at most t_col/10 = " + fmt(d.t_col / 10) +
+                       " so that a contact spans at least 10 steps, got " + fmt(d.dt_max));
+  // An explicit step damps a velocity by eta_w dt per step; past 1 it overshoots.
+  if (d.eta_side * d.dt_max >= 1)
+    fail("side_damping", "must be below 1/dt_max = " + fmt(1 / d.dt_max) + ", got " +
+                             fmt(d.eta_side));
+  if (d.eta_bottom * d.dt_max >= 1)
+    fail("bottom_damping", "must be below 1/dt_max = " + fmt(1 / d.dt_max) + ", got " +
+                               fmt(d.eta_bottom));
+  return errors;
+}
+
+void merge_errors(std::vector<FieldError>& into, const std::vector<FieldError>& more) {
+  for (const FieldError& e : more) {
+    const bool named = std::any_of(into.begin(), into.end(), [&](const FieldError& f) { return f.field == e.field; });
+    if (!named) into.push_back(e);
+  }
+}
+
+Derived derive(const Params& p) {
+  Derived d{};
+  // MODEL.md: omega = sqrt(2k - eta^2), t_col = pi/omega, e = exp(-eta pi/omega)
+  //   =>  eta = -ln(e)/t_col,  k = (omega^2 + eta^2)/2,  omega = pi/t_col
+  if (p.stiffness && p.damping) {
+    d.k = *p.stiffness;
+    d.eta = *p.damping;
+    d.omega = std::sqrt(2 * d.k - d.eta * d.eta);
+    d.t_col = std::numbers::pi / d.omega;
+    d.e = std::exp(-d.eta * std::numbers::pi / d.omega);
+  } else {
+    d.e = p.restitution.value_or(default_restitution);
+    d.t_col = p.collision_time.value_or(default_collision_time);
+    d.omega = std::numbers::pi / d.t_col;
+    d.eta = -std::log(d.e) / d.t_col;
+    d.k = (d.omega * d.omega + d.eta * d.eta) / 2;
+  }
+  d.eta_side = p.side_damping;
+  d.eta_bottom = p.bottom_damping.value_or(d.eta);
+  // Gamma = b omega0^2 / g; with g = 0 only omega0 is meaningful.
+  d.b = p.amplitude;
+  if (p.omega0) {
+    d.omega0 = *p.omega0;
+    d.Gamma = p.gravity > 0 ? d.b * d.omega0 * d.omega0 / p.gravity
+                            : std::numeric_limits<double>::infinity();
+  } else {
+    d.Gamma = p.gamma.value_or(default_gamma);
+    d.omega0 = std::sqrt(d.Gamma * p.gravity / d.b);
+  }
+  d.T = d.omega0 > 0 ? 2 * std::numbers::pi / d.omega0 : std::numeric_limits<double>::infinity();
+  d.dt_max = p.dt_max.value_or(d.t_col / dt_max_per_collision);
+  d.columns = std::max(1, int(std::floor(p.width / p.diameter)));
+  return d;
+}
+
+Params with_defaults(const Params& p) {
+  const Derived d = derive(p);
+  Params q = p;
+  if (!(p.stiffness || p.damping)) {
+    q.restitution = d.e;
+    q.collision_time = d.t_col;
+  }
+  if (!p.omega0) q.gamma = d.Gamma;
+  q.bottom_damping = d.eta_bottom;
+  q.dt_max = d.dt_max;
+  return q;
+}
+
+}  // namespace grainflow::sim

@@ -1,0 +1,118 @@
+#pragma once
+// Every input of a run, its defaults, its validation and the quantities
+// derived from it, in one place (MODEL.md). The CLI, the API and the tests
+// all go through this file.
+//
+// Units (MODEL.md): particle mass m = 1, gravity g = 1, lengths in the same
+// unit as the diameter d (the paper uses d = 2).
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+namespace grainflow::sim {
+
+enum class Integrator { verlet, euler };
+std::string_view to_string(Integrator);
+std::optional<Integrator> parse_integrator(std::string_view);
+
+// Optional fields have defaults that depend on other fields; with_defaults()
+// fills them in.
+struct Params {
+  int particles = 100;                    // N
+  double width = 26;                      // W, between the side walls' inner faces
+  double diameter = 2;                    // d
+  std::optional<double> restitution;      // e, default 0.9
+  std::optional<double> collision_time;   // t_col, default 0.1
+  std::optional<double> stiffness;        // k, given together with damping instead of (e, t_col)
+  std::optional<double> damping;          // eta
+  double side_damping = 20;               // eta_w of the side walls (paper)
+  std::optional<double> bottom_damping;   // eta_w of the bottom, default eta [choice]
+  double amplitude = 1.1;                 // b
+  std::optional<double> gamma;            // Gamma = b omega0^2 / g, default 1.44
+  std::optional<double> omega0;           // instead of gamma
+  double gravity = 1;                     // g
+  double alpha = 0.01;                    // largest displacement per step
+  std::optional<double> dt_max;           // default t_col / 50 [choice]
+  Integrator integrator = Integrator::verlet;
+  int periods_transient = 50;
+  int periods_measure = 200;              // M, the number of averaged intervals
+  int snapshot_every = 10;                // K periods between snapshots; 0: settled state only
+  std::uint64_t seed = 1;
+  // The start [choice]: a square lattice of this spacing, random velocities
+  // uniform in [-initial_speed, initial_speed] per component, settled until
+  // the kinetic energy per particle is below settle_energy or settle_time_max
+  // has passed.
+  double lattice_spacing = 2.2;
+  double initial_speed = 0.1;
+  double settle_energy = 1e-6;
+  double settle_time_max = 300;
+};
+
+inline constexpr double default_restitution = 0.9;
+inline constexpr double default_collision_time = 0.1;
+inline constexpr double default_gamma = 1.44;
+inline constexpr double dt_max_per_collision = 50;  // dt_max = t_col / 50 [choice]
+
+struct FieldError {
+  std::string field;    // the parameter's name, as in param_table()
+  std::string message;  // what is wrong and the allowed range
+};
+
+// Every violated field, empty when the parameters are valid.
+std::vector<FieldError> validate(const Params&);
+
+// Appends the errors of fields not yet named in `into`: assign() keeps an
+// out-of-range integer out of the struct, so validate() may then report
+// other fields only.
+void merge_errors(std::vector<FieldError>& into, const std::vector<FieldError>& more);
+
+// Quantities derived from valid parameters (MODEL.md, "Particles and contacts"
+// and "The vessel").
+struct Derived {
+  double k, eta;            // contact stiffness and damping
+  double omega;             // sqrt(2k - eta^2), head-on collision frequency
+  double e, t_col;          // restitution and collision time, both forms reported
+  double eta_side, eta_bottom;
+  double b, Gamma, omega0, T;
+  double dt_max;
+  int columns;              // cells across the vessel: floor(W/d)
+};
+
+// Precondition: validate(p) is empty.
+Derived derive(const Params& p);
+
+// The same run with every optional filled in from derive(), in the form the
+// user chose: (restitution, collision_time) or (stiffness, damping); gamma or
+// omega0. The result validates and derives to the same values.
+Params with_defaults(const Params& p);
+
+// --- the parameter table: names, types, help and ranges for the CLI and API
+
+enum class ParamType { real, integer, text };
+
+// A parameter's value as given by a user.
+using ParamValue = std::variant<double, std::int64_t, std::string>;
+
+struct ParamInfo {
+  std::string_view name;      // JSON key; the CLI option is --name with '-' for '_'
+  ParamType type;
+  std::string_view default_text;
+  std::string_view help;
+};
+
+const std::vector<ParamInfo>& param_table();
+const ParamInfo* find_param(std::string_view name);
+
+// Sets one parameter. Returns an error when the name is unknown or the value
+// has the wrong type (an integer where a real is expected is accepted); range
+// checks are validate()'s.
+std::optional<FieldError> assign(Params& p, std::string_view name, const ParamValue& v);
+
+// A parameter's value, nullopt for an optional that is not set.
+std::optional<ParamValue> value_of(const Params& p, std::string_view name);
+
+}  // namespace grainflow::sim

@@ -1,0 +1,167 @@
+#include "sim/run.hpp"
+
+#include "sim/integrator.hpp"
+#include "sim/surface.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+namespace grainflow::sim {
+
+namespace {
+
+// Uniform in [-1, 1) from the top 53 bits, the same on every platform
+// (std::uniform_real_distribution is not).
+double symmetric_unit(std::mt19937_64& rng) { return double(rng() >> 11) * 0x1.0p-52 - 1.0; }
+
+bool stopped(const std::atomic<bool>* cancel) { return cancel && cancel->load(std::memory_order_relaxed); }
+
+// A particle outside the vessel by more than a diameter, or a non-finite
+// value, means the explicit step has gone unstable.
+void check_stable(const System& s) {
+  const Particles& p = s.p;
+  const double yb = s.vessel.bottom_y(s.t), d = s.contact.d;
+  for (int i = 0; i < p.size(); ++i) {
+    const bool finite = std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.vx[i]) &&
+                        std::isfinite(p.vy[i]);
+    const bool inside = p.x[i] > -d && p.x[i] < s.vessel.W + d && p.y[i] > yb - d;
+    if (!finite || !inside) {
+      std::ostringstream m;
+      m << "the integration became unstable at t = " << s.t << ": particle " << p.id[std::size_t(i)]
+        << " is at (" << p.x[i] << ", " << p.y[i] << ") with velocity (" << p.vx[i] << ", " << p.vy[i]
+        << "); try a smaller dt_max or alpha";
+      throw std::runtime_error(m.str());
+    }
+  }
+}
+
+CellSample cells(const System& s, int columns) {
+  CellSample c(std::size_t(s.p.size()));
+  const double yb = s.vessel.bottom_y(s.t);
+  for (int i = 0; i < s.p.size(); ++i)
+    c[std::size_t(s.p.id[std::size_t(i)])] = cell_of(s.p.x[i], s.p.y[i] - yb, s.contact.d, columns);
+  return c;
+}
+
+Snapshot snapshot(const System& s, int index, int period, double time) {
+  const std::size_t n = std::size_t(s.p.size());
+  Snapshot snap{index, period, time, s.vessel.bottom_y(s.t), std::vector<double>(n), std::vector<double>(n),
+                std::vector<double>(n), std::vector<double>(n)};
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t id = std::size_t(s.p.id[i]);
+    snap.x[id] = s.p.x[Eigen::Index(i)];
+    snap.y[id] = s.p.y[Eigen::Index(i)];
+    snap.vx[id] = s.p.vx[Eigen::Index(i)];
+    snap.vy[id] = s.p.vy[Eigen::Index(i)];
+  }
+  return snap;
+}
+
+}  // namespace
+
+System initial_system(const Params& prm, const Derived& d) {
+  const double a = prm.lattice_spacing, r = prm.diameter / 2;
+  // Columns whose disks clear both walls, centred in the vessel.
+  const int columns = std::max(1, int(std::floor((prm.width - prm.diameter) / a)) + 1);
+  const double x0 = (prm.width - (columns - 1) * a) / 2;
+  const double y0 = d.b + r + (a - prm.diameter);  // one gap a - d above the bottom at rest
+  Particles p(prm.particles);
+  std::mt19937_64 rng(prm.seed);
+  for (int i = 0; i < prm.particles; ++i) {
+    p.x[i] = x0 + (i % columns) * a;
+    p.y[i] = y0 + (i / columns) * a;
+    p.vx[i] = prm.initial_speed * symmetric_unit(rng);
+    p.vy[i] = prm.initial_speed * symmetric_unit(rng);
+  }
+  return System(std::move(p), ContactLaw{d.k, d.eta, prm.diameter},
+                Vessel{prm.width, d.b, d.omega0, false}, WallLaw{d.k, r, d.eta_side, d.eta_bottom},
+                prm.gravity);
+}
+
+Settling settle(System& s, const Params& prm, const Derived& d, const std::atomic<bool>* cancel) {
+  Settling out;
+  const std::int64_t steps0 = s.steps;
+  s.vessel.vibrating = false;
+  s.t = 0;
+  s.forces_current = false;
+  double next_check = 1;  // cancellation and stability, once per unit of time
+  while (s.t < prm.settle_time_max) {
+    const double dt = std::min(adaptive_dt(s, d.dt_max, prm.alpha), prm.settle_time_max - s.t);
+    step(s, prm.integrator, dt);
+    out.energy = s.kinetic_energy() / s.p.size();
+    if (out.energy < prm.settle_energy) {
+      out.converged = true;
+      break;
+    }
+    if (s.t >= next_check) {
+      next_check += 1;
+      check_stable(s);
+      if (stopped(cancel)) break;
+    }
+  }
+  out.time = s.t;
+  out.steps = s.steps - steps0;
+  // y_b(0) = b and v_w(0) = 0: switching the drive on changes no force.
+  s.t = 0;
+  s.vessel.vibrating = true;
+  s.forces_current = false;
+  return out;
+}
+
+RunResult run(const Params& prm, const RunControl& control) {
+  if (auto errors = validate(prm); !errors.empty())
+    throw std::invalid_argument("invalid parameter " + errors.front().field + ": " + errors.front().message);
+  const auto start = std::chrono::steady_clock::now();
+  RunResult res;
+  const Derived& d = res.derived = derive(prm);
+  const int total = prm.periods_transient + prm.periods_measure;
+  auto report = [&](int n) {
+    if (control.on_progress) control.on_progress({double(n) / total, n, total});
+  };
+  auto finish = [&](RunStatus status, const System& s) {
+    res.status = status;
+    res.steps = s.steps;
+    res.speed_limited_steps = s.speed_limited_steps;
+    res.neighbor_builds = s.neighbors.builds();
+    res.sim_time = s.t;
+    res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return res;
+  };
+
+  System s = initial_system(prm, d);
+  res.settling = settle(s, prm, d, control.cancel);
+  if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
+  res.surface_height = surface_height(s.p, s.vessel.bottom_y(0), prm.diameter, d.columns);
+  res.Ybar = surface_row(res.surface_height, prm.diameter);
+  if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, -1, 0));
+  ++res.snapshots;
+  report(0);
+
+  FlowAccumulator flow(d.columns);
+  CellSample before;
+  for (int n = 0; n <= total; ++n) {
+    const double t_n = 0.75 * d.T + n * d.T;  // bottom at y = 0, moving up
+    advance_to(s, prm.integrator, d.dt_max, prm.alpha, t_n);
+    check_stable(s);
+    CellSample now = cells(s, d.columns);
+    if (n > prm.periods_transient) flow.add_interval(before, now);
+    before = std::move(now);
+    if (prm.snapshot_every > 0 && n % prm.snapshot_every == 0) {
+      if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, n, t_n));
+      ++res.snapshots;
+    }
+    report(n);
+    if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
+  }
+
+  res.flow = flow.field();
+  res.row_flow = row_flow(res.flow);
+  res.J = total_flow(res.flow);
+  res.R = convection_radius(res.row_flow, res.Ybar);
+  return finish(RunStatus::completed, s);
+}
+
+}  // namespace grainflow::sim

@@ -1,0 +1,78 @@
+#pragma once
+// One run of the model (MODEL.md): the start on a lattice, settling with the
+// vessel at rest, the static surface, the transient, the stroboscopic
+// samples at t_n = 3T/4 + nT, and the flow measurement.
+
+#include "sim/flow.hpp"
+#include "sim/params.hpp"
+#include "sim/system.hpp"
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace grainflow::sim {
+
+// The particles at one moment, by particle id.
+struct Snapshot {
+  int index;        // 0 is the settled state, then one every snapshot_every periods
+  int period;       // the sample n of t_n = 3T/4 + nT; -1 for the settled state
+  double time;      // vibration time t; 0 for the settled state
+  double bottom_y;  // y_b at that time
+  std::vector<double> x, y, vx, vy;
+};
+
+struct Progress {
+  double fraction;    // of the vibrated periods
+  int periods_done;   // samples taken after the first: n of t_n
+  int periods_total;  // periods_transient + periods_measure
+};
+
+// How a caller follows and stops a run. Callbacks run on the run's thread.
+struct RunControl {
+  std::function<void(const Progress&)> on_progress;  // after settling and after every sample
+  std::function<void(const Snapshot&)> on_snapshot;
+  const std::atomic<bool>* cancel = nullptr;  // checked at least once a period
+};
+
+enum class RunStatus { completed, cancelled };
+
+struct Settling {
+  double time = 0;       // how long it took
+  double energy = 0;     // kinetic energy per particle at its end
+  bool converged = false;  // energy fell below settle_energy before settle_time_max
+  std::int64_t steps = 0;
+};
+
+struct RunResult {
+  RunStatus status = RunStatus::completed;
+  Derived derived{};
+  Settling settling;
+  double surface_height = 0;  // h_s
+  int Ybar = 0;
+  FlowField flow;             // J(X,Y)
+  std::vector<double> row_flow;  // J(Y)
+  double J = 0, R = 0;
+  std::int64_t steps = 0;         // all steps, settling included
+  std::int64_t speed_limited_steps = 0;  // steps where alpha / max|v| < dt_max
+  std::int64_t neighbor_builds = 0;
+  double sim_time = 0;            // vibration time simulated
+  int snapshots = 0;
+  double wall_seconds = 0;        // not part of the deterministic result
+};
+
+// The particles on a loose square lattice above the bottom (at rest at
+// y = b), with random velocities from the seed [choice].
+System initial_system(const Params&, const Derived&);
+
+// Lets the bed come to rest with the vessel at rest [choice]. Leaves the
+// system's clock at 0 with the vessel switched to vibrating, which is
+// continuous in position and velocity at t = 0.
+Settling settle(System&, const Params&, const Derived&, const std::atomic<bool>* cancel = nullptr);
+
+// Throws std::invalid_argument for invalid parameters and std::runtime_error
+// when the integration becomes unstable.
+RunResult run(const Params&, const RunControl& = {});
+
+}  // namespace grainflow::sim

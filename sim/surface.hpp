@@ -1,0 +1,16 @@
+#pragma once
+// The static surface (MODEL.md, "Start and static state").
+
+#include "sim/particles.hpp"
+
+namespace grainflow::sim {
+
+// h_s: the mean over the columns of width d of the highest particle top
+// (y + d/2, measured from the bottom at y = bottom_y) in that column. An
+// empty column counts as 0 [choice]; columns are the flow cells' columns.
+double surface_height(const Particles&, double bottom_y, double d, int columns);
+
+// Ybar = floor(h_s / d)
+int surface_row(double h_s, double d);
+
+}  // namespace grainflow::sim

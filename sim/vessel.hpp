@@ -1,0 +1,33 @@
+#pragma once
+// The vessel and its walls (MODEL.md, "The vessel"): side walls at x = 0 and
+// x = W, a bottom at y_b(t) = b cos(omega0 t), all moving with
+// v_w(t) = (0, -b omega0 sin(omega0 t)). Open to the top.
+
+#include "sim/particles.hpp"
+
+namespace grainflow::sim {
+
+struct Vessel {
+  double W;           // width
+  double b;           // amplitude
+  double omega0;      // angular frequency
+  bool vibrating;     // false while settling: at rest with the bottom at y = b
+
+  double bottom_y(double t) const;
+  double velocity(double t) const;  // y component of v_w; the x component is 0
+};
+
+struct WallLaw {
+  double k;           // same stiffness as between particles (paper)
+  double radius;      // d/2: a wall is touched while the centre is closer [choice]
+  double eta_side;    // side walls
+  double eta_bottom;  // bottom
+};
+
+// Adds k delta n_w - eta_w (v_i - v_w) for every wall particle i touches.
+void add_wall_forces(const Vessel&, const WallLaw&, double t, Particles&);
+
+// The walls' spring energy sum k delta^2 / 2, for energy checks.
+double wall_potential_energy(const Vessel&, const WallLaw&, double t, const Particles&);
+
+}  // namespace grainflow::sim

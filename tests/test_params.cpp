@@ -1,0 +1,141 @@
+#include "sim/params.hpp"
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <numbers>
+
+using namespace grainflow::sim;
+
+namespace {
+
+bool names(const std::vector<FieldError>& errors, std::string_view field) {
+  return std::any_of(errors.begin(), errors.end(), [&](const FieldError& e) { return e.field == field; });
+}
+
+}  // namespace
+
+TEST_CASE("the defaults are valid and give the paper's contact constants") {
+  const Params p;
+  CHECK(validate(p).empty());
+  const Derived d = derive(p);
+  // MODEL.md: e = 0.9, t_col = 0.1  =>  eta = 1.05361, k = 494.04
+  CHECK(d.eta == doctest::Approx(1.05361).epsilon(1e-5));
+  CHECK(d.k == doctest::Approx(494.04).epsilon(1e-4));
+  CHECK(d.omega == doctest::Approx(std::numbers::pi / 0.1));
+  CHECK(d.eta_bottom == d.eta);
+  CHECK(d.eta_side == 20);
+  CHECK(d.dt_max == doctest::Approx(0.1 / 50));
+  CHECK(d.columns == 13);
+  // Gamma = b omega0^2 / g
+  CHECK(d.b * d.omega0 * d.omega0 == doctest::Approx(1.44));
+  CHECK(d.T == doctest::Approx(2 * std::numbers::pi / d.omega0));
+}
+
+TEST_CASE("stiffness and damping derive back to the restitution and collision time") {
+  Params p;
+  p.stiffness = 494.0352619674521;
+  p.damping = 1.0536051565782627;
+  REQUIRE(validate(p).empty());
+  const Derived d = derive(p);
+  CHECK(d.e == doctest::Approx(0.9).epsilon(1e-12));
+  CHECK(d.t_col == doctest::Approx(0.1).epsilon(1e-12));
+}
+
+TEST_CASE("omega0 may be given instead of gamma") {
+  Params p;
+  p.omega0 = 2.0;
+  REQUIRE(validate(p).empty());
+  CHECK(derive(p).Gamma == doctest::Approx(1.1 * 4));
+}
+
+TEST_CASE("with_defaults fills every optional and derives to the same values") {
+  Params p;
+  p.gamma = 2.0;
+  const Params q = with_defaults(p);
+  REQUIRE(validate(q).empty());
+  CHECK(q.restitution.has_value());
+  CHECK(q.bottom_damping.has_value());
+  CHECK(q.dt_max.has_value());
+  CHECK(derive(q).k == derive(p).k);
+  CHECK(derive(q).omega0 == derive(p).omega0);
+}
+
+TEST_CASE("every out-of-range field is reported by its name") {
+  for (const ParamInfo& info : param_table()) {
+    if (info.type == ParamType::text) continue;
+    CAPTURE(info.name);
+    Params p;
+    // Far above every range; an integer field refuses it in assign().
+    const auto err = assign(p, info.name, info.type == ParamType::integer ? ParamValue{std::int64_t(1) << 60}
+                                                                            : ParamValue{1e300});
+    std::vector<FieldError> errors;
+    if (err) errors.push_back(*err);
+    merge_errors(errors, validate(p));
+    CHECK(names(errors, info.name));
+  }
+}
+
+TEST_CASE("several bad fields are all reported, each with its allowed range") {
+  Params p;
+  p.width = -1;
+  p.alpha = 0;
+  p.restitution = 1.5;
+  const auto errors = validate(p);
+  CHECK(errors.size() == 3);
+  CHECK(names(errors, "width"));
+  CHECK(names(errors, "alpha"));
+  CHECK(names(errors, "restitution"));
+  for (const auto& e : errors) CHECK(e.message.find("must be in") != std::string::npos);
+}
+
+TEST_CASE("an unknown parameter and a wrong type are refused by assign") {
+  Params p;
+  CHECK(assign(p, "gamm", ParamValue{1.0})->field == "gamm");
+  CHECK(assign(p, "particles", ParamValue{2.5})->message == "must be an integer");
+  CHECK(assign(p, "integrator", ParamValue{std::string("rk4")})->field == "integrator");
+  CHECK_FALSE(assign(p, "gamma", ParamValue{std::int64_t(2)}));
+  CHECK(p.gamma == 2.0);
+}
+
+TEST_CASE("contact constants are given in one form only") {
+  Params both;
+  both.restitution = 0.8;
+  both.stiffness = 100;
+  both.damping = 1;
+  CHECK(names(validate(both), "stiffness"));
+
+  Params half;
+  half.damping = 1;
+  CHECK(names(validate(half), "stiffness"));
+
+  Params overdamped;
+  overdamped.stiffness = 1;
+  overdamped.damping = 2;  // 4 >= 2 k
+  CHECK(names(validate(overdamped), "damping"));
+}
+
+TEST_CASE("gamma and omega0 together are refused") {
+  Params p;
+  p.gamma = 1;
+  p.omega0 = 1;
+  CHECK(names(validate(p), "omega0"));
+}
+
+TEST_CASE("cross-field limits name the field that breaks them") {
+  Params narrow;
+  narrow.width = 1;  // below d = 2
+  CHECK(names(validate(narrow), "width"));
+
+  Params coarse;
+  coarse.dt_max = 0.02;  // above t_col/10 = 0.01
+  CHECK(names(validate(coarse), "dt_max"));
+
+  Params sticky;
+  sticky.side_damping = 600;  // 600 * 0.002 >= 1
+  CHECK(names(validate(sticky), "side_damping"));
+
+  Params dense;
+  dense.lattice_spacing = 1.5;  // below d
+  CHECK(names(validate(dense), "lattice_spacing"));
+}
