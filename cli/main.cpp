@@ -1,7 +1,9 @@
 // grainflow: the command-line entry point.
 //   grainflow run [--name value ...]   one run, printed as one JSON object
+//   grainflow serve [--port 8080 ...]   the HTTP service
 
 #include "api/json_codec.hpp"
+#include "cli/serve.hpp"
 #include "sim/params.hpp"
 #include "sim/run.hpp"
 
@@ -30,6 +32,7 @@ void print_main_help() {
                "(Taguchi, PRL 68, 1367, 1992)\n\n"
                "Usage:\n"
                "  grainflow run [options]   run one simulation and print its result as JSON\n"
+               "  grainflow serve [options] serve the job API over HTTP ('grainflow serve --help')\n"
                "  grainflow --help          this text; 'grainflow run --help' lists the run options\n";
 }
 
@@ -140,5 +143,6 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
+  if (args[0] == "serve") return cli::serve_command({args.begin() + 1, args.end()});
   return fail("unknown command '" + args[0] + "'");
 }

@@ -71,6 +71,11 @@ System initial_system(const Params&, const Derived&);
 // continuous in position and velocity at t = 0.
 Settling settle(System&, const Params&, const Derived&, const std::atomic<bool>* cancel = nullptr);
 
+// How many snapshots a run with these parameters takes: the settled state,
+// then one at every sample n = 0..periods_transient+periods_measure with
+// n % snapshot_every == 0.
+int snapshot_count(const Params&);
+
 // Throws std::invalid_argument for invalid parameters and std::runtime_error
 // when the integration becomes unstable.
 RunResult run(const Params&, const RunControl& = {});

@@ -272,6 +272,10 @@ std::optional<Job> JobStore::get_job(const std::string& id) {
   return read([&](Connection& db) { return find_job(db, "id = ?1", id); });
 }
 
+std::optional<Job> JobStore::get_job_by_key(const std::string& idempotency_key) {
+  return read([&](Connection& db) { return find_job(db, "idempotency_key = ?1", idempotency_key); });
+}
+
 JobPage JobStore::list_jobs(std::optional<JobState> state, std::int64_t limit,
                             std::optional<std::int64_t> before_seq) {
   if (limit < 1) throw std::invalid_argument("list_jobs: limit must be at least 1");
@@ -436,6 +440,19 @@ bool JobStore::delete_job(const std::string& id) {
   const bool deleted = writer_.changes() > 0;
   tx.commit();
   return deleted;
+}
+
+bool JobStore::release_job(const std::string& id) {
+  std::lock_guard lock(write_mutex_);
+  Transaction tx(writer_);
+  query(writer_,
+        "UPDATE jobs SET state = 'queued', started_at_ms = NULL, progress = 0, periods_done = 0, "
+        "attempts = attempts - 1 WHERE id = ?1 AND state = 'running'",
+        id)
+      .step();
+  const bool released = writer_.changes() == 1;
+  tx.commit();
+  return released;
 }
 
 std::int64_t JobStore::recover_orphans(std::int64_t max_attempts, std::int64_t now_ms) {

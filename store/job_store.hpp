@@ -99,6 +99,7 @@ class JobStore {
   // A duplicate id throws Error (SQLITE_CONSTRAINT).
   CreateOutcome create_job(const Job& job);
   std::optional<Job> get_job(const std::string& id);
+  std::optional<Job> get_job_by_key(const std::string& idempotency_key);
   // Newest first (seq descending); optional state filter; before_seq: only seq < before_seq.
   // limit >= 1. next_before_seq is set when more rows exist.
   JobPage list_jobs(std::optional<JobState> state, std::int64_t limit,
@@ -136,6 +137,9 @@ class JobStore {
   // cancel requested become cancelled, and those with attempts >= max_attempts become failed with
   // error "abandoned after N attempts (the service stopped while it ran)". Returns how many were
   // requeued.
+  // A graceful stop of the service hands a running job back to the queue: running -> queued,
+  // the attempt not counted. Returns false, changing nothing, unless the job is running.
+  bool release_job(const std::string& id);
   std::int64_t recover_orphans(std::int64_t max_attempts, std::int64_t now_ms);
   std::map<JobState, std::int64_t> count_by_state();  // every state, zero included
   std::int64_t queue_depth();                          // queued jobs

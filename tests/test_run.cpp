@@ -68,6 +68,16 @@ TEST_CASE("the same parameters and seed give bit-identical J, R, flow and snapsh
   }
 }
 
+TEST_CASE("snapshot_count predicts the snapshots a run takes") {
+  for (int every : {0, 1, 3, 10}) {
+    Params prm = short_run(1.44, 1);
+    prm.snapshot_every = every;
+    int taken = 0;
+    run(prm, {nullptr, [&](const Snapshot&) { ++taken; }, nullptr});
+    CHECK(taken == snapshot_count(prm));
+  }
+}
+
 TEST_CASE("another seed gives another run") {
   CHECK(run(short_run(1.44, 1)).J != run(short_run(1.44, 2)).J);
 }

@@ -215,6 +215,15 @@ TEST_CASE("the same idempotency key and fingerprint return the existing job") {
   CHECK(store.queue_depth() == 1);
 }
 
+TEST_CASE("get_job_by_key finds a job by its idempotency key") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("a", "key-a"));
+  store.create_job(new_job("b"));
+  CHECK(store.get_job_by_key("key-a")->id == "a");
+  CHECK_FALSE(store.get_job_by_key("key-b"));
+}
+
 TEST_CASE("the same idempotency key with a different fingerprint throws IdempotencyConflict") {
   TempDir dir;
   JobStore store(dir.file("jobs.db"));
@@ -567,6 +576,23 @@ TEST_CASE("recover_orphans after a restart requeues running jobs and fails those
     CHECK(store.get_job("d")->state == JobState::queued);
     CHECK(store.recover_orphans(kMaxAttempts, 50) == 0);
   }
+}
+
+TEST_CASE("release_job hands a running job back to the queue without counting the attempt") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("a"));
+  store.claim_next(10);
+  store.update_progress("a", 0.5, 20, 40);
+  CHECK(store.release_job("a"));
+  Job a = *store.get_job("a");
+  CHECK(a.state == JobState::queued);
+  CHECK(a.attempts == 0);
+  CHECK(a.progress == 0);
+  CHECK(a.started_at_ms == std::nullopt);
+  CHECK_FALSE(store.release_job("a"));        // no longer running
+  CHECK_FALSE(store.release_job("unknown"));
+  CHECK(store.claim_next(20)->attempts == 1);
 }
 
 TEST_CASE("recover_orphans finishes a cancel-requested orphan as cancelled") {

@@ -1,0 +1,86 @@
+#include "api/job_runner.hpp"
+
+#include "api/jobs.hpp"
+#include "api/json_codec.hpp"
+#include "sim/run.hpp"
+
+#include <chrono>
+#include <stdexcept>
+
+namespace grainflow::api {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Writing progress every period would cost more than the period at small N.
+constexpr auto progress_interval = std::chrono::milliseconds(250);
+
+store::Snapshot to_store(const sim::Snapshot& s) {
+  const std::size_t n = s.x.size();
+  store::Snapshot out{{s.index, s.period, s.time, s.bottom_y, std::int64_t(n), s.period < 0 ? "settled" : "sample"},
+                      {{std::int64_t(n), 4}, std::vector<double>(4 * n)}};
+  for (std::size_t i = 0; i < n; ++i) {
+    out.state.data[4 * i] = s.x[i];
+    out.state.data[4 * i + 1] = s.y[i];
+    out.state.data[4 * i + 2] = s.vx[i];
+    out.state.data[4 * i + 3] = s.vy[i];
+  }
+  return out;
+}
+
+}  // namespace
+
+JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>& stop,
+               const std::atomic<bool>& shutting_down) {
+  const auto started = Clock::now();
+  const auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - started).count(); };
+  // The user's cancel reaches the run through `stop` from this process, and
+  // through the store from anywhere else (a deleted job reads as cancelled).
+  auto last_write = Clock::now();
+  const auto poll = [&](const sim::Progress& p) {
+    const auto now = Clock::now();
+    if (now - last_write < progress_interval && p.fraction < 1) return;
+    last_write = now;
+    store.update_progress(job.id, p.fraction, p.periods_done, p.periods_total);
+    if (store.is_cancel_requested(job.id)) stop = true;
+  };
+
+  try {
+    const ParsedParams parsed = params_from_json(nlohmann::json::parse(job.params_json));
+    if (!parsed.errors.empty()) throw std::invalid_argument("stored parameters are invalid: " + parsed.errors[0].field +
+                                                            " " + parsed.errors[0].message);
+    sim::RunControl control;
+    control.on_progress = poll;
+    control.on_snapshot = [&](const sim::Snapshot& s) { store.add_snapshot(job.id, to_store(s)); };
+    control.cancel = &stop;
+    const sim::RunResult r = sim::run(parsed.params, control);
+    const std::int64_t particle_steps = r.steps * parsed.params.particles;
+    const auto now = now_ms();
+
+    if (r.status == sim::RunStatus::cancelled) {
+      if (shutting_down && !store.is_cancel_requested(job.id)) {
+        store.release_job(job.id);
+        return {JobOutcome::released, "", particle_steps, seconds()};
+      }
+      store.finish_job(job.id, store::JobState::cancelled, now, std::nullopt, std::nullopt, {});
+      return {JobOutcome::cancelled, "", particle_steps, seconds()};
+    }
+    const std::int64_t rows = r.flow.rows, columns = r.flow.columns;
+    store.finish_job(job.id, store::JobState::succeeded, now, result_to_json(r).dump(), std::nullopt,
+                     {{"flow_jx", {{rows, columns}, r.flow.jx}},
+                      {"flow_jy", {{rows, columns}, r.flow.jy}},
+                      {"row_flow", {{rows}, r.row_flow}}});
+    return {JobOutcome::succeeded, "", particle_steps, seconds()};
+  } catch (const std::exception& e) {
+    // The job fails with its message; if even that cannot be written (the
+    // disk is full, say), it stays running and a restart runs it again.
+    try {
+      store.finish_job(job.id, store::JobState::failed, now_ms(), std::nullopt, std::string(e.what()), {});
+    } catch (const std::exception&) {
+    }
+    return {JobOutcome::failed, e.what(), 0, seconds()};
+  }
+}
+
+}  // namespace grainflow::api

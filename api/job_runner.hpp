@@ -1,0 +1,31 @@
+#pragma once
+// Runs one claimed job: the simulation with its progress and snapshots
+// written to the store as they come, then its result, flow field and row
+// flow, or its failure.
+
+#include "store/job_store.hpp"
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+namespace grainflow::api {
+
+enum class JobOutcome { succeeded, failed, cancelled, released };
+
+struct JobRun {
+  JobOutcome outcome;
+  std::string message;            // the error when failed
+  std::int64_t particle_steps = 0;  // particles x steps simulated
+  double wall_seconds = 0;
+};
+
+// `stop` is set by a user's cancel or by the service shutting down (and by
+// the run itself when the store says the job was cancelled); the
+// simulation checks it at least once a period. A job stopped while
+// `shutting_down` is set, and not cancelled by its user, goes back to the
+// queue (released) to run again after a restart.
+JobRun run_job(store::JobStore&, const store::Job&, std::atomic<bool>& stop,
+               const std::atomic<bool>& shutting_down);
+
+}  // namespace grainflow::api

@@ -1,0 +1,335 @@
+#include "api/jobs.hpp"
+
+#include "api/json_codec.hpp"
+#include "sim/run.hpp"
+
+#include <charconv>
+#include <chrono>
+#include <ctime>
+#include <random>
+
+namespace grainflow::api {
+
+using nlohmann::json;
+using store::Job;
+using store::JobState;
+
+namespace {
+
+std::string new_job_id() {
+  static std::mutex mutex;
+  static std::mt19937_64 rng{std::random_device{}()};
+  std::lock_guard lock(mutex);
+  static constexpr char hex[] = "0123456789abcdef";
+  std::string id;
+  for (int i = 0; i < 20; ++i) id += hex[rng() % 16];
+  return id;
+}
+
+std::optional<std::int64_t> parse_int(const std::string& text) {
+  std::int64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size() || text.empty()) return std::nullopt;
+  return v;
+}
+
+// Page tokens are opaque to clients: the sequence number of the last job
+// shown, in hex behind a version letter.
+std::string page_token(std::int64_t before_seq) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, before_seq, 16);
+  std::string token = "v";
+  return token.append(buf, end);
+}
+
+std::optional<std::int64_t> parse_page_token(const std::string& token) {
+  if (token.size() < 2 || token.size() > 17 || token[0] != 'v') return std::nullopt;
+  std::int64_t v = 0;
+  const auto [end, ec] = std::from_chars(token.data() + 1, token.data() + token.size(), v, 16);
+  if (ec != std::errc() || end != token.data() + token.size() || v < 1) return std::nullopt;
+  return v;
+}
+
+bool valid_idempotency_key(const std::string& key) {
+  if (key.empty() || key.size() > 255) return false;
+  for (unsigned char c : key)
+    if (c < 0x21 || c > 0x7e) return false;
+  return true;
+}
+
+std::string links_base(const std::string& id) { return "/v1/jobs/" + id; }
+
+Problem validation_failed(const std::vector<sim::FieldError>& errors) {
+  std::string detail = "the run parameters are invalid: ";
+  for (std::size_t i = 0; i < errors.size(); ++i)
+    detail += (i ? "; " : "") + (errors[i].field.empty() ? std::string("body") : errors[i].field) + " " +
+              errors[i].message;
+  return {400, "Validation failed", detail, field_errors_to_json(errors)};
+}
+
+Problem limit_exceeded(const std::string& field, const std::string& detail) {
+  return {400, "Limit exceeded", detail, json::array({{{"field", field}, {"message", detail}}})};
+}
+
+std::string state_text(JobState s) { return std::string(store::to_string(s)); }
+
+}  // namespace
+
+Reply Reply::of(const Problem& p) {
+  Reply r{p.status, problem_to_json(p, ""), {}};
+  r.body.erase("instance");
+  if (p.retry_after) r.headers.emplace_back("Retry-After", std::to_string(*p.retry_after));
+  return r;
+}
+
+std::int64_t now_ms() {
+  using namespace std::chrono;
+  return duration_cast<milliseconds>(system_clock::now().time_since_epoch()).count();
+}
+
+std::string rfc3339(std::int64_t ms) {
+  const std::time_t secs = std::time_t(ms / 1000);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[80];
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1,
+                tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, int(ms % 1000));
+  return buf;
+}
+
+JobService::JobService(store::JobStore& store, Limits limits, std::function<void()> on_submit,
+                       std::function<void(const std::string&)> on_cancel)
+    : store_(store), limits_(limits), on_submit_(std::move(on_submit)), on_cancel_(std::move(on_cancel)) {}
+
+json JobService::job_to_json(const Job& job) {
+  const std::string base = links_base(job.id);
+  json j = {{"id", job.id},
+            {"state", state_text(job.state)},
+            {"params", json::parse(job.params_json)},
+            {"progress",
+             {{"fraction", job.progress}, {"periods_done", job.periods_done}, {"periods_total", job.periods_total}}},
+            {"created_at", rfc3339(job.created_at_ms)},
+            {"started_at", job.started_at_ms ? json(rfc3339(*job.started_at_ms)) : json(nullptr)},
+            {"finished_at", job.finished_at_ms ? json(rfc3339(*job.finished_at_ms)) : json(nullptr)},
+            {"attempts", job.attempts},
+            {"cancel_requested", job.cancel_requested},
+            {"links",
+             {{"self", base}, {"result", base + "/result"}, {"flow", base + "/flow"},
+              {"snapshots", base + "/snapshots"}}}};
+  if (job.state == JobState::failed) j["error"] = job.error.value_or("");
+  return j;
+}
+
+std::optional<Problem> JobService::check_limits(const sim::Params& p) const {
+  const double periods = double(p.periods_transient) + p.periods_measure;
+  if (p.particles > limits_.max_particles)
+    return limit_exceeded("particles", "particles must be at most " + std::to_string(limits_.max_particles) +
+                                           " on this server, got " + std::to_string(p.particles));
+  if (periods > limits_.max_periods)
+    return limit_exceeded("periods_measure", "periods_transient + periods_measure must be at most " +
+                                                 std::to_string(limits_.max_periods) + ", got " +
+                                                 std::to_string(std::int64_t(periods)));
+  if (p.particles * periods > limits_.max_work)
+    return limit_exceeded("particles", "the work of one job, particles x (periods_transient + periods_measure), "
+                                       "must be at most " + json(limits_.max_work).dump() + ", got " +
+                                           json(p.particles * periods).dump());
+  const int snapshots = sim::snapshot_count(p);
+  if (snapshots > limits_.max_snapshots)
+    return limit_exceeded("snapshot_every", "a job may take at most " + std::to_string(limits_.max_snapshots) +
+                                                " snapshots; these parameters take " + std::to_string(snapshots) +
+                                                ": raise snapshot_every");
+  if (4.0 * p.particles * snapshots > limits_.max_snapshot_values)
+    return limit_exceeded("snapshot_every", "the snapshots of a job may hold at most " +
+                                                json(limits_.max_snapshot_values).dump() +
+                                                " values (4 per particle each); these parameters take " +
+                                                json(4.0 * p.particles * snapshots).dump() + ": raise snapshot_every");
+  return std::nullopt;
+}
+
+Reply JobService::create(const std::string& body, const std::optional<std::string>& idempotency_key) {
+  if (idempotency_key && !valid_idempotency_key(*idempotency_key))
+    return Reply::of(bad_request("the Idempotency-Key header must be 1 to 255 visible ASCII characters"));
+  json doc;
+  try {
+    doc = json::parse(body.empty() ? "{}" : body);
+  } catch (const json::parse_error& e) {
+    return Reply::of(bad_request(std::string("the body is not valid JSON: ") + e.what()));
+  }
+  ParsedParams parsed = params_from_json(doc);
+  if (!parsed.errors.empty()) return Reply::of(validation_failed(parsed.errors));
+  const sim::Params params = sim::with_defaults(parsed.params);
+  if (auto p = check_limits(params)) return Reply::of(*p);
+
+  if (!idempotency_key || !store_.get_job_by_key(*idempotency_key)) {
+    if (store_.queue_depth() >= limits_.max_queued) {
+      Problem p{503, "Queue full",
+                std::to_string(limits_.max_queued) + " jobs are waiting, the most this server queues; retry later"};
+      p.retry_after = limits_.retry_after_seconds;
+      return Reply::of(p);
+    }
+  }
+
+  Job job;
+  job.id = new_job_id();
+  job.params_json = params_to_json(params).dump();
+  job.idempotency_key = idempotency_key;
+  job.request_fingerprint = job.params_json;  // parameters as used: equal requests, equal runs
+  job.periods_total = params.periods_transient + params.periods_measure;
+  job.created_at_ms = now_ms();
+  try {
+    const store::CreateOutcome out = store_.create_job(job);
+    Reply r = Reply::ok(job_to_json(out.job), out.created ? 201 : 200);
+    r.headers.emplace_back("Location", links_base(out.job.id));
+    if (out.created && on_submit_) on_submit_();
+    return r;
+  } catch (const store::IdempotencyConflict&) {
+    return Reply::of({422, "Idempotency key reused",
+                      "the Idempotency-Key was used before with other parameters; use a new key for a new run"});
+  }
+}
+
+Reply JobService::get(const std::string& id) {
+  const std::optional<Job> job = store_.get_job(id);
+  if (!job) return Reply::of(not_found("no job with id " + id));
+  return Reply::ok(job_to_json(*job));
+}
+
+Reply JobService::list(const ListQuery& q) {
+  std::optional<JobState> state;
+  if (q.state) {
+    state = store::parse_job_state(*q.state);
+    if (!state)
+      return Reply::of({400, "Validation failed", "state must be one of queued, running, succeeded, failed, cancelled",
+                        json::array({{{"field", "state"}, {"message", "must be one of queued, running, succeeded, "
+                                                                      "failed, cancelled"}}})});
+  }
+  std::int64_t limit = 20;
+  if (q.limit) {
+    const auto v = parse_int(*q.limit);
+    if (!v || *v < 1 || *v > 100)
+      return Reply::of({400, "Validation failed", "limit must be an integer from 1 to 100",
+                        json::array({{{"field", "limit"}, {"message", "must be an integer from 1 to 100"}}})});
+    limit = *v;
+  }
+  std::optional<std::int64_t> before;
+  if (q.page_token) {
+    before = parse_page_token(*q.page_token);
+    if (!before)
+      return Reply::of({400, "Validation failed", "page_token is not one this server gave out",
+                        json::array({{{"field", "page_token"}, {"message", "must be a next_page_token from an "
+                                                                           "earlier page"}}})});
+  }
+  const store::JobPage page = store_.list_jobs(state, limit, before);
+  json jobs = json::array();
+  for (const Job& job : page.jobs) jobs.push_back(job_to_json(job));
+  json body = {{"jobs", std::move(jobs)}};
+  body["next_page_token"] = page.next_before_seq ? json(page_token(*page.next_before_seq)) : json(nullptr);
+  return Reply::ok(std::move(body));
+}
+
+Reply JobService::cancel(const std::string& id) {
+  const std::optional<Job> before = store_.get_job(id);
+  if (!before) return Reply::of(not_found("no job with id " + id));
+  if (before->state == JobState::succeeded || before->state == JobState::failed)
+    return Reply::of(conflict("job " + id + " has " + state_text(before->state) + "; only a queued or running job can be cancelled"));
+  const std::optional<Job> after = store_.request_cancel(id, now_ms());
+  if (!after) return Reply::of(not_found("no job with id " + id));
+  if (after->state == JobState::running && on_cancel_) on_cancel_(id);
+  return Reply::ok(job_to_json(*after));
+}
+
+Reply JobService::remove(const std::string& id) {
+  const std::optional<Job> job = store_.get_job(id);
+  if (!job) return Reply::of(not_found("no job with id " + id));
+  if (!store::is_terminal(job->state))
+    return Reply::of(conflict("job " + id + " is " + state_text(job->state) + "; cancel it first (POST /v1/jobs/" + id +
+                              ":cancel), then delete it"));
+  if (!store_.delete_job(id)) return Reply::of(not_found("no job with id " + id));
+  return Reply{204, nullptr, {}};
+}
+
+std::pair<std::optional<Job>, std::optional<Reply>> JobService::finished(const std::string& id) {
+  std::optional<Job> job = store_.get_job(id);
+  if (!job) return {std::nullopt, Reply::of(not_found("no job with id " + id))};
+  if (job->state == JobState::succeeded) return {std::move(job), std::nullopt};
+  std::string detail = "job " + id + " is " + state_text(job->state);
+  if (job->state == JobState::queued || job->state == JobState::running) detail += "; its results exist once it has succeeded";
+  else if (job->state == JobState::failed) detail += ": " + job->error.value_or("") + "; it has no results";
+  else detail += "; it has no results";
+  return {std::nullopt, Reply::of(conflict(detail))};
+}
+
+Reply JobService::result(const std::string& id) {
+  auto [job, problem] = finished(id);
+  if (problem) return *problem;
+  json body = json::parse(job->result_json.value_or("{}"));
+  body["id"] = id;
+  return Reply::ok(std::move(body));
+}
+
+Reply JobService::flow(const std::string& id) {
+  auto [job, problem] = finished(id);
+  if (problem) return *problem;
+  const auto jx = store_.get_array(id, "flow_jx");
+  const auto jy = store_.get_array(id, "flow_jy");
+  const auto rows = store_.get_array(id, "row_flow");
+  if (!jx || !jy || !rows || jx->shape.size() != 2)
+    return Reply::of({500, "Internal error", "the flow field of job " + id + " is missing from the store"});
+  sim::FlowField f;
+  f.rows = int(jx->shape[0]);
+  f.columns = int(jx->shape[1]);
+  f.jx = jx->data;
+  f.jy = jy->data;
+  const json params = json::parse(job->params_json);
+  json body = flow_to_json(f, rows->data, params.value("diameter", 2.0));
+  const json result = json::parse(job->result_json.value_or("{}"));
+  body["id"] = id;
+  body["Ybar"] = result.value("Ybar", 0);
+  body["J"] = result.value("J", 0.0);
+  return Reply::ok(std::move(body));
+}
+
+Reply JobService::snapshots(const std::string& id) {
+  if (!store_.get_job(id)) return Reply::of(not_found("no job with id " + id));
+  json list = json::array();
+  for (const store::SnapshotMeta& m : store_.list_snapshots(id))
+    list.push_back({{"index", m.index},
+                    {"period", m.period},
+                    {"time", m.time},
+                    {"bottom_y", m.bottom_y},
+                    {"particles", m.particles},
+                    {"kind", m.kind},
+                    {"href", links_base(id) + "/snapshots/" + std::to_string(m.index)}});
+  return Reply::ok({{"id", id}, {"snapshots", std::move(list)}});
+}
+
+Reply JobService::snapshot(const std::string& id, const std::string& index_text) {
+  const auto index = parse_int(index_text);
+  if (!index || *index < 0)
+    return Reply::of({400, "Validation failed", "the snapshot index must be an integer >= 0, got " + index_text,
+                      json::array({{{"field", "n"}, {"message", "must be an integer >= 0"}}})});
+  if (!store_.get_job(id)) return Reply::of(not_found("no job with id " + id));
+  const std::optional<store::Snapshot> s = store_.get_snapshot(id, *index);
+  if (!s) return Reply::of(not_found("job " + id + " has no snapshot " + std::to_string(*index)));
+  const std::size_t n = std::size_t(s->meta.particles);
+  std::vector<double> x(n), y(n), vx(n), vy(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = s->state.data[4 * i];
+    y[i] = s->state.data[4 * i + 1];
+    vx[i] = s->state.data[4 * i + 2];
+    vy[i] = s->state.data[4 * i + 3];
+  }
+  return Reply::ok({{"id", id},
+                    {"index", s->meta.index},
+                    {"period", s->meta.period},
+                    {"time", s->meta.time},
+                    {"bottom_y", s->meta.bottom_y},
+                    {"particles", s->meta.particles},
+                    {"kind", s->meta.kind},
+                    {"x", x},
+                    {"y", y},
+                    {"vx", vx},
+                    {"vy", vy}});
+}
+
+}  // namespace grainflow::api

@@ -1,0 +1,80 @@
+#pragma once
+// The job routes of the API, free of HTTP: each call takes what a request
+// carries and returns what the response carries. server/ maps them onto
+// cpp-httplib; tests can call them directly.
+
+#include "api/problem.hpp"
+#include "sim/params.hpp"
+#include "store/job_store.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace grainflow::api {
+
+// What one job may ask for and how much may wait. Every limit is a setting
+// of `grainflow serve`; a request beyond one is refused with the limit named.
+struct Limits {
+  int max_particles = 100'000;
+  int max_periods = 100'000;                  // periods_transient + periods_measure
+  double max_work = 2e8;                      // particles x periods
+  int max_snapshots = 1'000;                  // per job
+  double max_snapshot_values = 2e7;           // particles x 4 x snapshots (8 bytes each)
+  std::int64_t max_queued = 1'000;            // jobs waiting; beyond: 503 with Retry-After
+  int retry_after_seconds = 30;
+};
+
+// A response. With status >= 400 the body is a problem (problem_to_json
+// without `instance`, which the HTTP layer adds from the request path).
+struct Reply {
+  int status = 200;
+  nlohmann::json body;
+  std::vector<std::pair<std::string, std::string>> headers;
+  static Reply ok(nlohmann::json body, int status = 200) { return {status, std::move(body), {}}; }
+  static Reply of(const Problem&);
+};
+
+struct ListQuery {
+  std::optional<std::string> state, limit, page_token;  // as they came in the query string
+};
+
+std::int64_t now_ms();
+std::string rfc3339(std::int64_t ms_since_epoch);
+
+class JobService {
+ public:
+  // on_submit wakes the workers; on_cancel stops a running job's simulation.
+  JobService(store::JobStore&, Limits, std::function<void()> on_submit,
+             std::function<void(const std::string&)> on_cancel);
+
+  Reply create(const std::string& body, const std::optional<std::string>& idempotency_key);
+  Reply get(const std::string& id);
+  Reply list(const ListQuery&);
+  Reply cancel(const std::string& id);
+  Reply remove(const std::string& id);
+  Reply result(const std::string& id);
+  Reply flow(const std::string& id);
+  Reply snapshots(const std::string& id);
+  Reply snapshot(const std::string& id, const std::string& index);
+
+  // The job resource as the API shows it.
+  static nlohmann::json job_to_json(const store::Job&);
+
+ private:
+  std::optional<Problem> check_limits(const sim::Params&) const;
+  // The finished job, or the problem why its data are not there (404, 409).
+  std::pair<std::optional<store::Job>, std::optional<Reply>> finished(const std::string& id);
+
+  store::JobStore& store_;
+  Limits limits_;
+  std::function<void()> on_submit_;
+  std::function<void(const std::string&)> on_cancel_;
+};
+
+}  // namespace grainflow::api

@@ -1,0 +1,35 @@
+#include "api/problem.hpp"
+
+#include <cctype>
+
+namespace grainflow::api {
+
+namespace {
+
+std::string slug(const std::string& title) {
+  std::string s;
+  for (char c : title) {
+    if (std::isalnum(static_cast<unsigned char>(c))) s += char(std::tolower(static_cast<unsigned char>(c)));
+    else if (!s.empty() && s.back() != '-') s += '-';
+  }
+  while (!s.empty() && s.back() == '-') s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+nlohmann::json problem_to_json(const Problem& p, const std::string& instance) {
+  nlohmann::json j = {{"type", "https://grainflow.dev/problems/" + slug(p.title)},
+                      {"title", p.title},
+                      {"status", p.status},
+                      {"detail", p.detail},
+                      {"instance", instance}};
+  if (!p.errors.is_null()) j["errors"] = p.errors;
+  return j;
+}
+
+Problem bad_request(std::string detail) { return {400, "Bad request", std::move(detail)}; }
+Problem not_found(std::string detail) { return {404, "Not found", std::move(detail)}; }
+Problem conflict(std::string detail) { return {409, "Conflict", std::move(detail)}; }
+
+}  // namespace grainflow::api

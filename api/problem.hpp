@@ -1,0 +1,31 @@
+#pragma once
+// RFC 9457 problem details: every error the API returns has this shape.
+
+#include <nlohmann/json.hpp>
+
+#include <optional>
+#include <string>
+
+namespace grainflow::api {
+
+struct Problem {
+  Problem(int status, std::string title, std::string detail, nlohmann::json errors = nullptr)
+      : status(status), title(std::move(title)), detail(std::move(detail)), errors(std::move(errors)) {}
+
+  int status;
+  std::string title;               // short, the same for every problem of this kind
+  std::string detail;              // this occurrence, in words a user can act on
+  nlohmann::json errors;           // [{field, message}] for validation problems, or null
+  std::optional<int> retry_after;  // seconds, for 503 and 429
+};
+
+// The problem's `type` is a stable URI derived from its title, e.g.
+// "https://grainflow.dev/problems/validation-failed"; `instance` is the
+// request path.
+nlohmann::json problem_to_json(const Problem&, const std::string& instance);
+
+Problem bad_request(std::string detail);
+Problem not_found(std::string detail);
+Problem conflict(std::string detail);
+
+}  // namespace grainflow::api

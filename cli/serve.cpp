@@ -1,0 +1,226 @@
+#include "cli/serve.hpp"
+
+#include "api/jobs.hpp"
+#include "server/http_server.hpp"
+#include "server/job_queue.hpp"
+#include "server/log.hpp"
+#include "server/metrics.hpp"
+#include "store/job_store.hpp"
+
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+namespace grainflow::cli {
+
+namespace {
+
+using server::log;
+
+struct ServeOptions {
+  server::ServerOptions http;
+  api::Limits limits;
+  std::string db = "data/grainflow.db";
+  int workers = int(std::max(1u, std::thread::hardware_concurrency()));
+  int max_attempts = 3;
+  std::optional<std::string> token_file;
+};
+
+struct Option {
+  const char* name;
+  const char* help;
+  std::function<std::string(ServeOptions&)> show;               // the default
+  std::function<bool(ServeOptions&, const std::string&)> set;  // false: not a valid value
+};
+
+bool to_int(const std::string& s, int lo, int hi, int& out) {
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || v < lo || v > hi) return false;
+  out = int(v);
+  return true;
+}
+
+bool to_double(const std::string& s, double lo, double& out) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || !(v >= lo) || !std::isfinite(v)) return false;
+  out = v;
+  return true;
+}
+
+#define INT_OPTION(NAME, HELP, FIELD, LO, HI)                                                  \
+  Option {                                                                                     \
+    NAME, HELP " (" #LO " to " #HI ")", [](ServeOptions& o) { return std::to_string(o.FIELD); }, \
+        [](ServeOptions& o, const std::string& v) { return to_int(v, LO, HI, o.FIELD); }       \
+  }
+
+const std::vector<Option>& options() {
+  static const std::vector<Option> all = {
+      {"host", "address to listen on; keep the loopback default unless a proxy or token guards it",
+       [](ServeOptions& o) { return o.http.host; },
+       [](ServeOptions& o, const std::string& v) { o.http.host = v; return !v.empty(); }},
+      INT_OPTION("port", "TCP port; 0 picks a free one", http.port, 0, 65535),
+      {"db", "SQLite database file, created with its folder if missing", [](ServeOptions& o) { return o.db; },
+       [](ServeOptions& o, const std::string& v) { o.db = v; return !v.empty(); }},
+      INT_OPTION("workers", "simulations run at once", workers, 1, 256),
+      {"token-file", "file holding a bearer token every route but /healthz requires "
+                     "(or set GRAINFLOW_TOKEN)",
+       [](ServeOptions&) { return std::string("none"); },
+       [](ServeOptions& o, const std::string& v) { o.token_file = v; return !v.empty(); }},
+      INT_OPTION("max-attempts", "runs of a job interrupted by crashes before it fails", max_attempts, 1, 100),
+      INT_OPTION("max-particles", "largest particles of one job", limits.max_particles, 1, 10'000'000),
+      INT_OPTION("max-periods", "largest periods_transient + periods_measure", limits.max_periods, 1, 100'000'000),
+      {"max-work", "largest particles x periods of one job", [](ServeOptions& o) { return nlohmann::json(o.limits.max_work).dump(); },
+       [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_work); }},
+      INT_OPTION("max-snapshots", "most snapshots of one job", limits.max_snapshots, 1, 1'000'000),
+      {"max-snapshot-values", "most values (4 per particle) in the snapshots of one job",
+       [](ServeOptions& o) { return nlohmann::json(o.limits.max_snapshot_values).dump(); },
+       [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_snapshot_values); }},
+      {"max-queued", "most jobs waiting; beyond, POST /v1/jobs answers 503",
+       [](ServeOptions& o) { return std::to_string(o.limits.max_queued); },
+       [](ServeOptions& o, const std::string& v) {
+         int n = 0;
+         if (!to_int(v, 1, 100'000'000, n)) return false;
+         o.limits.max_queued = n;
+         return true;
+       }},
+      {"max-body-bytes", "largest request body", [](ServeOptions& o) { return std::to_string(o.http.max_body_bytes); },
+       [](ServeOptions& o, const std::string& v) {
+         int n = 0;
+         if (!to_int(v, 1, 64 << 20, n)) return false;
+         o.http.max_body_bytes = std::size_t(n);
+         return true;
+       }},
+      INT_OPTION("connection-threads", "requests served at once", http.connection_threads, 1, 1024),
+      INT_OPTION("read-timeout", "seconds to wait for a request", http.read_timeout_seconds, 1, 3600),
+      INT_OPTION("write-timeout", "seconds to wait for a client to take a response", http.write_timeout_seconds, 1, 3600),
+      INT_OPTION("keep-alive-timeout", "seconds an idle connection stays open", http.keep_alive_timeout_seconds, 1, 3600),
+  };
+  return all;
+}
+
+#undef INT_OPTION
+
+void print_help() {
+  ServeOptions defaults;
+  std::cout << "Usage: grainflow serve [options]\n\n"
+               "Serves the job API over HTTP (see /openapi.yaml): POST /v1/jobs queues a run, workers run\n"
+               "them, results, flow fields and snapshots are kept in SQLite. SIGTERM or SIGINT stops it\n"
+               "gracefully: requests in flight finish, running jobs go back to the queue.\n\n"
+               "Options (default in brackets):\n";
+  for (const Option& o : options()) {
+    std::string left = std::string("  --") + o.name + " X";
+    if (left.size() < 26) left.resize(26, ' ');
+    std::cout << left << o.help << " [" << o.show(defaults) << "]\n";
+  }
+  std::cout << "  --help                  this text\n";
+}
+
+std::optional<std::string> read_token(const ServeOptions& o, std::string& error) {
+  if (o.token_file) {
+    std::ifstream in(*o.token_file);
+    std::string token;
+    if (!in || !std::getline(in, token)) {
+      error = "cannot read the token file " + *o.token_file;
+      return std::nullopt;
+    }
+    while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
+    if (token.size() < 16) error = "the token in " + *o.token_file + " is shorter than 16 characters";
+    return token;
+  }
+  if (const char* env = std::getenv("GRAINFLOW_TOKEN"); env && *env) {
+    if (std::string(env).size() < 16) error = "GRAINFLOW_TOKEN is shorter than 16 characters";
+    return std::string(env);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int serve_command(const std::vector<std::string>& args) {
+  ServeOptions o;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string name = args[i], value;
+    if (name == "--help" || name == "-h") {
+      print_help();
+      return 0;
+    }
+    if (!name.starts_with("--")) {
+      std::cerr << "grainflow serve: unexpected argument '" << name << "' (see 'grainflow serve --help')\n";
+      return 2;
+    }
+    name = name.substr(2);
+    if (const auto eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    } else if (i + 1 < args.size()) {
+      value = args[++i];
+    } else {
+      std::cerr << "grainflow serve: --" << name << " needs a value (see 'grainflow serve --help')\n";
+      return 2;
+    }
+    const Option* opt = nullptr;
+    for (const Option& c : options())
+      if (name == c.name) opt = &c;
+    if (!opt) {
+      std::cerr << "grainflow serve: unknown option --" << name << " (see 'grainflow serve --help')\n";
+      return 2;
+    }
+    if (!opt->set(o, value)) {
+      std::cerr << "grainflow serve: --" << name << " " << value << " is not valid: " << opt->help << "\n";
+      return 2;
+    }
+  }
+  std::string token_error;
+  o.http.token = read_token(o, token_error);
+  if (!token_error.empty()) {
+    std::cerr << "grainflow serve: " << token_error << "\n";
+    return 2;
+  }
+
+  // The signals are taken by sigwait below, not by whichever thread they hit.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  try {
+    const std::filesystem::path db(o.db);
+    if (db.has_parent_path()) std::filesystem::create_directories(db.parent_path());
+    store::JobStore store(o.db);
+    const std::int64_t requeued = store.recover_orphans(o.max_attempts, api::now_ms());
+    if (requeued > 0) log("%lld interrupted jobs queued again", static_cast<long long>(requeued));
+
+    server::Metrics metrics;
+    server::JobQueue queue(store, metrics, o.workers);
+    api::JobService jobs(store, o.limits, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
+    server::HttpServer http(jobs, store, metrics, o.http);
+    const int port = http.bind();
+    queue.start();
+    std::thread listener([&] { http.listen(); });
+    log("grainflow serving on http://%s:%d with %d workers, database %s%s", o.http.host.c_str(), port, o.workers,
+        o.db.c_str(), o.http.token ? ", bearer token required" : "");
+
+    int sig = 0;
+    sigwait(&signals, &sig);
+    log("%s: stopping; running jobs go back to the queue", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    http.stop();
+    listener.join();
+    queue.stop();
+    log("stopped");
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "grainflow serve: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace grainflow::cli

@@ -1,0 +1,270 @@
+#include "server/http_server.hpp"
+
+#include "server/log.hpp"
+
+#include <httplib.h>
+
+#include <chrono>
+#include <regex>
+#include <stdexcept>
+
+namespace grainflow::server {
+
+using nlohmann::json;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Set by the route that served the request, read by the logger, which runs
+// on the same connection thread right after.
+thread_local std::string current_route;
+thread_local Clock::time_point request_started;
+
+constexpr const char* id_pattern = "([A-Za-z0-9_-]{1,64})";
+
+// The routes as regular expressions beside their OpenAPI paths.
+struct Pattern {
+  std::string method, path, regex;
+};
+
+const std::vector<Pattern>& patterns() {
+  static const std::string id = id_pattern;
+  static const std::vector<Pattern> all = {
+      {"GET", "/healthz", "/healthz"},
+      {"GET", "/metrics", "/metrics"},
+      {"GET", "/openapi.yaml", "/openapi.yaml"},
+      {"POST", "/v1/jobs", "/v1/jobs"},
+      {"GET", "/v1/jobs", "/v1/jobs"},
+      {"GET", "/v1/jobs/{id}", "/v1/jobs/" + id},
+      {"DELETE", "/v1/jobs/{id}", "/v1/jobs/" + id},
+      {"POST", "/v1/jobs/{id}:cancel", "/v1/jobs/" + id + ":cancel"},
+      {"GET", "/v1/jobs/{id}/result", "/v1/jobs/" + id + "/result"},
+      {"GET", "/v1/jobs/{id}/flow", "/v1/jobs/" + id + "/flow"},
+      {"GET", "/v1/jobs/{id}/snapshots", "/v1/jobs/" + id + "/snapshots"},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}", "/v1/jobs/" + id + "/snapshots/([^/]{1,32})"},
+  };
+  return all;
+}
+
+void send_json(httplib::Response& res, int status, const json& body, const char* type = "application/json") {
+  res.status = status;
+  res.set_content(body.dump(), type);
+}
+
+void send_problem(const httplib::Request& req, httplib::Response& res, const api::Problem& p) {
+  send_json(res, p.status, api::problem_to_json(p, req.path), "application/problem+json");
+  if (p.retry_after) res.set_header("Retry-After", std::to_string(*p.retry_after));
+}
+
+void send(const httplib::Request& req, httplib::Response& res, api::Reply reply) {
+  for (const auto& [name, value] : reply.headers) res.set_header(name, value);
+  if (reply.status == 204) {
+    res.status = 204;
+    return;
+  }
+  if (reply.status >= 400) {
+    reply.body["instance"] = req.path;
+    send_json(res, reply.status, reply.body, "application/problem+json");
+  } else {
+    send_json(res, reply.status, reply.body);
+  }
+}
+
+std::optional<std::string> header(const httplib::Request& req, const char* name) {
+  if (!req.has_header(name)) return std::nullopt;
+  return req.get_header_value(name);
+}
+
+std::optional<std::string> param(const httplib::Request& req, const char* name) {
+  if (!req.has_param(name)) return std::nullopt;
+  return req.get_param_value(name);
+}
+
+// Equal-length comparison whose time does not depend on where they differ.
+bool same_secret(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) diff |= std::uint8_t(a[i]) ^ std::uint8_t(i < b.size() ? b[i] : 0);
+  return diff == 0;
+}
+
+bool json_content_type(const httplib::Request& req) {
+  if (!req.has_header("Content-Type")) return true;
+  std::string type = req.get_header_value("Content-Type");
+  type = type.substr(0, type.find(';'));
+  while (!type.empty() && type.back() == ' ') type.pop_back();
+  for (char& c : type) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return type == "application/json" || type.ends_with("+json");
+}
+
+std::string status_title(int status) {
+  switch (status) {
+    case 400: return "Bad request";
+    case 401: return "Unauthorized";
+    case 404: return "Not found";
+    case 405: return "Method not allowed";
+    case 408: return "Request timeout";
+    case 411: return "Length required";
+    case 413: return "Payload too large";
+    case 414: return "URI too long";
+    case 415: return "Unsupported media type";
+    case 416: return "Range not satisfiable";
+    case 431: return "Request header fields too large";
+    default: return status >= 500 ? "Internal error" : "Error";
+  }
+}
+
+}  // namespace
+
+const std::vector<Route>& HttpServer::routes() {
+  static const std::vector<Route> all = [] {
+    std::vector<Route> r;
+    for (const Pattern& p : patterns()) r.push_back({p.method, p.path});
+    return r;
+  }();
+  return all;
+}
+
+HttpServer::HttpServer(api::JobService& jobs, store::JobStore& store, Metrics& metrics, ServerOptions options)
+    : jobs_(jobs), store_(store), metrics_(metrics), options_(std::move(options)),
+      http_(std::make_unique<httplib::Server>()) {
+  http_->set_payload_max_length(options_.max_body_bytes);
+  http_->set_read_timeout(options_.read_timeout_seconds);
+  http_->set_write_timeout(options_.write_timeout_seconds);
+  http_->set_keep_alive_timeout(options_.keep_alive_timeout_seconds);
+  http_->set_keep_alive_max_count(std::size_t(options_.keep_alive_max_requests));
+  const int threads = options_.connection_threads;
+  http_->new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
+  install_routes();
+}
+
+HttpServer::~HttpServer() { stop(); }
+
+int HttpServer::bind() {
+  const int port = options_.port == 0 ? http_->bind_to_any_port(options_.host)
+                                      : (http_->bind_to_port(options_.host, options_.port) ? options_.port : -1);
+  if (port < 0)
+    throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port) +
+                             " (in use, or not an address of this machine)");
+  return port;
+}
+
+bool HttpServer::listen() { return http_->listen_after_bind(); }
+void HttpServer::stop() {
+  if (http_->is_running()) http_->stop();
+}
+bool HttpServer::is_running() const { return http_->is_running(); }
+
+void HttpServer::install_routes() {
+  using Req = const httplib::Request&;
+  using Res = httplib::Response&;
+  httplib::Server& s = *http_;
+
+  s.set_pre_routing_handler([this](Req req, Res res) {
+    request_started = Clock::now();
+    current_route = "unmatched";
+    // A chunked body is not bounded by the payload limit in this httplib.
+    if (req.has_header("Transfer-Encoding")) {
+      send_problem(req, res, {411, "Length required", "send the body with a Content-Length, not chunked"});
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (options_.token && req.path != "/healthz") {
+      const std::string given = req.get_header_value("Authorization");
+      if (!given.starts_with("Bearer ") || !same_secret(given.substr(7), *options_.token)) {
+        send_problem(req, res, {401, "Unauthorized", "this server needs an Authorization: Bearer <token> header"});
+        res.set_header("WWW-Authenticate", "Bearer");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+
+  // Errors httplib makes itself (404, 413, 400 on a bad request line, ...)
+  // arrive with an empty body and become problems here.
+  s.set_error_handler(httplib::Server::HandlerWithResponse([](Req req, Res res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    int status = res.status;
+    std::string detail;
+    if (status == 404) {
+      std::string allowed;
+      for (const Pattern& p : patterns())
+        if (std::regex_match(req.path, std::regex(p.regex)) && p.method != req.method)
+          allowed += (allowed.empty() ? "" : ", ") + p.method;
+      if (!allowed.empty()) {
+        status = 405;
+        res.set_header("Allow", allowed);
+        detail = req.method + " is not allowed on " + req.path + "; allowed: " + allowed;
+      } else {
+        detail = "no route " + req.method + " " + req.path + "; see /openapi.yaml";
+      }
+    } else if (status == 413) {
+      detail = "the body is larger than this server's limit";
+    } else {
+      detail = status_title(status);
+    }
+    send_problem(req, res, {status, status_title(status), detail});
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+
+  s.set_exception_handler([](Req req, Res res, std::exception_ptr ep) {
+    std::string what = "unknown exception";
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    log("error in %s %s: %s", req.method.c_str(), req.path.c_str(), what.c_str());
+    // A store failure (locked, read-only, full disk) is the service's trouble,
+    // not the request's: 503, and nothing was acknowledged.
+    send_problem(req, res, {503, "Service unavailable", "the request could not be completed: " + what});
+    res.set_header("Retry-After", "5");
+  });
+
+  s.set_logger([this](Req req, const httplib::Response& res) {
+    const double seconds = std::chrono::duration<double>(Clock::now() - request_started).count();
+    metrics_.observe_request(req.method, current_route, res.status, seconds);
+    if (options_.log_requests)
+      log("%s %s %d %.1f ms", req.method.c_str(), req.path.c_str(), res.status, seconds * 1e3);
+  });
+
+  const auto route = [&](const std::string& method, const std::string& path, auto handler) {
+    const Pattern* p = nullptr;
+    for (const Pattern& q : patterns())
+      if (q.method == method && q.path == path) p = &q;
+    if (!p) throw std::logic_error("route missing from the table: " + method + " " + path);
+    auto wrapped = [path, handler](Req req, Res res) {
+      current_route = path;
+      handler(req, res);
+    };
+    if (method == "GET") s.Get(p->regex, wrapped);
+    else if (method == "POST") s.Post(p->regex, wrapped);
+    else s.Delete(p->regex, wrapped);
+  };
+
+  route("GET", "/healthz", [this](Req, Res res) {
+    store_.queue_depth();  // the database answers
+    send_json(res, 200, {{"status", "ok"}});
+  });
+  route("GET", "/metrics", [this](Req, Res res) { res.set_content(metrics_.render(store_), "text/plain; version=0.0.4"); });
+  route("GET", "/openapi.yaml", [](Req, Res res) { res.set_content(openapi_yaml, "application/yaml"); });
+  route("POST", "/v1/jobs", [this](Req req, Res res) {
+    if (!json_content_type(req))
+      return send_problem(req, res, {415, "Unsupported media type",
+                                     "send the parameters as JSON with Content-Type: application/json "
+                                     "(curl --json '{...}')"});
+    send(req, res, jobs_.create(req.body, header(req, "Idempotency-Key")));
+  });
+  route("GET", "/v1/jobs", [this](Req req, Res res) {
+    send(req, res, jobs_.list({param(req, "state"), param(req, "limit"), param(req, "page_token")}));
+  });
+  route("GET", "/v1/jobs/{id}", [this](Req req, Res res) { send(req, res, jobs_.get(req.matches[1])); });
+  route("DELETE", "/v1/jobs/{id}", [this](Req req, Res res) { send(req, res, jobs_.remove(req.matches[1])); });
+  route("POST", "/v1/jobs/{id}:cancel", [this](Req req, Res res) { send(req, res, jobs_.cancel(req.matches[1])); });
+  route("GET", "/v1/jobs/{id}/result", [this](Req req, Res res) { send(req, res, jobs_.result(req.matches[1])); });
+  route("GET", "/v1/jobs/{id}/flow", [this](Req req, Res res) { send(req, res, jobs_.flow(req.matches[1])); });
+  route("GET", "/v1/jobs/{id}/snapshots", [this](Req req, Res res) { send(req, res, jobs_.snapshots(req.matches[1])); });
+  route("GET", "/v1/jobs/{id}/snapshots/{n}", [this](Req req, Res res) { send(req, res, jobs_.snapshot(req.matches[1], req.matches[2])); });
+}
+
+}  // namespace grainflow::server

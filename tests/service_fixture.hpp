@@ -1,0 +1,104 @@
+#pragma once
+// The real service on an ephemeral loopback port with a database in a fresh
+// temporary directory, for tests that talk to it over HTTP.
+
+#include "api/jobs.hpp"
+#include "server/http_server.hpp"
+#include "server/job_queue.hpp"
+#include "server/metrics.hpp"
+#include "store/job_store.hpp"
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace grainflow::test {
+
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device random;
+    do {
+      path_ = std::filesystem::temp_directory_path() / ("grainflow-test-" + std::to_string(random()));
+    } while (!std::filesystem::create_directory(path_));
+  }
+  ~TempDir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+struct ServiceConfig {
+  int workers = 2;
+  api::Limits limits{};
+  server::ServerOptions http{};
+};
+
+// One running service on `db`. Destroying it stops it the way SIGTERM does:
+// the server first, then the workers, whose running jobs go back to the queue.
+class Service {
+ public:
+  explicit Service(const std::string& db, ServiceConfig config = {})
+      : store_(db),
+        queue_(store_, metrics_, config.workers),
+        jobs_(store_, config.limits, [this] { queue_.notify(); },
+              [this](const std::string& id) { queue_.cancel(id); }),
+        http_(jobs_, store_, metrics_, with_test_defaults(config.http)) {
+    store_.recover_orphans(3, api::now_ms());
+    port_ = http_.bind();
+    queue_.start();
+    listener_ = std::thread([this] { http_.listen(); });
+    for (int i = 0; i < 500 && !http_.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    if (!http_.is_running()) throw std::runtime_error("the test server did not start");
+  }
+  ~Service() {
+    http_.stop();
+    listener_.join();
+    queue_.stop();
+  }
+
+  int port() const { return port_; }
+  store::JobStore& store() { return store_; }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(10);
+    return c;
+  }
+
+ private:
+  static server::ServerOptions with_test_defaults(server::ServerOptions o) {
+    o.host = "127.0.0.1";
+    o.port = 0;
+    o.log_requests = false;
+    o.keep_alive_timeout_seconds = 1;
+    return o;
+  }
+
+  store::JobStore store_;
+  server::Metrics metrics_;
+  server::JobQueue queue_;
+  api::JobService jobs_;
+  server::HttpServer http_;
+  int port_ = 0;
+  std::thread listener_;
+};
+
+inline nlohmann::json body_of(const httplib::Result& r) {
+  if (!r) throw std::runtime_error("no response: " + httplib::to_string(r.error()));
+  return nlohmann::json::parse(r->body);
+}
+
+}  // namespace grainflow::test

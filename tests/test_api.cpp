@@ -1,0 +1,376 @@
+// The job API over HTTP against the real server on a loopback port.
+
+#include "service_fixture.hpp"
+
+#include <doctest/doctest.h>
+
+#include <set>
+
+using namespace grainflow;
+using nlohmann::json;
+using test::body_of;
+
+namespace {
+
+const std::string short_run = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 2, "seed": 3})";
+// About 100 s of simulation: long enough to be caught running.
+const std::string long_run = R"({"periods_transient": 10, "periods_measure": 20000, "snapshot_every": 0})";
+
+httplib::Result post_json(httplib::Client& c, const std::string& path, const std::string& body,
+                          httplib::Headers headers = {}) {
+  return c.Post(path.c_str(), headers, body, "application/json");
+}
+
+// Polls until the job is in one of `states`; fails the test after `seconds`.
+json wait_for(httplib::Client& c, const std::string& id, std::set<std::string> states, double seconds = 60) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  json job;
+  while (std::chrono::steady_clock::now() < deadline) {
+    job = body_of(c.Get(("/v1/jobs/" + id).c_str()));
+    if (states.count(job["state"].get<std::string>())) return job;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  FAIL("job " << id << " still " << job["state"] << " after " << seconds << " s");
+  return job;
+}
+
+std::string submit(httplib::Client& c, const std::string& body) {
+  const auto r = post_json(c, "/v1/jobs", body);
+  REQUIRE(r);
+  REQUIRE(r->status == 201);
+  return body_of(r)["id"];
+}
+
+void check_problem(const httplib::Result& r, int status, const std::string& path) {
+  REQUIRE(r);
+  CHECK(r->status == status);
+  CHECK(r->get_header_value("Content-Type") == "application/problem+json");
+  const json p = json::parse(r->body);
+  CHECK(p["status"] == status);
+  CHECK(p["type"].get<std::string>().starts_with("https://grainflow.dev/problems/"));
+  CHECK(!p["title"].get<std::string>().empty());
+  CHECK(!p["detail"].get<std::string>().empty());
+  CHECK(p["instance"] == path);
+}
+
+std::set<std::string> error_fields(const httplib::Result& r) {
+  std::set<std::string> fields;
+  const json problem = json::parse(r->body);
+  for (const json& e : problem["errors"]) fields.insert(e["field"].get<std::string>());
+  return fields;
+}
+
+}  // namespace
+
+TEST_CASE("a submitted run is queued, runs, and serves its result, flow field and snapshots") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+
+  const auto created = post_json(c, "/v1/jobs", short_run);
+  REQUIRE(created);
+  CHECK(created->status == 201);
+  const json job = body_of(created);
+  const std::string id = job["id"];
+  CHECK(created->get_header_value("Location") == "/v1/jobs/" + id);
+  CHECK(job["params"]["periods_measure"] == 4);
+  CHECK(job["params"]["gamma"] == 1.44);  // defaults filled in
+  CHECK(job["params"]["restitution"] == 0.9);
+  CHECK(job["progress"]["periods_total"] == 6);
+  CHECK(job["links"]["result"] == "/v1/jobs/" + id + "/result");
+
+  const json done = wait_for(c, id, {"succeeded", "failed"});
+  REQUIRE(done["state"] == "succeeded");
+  CHECK(done["progress"]["fraction"] == 1.0);
+  CHECK(done["started_at"].is_string());
+  CHECK(done["finished_at"].get<std::string>().ends_with("Z"));
+
+  const json result = body_of(c.Get(("/v1/jobs/" + id + "/result").c_str()));
+  for (const char* key : {"J", "R", "Ybar", "surface_height", "derived", "steps", "sim_time", "wall_seconds"})
+    CHECK_MESSAGE(result.contains(key), key);
+  CHECK(result["derived"]["k"].get<double>() == doctest::Approx(494.04).epsilon(1e-4));
+  CHECK(result["Ybar"] == 7);
+
+  const json flow = body_of(c.Get(("/v1/jobs/" + id + "/flow").c_str()));
+  CHECK(flow["cell_size"] == 2.0);
+  CHECK(flow["columns"] == 13);
+  CHECK(flow["cells"].size() == flow["columns"].get<std::size_t>() * flow["rows"].get<std::size_t>());
+  CHECK(flow["row_flow"].size() == flow["rows"].get<std::size_t>());
+  // J = sqrt(sum |J(X,Y)|^2) from the served cells reproduces the result's J.
+  double sum = 0;
+  for (const json& cell : flow["cells"]) sum += std::pow(cell["jx"].get<double>(), 2) + std::pow(cell["jy"].get<double>(), 2);
+  CHECK(std::sqrt(sum) == doctest::Approx(result["J"].get<double>()).epsilon(1e-12));
+
+  // The settled state, then samples n = 0, 2, 4, 6.
+  const json list = body_of(c.Get(("/v1/jobs/" + id + "/snapshots").c_str()));
+  REQUIRE(list["snapshots"].size() == 5);
+  CHECK(list["snapshots"][0]["kind"] == "settled");
+  CHECK(list["snapshots"][2]["period"] == 2);
+  const json snap = body_of(c.Get(("/v1/jobs/" + id + "/snapshots/2").c_str()));
+  CHECK(snap["particles"] == 100);
+  CHECK(snap["x"].size() == 100);
+  CHECK(snap["vy"].size() == 100);
+  CHECK(snap["bottom_y"].get<double>() == doctest::Approx(0).scale(1).epsilon(1e-9));  // sampled at 3T/4
+}
+
+TEST_CASE("invalid parameters are 400 with every offending field named") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const auto r = post_json(c, "/v1/jobs", R"({"gamma": -1, "particles": "many", "colour": "red", "seed": 1.5})");
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(error_fields(r) == std::set<std::string>{"gamma", "particles", "colour", "seed"});
+  const json problem = json::parse(r->body);
+  for (const json& e : problem["errors"]) CHECK(!e["message"].get<std::string>().empty());
+}
+
+TEST_CASE("a body that is not JSON, not an object, or not sent as JSON is refused") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  check_problem(post_json(c, "/v1/jobs", "{\"gamma\": "), 400, "/v1/jobs");
+  check_problem(post_json(c, "/v1/jobs", "[1, 2]"), 400, "/v1/jobs");
+  check_problem(c.Post("/v1/jobs", "gamma=1.44", "application/x-www-form-urlencoded"), 415, "/v1/jobs");
+}
+
+TEST_CASE("a chunked body is 411 and a body over the limit is 413") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.http.max_body_bytes = 1024;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  const auto chunked = c.Post("/v1/jobs", {{"Transfer-Encoding", "chunked"}},
+                              [](size_t offset, httplib::DataSink& sink) {
+                                if (offset == 0) sink.write("{}", 2);
+                                sink.done();
+                                return true;
+                              },
+                              "application/json");
+  check_problem(chunked, 411, "/v1/jobs");
+  check_problem(post_json(c, "/v1/jobs", "{\"seed\": 1" + std::string(2000, ' ') + "}"), 413, "/v1/jobs");
+}
+
+TEST_CASE("jobs beyond the server's limits are refused naming the limit") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.limits.max_particles = 500;
+  config.limits.max_work = 1e6;
+  config.limits.max_snapshots = 50;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  auto r = post_json(c, "/v1/jobs", R"({"particles": 501})");
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(error_fields(r) == std::set<std::string>{"particles"});
+  CHECK(json::parse(r->body)["detail"].get<std::string>().find("500") != std::string::npos);
+  r = post_json(c, "/v1/jobs", R"({"particles": 400, "periods_measure": 5000})");
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(json::parse(r->body)["detail"].get<std::string>().find("work") != std::string::npos);
+  r = post_json(c, "/v1/jobs", R"({"snapshot_every": 1})");
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(error_fields(r) == std::set<std::string>{"snapshot_every"});
+}
+
+TEST_CASE("a full queue is 503 with Retry-After") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  config.limits.max_queued = 2;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  const std::string running = submit(c, long_run);
+  wait_for(c, running, {"running"});
+  submit(c, long_run);
+  submit(c, long_run);
+  const auto r = post_json(c, "/v1/jobs", long_run);
+  check_problem(r, 503, "/v1/jobs");
+  CHECK(r->get_header_value("Retry-After") == "30");
+}
+
+TEST_CASE("the same Idempotency-Key returns the same job; with other parameters it is 422") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const auto first = post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", "study-7-run-1"}});
+  const auto again = post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", "study-7-run-1"}});
+  REQUIRE(first);
+  REQUIRE(again);
+  CHECK(first->status == 201);
+  CHECK(again->status == 200);
+  CHECK(body_of(first)["id"] == body_of(again)["id"]);
+  // Equal parameters written differently are the same request.
+  const auto reordered = post_json(c, "/v1/jobs", R"({"seed": 3, "snapshot_every": 2, "periods_measure": 4,
+                                                      "periods_transient": 2, "gamma": 1.44})",
+                                   {{"Idempotency-Key", "study-7-run-1"}});
+  CHECK(body_of(reordered)["id"] == body_of(first)["id"]);
+  check_problem(post_json(c, "/v1/jobs", R"({"seed": 4})", {{"Idempotency-Key", "study-7-run-1"}}), 422, "/v1/jobs");
+  check_problem(post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", std::string(300, 'k')}}), 400, "/v1/jobs");
+}
+
+TEST_CASE("listing pages newest first through every job exactly once, filtered by state") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  std::vector<std::string> ids;
+  for (int i = 0; i < 5; ++i) ids.push_back(submit(c, long_run));
+  std::vector<std::string> seen;
+  std::string token;
+  for (int page = 0; page < 10; ++page) {
+    const std::string path = "/v1/jobs?limit=2" + (token.empty() ? "" : "&page_token=" + token);
+    const json body = body_of(c.Get(path.c_str()));
+    CHECK(body["jobs"].size() <= 2);
+    for (const json& j : body["jobs"]) seen.push_back(j["id"]);
+    if (body["next_page_token"].is_null()) break;
+    token = body["next_page_token"];
+  }
+  CHECK(seen == std::vector<std::string>(ids.rbegin(), ids.rend()));
+  wait_for(c, ids[0], {"running"});
+  const json running = body_of(c.Get("/v1/jobs?state=running"));
+  REQUIRE(running["jobs"].size() == 1);
+  CHECK(running["jobs"][0]["id"] == ids[0]);
+  check_problem(c.Get("/v1/jobs?state=sleeping"), 400, "/v1/jobs");
+  check_problem(c.Get("/v1/jobs?limit=0"), 400, "/v1/jobs");
+  check_problem(c.Get("/v1/jobs?limit=101"), 400, "/v1/jobs");
+  check_problem(c.Get("/v1/jobs?page_token=bogus"), 400, "/v1/jobs");
+}
+
+TEST_CASE("cancel stops a running job within a period and a queued one at once") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  const std::string running = submit(c, long_run);
+  const std::string queued = submit(c, long_run);
+  wait_for(c, running, {"running"});
+
+  const auto q = c.Post(("/v1/jobs/" + queued + ":cancel").c_str());
+  REQUIRE(q);
+  CHECK(q->status == 200);
+  CHECK(body_of(q)["state"] == "cancelled");
+
+  const auto started = std::chrono::steady_clock::now();
+  const auto r = c.Post(("/v1/jobs/" + running + ":cancel").c_str());
+  REQUIRE(r);
+  CHECK(r->status == 200);
+  CHECK(body_of(r)["cancel_requested"] == true);
+  const json done = wait_for(c, running, {"cancelled"}, 5);
+  // A period at the defaults is about 5 ms of wall time; a second is generous.
+  CHECK(std::chrono::steady_clock::now() - started < std::chrono::seconds(1));
+  CHECK(done["progress"]["fraction"].get<double>() < 1);
+  check_problem(c.Get(("/v1/jobs/" + running + "/result").c_str()), 409, "/v1/jobs/" + running + "/result");
+  // Cancelling again changes nothing.
+  CHECK(c.Post(("/v1/jobs/" + running + ":cancel").c_str())->status == 200);
+}
+
+TEST_CASE("delete removes a finished job with its data and refuses an unfinished one") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  const std::string done = submit(c, short_run);
+  wait_for(c, done, {"succeeded"});
+  const std::string running = submit(c, long_run);
+  wait_for(c, running, {"running"});
+  check_problem(c.Delete(("/v1/jobs/" + running).c_str()), 409, "/v1/jobs/" + running);
+  check_problem(c.Post(("/v1/jobs/" + done + ":cancel").c_str()), 409, "/v1/jobs/" + done + ":cancel");
+  const auto r = c.Delete(("/v1/jobs/" + done).c_str());
+  REQUIRE(r);
+  CHECK(r->status == 204);
+  check_problem(c.Get(("/v1/jobs/" + done).c_str()), 404, "/v1/jobs/" + done);
+  CHECK(service.store().list_snapshots(done).empty());
+  CHECK_FALSE(service.store().get_array(done, "flow_jx"));
+}
+
+TEST_CASE("results of an unfinished job are 409, unknown jobs and snapshots 404") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  const std::string id = submit(c, long_run);
+  for (const std::string tail : {"/result", "/flow"}) check_problem(c.Get(("/v1/jobs/" + id + tail).c_str()), 409, "/v1/jobs/" + id + tail);
+  for (const std::string tail : {"", "/result", "/flow", "/snapshots", "/snapshots/0"})
+    check_problem(c.Get(("/v1/jobs/feedbeef" + tail).c_str()), 404, "/v1/jobs/feedbeef" + tail);
+  check_problem(c.Get(("/v1/jobs/" + id + "/snapshots/99").c_str()), 404, "/v1/jobs/" + id + "/snapshots/99");
+  check_problem(c.Get(("/v1/jobs/" + id + "/snapshots/-1").c_str()), 400, "/v1/jobs/" + id + "/snapshots/-1");
+  check_problem(c.Get(("/v1/jobs/" + id + "/snapshots/x").c_str()), 400, "/v1/jobs/" + id + "/snapshots/x");
+}
+
+TEST_CASE("unknown routes are 404 and wrong methods 405, both as problems") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  check_problem(c.Get("/v2/everything"), 404, "/v2/everything");
+  const auto r = c.Put("/v1/jobs", "{}", "application/json");
+  check_problem(r, 405, "/v1/jobs");
+  CHECK(r->get_header_value("Allow") == "POST, GET");
+}
+
+TEST_CASE("healthz, metrics and the OpenAPI document are served") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const auto health = c.Get("/healthz");
+  REQUIRE(health);
+  CHECK(health->status == 200);
+  CHECK(body_of(health)["status"] == "ok");
+  const std::string id = submit(c, short_run);
+  wait_for(c, id, {"succeeded"});
+  const auto metrics = c.Get("/metrics");
+  REQUIRE(metrics);
+  CHECK(metrics->get_header_value("Content-Type").starts_with("text/plain"));
+  for (const char* line : {"grainflow_jobs{state=\"succeeded\"} 1", "grainflow_queue_depth 0",
+                           "grainflow_http_requests_total{method=\"POST\",route=\"/v1/jobs\",status=\"201\"} 1",
+                           "grainflow_http_request_duration_seconds_count{route=\"/v1/jobs/{id}\"}",
+                           "grainflow_particle_steps_total "})
+    CHECK_MESSAGE(metrics->body.find(line) != std::string::npos, line);
+  CHECK(metrics->body.find("grainflow_particle_steps_total 0\n") == std::string::npos);
+  const auto yaml = c.Get("/openapi.yaml");
+  REQUIRE(yaml);
+  CHECK(yaml->body.starts_with("openapi: 3.1"));
+}
+
+TEST_CASE("with a token every route but healthz needs the bearer token") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.http.token = "s3cret-token-0123456789";
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  CHECK(c.Get("/healthz")->status == 200);
+  for (const char* path : {"/v1/jobs", "/metrics", "/openapi.yaml"}) {
+    const auto r = c.Get(path);
+    check_problem(r, 401, path);
+    CHECK(r->get_header_value("WWW-Authenticate") == "Bearer");
+  }
+  check_problem(c.Get("/v1/jobs", {{"Authorization", "Bearer wrong"}}), 401, "/v1/jobs");
+  check_problem(c.Get("/v1/jobs", {{"Authorization", "Basic czNjcmV0"}}), 401, "/v1/jobs");
+  CHECK(c.Get("/v1/jobs", {{"Authorization", "Bearer s3cret-token-0123456789"}})->status == 200);
+}
+
+TEST_CASE("a job running when the service stops runs again after a restart and queued jobs are kept") {
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  std::string running, queued;
+  {
+    test::ServiceConfig config;
+    config.workers = 1;
+    test::Service service(db, config);
+    auto c = service.client();
+    running = submit(c, R"({"periods_transient": 2, "periods_measure": 400, "snapshot_every": 0})");
+    queued = submit(c, short_run);
+    wait_for(c, running, {"running"});
+  }  // stopped as by SIGTERM
+  {
+    store::JobStore store(db);
+    CHECK(store.get_job(running)->state == store::JobState::queued);
+    CHECK(store.get_job(running)->attempts == 0);  // a graceful stop is not a failed attempt
+    CHECK(store.get_job(queued)->state == store::JobState::queued);
+  }
+  test::Service service(db);
+  auto c = service.client();
+  CHECK(wait_for(c, running, {"succeeded", "failed"})["state"] == "succeeded");
+  CHECK(wait_for(c, queued, {"succeeded", "failed"})["state"] == "succeeded");
+}
