@@ -1,0 +1,223 @@
+#include "sim/onset.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+#include <stdexcept>
+
+namespace grainflow::sim {
+
+PointStats aggregate(const SweepPoint& p) {
+  PointStats s{p.gamma, 0, 0, int(p.values.size())};
+  if (s.count == 0) return s;
+  double sum = 0;
+  for (double v : p.values) sum += v;
+  s.mean = sum / s.count;
+  if (s.count > 1) {
+    double ss = 0;
+    for (double v : p.values) ss += (v - s.mean) * (v - s.mean);
+    s.std = std::sqrt(ss / (s.count - 1));
+  }
+  return s;
+}
+
+std::vector<PointStats> aggregate(const std::vector<SweepPoint>& points) {
+  std::vector<PointStats> out;
+  out.reserve(points.size());
+  for (const auto& p : points) out.push_back(aggregate(p));
+  return out;
+}
+
+namespace {
+
+// The hinge column h_i = max(0, gamma_i - gamma_c), centred, with its
+// sum of squares: what both the fit and the standard error of A need.
+struct HingeColumn {
+  double h_mean = 0;
+  double Shh = 0;  // sum (h_i - h_mean)^2
+};
+
+HingeColumn hinge_column(const std::vector<double>& gamma, double gamma_c) {
+  const double n = double(gamma.size());
+  HingeColumn c;
+  for (double g : gamma) c.h_mean += std::max(0.0, g - gamma_c);
+  c.h_mean /= n;
+  for (double g : gamma) {
+    const double dh = std::max(0.0, g - gamma_c) - c.h_mean;
+    c.Shh += dh * dh;
+  }
+  return c;
+}
+
+// The closed-form least squares for (J0, A) at a fixed gamma_c, with A >= 0.
+HingeFit fit_at(const std::vector<double>& gamma, const std::vector<double>& J, double gamma_c) {
+  const std::size_t n = gamma.size();
+  double J_mean = 0;
+  for (double v : J) J_mean += v;
+  J_mean /= double(n);
+
+  const HingeColumn c = hinge_column(gamma, gamma_c);
+  double ShJ = 0;
+  for (std::size_t i = 0; i < n; ++i) ShJ += (std::max(0.0, gamma[i] - gamma_c) - c.h_mean) * (J[i] - J_mean);
+
+  HingeFit f{gamma_c, J_mean, 0, 0};
+  // Shh = 0 when gamma_c is at or above every gamma: the hinge is flat there.
+  // A negative A is outside the constraint; the constrained optimum is then
+  // on the boundary A = 0, where J0 is the mean.
+  if (c.Shh > 0 && ShJ > 0) {
+    f.slope = ShJ / c.Shh;
+    f.j0 = J_mean - f.slope * c.h_mean;
+  }
+  // Summed directly rather than as Sjj - A ShJ, which cancels badly near a
+  // perfect fit.
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = J[i] - f.j0 - f.slope * std::max(0.0, gamma[i] - gamma_c);
+    f.rss += r * r;
+  }
+  return f;
+}
+
+// Golden-section search for the smallest rss in [lo, hi].
+HingeFit golden(const std::vector<double>& gamma, const std::vector<double>& J, double lo, double hi) {
+  const double inv_phi = (std::sqrt(5.0) - 1) / 2;
+  double a = lo, b = hi;
+  double c = b - inv_phi * (b - a), d = a + inv_phi * (b - a);
+  HingeFit fc = fit_at(gamma, J, c), fd = fit_at(gamma, J, d);
+  // 0.618^60 ~ 3e-13 of the bracket: far below any Gamma resolution.
+  for (int it = 0; it < 60; ++it) {
+    if (fc.rss <= fd.rss) {
+      b = d, d = c, fd = fc;
+      c = b - inv_phi * (b - a);
+      fc = fit_at(gamma, J, c);
+    } else {
+      a = c, c = d, fc = fd;
+      d = a + inv_phi * (b - a);
+      fd = fit_at(gamma, J, d);
+    }
+  }
+  return fc.rss <= fd.rss ? fc : fd;
+}
+
+// std::uniform_int_distribution's algorithm differs between standard
+// libraries; this draw is the same everywhere, and so is a sweep's
+// bootstrap. Rejecting the incomplete top block keeps it unbiased.
+std::size_t draw_index(std::mt19937_64& rng, std::size_t n) {
+  const std::uint64_t max = std::numeric_limits<std::uint64_t>::max();
+  const std::uint64_t limit = max - max % n;  // a multiple of n
+  std::uint64_t r;
+  do r = rng();
+  while (r >= limit);
+  return std::size_t(r % n);
+}
+
+double sample_std(const std::vector<double>& v) {
+  if (v.size() < 2) return 0;
+  double mean = 0;
+  for (double x : v) mean += x;
+  mean /= double(v.size());
+  double ss = 0;
+  for (double x : v) ss += (x - mean) * (x - mean);
+  return std::sqrt(ss / double(v.size() - 1));
+}
+
+// Linear interpolation between order statistics (Hyndman-Fan type 7, the
+// default of R and numpy). sorted must not be empty.
+double percentile(const std::vector<double>& sorted, double p) {
+  const double h = p * double(sorted.size() - 1);
+  const std::size_t lo = std::size_t(std::floor(h));
+  if (lo + 1 >= sorted.size()) return sorted.back();
+  return sorted[lo] + (h - double(lo)) * (sorted[lo + 1] - sorted[lo]);
+}
+
+}  // namespace
+
+HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J, int grid_points) {
+  if (gamma.empty() || gamma.size() != J.size()) throw std::invalid_argument("fit_hinge: need as many J as Gamma, at least one");
+  const auto [min_it, max_it] = std::minmax_element(gamma.begin(), gamma.end());
+  const double lo = *min_it, hi = *max_it;
+  const int grid = std::max(grid_points, 2);
+  const double step = (hi - lo) / (grid - 1);
+  if (step == 0) return fit_at(gamma, J, lo);
+
+  int best_k = 0;
+  HingeFit best = fit_at(gamma, J, lo);
+  for (int k = 1; k < grid; ++k) {
+    const HingeFit f = fit_at(gamma, J, lo + k * step);
+    if (f.rss < best.rss) best = f, best_k = k;  // strict: ties keep the smaller Gamma_c
+  }
+  // The minimum lies within one grid step of the best candidate.
+  const HingeFit refined = golden(gamma, J, lo + std::max(best_k - 1, 0) * step,
+                                  lo + std::min(best_k + 1, grid - 1) * step);
+  return refined.rss < best.rss ? refined : best;
+}
+
+OnsetEstimate estimate_onset(const std::vector<SweepPoint>& points, const OnsetOptions& opt) {
+  std::vector<const SweepPoint*> used;
+  std::vector<double> gamma, means;
+  for (const auto& p : points) {
+    if (p.values.empty()) continue;
+    used.push_back(&p);
+    gamma.push_back(p.gamma);
+    means.push_back(aggregate(p).mean);
+  }
+
+  OnsetEstimate est;
+  if (std::set<double>(gamma.begin(), gamma.end()).size() < 3) {
+    est.reason = "fewer than 3 Gamma values with data";
+    return est;
+  }
+
+  const double span = *std::max_element(gamma.begin(), gamma.end()) - *std::min_element(gamma.begin(), gamma.end());
+  double scale = 0;
+  for (double m : means) scale = std::max(scale, std::abs(m));
+  // A rise this small relative to the data is rounding in the fit, not flow:
+  // least squares over tens of points loses ~1e-14 relative.
+  auto rises = [&](const HingeFit& f) { return f.slope * span > 1e-9 * scale; };
+
+  est.fit = fit_hinge(gamma, means, opt.grid_points);
+
+  std::mt19937_64 rng(opt.seed);
+  std::vector<double> slopes, gamma_cs, resampled(means.size());
+  for (int r = 0; r < opt.resamples; ++r) {
+    for (std::size_t i = 0; i < used.size(); ++i) {
+      const auto& v = used[i]->values;
+      double sum = 0;
+      for (std::size_t s = 0; s < v.size(); ++s) sum += v[draw_index(rng, v.size())];
+      resampled[i] = sum / double(v.size());
+    }
+    const HingeFit f = fit_hinge(gamma, resampled, opt.grid_points);
+    slopes.push_back(rises(f) ? f.slope : 0);
+    if (rises(f)) gamma_cs.push_back(f.gamma_c);
+  }
+
+  est.resamples_with_rise = int(gamma_cs.size());
+  if (gamma_cs.empty()) {
+    est.gamma_c_p16 = est.gamma_c_p84 = est.fit.gamma_c;
+  } else {
+    est.gamma_c_std = sample_std(gamma_cs);
+    std::sort(gamma_cs.begin(), gamma_cs.end());
+    est.gamma_c_p16 = percentile(gamma_cs, 0.16);
+    est.gamma_c_p84 = percentile(gamma_cs, 0.84);
+  }
+
+  // The least-squares standard error of A at the fitted Gamma_c, with three
+  // fitted parameters (J0, A, Gamma_c).
+  double se_fit = 0;
+  const std::size_t n = means.size();
+  const HingeColumn c = hinge_column(gamma, est.fit.gamma_c);
+  if (n > 3 && c.Shh > 0) se_fit = std::sqrt(est.fit.rss / double(n - 3) / c.Shh);
+  est.slope_sigma = std::max(sample_std(slopes), se_fit);
+
+  if (!rises(est.fit)) {
+    est.reason = "no rise: the best hinge is flat";
+  } else if (est.fit.slope <= opt.z * est.slope_sigma) {
+    est.reason = "rise not significant: A <= z sigma_A";
+  } else {
+    est.found = true;
+  }
+  return est;
+}
+
+}  // namespace grainflow::sim

@@ -1,0 +1,97 @@
+#pragma once
+// The critical Gamma_c for the onset of convection, estimated from a Gamma
+// sweep: the total flow J measured for several seeds at each Gamma.
+//
+// Method (docs/pictures.md, "Gamma_c"):
+//
+// 1. Hinge fit. J = J0 + A max(0, Gamma - Gamma_c), fitted by unweighted
+//    least squares to the seed means of J. For a fixed Gamma_c the model is
+//    linear in (J0, A) and solved in closed form; A < 0 is replaced by the
+//    constrained optimum A = 0, J0 = mean. The residual sum of squares,
+//    profiled over (J0, A), is minimised over Gamma_c in [smallest Gamma,
+//    largest Gamma] by a grid of grid_points candidates followed by a
+//    golden-section search in the grid cell on each side of the best
+//    candidate. Ties go to the smaller Gamma_c, so the result is
+//    deterministic.
+// 2. Bootstrap over seeds. Each resample replaces the seeds of every point
+//    by as many drawn with replacement from that point's own seeds
+//    (std::mt19937_64 with a fixed seed), and is fitted as in 1. The spread
+//    of Gamma_c is its standard deviation and its 16th and 84th percentiles
+//    over the resamples that show a rise (A > 0); in the others Gamma_c is
+//    undefined.
+// 3. Onset found when there are at least 3 distinct Gamma values and the
+//    rise is significant: A > z * sigma_A, with sigma_A the larger of the
+//    bootstrap standard deviation of A and the least-squares standard error
+//    of A at the fitted Gamma_c (residual variance RSS / (n - 3), only when
+//    n > 3). The larger of the two, because either can vanish on its own:
+//    the bootstrap with one seed per point, the residuals when the hinge
+//    fits the means exactly while the seeds scatter. A rise
+//    A (Gamma_max - Gamma_min) at the level of rounding relative to the
+//    largest |mean J| counts as no rise.
+//
+// The hinge assumes a linear rise; a curved one biases Gamma_c (early for a
+// square-root rise, late for a quadratic one; numbers in docs/pictures.md).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace grainflow::sim {
+
+// One point of a sweep: the parameter and the value of each seed run there.
+struct SweepPoint {
+  double gamma = 0;
+  std::vector<double> values;
+};
+
+// A point's values over seeds. std is the sample standard deviation
+// (divisor count - 1); it is 0 for a single value. mean and std are 0 when
+// count is 0.
+struct PointStats {
+  double gamma = 0;
+  double mean = 0;
+  double std = 0;
+  int count = 0;
+};
+
+PointStats aggregate(const SweepPoint&);
+std::vector<PointStats> aggregate(const std::vector<SweepPoint>&);
+
+// J = j0 + slope * max(0, Gamma - gamma_c), with its residual sum of squares.
+struct HingeFit {
+  double gamma_c = 0;
+  double j0 = 0;
+  double slope = 0;  // A >= 0
+  double rss = 0;
+};
+
+// The least-squares hinge through (gamma[i], J[i]), step 1 above. Needs at
+// least one point; gamma and J have the same length.
+HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J,
+                   int grid_points = 400);
+
+struct OnsetOptions {
+  int resamples = 200;           // bootstrap resamples
+  std::uint64_t seed = 20260101;  // of the bootstrap's std::mt19937_64
+  double z = 3.0;                // significance of the rise, in sigma_A
+  int grid_points = 400;         // Gamma_c candidates before the golden-section search
+};
+
+struct OnsetEstimate {
+  bool found = false;
+  std::string reason;       // why no onset was found; empty when found
+  HingeFit fit;             // on the seed means; fit.gamma_c is meaningful when found
+  double gamma_c_std = 0;   // bootstrap standard deviation of Gamma_c
+  // Bootstrap 16th and 84th percentiles of Gamma_c; both fit.gamma_c when
+  // no resample rises.
+  double gamma_c_p16 = 0;
+  double gamma_c_p84 = 0;
+  double slope_sigma = 0;   // sigma_A of step 3
+  int resamples_with_rise = 0;  // the resamples behind the spread of Gamma_c
+};
+
+// Points without values are ignored. Deterministic: the same points and
+// options give the same estimate.
+OnsetEstimate estimate_onset(const std::vector<SweepPoint>&, const OnsetOptions& = {});
+
+}  // namespace grainflow::sim
