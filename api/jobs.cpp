@@ -1,9 +1,12 @@
 #include "api/jobs.hpp"
 
 #include "api/json_codec.hpp"
+#include "api/svg.hpp"
 #include "sim/run.hpp"
 
+#include <algorithm>
 #include <charconv>
+#include <cstdlib>
 #include <chrono>
 #include <ctime>
 #include <random>
@@ -16,7 +19,7 @@ using store::JobState;
 
 namespace {
 
-std::string new_job_id() {
+std::string random_id() {
   static std::mutex mutex;
   static std::mt19937_64 rng{std::random_device{}()};
   std::lock_guard lock(mutex);
@@ -25,6 +28,10 @@ std::string new_job_id() {
   for (int i = 0; i < 20; ++i) id += hex[rng() % 16];
   return id;
 }
+
+}  // namespace
+
+std::string new_id() { return random_id(); }
 
 std::optional<std::int64_t> parse_int(const std::string& text) {
   std::int64_t v = 0;
@@ -57,15 +64,21 @@ bool valid_idempotency_key(const std::string& key) {
   return true;
 }
 
+namespace {
+
 std::string links_base(const std::string& id) { return "/v1/jobs/" + id; }
 
+}  // namespace
+
 Problem validation_failed(const std::vector<sim::FieldError>& errors) {
-  std::string detail = "the run parameters are invalid: ";
+  std::string detail = "the request is invalid: ";
   for (std::size_t i = 0; i < errors.size(); ++i)
     detail += (i ? "; " : "") + (errors[i].field.empty() ? std::string("body") : errors[i].field) + " " +
               errors[i].message;
   return {400, "Validation failed", detail, field_errors_to_json(errors)};
 }
+
+namespace {
 
 Problem limit_exceeded(const std::string& field, const std::string& detail) {
   return {400, "Limit exceeded", detail, json::array({{{"field", field}, {"message", detail}}})};
@@ -116,11 +129,19 @@ json JobService::job_to_json(const Job& job) {
             {"links",
              {{"self", base}, {"result", base + "/result"}, {"flow", base + "/flow"},
               {"snapshots", base + "/snapshots"}}}};
+  j["sweep_id"] = job.sweep_id ? json(*job.sweep_id) : json(nullptr);
   if (job.state == JobState::failed) j["error"] = job.error.value_or("");
   return j;
 }
 
-std::optional<Problem> JobService::check_limits(const sim::Params& p) const {
+Problem queue_full(const Limits& limits) {
+  Problem p{503, "Queue full",
+            std::to_string(limits.max_queued) + " jobs are waiting, the most this server queues; retry later"};
+  p.retry_after = limits.retry_after_seconds;
+  return p;
+}
+
+std::optional<Problem> check_limits(const Limits& limits_, const sim::Params& p) {
   const double periods = double(p.periods_transient) + p.periods_measure;
   if (p.particles > limits_.max_particles)
     return limit_exceeded("particles", "particles must be at most " + std::to_string(limits_.max_particles) +
@@ -158,19 +179,14 @@ Reply JobService::create(const std::string& body, const std::optional<std::strin
   ParsedParams parsed = params_from_json(doc);
   if (!parsed.errors.empty()) return Reply::of(validation_failed(parsed.errors));
   const sim::Params params = sim::with_defaults(parsed.params);
-  if (auto p = check_limits(params)) return Reply::of(*p);
+  if (auto p = check_limits(limits_, params)) return Reply::of(*p);
 
   if (!idempotency_key || !store_.get_job_by_key(*idempotency_key)) {
-    if (store_.queue_depth() >= limits_.max_queued) {
-      Problem p{503, "Queue full",
-                std::to_string(limits_.max_queued) + " jobs are waiting, the most this server queues; retry later"};
-      p.retry_after = limits_.retry_after_seconds;
-      return Reply::of(p);
-    }
+    if (store_.queue_depth() >= limits_.max_queued) return Reply::of(queue_full(limits_));
   }
 
   Job job;
-  job.id = new_job_id();
+  job.id = new_id();
   job.params_json = params_to_json(params).dump();
   job.idempotency_key = idempotency_key;
   job.request_fingerprint = job.params_json;  // parameters as used: equal requests, equal runs
@@ -330,6 +346,67 @@ Reply JobService::snapshot(const std::string& id, const std::string& index_text)
                     {"y", y},
                     {"vx", vx},
                     {"vy", vy}});
+}
+
+Reply JobService::params() {
+  json list = json::array();
+  for (const sim::ParamInfo& info : sim::param_table()) {
+    // A default derived from other parameters ("from e, t_col") has no value of its own.
+    const std::string text(info.default_text);
+    json value = nullptr;
+    if (info.type == sim::ParamType::text) value = text;
+    else if (auto i = parse_int(text); i && info.type == sim::ParamType::integer) value = *i;
+    else if (char* end = nullptr; !text.empty() && (std::strtod(text.c_str(), &end), *end == '\0')) value = std::strtod(text.c_str(), nullptr);
+    const char* type = info.type == sim::ParamType::text      ? "string"
+                       : info.type == sim::ParamType::integer ? "integer"
+                                                              : "number";
+    list.push_back({{"name", info.name}, {"type", type}, {"default", value}, {"default_text", text}, {"help", info.help}});
+  }
+  return Reply::ok({{"params", std::move(list)}});
+}
+
+Reply JobService::flow_svg(const std::string& id) {
+  Reply flow = this->flow(id);
+  if (flow.status != 200) return flow;
+  const json& f = flow.body;
+  FlowPicture pic;
+  pic.columns = f["columns"];
+  pic.rows = f["rows"];
+  pic.cell_size = f["cell_size"];
+  pic.Ybar = f["Ybar"];
+  const json params = body_params(id);
+  pic.width = params.value("width", 26.0);
+  for (const json& cell : f["cells"]) {
+    const double jx = cell["jx"], jy = cell["jy"];
+    if (jx != 0 || jy != 0) pic.cells.push_back({cell["X"], cell["Y"], jx, jy});
+  }
+  pic.title = "Flow field J(X,Y), job " + id + ", Gamma = " + json(params.value("gamma", 0.0)).dump();
+  return {200, nullptr, {}, "image/svg+xml", api::flow_svg(pic)};
+}
+
+Reply JobService::snapshot_svg(const std::string& id, const std::string& index) {
+  Reply snap = snapshot(id, index);
+  if (snap.status != 200) return snap;
+  const json& s = snap.body;
+  const json params = body_params(id);
+  SnapshotPicture pic;
+  pic.width = params.value("width", 26.0);
+  pic.diameter = params.value("diameter", 2.0);
+  pic.bottom_y = s["bottom_y"];
+  pic.x = s["x"].get<std::vector<double>>();
+  pic.y = s["y"].get<std::vector<double>>();
+  // Frames of one job line up: the range covers the bed's height above the lowest bottom.
+  pic.y_range = Range{-params.value("amplitude", 1.1) - pic.diameter,
+                      *std::max_element(pic.y.begin(), pic.y.end()) + 4 * pic.diameter};
+  const int period = s["period"];
+  pic.title = period < 0 ? "Job " + id + ": the settled bed"
+                         : "Job " + id + ": period " + std::to_string(period) + ", t = " + json(s["time"]).dump();
+  return {200, nullptr, {}, "image/svg+xml", api::snapshot_svg(pic)};
+}
+
+json JobService::body_params(const std::string& id) {
+  const std::optional<Job> job = store_.get_job(id);
+  return job ? json::parse(job->params_json) : json::object();
 }
 
 }  // namespace grainflow::api

@@ -36,6 +36,9 @@ struct Reply {
   int status = 200;
   nlohmann::json body;
   std::vector<std::pair<std::string, std::string>> headers;
+  // A non-JSON body (an SVG picture) when content_type is set.
+  std::string content_type{};
+  std::string text{};
   static Reply ok(nlohmann::json body, int status = 200) { return {status, std::move(body), {}}; }
   static Reply of(const Problem&);
 };
@@ -45,6 +48,16 @@ struct ListQuery {
 };
 
 std::int64_t now_ms();
+std::string new_id();
+// A job or sweep beyond the limits, or nullopt.
+std::optional<Problem> check_limits(const Limits&, const sim::Params&);
+Problem queue_full(const Limits&);
+Problem validation_failed(const std::vector<sim::FieldError>&);
+// Page tokens are opaque to clients.
+std::string page_token(std::int64_t before_seq);
+std::optional<std::int64_t> parse_page_token(const std::string& token);
+std::optional<std::int64_t> parse_int(const std::string& text);
+bool valid_idempotency_key(const std::string& key);
 std::string rfc3339(std::int64_t ms_since_epoch);
 
 class JobService {
@@ -63,11 +76,16 @@ class JobService {
   Reply snapshots(const std::string& id);
   Reply snapshot(const std::string& id, const std::string& index);
 
+  Reply flow_svg(const std::string& id);
+  Reply snapshot_svg(const std::string& id, const std::string& index);
+
   // The job resource as the API shows it.
   static nlohmann::json job_to_json(const store::Job&);
+  // Every run parameter with its type, default and help.
+  static Reply params();
 
  private:
-  std::optional<Problem> check_limits(const sim::Params&) const;
+  nlohmann::json body_params(const std::string& id);
   // The finished job, or the problem why its data are not there (404, 409).
   std::pair<std::optional<store::Job>, std::optional<Reply>> finished(const std::string& id);
 

@@ -202,7 +202,9 @@ int serve_command(const std::vector<std::string>& args) {
     server::Metrics metrics;
     server::JobQueue queue(store, metrics, o.workers);
     api::JobService jobs(store, o.limits, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
-    server::HttpServer http(jobs, store, metrics, o.http);
+    api::SweepService sweeps(store, o.limits, {}, [&] { queue.notify(); },
+                             [&](const std::string& id) { queue.cancel(id); });
+    server::HttpServer http(jobs, sweeps, store, metrics, o.http);
     const int port = http.bind();
     queue.start();
     std::thread listener([&] { http.listen(); });

@@ -42,7 +42,20 @@ const std::vector<Pattern>& patterns() {
       {"GET", "/v1/jobs/{id}/result", "/v1/jobs/" + id + "/result"},
       {"GET", "/v1/jobs/{id}/flow", "/v1/jobs/" + id + "/flow"},
       {"GET", "/v1/jobs/{id}/snapshots", "/v1/jobs/" + id + "/snapshots"},
-      {"GET", "/v1/jobs/{id}/snapshots/{n}", "/v1/jobs/" + id + "/snapshots/([^/]{1,32})"},
+      {"GET", "/v1/jobs/{id}/flow.svg", "/v1/jobs/" + id + "/flow\\.svg"},
+      // Before {n}, which would take "3.svg" as an index.
+      {"GET", "/v1/jobs/{id}/snapshots/{n}.svg", "/v1/jobs/" + id + "/snapshots/([^/]{1,32})\\.svg"},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}", "/v1/jobs/" + id + "/snapshots/([^/.]{1,32})"},
+      {"GET", "/v1/params", "/v1/params"},
+      {"POST", "/v1/sweeps", "/v1/sweeps"},
+      {"GET", "/v1/sweeps", "/v1/sweeps"},
+      {"GET", "/v1/sweeps/{id}", "/v1/sweeps/" + id},
+      {"POST", "/v1/sweeps/{id}:cancel", "/v1/sweeps/" + id + ":cancel"},
+      {"GET", "/v1/sweeps/{id}/J.svg", "/v1/sweeps/" + id + "/J\\.svg"},
+      {"GET", "/v1/sweeps/{id}/R.svg", "/v1/sweeps/" + id + "/R\\.svg"},
+      {"GET", "/", "/"},
+      {"GET", "/app.js", "/app\\.js"},
+      {"GET", "/style.css", "/style\\.css"},
   };
   return all;
 }
@@ -59,6 +72,11 @@ void send_problem(const httplib::Request& req, httplib::Response& res, const api
 
 void send(const httplib::Request& req, httplib::Response& res, api::Reply reply) {
   for (const auto& [name, value] : reply.headers) res.set_header(name, value);
+  if (!reply.content_type.empty()) {
+    res.status = reply.status;
+    res.set_content(reply.text, reply.content_type.c_str());
+    return;
+  }
   if (reply.status == 204) {
     res.status = 204;
     return;
@@ -125,8 +143,9 @@ const std::vector<Route>& HttpServer::routes() {
   return all;
 }
 
-HttpServer::HttpServer(api::JobService& jobs, store::JobStore& store, Metrics& metrics, ServerOptions options)
-    : jobs_(jobs), store_(store), metrics_(metrics), options_(std::move(options)),
+HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, store::JobStore& store, Metrics& metrics,
+                       ServerOptions options)
+    : jobs_(jobs), sweeps_(sweeps), store_(store), metrics_(metrics), options_(std::move(options)),
       http_(std::make_unique<httplib::Server>()) {
   http_->set_payload_max_length(options_.max_body_bytes);
   http_->set_read_timeout(options_.read_timeout_seconds);
@@ -265,6 +284,26 @@ void HttpServer::install_routes() {
   route("GET", "/v1/jobs/{id}/flow", [this](Req req, Res res) { send(req, res, jobs_.flow(req.matches[1])); });
   route("GET", "/v1/jobs/{id}/snapshots", [this](Req req, Res res) { send(req, res, jobs_.snapshots(req.matches[1])); });
   route("GET", "/v1/jobs/{id}/snapshots/{n}", [this](Req req, Res res) { send(req, res, jobs_.snapshot(req.matches[1], req.matches[2])); });
+  route("GET", "/v1/jobs/{id}/flow.svg", [this](Req req, Res res) { send(req, res, jobs_.flow_svg(req.matches[1])); });
+  route("GET", "/v1/jobs/{id}/snapshots/{n}.svg",
+        [this](Req req, Res res) { send(req, res, jobs_.snapshot_svg(req.matches[1], req.matches[2])); });
+  route("GET", "/v1/params", [](Req req, Res res) { send(req, res, api::JobService::params()); });
+  route("POST", "/v1/sweeps", [this](Req req, Res res) {
+    if (!json_content_type(req))
+      return send_problem(req, res, {415, "Unsupported media type",
+                                     "send the sweep as JSON with Content-Type: application/json (curl --json '{...}')"});
+    send(req, res, sweeps_.create(req.body, header(req, "Idempotency-Key")));
+  });
+  route("GET", "/v1/sweeps", [this](Req req, Res res) {
+    send(req, res, sweeps_.list({std::nullopt, param(req, "limit"), param(req, "page_token")}));
+  });
+  route("GET", "/v1/sweeps/{id}", [this](Req req, Res res) { send(req, res, sweeps_.get(req.matches[1])); });
+  route("POST", "/v1/sweeps/{id}:cancel", [this](Req req, Res res) { send(req, res, sweeps_.cancel(req.matches[1])); });
+  route("GET", "/v1/sweeps/{id}/J.svg", [this](Req req, Res res) { send(req, res, sweeps_.curve_svg(req.matches[1], "J")); });
+  route("GET", "/v1/sweeps/{id}/R.svg", [this](Req req, Res res) { send(req, res, sweeps_.curve_svg(req.matches[1], "R")); });
+  route("GET", "/", [](Req, Res res) { res.set_content(web_index_html, "text/html; charset=utf-8"); });
+  route("GET", "/app.js", [](Req, Res res) { res.set_content(web_app_js, "text/javascript; charset=utf-8"); });
+  route("GET", "/style.css", [](Req, Res res) { res.set_content(web_style_css, "text/css; charset=utf-8"); });
 }
 
 }  // namespace grainflow::server

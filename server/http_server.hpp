@@ -4,6 +4,7 @@
 // request.
 
 #include "api/jobs.hpp"
+#include "api/sweeps.hpp"
 #include "server/metrics.hpp"
 
 #include <cstddef>
@@ -38,7 +39,7 @@ struct Route {
 
 class HttpServer {
  public:
-  HttpServer(api::JobService&, store::JobStore&, Metrics&, ServerOptions);
+  HttpServer(api::JobService&, api::SweepService&, store::JobStore&, Metrics&, ServerOptions);
   ~HttpServer();
 
   // Binds the socket and returns the port; throws std::runtime_error with
@@ -55,13 +56,17 @@ class HttpServer {
   void install_routes();
 
   api::JobService& jobs_;
+  api::SweepService& sweeps_;
   store::JobStore& store_;
   Metrics& metrics_;
   ServerOptions options_;
   std::unique_ptr<httplib::Server> http_;
 };
 
-// The OpenAPI document, compiled in from openapi.yaml.
+// Compiled in from openapi.yaml and web/.
 extern const char* const openapi_yaml;
+extern const char* const web_index_html;
+extern const char* const web_app_js;
+extern const char* const web_style_css;
 
 }  // namespace grainflow::server

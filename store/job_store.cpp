@@ -18,7 +18,7 @@ constexpr std::array<std::string_view, 5> kStateNames = {"queued", "running", "s
 
 // Step i takes the schema from user_version i to i + 1. Released steps are never edited: a
 // change to the schema is a new step appended here.
-constexpr std::array<std::string_view, 1> kMigrations = {
+constexpr std::array<std::string_view, 2> kMigrations = {
     R"sql(
 CREATE TABLE jobs (
   seq INTEGER PRIMARY KEY,
@@ -62,12 +62,34 @@ CREATE TABLE job_snapshots (
   PRIMARY KEY (job_id, idx)
 ) STRICT;
 )sql",
+    R"sql(
+-- A sweep is a set of child jobs created together; its state and table are
+-- derived from its children.
+CREATE TABLE sweeps (
+  seq INTEGER PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  spec_json TEXT NOT NULL,
+  idempotency_key TEXT UNIQUE,
+  request_fingerprint TEXT NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  cancel_requested INTEGER NOT NULL CHECK (cancel_requested IN (0, 1))
+) STRICT;
+ALTER TABLE jobs ADD COLUMN sweep_id TEXT REFERENCES sweeps (id) ON DELETE CASCADE;
+CREATE INDEX jobs_by_sweep ON jobs (sweep_id, seq);
+
+-- The latest checkpoint of a running job: an opaque blob the runner resumes from.
+CREATE TABLE job_checkpoints (
+  job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  period INTEGER NOT NULL,
+  data BLOB NOT NULL
+) STRICT;
+)sql",
 };
 
 constexpr std::string_view kJobColumns =
     "seq, id, state, params_json, idempotency_key, request_fingerprint, progress, periods_done, "
     "periods_total, created_at_ms, started_at_ms, finished_at_ms, error, attempts, "
-    "cancel_requested, result_json";
+    "cancel_requested, result_json, sweep_id";
 
 template <class... Params>
 Statement query(Connection& db, std::string_view sql, const Params&... params) {
@@ -102,6 +124,7 @@ Job job_from_row(const Statement& st) {
   job.attempts = st.column_int64(13);
   job.cancel_requested = st.column_int64(14) != 0;
   job.result_json = st.column_optional_text(15);
+  job.sweep_id = st.column_optional_text(16);
   return job;
 }
 
@@ -186,6 +209,32 @@ void migrate(Connection& db) {
   tx.commit();
 }
 
+void insert_job(Connection& db, const Job& job) {
+  query(db,
+        "INSERT INTO jobs (id, state, params_json, idempotency_key, request_fingerprint, progress, "
+        "periods_done, periods_total, created_at_ms, attempts, cancel_requested, sweep_id) "
+        "VALUES (?1, 'queued', ?2, ?3, ?4, 0, 0, ?5, ?6, 0, 0, ?7)",
+        job.id, job.params_json, job.idempotency_key, job.request_fingerprint, job.periods_total,
+        job.created_at_ms, job.sweep_id)
+      .step();
+}
+
+constexpr std::string_view kSweepColumns =
+    "seq, id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested";
+
+Sweep sweep_from_row(const Statement& st) {
+  return Sweep{st.column_int64(0),          st.column_text(1),         st.column_text(2),
+               st.column_optional_text(3),  st.column_text(4),         st.column_int64(5),
+               st.column_int64(6) != 0};
+}
+
+std::optional<Sweep> find_sweep(Connection& db, std::string_view condition, const std::string& value) {
+  Statement st = query(db, std::string("SELECT ").append(kSweepColumns).append(" FROM sweeps WHERE ").append(condition),
+                       value);
+  if (!st.step()) return std::nullopt;
+  return sweep_from_row(st);
+}
+
 Connection open_writer(const std::string& path) {
   Connection db(path);
   try {
@@ -256,13 +305,7 @@ CreateOutcome JobStore::create_job(const Job& job) {
       return {std::move(*existing), false};
     }
   }
-  query(writer_,
-        "INSERT INTO jobs (id, state, params_json, idempotency_key, request_fingerprint, progress, "
-        "periods_done, periods_total, created_at_ms, attempts, cancel_requested) "
-        "VALUES (?1, 'queued', ?2, ?3, ?4, 0, 0, ?5, ?6, 0, 0)",
-        job.id, job.params_json, job.idempotency_key, job.request_fingerprint, job.periods_total,
-        job.created_at_ms)
-      .step();
+  insert_job(writer_, job);
   std::optional<Job> created = find_job(writer_, "id = ?1", job.id);
   tx.commit();
   return {std::move(*created), true};
@@ -315,7 +358,13 @@ std::optional<Job> JobStore::claim_next(std::int64_t now_ms) {
         now_ms, id)
       .step();
   query(writer_, "DELETE FROM job_arrays WHERE job_id = ?1", id).step();
-  query(writer_, "DELETE FROM job_snapshots WHERE job_id = ?1", id).step();
+  // A job with a checkpoint resumes from it and keeps the snapshots taken before it; the runner
+  // removes the later ones.
+  query(writer_,
+        "DELETE FROM job_snapshots WHERE job_id = ?1 "
+        "AND NOT EXISTS (SELECT 1 FROM job_checkpoints WHERE job_id = ?1)",
+        id)
+      .step();
   std::optional<Job> claimed = find_job(writer_, "id = ?1", id);
   tx.commit();
   return claimed;
@@ -397,6 +446,7 @@ bool JobStore::finish_job(const std::string& id, JobState final_state, std::int6
           arrays[i].first, shapes[i], std::span<const double>(arrays[i].second.data))
         .step();
   }
+  query(writer_, "DELETE FROM job_checkpoints WHERE job_id = ?1", id).step();
   tx.commit();
   return true;
 }
@@ -478,6 +528,113 @@ std::int64_t JobStore::recover_orphans(std::int64_t max_attempts, std::int64_t n
   const std::int64_t requeued = writer_.changes();
   tx.commit();
   return requeued;
+}
+
+CreateSweepOutcome JobStore::create_sweep(const Sweep& sweep, const std::vector<Job>& children) {
+  std::lock_guard lock(write_mutex_);
+  Transaction tx(writer_);
+  if (sweep.idempotency_key) {
+    if (std::optional<Sweep> existing = find_sweep(writer_, "idempotency_key = ?1", *sweep.idempotency_key)) {
+      if (existing->request_fingerprint != sweep.request_fingerprint) {
+        throw IdempotencyConflict("idempotency key '" + *sweep.idempotency_key + "' was already used for sweep " +
+                                  existing->id + " with a different request");
+      }
+      return {std::move(*existing), false};
+    }
+  }
+  query(writer_,
+        "INSERT INTO sweeps (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested) "
+        "VALUES (?1, ?2, ?3, ?4, ?5, 0)",
+        sweep.id, sweep.spec_json, sweep.idempotency_key, sweep.request_fingerprint, sweep.created_at_ms)
+      .step();
+  for (Job child : children) {
+    child.sweep_id = sweep.id;
+    child.idempotency_key.reset();
+    insert_job(writer_, child);
+  }
+  std::optional<Sweep> created = find_sweep(writer_, "id = ?1", sweep.id);
+  tx.commit();
+  return {std::move(*created), true};
+}
+
+std::optional<Sweep> JobStore::get_sweep(const std::string& id) {
+  return read([&](Connection& db) { return find_sweep(db, "id = ?1", id); });
+}
+
+SweepPage JobStore::list_sweeps(std::int64_t limit, std::optional<std::int64_t> before_seq) {
+  if (limit < 1) throw std::invalid_argument("list_sweeps: limit must be at least 1");
+  const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());
+  return read([&](Connection& db) {
+    Statement st = query(db,
+                         std::string("SELECT ").append(kSweepColumns).append(
+                             " FROM sweeps WHERE seq < ?1 ORDER BY seq DESC"),
+                         before);
+    SweepPage page;
+    while (st.step()) {
+      if (static_cast<std::int64_t>(page.sweeps.size()) == limit) {
+        page.next_before_seq = page.sweeps.back().seq;
+        break;
+      }
+      page.sweeps.push_back(sweep_from_row(st));
+    }
+    return page;
+  });
+}
+
+std::vector<Job> JobStore::sweep_children(const std::string& sweep_id) {
+  return read([&](Connection& db) {
+    Statement st = query(db, select_jobs("WHERE sweep_id = ?1 ORDER BY seq"), sweep_id);
+    std::vector<Job> jobs;
+    while (st.step()) jobs.push_back(job_from_row(st));
+    return jobs;
+  });
+}
+
+std::vector<std::string> JobStore::request_sweep_cancel(const std::string& sweep_id, std::int64_t now_ms) {
+  std::lock_guard lock(write_mutex_);
+  Transaction tx(writer_);
+  query(writer_, "UPDATE sweeps SET cancel_requested = 1 WHERE id = ?1", sweep_id).step();
+  query(writer_,
+        "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
+        "WHERE sweep_id = ?2 AND state = 'queued'",
+        now_ms, sweep_id)
+      .step();
+  query(writer_, "UPDATE jobs SET cancel_requested = 1 WHERE sweep_id = ?1 AND state = 'running'", sweep_id).step();
+  std::vector<std::string> running;
+  {
+    Statement st = query(writer_, "SELECT id FROM jobs WHERE sweep_id = ?1 AND state = 'running'", sweep_id);
+    while (st.step()) running.push_back(st.column_text(0));
+  }
+  tx.commit();
+  return running;
+}
+
+void JobStore::save_checkpoint(const std::string& id, std::int64_t period, std::span<const std::byte> data) {
+  std::lock_guard lock(write_mutex_);
+  Transaction tx(writer_);
+  query(writer_,
+        "INSERT INTO job_checkpoints (job_id, period, data) SELECT ?1, ?2, ?3 "
+        "WHERE EXISTS (SELECT 1 FROM jobs WHERE id = ?1 AND state = 'running') "
+        "ON CONFLICT (job_id) DO UPDATE SET period = excluded.period, data = excluded.data",
+        id, period, data)
+      .step();
+  tx.commit();
+}
+
+std::optional<Checkpoint> JobStore::load_checkpoint(const std::string& id) {
+  return read([&](Connection& db) -> std::optional<Checkpoint> {
+    Statement st = query(db, "SELECT period, data FROM job_checkpoints WHERE job_id = ?1", id);
+    if (!st.step()) return std::nullopt;
+    const std::span<const std::byte> blob = st.column_blob(1);
+    return Checkpoint{st.column_int64(0), std::vector<std::byte>(blob.begin(), blob.end())};
+  });
+}
+
+void JobStore::delete_snapshots_from(const std::string& id, std::int64_t first_index) {
+  std::lock_guard lock(write_mutex_);
+  Transaction tx(writer_);
+  query(writer_, "DELETE FROM job_snapshots WHERE job_id = ?1 AND idx >= ?2", id, first_index).step();
+  tx.commit();
 }
 
 std::map<JobState, std::int64_t> JobStore::count_by_state() {

@@ -7,6 +7,8 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -37,6 +39,7 @@ struct Job {
   std::int64_t attempts = 0;           // number of times a worker claimed it
   bool cancel_requested = false;
   std::optional<std::string> result_json;  // opaque JSON text when succeeded
+  std::optional<std::string> sweep_id;     // the sweep that created it
 
   friend bool operator==(const Job&, const Job&) = default;
 };
@@ -72,6 +75,32 @@ struct CreateOutcome {
 // Same idempotency key, different request fingerprint.
 struct IdempotencyConflict : std::runtime_error {
   using runtime_error::runtime_error;
+};
+
+struct Sweep {
+  std::int64_t seq = 0;
+  std::string id;
+  std::string spec_json;  // opaque JSON text: the request as understood
+  std::optional<std::string> idempotency_key;
+  std::string request_fingerprint;
+  std::int64_t created_at_ms = 0;
+  bool cancel_requested = false;
+
+  friend bool operator==(const Sweep&, const Sweep&) = default;
+};
+struct CreateSweepOutcome {
+  Sweep sweep;
+  bool created;
+};
+struct SweepPage {
+  std::vector<Sweep> sweeps;
+  std::optional<std::int64_t> next_before_seq;
+};
+
+// A running job's state, opaque to the store, and the period it was taken at.
+struct Checkpoint {
+  std::int64_t period;
+  std::vector<std::byte> data;
 };
 
 struct JobPage {
@@ -141,6 +170,21 @@ class JobStore {
   // the attempt not counted. Returns false, changing nothing, unless the job is running.
   bool release_job(const std::string& id);
   std::int64_t recover_orphans(std::int64_t max_attempts, std::int64_t now_ms);
+  // A sweep and all its child jobs (queued, sweep_id set, no idempotency key of their own), in one
+  // transaction. Idempotency as for create_job, on the sweep.
+  CreateSweepOutcome create_sweep(const Sweep& sweep, const std::vector<Job>& children);
+  std::optional<Sweep> get_sweep(const std::string& id);
+  SweepPage list_sweeps(std::int64_t limit, std::optional<std::int64_t> before_seq);  // newest first
+  std::vector<Job> sweep_children(const std::string& sweep_id);  // in creation order
+  // Cancels the queued children at once and flags the running ones; returns the running ones' ids.
+  std::vector<std::string> request_sweep_cancel(const std::string& sweep_id, std::int64_t now_ms);
+
+  // Replaces the job's checkpoint; ignored unless the job is running. finish_job removes it.
+  // claim_next keeps the snapshots of a job that has one, so that its run can resume.
+  void save_checkpoint(const std::string& id, std::int64_t period, std::span<const std::byte> data);
+  std::optional<Checkpoint> load_checkpoint(const std::string& id);
+  void delete_snapshots_from(const std::string& id, std::int64_t first_index);
+
   std::map<JobState, std::int64_t> count_by_state();  // every state, zero included
   std::int64_t queue_depth();                          // queued jobs
 

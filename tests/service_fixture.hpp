@@ -56,7 +56,9 @@ class Service {
         queue_(store_, metrics_, config.workers),
         jobs_(store_, config.limits, [this] { queue_.notify(); },
               [this](const std::string& id) { queue_.cancel(id); }),
-        http_(jobs_, store_, metrics_, with_test_defaults(config.http)) {
+        sweeps_(store_, config.limits, {}, [this] { queue_.notify(); },
+                [this](const std::string& id) { queue_.cancel(id); }),
+        http_(jobs_, sweeps_, store_, metrics_, with_test_defaults(config.http)) {
     store_.recover_orphans(3, api::now_ms());
     port_ = http_.bind();
     queue_.start();
@@ -91,6 +93,7 @@ class Service {
   server::Metrics metrics_;
   server::JobQueue queue_;
   api::JobService jobs_;
+  api::SweepService sweeps_;
   server::HttpServer http_;
   int port_ = 0;
   std::thread listener_;

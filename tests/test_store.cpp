@@ -90,7 +90,7 @@ std::vector<double> awkward_doubles(std::size_t n) {
 
 }  // namespace
 
-TEST_CASE("migrations from an empty file set user_version 1 and reopening is a no-op") {
+TEST_CASE("migrations from an empty file set user_version 2 and reopening is a no-op") {
   TempDir dir;
   const std::string path = dir.file("jobs.db");
   std::string schema_before;
@@ -98,7 +98,7 @@ TEST_CASE("migrations from an empty file set user_version 1 and reopening is a n
     JobStore store(path);
     store.create_job(new_job("a"));
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 1);
+  CHECK(query_int(path, "PRAGMA user_version") == 2);
   {
     Connection db(path);
     Statement st = db.prepare("PRAGMA journal_mode");
@@ -117,7 +117,7 @@ TEST_CASE("migrations from an empty file set user_version 1 and reopening is a n
     JobStore store(path);
     CHECK(store.get_job("a").has_value());
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 1);
+  CHECK(query_int(path, "PRAGMA user_version") == 2);
   CHECK(schema() == schema_before);
   CHECK(query_int(path, "SELECT count(*) FROM jobs") == 1);
 }
@@ -125,7 +125,7 @@ TEST_CASE("migrations from an empty file set user_version 1 and reopening is a n
 TEST_CASE("a database with a newer user_version than the code knows is refused") {
   TempDir dir;
   const std::string path = dir.file("future.db");
-  Connection(path).exec("PRAGMA user_version = 2");
+  Connection(path).exec("PRAGMA user_version = 3");
   try {
     JobStore store(path);
     FAIL("opening a newer schema succeeded");
@@ -133,7 +133,7 @@ TEST_CASE("a database with a newer user_version than the code knows is refused")
     CHECK(std::string(e.what()).find("newer") != std::string::npos);
     CHECK(std::string(e.what()).find(path) != std::string::npos);
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 2);
+  CHECK(query_int(path, "PRAGMA user_version") == 3);
 }
 
 TEST_CASE("create_job and get_job round-trip every field") {
@@ -783,4 +783,85 @@ TEST_CASE("concurrent creators and workers lose no job and claim none twice") {
     CHECK(job.attempts == 1);
     CHECK(store.get_array(job.id, "flow")->data == std::vector<double>{static_cast<double>(job.seq)});
   }
+}
+
+TEST_CASE("a sweep is created with all its children in one transaction and lists newest first") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  Sweep sweep{0, "s1", R"({"gamma":[1,2]})", "sweep-key", "fp", 5, false};
+  const std::vector<Job> children = {new_job("c1", "ignored-key"), new_job("c2")};
+  CreateSweepOutcome out = store.create_sweep(sweep, children);
+  CHECK(out.created);
+  CHECK(out.sweep.id == "s1");
+  const std::vector<Job> got = store.sweep_children("s1");
+  REQUIRE(got.size() == 2);
+  CHECK(ids(got) == std::vector<std::string>{"c1", "c2"});
+  CHECK(got[0].sweep_id == "s1");
+  CHECK(got[0].idempotency_key == std::nullopt);  // only the sweep has one
+  CHECK(store.queue_depth() == 2);
+
+  CHECK_FALSE(store.create_sweep({0, "s2", "{}", "sweep-key", "fp", 6, false}, {new_job("c3")}).created);
+  CHECK_FALSE(store.get_job("c3"));
+  CHECK_THROWS_AS(store.create_sweep({0, "s3", "{}", "sweep-key", "other", 6, false}, {}), IdempotencyConflict);
+
+  store.create_sweep({0, "s4", "{}", std::nullopt, "fp", 7, false}, {});
+  SweepPage page = store.list_sweeps(1, std::nullopt);
+  REQUIRE(page.sweeps.size() == 1);
+  CHECK(page.sweeps[0].id == "s4");
+  REQUIRE(page.next_before_seq);
+  page = store.list_sweeps(5, page.next_before_seq);
+  REQUIRE(page.sweeps.size() == 1);
+  CHECK(page.sweeps[0].id == "s1");
+  CHECK_FALSE(page.next_before_seq);
+}
+
+TEST_CASE("a failing child rolls the whole sweep back") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_job(new_job("taken"));
+  CHECK_THROWS_AS(store.create_sweep({0, "s1", "{}", std::nullopt, "fp", 5, false}, {new_job("c1"), new_job("taken")}),
+                  Error);
+  CHECK_FALSE(store.get_sweep("s1"));
+  CHECK_FALSE(store.get_job("c1"));
+}
+
+TEST_CASE("cancelling a sweep cancels queued children and flags running ones") {
+  TempDir dir;
+  JobStore store(dir.file("jobs.db"));
+  store.create_sweep({0, "s1", "{}", std::nullopt, "fp", 5, false}, {new_job("c1"), new_job("c2")});
+  store.claim_next(10);  // c1 runs
+  CHECK(store.request_sweep_cancel("s1", 20) == std::vector<std::string>{"c1"});
+  CHECK(store.get_sweep("s1")->cancel_requested);
+  CHECK(store.get_job("c1")->state == JobState::running);
+  CHECK(store.get_job("c1")->cancel_requested);
+  CHECK(store.get_job("c2")->state == JobState::cancelled);
+}
+
+TEST_CASE("a checkpoint is kept for a running job, survives a restart and goes with its end") {
+  TempDir dir;
+  const std::string path = dir.file("jobs.db");
+  const std::vector<std::byte> state = {std::byte{1}, std::byte{0}, std::byte{255}};
+  {
+    JobStore store(path);
+    store.create_job(new_job("a"));
+    store.save_checkpoint("a", 5, state);  // queued: ignored
+    CHECK_FALSE(store.load_checkpoint("a"));
+    store.claim_next(10);
+    store.add_snapshot("a", {{0, -1, 0, 1, 1, "settled"}, {{1, 4}, {1, 2, 3, 4}}});
+    store.add_snapshot("a", {{1, 0, 1, 0, 1, "sample"}, {{1, 4}, {1, 2, 3, 4}}});
+    store.save_checkpoint("a", 5, state);
+    store.save_checkpoint("a", 10, state);
+  }
+  JobStore store(path);
+  store.recover_orphans(3, 20);
+  const std::optional<Checkpoint> cp = store.load_checkpoint("a");
+  REQUIRE(cp);
+  CHECK(cp->period == 10);
+  CHECK(cp->data == state);
+  store.claim_next(30);
+  CHECK(store.list_snapshots("a").size() == 2);  // kept for the resumed run
+  store.delete_snapshots_from("a", 1);
+  CHECK(store.list_snapshots("a").size() == 1);
+  store.finish_job("a", JobState::succeeded, 40, "{}", std::nullopt, {});
+  CHECK_FALSE(store.load_checkpoint("a"));
 }

@@ -1,0 +1,361 @@
+#include "api/sweeps.hpp"
+
+#include "api/json_codec.hpp"
+#include "api/svg.hpp"
+#include "sim/onset.hpp"
+
+#include <cmath>
+#include <map>
+#include <set>
+
+namespace grainflow::api {
+
+using nlohmann::json;
+using store::Job;
+using store::JobState;
+
+namespace {
+
+// The axes a sweep may vary; every other parameter comes from `base`.
+constexpr const char* axis_names[] = {"gamma", "seeds", "restitution", "collision_time"};
+
+// A range {"from", "to", "step"} as its values, to 12 significant digits so
+// that 0.1 steps read 0.3, not 0.30000000000000004.
+std::vector<double> range_values(double from, double to, double step) {
+  std::vector<double> v;
+  const double n = std::floor((to - from) / step + 1e-9);
+  for (int i = 0; i <= int(n); ++i) {
+    const double x = from + i * step;
+    const double scale = std::pow(10.0, 11 - std::floor(std::log10(std::max(std::abs(x), 1e-300))));
+    v.push_back(x == 0 ? 0 : std::round(x * scale) / scale);
+  }
+  return v;
+}
+
+struct Axes {
+  std::vector<json> gamma, seeds, restitution, collision_time;  // each empty when not swept
+};
+
+// A list of numbers or a {"from","to","step"} range; adds errors under `name`.
+std::vector<json> axis_values(const json& v, const std::string& name, bool integers,
+                              std::vector<sim::FieldError>& errors, int max_values) {
+  std::vector<json> out;
+  if (v.is_array()) {
+    if (v.empty()) errors.push_back({name, "must not be empty"});
+    for (const json& x : v) {
+      if (!x.is_number() || (integers && !x.is_number_integer())) {
+        errors.push_back({name, std::string("must hold ") + (integers ? "integers" : "numbers") + ", got " + x.dump()});
+        return {};
+      }
+      out.push_back(x);
+    }
+  } else if (v.is_object() && !integers) {
+    const std::size_t before = errors.size();
+    for (const auto& [key, value] : v.items())
+      if (key != "from" && key != "to" && key != "step") errors.push_back({name + "." + key, "unknown member; use from, to, step"});
+    for (const char* key : {"from", "to", "step"})
+      if (!v.contains(key) || !v[key].is_number()) errors.push_back({name + "." + key, "must be a number"});
+    if (errors.size() > before) return {};
+    const double from = v["from"], to = v["to"], step = v["step"];
+    if (!(step > 0)) errors.push_back({name + ".step", "must be > 0"});
+    else if (!(to >= from)) errors.push_back({name + ".to", "must be >= from"});
+    else if ((to - from) / step + 1 > max_values) errors.push_back({name, "gives more than " + std::to_string(max_values) + " values"});
+    else
+      for (double x : range_values(from, to, step)) out.emplace_back(x);
+  } else {
+    errors.push_back({name, integers ? "must be a count or a list of integers" : "must be a list of numbers or {\"from\", \"to\", \"step\"}"});
+  }
+  if (int(out.size()) > max_values) errors.push_back({name, "has more than " + std::to_string(max_values) + " values"});
+  return out;
+}
+
+json stats_json(const std::vector<double>& values) {
+  const sim::PointStats s = sim::aggregate(sim::SweepPoint{0, values});
+  return {{"mean", s.mean}, {"std", s.std}, {"count", s.count}};
+}
+
+// The sweep's state from its children's.
+std::string sweep_state(const std::vector<Job>& children, bool cancel_requested) {
+  bool all_terminal = true, any_started = false, any_failed = false, any_cancelled = false;
+  for (const Job& j : children) {
+    all_terminal = all_terminal && store::is_terminal(j.state);
+    any_started = any_started || j.state != JobState::queued;
+    any_failed = any_failed || j.state == JobState::failed;
+    any_cancelled = any_cancelled || j.state == JobState::cancelled;
+  }
+  if (all_terminal) {
+    if (cancel_requested || any_cancelled) return "cancelled";
+    return any_failed ? "failed" : "succeeded";
+  }
+  return any_started ? "running" : "queued";
+}
+
+struct Curve {
+  double restitution, collision_time;
+  std::map<double, std::vector<const Job*>> by_gamma;
+};
+
+std::vector<Curve> curves_of(const std::vector<Job>& children) {
+  std::vector<Curve> curves;
+  for (const Job& j : children) {
+    const json p = json::parse(j.params_json);
+    const double e = p.value("restitution", 0.0), t = p.value("collision_time", 0.0);
+    auto it = std::find_if(curves.begin(), curves.end(),
+                           [&](const Curve& c) { return c.restitution == e && c.collision_time == t; });
+    if (it == curves.end()) it = curves.insert(curves.end(), Curve{e, t, {}});
+    it->by_gamma[p.value("gamma", 0.0)].push_back(&j);
+  }
+  return curves;
+}
+
+std::vector<double> results(const std::vector<const Job*>& jobs, const char* key) {
+  std::vector<double> v;
+  for (const Job* j : jobs)
+    if (j->state == JobState::succeeded && j->result_json) v.push_back(json::parse(*j->result_json).value(key, 0.0));
+  return v;
+}
+
+}  // namespace
+
+SweepService::SweepService(store::JobStore& store, Limits limits, SweepLimits sweep_limits,
+                           std::function<void()> on_submit, std::function<void(const std::string&)> on_cancel)
+    : store_(store), limits_(limits), sweep_limits_(sweep_limits), on_submit_(std::move(on_submit)),
+      on_cancel_(std::move(on_cancel)) {}
+
+Reply SweepService::create(const std::string& body, const std::optional<std::string>& idempotency_key) {
+  if (idempotency_key && !valid_idempotency_key(*idempotency_key))
+    return Reply::of(bad_request("the Idempotency-Key header must be 1 to 255 visible ASCII characters"));
+  json doc;
+  try {
+    doc = json::parse(body.empty() ? "{}" : body);
+  } catch (const json::parse_error& e) {
+    return Reply::of(bad_request(std::string("the body is not valid JSON: ") + e.what()));
+  }
+  std::vector<sim::FieldError> errors;
+  if (!doc.is_object()) return Reply::of(validation_failed({{"", "the body must be a JSON object: {\"base\": {...}, \"gamma\": [...], \"seeds\": N}"}}));
+  for (const auto& [key, value] : doc.items())
+    if (key != "base" && std::find(std::begin(axis_names), std::end(axis_names), key) == std::end(axis_names))
+      errors.push_back({key, "unknown member; a sweep has base, gamma, seeds, restitution, collision_time"});
+  const json base = doc.value("base", json::object());
+  if (!base.is_object()) errors.push_back({"base", "must be an object of run parameters"});
+
+  const int max = sweep_limits_.max_children;
+  Axes axes;
+  if (doc.contains("gamma")) axes.gamma = axis_values(doc["gamma"], "gamma", false, errors, max);
+  if (doc.contains("restitution")) axes.restitution = axis_values(doc["restitution"], "restitution", false, errors, max);
+  if (doc.contains("collision_time")) axes.collision_time = axis_values(doc["collision_time"], "collision_time", false, errors, max);
+  if (doc.contains("seeds")) {
+    const json& s = doc["seeds"];
+    if (s.is_number_integer()) {
+      if (s.get<std::int64_t>() < 1 || s.get<std::int64_t>() > max) errors.push_back({"seeds", "a count must be from 1 to " + std::to_string(max)});
+      else
+        for (int i = 1; i <= s.get<int>(); ++i) axes.seeds.emplace_back(i);
+    } else {
+      axes.seeds = axis_values(s, "seeds", true, errors, max);
+    }
+  }
+  if (!errors.empty()) return Reply::of(validation_failed(errors));
+
+  const auto or_base = [&](const std::vector<json>& axis, const char* name) {
+    return axis.empty() ? std::vector<json>{base.is_object() && base.contains(name) ? base[name] : json(nullptr)} : axis;
+  };
+  const std::vector<json> gammas = or_base(axes.gamma, "gamma"), seeds = or_base(axes.seeds, "seed"),
+                          es = or_base(axes.restitution, "restitution"), ts = or_base(axes.collision_time, "collision_time");
+  const double combinations = double(gammas.size()) * seeds.size() * es.size() * ts.size();
+  if (combinations > max)
+    return Reply::of(validation_failed({{"gamma", "the sweep has " + json(combinations).dump() + " combinations; at most " +
+                                                      std::to_string(max) + " are allowed"}}));
+
+  std::vector<Job> children;
+  std::vector<sim::FieldError> child_errors;  // each field once, from the first child that has it
+  const std::int64_t now = now_ms();
+  for (const json& e : es)
+    for (const json& t : ts)
+      for (const json& g : gammas)
+        for (const json& seed : seeds) {
+          json p = base;
+          for (const auto& [name, value] : {std::pair{"gamma", g}, {"seed", seed}, {"restitution", e}, {"collision_time", t}})
+            if (!value.is_null()) p[name] = value;
+          ParsedParams parsed = params_from_json(p);
+          if (!parsed.errors.empty()) {
+            // A bad swept value is named by its axis, anything else by its place in base.
+            for (sim::FieldError& err : parsed.errors) {
+              const bool swept = (err.field == "gamma" && !axes.gamma.empty()) || (err.field == "seed" && !axes.seeds.empty()) ||
+                                 (err.field == "restitution" && !axes.restitution.empty()) ||
+                                 (err.field == "collision_time" && !axes.collision_time.empty());
+              if (err.field == "seed" && swept) err.field = "seeds";
+              else if (!swept) err.field = err.field.empty() ? "base" : "base." + err.field;
+            }
+            sim::merge_errors(child_errors, parsed.errors);
+            continue;
+          }
+          const sim::Params params = sim::with_defaults(parsed.params);
+          if (auto problem = check_limits(limits_, params)) return Reply::of(*problem);
+          Job job;
+          job.id = new_id();
+          job.params_json = params_to_json(params).dump();
+          job.request_fingerprint = job.params_json;
+          job.periods_total = params.periods_transient + params.periods_measure;
+          job.created_at_ms = now;
+          children.push_back(std::move(job));
+        }
+
+  if (!child_errors.empty()) return Reply::of(validation_failed(child_errors));
+
+  store::Sweep sweep;
+  sweep.id = new_id();
+  // The spec as understood, defaults filled in: what a reader needs to repeat it.
+  json spec = {{"base", json::parse(children.front().params_json)}};
+  for (const char* name : {"gamma", "seed", "restitution", "collision_time"}) spec["base"].erase(name);
+  std::vector<std::set<double>> values(4);
+  for (const Job& child : children) {
+    const json p = json::parse(child.params_json);
+    values[0].insert(p["gamma"].get<double>());
+    values[1].insert(double(p["seed"].get<std::int64_t>()));
+    values[2].insert(p["restitution"].get<double>());
+    values[3].insert(p["collision_time"].get<double>());
+  }
+  spec["gamma"] = values[0];
+  spec["seeds"] = json::array();
+  for (double s : values[1]) spec["seeds"].push_back(std::int64_t(s));
+  spec["restitution"] = values[2];
+  spec["collision_time"] = values[3];
+  sweep.spec_json = spec.dump();
+  sweep.idempotency_key = idempotency_key;
+  sweep.request_fingerprint = sweep.spec_json;
+  sweep.created_at_ms = now;
+
+  if (!idempotency_key || !store_.get_job_by_key(*idempotency_key)) {
+    if (store_.queue_depth() + std::int64_t(children.size()) > limits_.max_queued) return Reply::of(queue_full(limits_));
+  }
+  try {
+    const store::CreateSweepOutcome out = store_.create_sweep(sweep, children);
+    Reply r = Reply::ok(sweep_to_json(out.sweep, true), out.created ? 201 : 200);
+    r.headers.emplace_back("Location", "/v1/sweeps/" + out.sweep.id);
+    if (out.created && on_submit_)
+      for (std::size_t i = 0; i < children.size() && i < 64; ++i) on_submit_();
+    return r;
+  } catch (const store::IdempotencyConflict&) {
+    return Reply::of({422, "Idempotency key reused",
+                      "the Idempotency-Key was used before with another sweep; use a new key for a new sweep"});
+  }
+}
+
+json SweepService::sweep_to_json(const store::Sweep& sweep, bool with_curves) {
+  const std::vector<Job> children = store_.sweep_children(sweep.id);
+  std::map<std::string, int> by_state;
+  for (const char* s : {"queued", "running", "succeeded", "failed", "cancelled"}) by_state[s] = 0;
+  double fraction = 0;
+  int finished = 0;
+  for (const Job& j : children) {
+    ++by_state[std::string(store::to_string(j.state))];
+    fraction += store::is_terminal(j.state) ? 1.0 : j.progress;
+    finished += store::is_terminal(j.state);
+  }
+  const std::string state = sweep_state(children, sweep.cancel_requested);
+  const std::string base = "/v1/sweeps/" + sweep.id;
+  json j = {{"id", sweep.id},
+            {"state", state},
+            {"created_at", rfc3339(sweep.created_at_ms)},
+            {"cancel_requested", sweep.cancel_requested},
+            {"spec", json::parse(sweep.spec_json)},
+            {"progress",
+             {{"fraction", children.empty() ? 1.0 : fraction / double(children.size())},
+              {"jobs_total", children.size()},
+              {"jobs_finished", finished},
+              {"jobs_by_state", by_state}}},
+            {"links", {{"self", base}, {"J_svg", base + "/J.svg"}, {"R_svg", base + "/R.svg"}}}};
+  if (!with_curves) return j;
+  json curves = json::array();
+  for (const Curve& c : curves_of(children)) {
+    json points = json::array();
+    std::vector<sim::SweepPoint> onset_points;
+    for (const auto& [gamma, jobs] : c.by_gamma) {
+      json ids = json::array();
+      for (const Job* job : jobs) ids.push_back(job->id);
+      const std::vector<double> J = results(jobs, "J"), R = results(jobs, "R");
+      points.push_back({{"gamma", gamma}, {"J", stats_json(J)}, {"R", stats_json(R)}, {"jobs", ids}});
+      onset_points.push_back({gamma, J});
+    }
+    json gamma_c = nullptr;
+    if (state == "succeeded" && c.by_gamma.size() > 1) {
+      const sim::OnsetEstimate est = sim::estimate_onset(onset_points);
+      gamma_c = {{"found", est.found},
+                 {"method", "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means; bootstrap over seeds"},
+                 {"reason", est.reason}};
+      if (est.found) {
+        gamma_c["value"] = est.fit.gamma_c;
+        gamma_c["std"] = est.gamma_c_std;
+        gamma_c["p16"] = est.gamma_c_p16;
+        gamma_c["p84"] = est.gamma_c_p84;
+        gamma_c["J0"] = est.fit.j0;
+        gamma_c["slope"] = est.fit.slope;
+      }
+    }
+    curves.push_back({{"restitution", c.restitution}, {"collision_time", c.collision_time}, {"points", points},
+                      {"gamma_c", gamma_c}});
+  }
+  j["curves"] = std::move(curves);
+  return j;
+}
+
+Reply SweepService::get(const std::string& id) {
+  const std::optional<store::Sweep> sweep = store_.get_sweep(id);
+  if (!sweep) return Reply::of(not_found("no sweep with id " + id));
+  return Reply::ok(sweep_to_json(*sweep, true));
+}
+
+Reply SweepService::list(const ListQuery& q) {
+  std::int64_t limit = 20;
+  if (q.limit) {
+    const auto v = parse_int(*q.limit);
+    if (!v || *v < 1 || *v > 100)
+      return Reply::of(validation_failed({{"limit", "must be an integer from 1 to 100"}}));
+    limit = *v;
+  }
+  std::optional<std::int64_t> before;
+  if (q.page_token) {
+    before = parse_page_token(*q.page_token);
+    if (!before) return Reply::of(validation_failed({{"page_token", "must be a next_page_token from an earlier page"}}));
+  }
+  const store::SweepPage page = store_.list_sweeps(limit, before);
+  json sweeps = json::array();
+  for (const store::Sweep& s : page.sweeps) sweeps.push_back(sweep_to_json(s, false));
+  return Reply::ok({{"sweeps", std::move(sweeps)},
+                    {"next_page_token", page.next_before_seq ? json(page_token(*page.next_before_seq)) : json(nullptr)}});
+}
+
+Reply SweepService::cancel(const std::string& id) {
+  if (!store_.get_sweep(id)) return Reply::of(not_found("no sweep with id " + id));
+  for (const std::string& running : store_.request_sweep_cancel(id, now_ms()))
+    if (on_cancel_) on_cancel_(running);
+  return get(id);
+}
+
+Reply SweepService::curve_svg(const std::string& id, const std::string& quantity) {
+  Reply sweep = get(id);
+  if (sweep.status != 200) return sweep;
+  const json& s = sweep.body;
+  if (s["curves"].empty()) return Reply::of(conflict("sweep " + id + " has no points"));
+  // The first curve (one restitution and collision time); the others are in the JSON.
+  const json& curve = s["curves"][0];
+  CurvePicture pic;
+  pic.x_label = "Γ = bω₀²/g";
+  pic.y_label = quantity == "J" ? "J (cells per period)" : "R (cells)";
+  for (const json& p : curve["points"])
+    pic.points.push_back({p["gamma"], p[quantity]["mean"], p[quantity]["std"], p[quantity]["count"]});
+  const json& gc = curve["gamma_c"];
+  if (gc.is_object() && gc.value("found", false)) {
+    pic.gamma_c = Critical{gc["value"], gc["p16"], gc["p84"]};
+    if (quantity == "J") {
+      const double g0 = pic.points.front().x, g1 = pic.points.back().x, gcv = gc["value"];
+      const double j0 = gc["J0"], a = gc["slope"];
+      pic.fit = {{g0, j0}, {gcv, j0}, {g1, j0 + a * (g1 - gcv)}};
+    }
+  }
+  pic.title = (quantity == "J" ? "Total flow J" : "Vertical radius R") + std::string(" against Γ, sweep ") + id +
+              " (e = " + json(curve["restitution"]).dump() + ", t_col = " + json(curve["collision_time"]).dump() + ")";
+  return {200, nullptr, {}, "image/svg+xml", api::curve_svg(pic)};
+}
+
+}  // namespace grainflow::api

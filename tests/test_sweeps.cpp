@@ -1,0 +1,172 @@
+// Sweeps and pictures over HTTP against the real server on a loopback port.
+
+#include "service_fixture.hpp"
+
+#include <doctest/doctest.h>
+
+#include <set>
+
+using namespace grainflow;
+using nlohmann::json;
+using test::body_of;
+
+namespace {
+
+const std::string short_base = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 3})";
+
+json wait_sweep(httplib::Client& c, const std::string& id, std::set<std::string> states, double seconds = 90) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  json s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    s = body_of(c.Get(("/v1/sweeps/" + id).c_str()));
+    if (states.count(s["state"].get<std::string>())) return s;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  FAIL("sweep " << id << " still " << s["state"] << " after " << seconds << " s");
+  return s;
+}
+
+httplib::Result post(httplib::Client& c, const std::string& path, const std::string& body) {
+  return c.Post(path.c_str(), body, "application/json");
+}
+
+std::set<std::string> error_fields(const httplib::Result& r) {
+  std::set<std::string> fields;
+  const json problem = json::parse(r->body);
+  for (const json& e : problem["errors"]) fields.insert(e["field"].get<std::string>());
+  return fields;
+}
+
+}  // namespace
+
+TEST_CASE("a sweep runs one child per combination and tabulates J and R over seeds") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const auto r = post(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": {"from": 0.5, "to": 2.0, "step": 1.5}, "seeds": 2})");
+  REQUIRE(r);
+  REQUIRE(r->status == 201);
+  const json created = body_of(r);
+  const std::string id = created["id"];
+  CHECK(r->get_header_value("Location") == "/v1/sweeps/" + id);
+  CHECK(created["spec"]["gamma"] == json::array({0.5, 2.0}));
+  CHECK(created["spec"]["seeds"] == json::array({1, 2}));
+  CHECK(created["progress"]["jobs_total"] == 4);
+
+  const json done = wait_sweep(c, id, {"succeeded", "failed"});
+  REQUIRE(done["state"] == "succeeded");
+  CHECK(done["progress"]["fraction"] == 1.0);
+  REQUIRE(done["curves"].size() == 1);
+  const json& points = done["curves"][0]["points"];
+  REQUIRE(points.size() == 2);
+  for (const json& p : points) {
+    // The table against the children's own results.
+    std::vector<double> J;
+    for (const json& child : p["jobs"]) {
+      const json job = body_of(c.Get(("/v1/jobs/" + child.get<std::string>()).c_str()));
+      CHECK(job["sweep_id"] == id);
+      CHECK(job["params"]["gamma"] == p["gamma"]);
+      J.push_back(body_of(c.Get(("/v1/jobs/" + child.get<std::string>() + "/result").c_str()))["J"]);
+    }
+    REQUIRE(J.size() == 2);
+    CHECK(p["J"]["count"] == 2);
+    CHECK(p["J"]["mean"].get<double>() == doctest::Approx((J[0] + J[1]) / 2).epsilon(1e-12));
+    CHECK(p["J"]["std"].get<double>() == doctest::Approx(std::abs(J[0] - J[1]) / std::sqrt(2.0)).epsilon(1e-9));
+  }
+  // Two points are too few for an onset; the estimate says why.
+  CHECK(done["curves"][0]["gamma_c"]["found"] == false);
+  CHECK(!done["curves"][0]["gamma_c"]["reason"].get<std::string>().empty());
+
+  const auto svg = c.Get(("/v1/sweeps/" + id + "/J.svg").c_str());
+  REQUIRE(svg);
+  CHECK(svg->status == 200);
+  CHECK(svg->get_header_value("Content-Type") == "image/svg+xml");
+  CHECK(svg->body.find("class=\"point\"") != std::string::npos);
+  CHECK(c.Get(("/v1/sweeps/" + id + "/R.svg").c_str())->status == 200);
+
+  const json list = body_of(c.Get("/v1/sweeps?limit=1"));
+  REQUIRE(list["sweeps"].size() == 1);
+  CHECK(list["sweeps"][0]["id"] == id);
+}
+
+TEST_CASE("cancelling a sweep cancels its children") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  const json s = body_of(post(c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "gamma": [1.0, 1.5, 2.0]})"));
+  const std::string id = s["id"];
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (body_of(c.Get(("/v1/sweeps/" + id).c_str()))["progress"]["jobs_by_state"]["running"] != 1 &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const auto r = c.Post(("/v1/sweeps/" + id + ":cancel").c_str());
+  REQUIRE(r);
+  CHECK(r->status == 200);
+  const json done = wait_sweep(c, id, {"cancelled"}, 10);
+  CHECK(done["progress"]["jobs_by_state"]["cancelled"] == 3);
+  CHECK(done["cancel_requested"] == true);
+}
+
+TEST_CASE("a sweep survives a restart and finishes") {
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  std::string id;
+  {
+    test::ServiceConfig config;
+    config.workers = 1;
+    test::Service service(db, config);
+    auto c = service.client();
+    id = body_of(post(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": [0.8, 1.6], "seeds": [5]})"))["id"];
+  }
+  test::Service service(db);
+  auto c = service.client();
+  CHECK(wait_sweep(c, id, {"succeeded", "failed"})["state"] == "succeeded");
+}
+
+TEST_CASE("bad sweeps are 400 naming the member") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  auto r = post(c, "/v1/sweeps", R"({"base": {"particles": 0}, "gamma": {"from": 1, "to": 0.5, "step": 0.1}, "seeds": 0, "colour": 1})");
+  REQUIRE(r);
+  CHECK(r->status == 400);
+  CHECK(r->get_header_value("Content-Type") == "application/problem+json");
+  CHECK(error_fields(r) == std::set<std::string>{"colour", "gamma.to", "seeds"});
+  r = post(c, "/v1/sweeps", R"({"base": {"particles": 0}, "gamma": [1, -2]})");
+  CHECK(error_fields(r) == std::set<std::string>{"base.particles", "gamma"});
+  r = post(c, "/v1/sweeps", R"({"gamma": {"from": 0.1, "to": 1000, "step": 0.01}})");
+  CHECK(r->status == 400);
+  CHECK(error_fields(r) == std::set<std::string>{"gamma"});
+  r = post(c, "/v1/sweeps", R"({"seeds": [1.5]})");
+  CHECK(error_fields(r) == std::set<std::string>{"seeds"});
+  CHECK(c.Get("/v1/sweeps/nope")->status == 404);
+}
+
+TEST_CASE("a job serves its flow field and snapshots as SVG pictures") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const std::string id = body_of(post(c, "/v1/jobs", short_base))["id"];
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (body_of(c.Get(("/v1/jobs/" + id).c_str()))["state"] != "succeeded" && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const auto flow = c.Get(("/v1/jobs/" + id + "/flow.svg").c_str());
+  REQUIRE(flow);
+  CHECK(flow->status == 200);
+  CHECK(flow->get_header_value("Content-Type") == "image/svg+xml");
+  CHECK(flow->body.find("class=\"arrow\"") != std::string::npos);
+  const auto snap = c.Get(("/v1/jobs/" + id + "/snapshots/1.svg").c_str());
+  REQUIRE(snap);
+  CHECK(snap->status == 200);
+  std::size_t circles = 0;
+  for (std::size_t pos = 0; (pos = snap->body.find("class=\"particle\"", pos)) != std::string::npos; ++pos) ++circles;
+  CHECK(circles == 100);
+  CHECK(c.Get(("/v1/jobs/" + id + "/snapshots/99.svg").c_str())->status == 404);
+  const json params = body_of(c.Get("/v1/params"));
+  CHECK(params["params"].size() > 20);
+  CHECK(params["params"][0]["name"] == "particles");
+  CHECK(params["params"][0]["default"] == 100);
+  CHECK(c.Get("/")->get_header_value("Content-Type").starts_with("text/html"));
+}
