@@ -2,4 +2,1433 @@ openapi: 3.1.0
 info:
   title: grainflow
   version: 0.1.0
-paths: {}
+  summary: Simulations of vibrated granular beds (2D DEM) as jobs over HTTP.
+  description: |
+    grainflow runs discrete-element simulations of a vibrated bed of disks
+    (MODEL.md) as jobs: submit the run parameters, poll the job until it has
+    succeeded, then read its result, its flow field and its snapshots.
+
+    ```sh
+    curl --json '{"periods_transient": 2, "periods_measure": 4, "snapshot_every": 2}' http://127.0.0.1:8080/v1/jobs
+    curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12
+    curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/result
+    ```
+
+    Send bodies as JSON (`curl --json`, or `-H 'Content-Type: application/json'`):
+    `curl -d` sends form-urlencoded, which is refused with 415.
+
+    **Errors.** Every error is an RFC 9457 problem (`application/problem+json`,
+    schema `Problem`) whose `type` is `https://grainflow.dev/problems/<slug of the title>`
+    and whose `instance` is the request path; validation problems list every
+    offending field in `errors`. Besides the statuses listed per operation, the
+    HTTP layer may answer any request with 400 (a malformed request line or
+    header), 408, 414 or 431, also as problems.
+
+    **Authentication.** A server started with `--token-file` (or `GRAINFLOW_TOKEN`)
+    requires `Authorization: Bearer <token>` on every route but `/healthz`
+    (`curl -H "Authorization: Bearer $TOKEN" ...`); without it every route is open.
+
+    **Limits.** Bodies are at most 64 KiB by default (413) and must carry a
+    Content-Length: a chunked body is 411. One job may have at most 100000
+    particles, 100000 periods (`periods_transient + periods_measure`),
+    2e8 particle-periods, 1000 snapshots and 2e7 snapshot values (4 per particle
+    each); at most 1000 jobs wait in the queue (503 with Retry-After beyond).
+    All are settings of `grainflow serve`; a job beyond one is a 400
+    "Limit exceeded" naming the parameter to change.
+servers:
+  - url: http://127.0.0.1:8080
+    description: "`grainflow serve` with its defaults"
+security:
+  - {}
+  - bearerAuth: []
+tags:
+  - name: jobs
+    description: Simulation runs and their data.
+  - name: sweeps
+    description: Many jobs over a range of Gamma, seeds and contact parameters, and the onset of convection.
+  - name: web
+    description: The web page.
+  - name: service
+    description: Health, metrics and this document.
+
+paths:
+  /healthz:
+    get:
+      tags: [service]
+      operationId: getHealth
+      summary: Liveness and database check
+      description: |
+        200 when the server answers and its database can be read. Needs no token.
+
+        `curl http://127.0.0.1:8080/healthz`
+      security: []
+      responses:
+        "200":
+          description: The service is up.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Health"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /metrics:
+    get:
+      tags: [service]
+      operationId: getMetrics
+      summary: Prometheus metrics
+      description: |
+        Prometheus text exposition format 0.0.4 (`Content-Type: text/plain; version=0.0.4`):
+        `grainflow_jobs{state}`, `grainflow_queue_depth`, `grainflow_workers`,
+        `grainflow_workers_busy`, `grainflow_particle_steps_total`,
+        `grainflow_job_runs_total{outcome}`,
+        `grainflow_http_requests_total{method,route,status}` and the histogram
+        `grainflow_http_request_duration_seconds{route}`, where `route` is the
+        path template of this document (`/v1/jobs/{id}`), or `unmatched`.
+
+        `curl http://127.0.0.1:8080/metrics`
+      responses:
+        "200":
+          description: The metrics.
+          content:
+            text/plain:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /openapi.yaml:
+    get:
+      tags: [service]
+      operationId: getOpenApi
+      summary: This document
+      description: |
+        The OpenAPI document of the running server, compiled into it.
+
+        `curl http://127.0.0.1:8080/openapi.yaml`
+      responses:
+        "200":
+          description: The OpenAPI 3.1 document.
+          content:
+            application/yaml:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
+  /v1/jobs:
+    post:
+      tags: [jobs]
+      operationId: createJob
+      summary: Submit a run
+      description: |
+        Queues a run with the given parameters; absent ones take their
+        defaults. The job returned carries the parameters as they will be used,
+        the derived defaults filled in. Poll `GET /v1/jobs/{id}` until its
+        `state` is `succeeded`, `failed` or `cancelled`.
+
+        ```sh
+        curl --json '{"periods_transient": 2, "periods_measure": 4, "snapshot_every": 2}' http://127.0.0.1:8080/v1/jobs
+        curl --json '{"particles": 400, "width": 40, "gamma": 2}' -H 'Idempotency-Key: study-7-run-1' http://127.0.0.1:8080/v1/jobs
+        curl --json @params.json http://127.0.0.1:8080/v1/jobs
+        ```
+
+        With an `Idempotency-Key`, a repeated request with the same parameters
+        (as used, so equal values written differently count as the same) returns
+        the job it created before with 200; the same key with other parameters is 422.
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
+      requestBody:
+        required: false
+        description: The run parameters. An empty body runs every default.
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/JobParams"}
+            example: {periods_transient: 2, periods_measure: 4, snapshot_every: 2}
+      responses:
+        "201":
+          description: The job was queued.
+          headers:
+            Location:
+              description: The job's path, `/v1/jobs/{id}`.
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "200":
+          description: |
+            The Idempotency-Key was used before with the same parameters: the job
+            it created, in its present state.
+          headers:
+            Location:
+              description: The job's path, `/v1/jobs/{id}`.
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "400":
+          description: |
+            The body is not JSON or not an object ("Bad request"); a parameter is
+            unknown, of the wrong type or out of range, or parameters conflict
+            ("Validation failed", every offending field in `errors`); the run is
+            beyond one of this server's limits ("Limit exceeded", naming the
+            parameter to change); or the Idempotency-Key is not 1 to 255 visible
+            ASCII characters.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+              example:
+                type: https://grainflow.dev/problems/validation-failed
+                title: Validation failed
+                status: 400
+                detail: "the run parameters are invalid: gamma must be in (0, 1000], got -1; colour unknown parameter"
+                instance: /v1/jobs
+                errors:
+                  - {field: gamma, message: "must be in (0, 1000], got -1"}
+                  - {field: colour, message: unknown parameter}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/IdempotencyKeyReused"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+    get:
+      tags: [jobs]
+      operationId: listJobs
+      summary: List jobs, newest first
+      description: |
+        Pages through the jobs newest first. Pass the `next_page_token` of a page
+        as `page_token` to get the next one; it is null on the last page.
+
+        ```sh
+        curl 'http://127.0.0.1:8080/v1/jobs?state=succeeded&limit=50'
+        curl 'http://127.0.0.1:8080/v1/jobs?limit=50&page_token=v2a'
+        ```
+      parameters:
+        - name: state
+          in: query
+          description: Only jobs in this state.
+          schema: {$ref: "#/components/schemas/JobState"}
+        - name: limit
+          in: query
+          description: Jobs on one page.
+          schema: {type: integer, minimum: 1, maximum: 100, default: 20}
+        - name: page_token
+          in: query
+          description: The `next_page_token` of the page before; opaque.
+          schema: {type: string}
+      responses:
+        "200":
+          description: One page of jobs.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/JobList"}
+        "400":
+          description: |
+            `state`, `limit` or `page_token` is not a valid value ("Validation
+            failed", the parameter named in `errors`).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJob
+      summary: A job, with its state and progress
+      description: |
+        `curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12`
+      responses:
+        "200":
+          description: The job.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+    delete:
+      tags: [jobs]
+      operationId: deleteJob
+      summary: Delete a finished job with its data
+      description: |
+        Deletes a succeeded, failed or cancelled job with its result, flow field
+        and snapshots. A queued or running job is 409: cancel it first.
+
+        `curl -X DELETE http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12`
+      responses:
+        "204":
+          description: Deleted.
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409":
+          description: The job is queued or running.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}:cancel:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    post:
+      tags: [jobs]
+      operationId: cancelJob
+      summary: Cancel a queued or running job
+      description: |
+        A queued job is cancelled at once; a running one stops within about a
+        period of the vibration, so the job returned may still be `running` with
+        `cancel_requested` true. Cancelling a cancelled job again changes
+        nothing (200). The job is kept: delete it to remove it.
+
+        `curl -X POST http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12:cancel`
+      responses:
+        "200":
+          description: The job after the request.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409":
+          description: The job has succeeded or failed already.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/result:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobResult
+      summary: The measured result of a succeeded job
+      description: |
+        `curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/result`
+      responses:
+        "200":
+          description: The result.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Result"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/flow:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobFlow
+      summary: The time-averaged flow field of a succeeded job
+      description: |
+        The mean particle flux J(X, Y) in cells of one diameter, every cell
+        listed row by row, and the row flow J(Y). `J` and `Ybar` repeat the result's.
+
+        `curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow`
+      responses:
+        "200":
+          description: The flow field.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Flow"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "500":
+          description: The job succeeded but its flow field is missing from the store.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/flow.svg:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobFlowSvg
+      summary: The flow field of a succeeded job as an SVG picture
+      description: |
+        Arrows of J(X, Y) over the vessel, with the static surface Ybar.
+
+        `curl -o flow.svg http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow.svg`
+      responses:
+        "200":
+          description: The picture.
+          content:
+            image/svg+xml:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "500":
+          description: The job succeeded but its flow field is missing from the store.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/snapshots:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: listJobSnapshots
+      summary: The snapshots a job has taken so far
+      description: |
+        The settled state (index 0, kind `settled`), then one snapshot every
+        `snapshot_every` periods at the sampling phase (kind `sample`). Lists
+        what is there, also while the job runs; empty while it is queued.
+
+        `curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots`
+      responses:
+        "200":
+          description: The snapshots, by index.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/SnapshotList"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/snapshots/{n}.svg:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - $ref: "#/components/parameters/SnapshotIndex"
+    get:
+      tags: [jobs]
+      operationId: getJobSnapshotSvg
+      summary: One snapshot as an SVG picture of the disks in the vessel
+      description: |
+        The frames of one job share their vertical range, so that they line up.
+
+        `curl -o snapshot-2.svg http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2.svg`
+      responses:
+        "200":
+          description: The picture.
+          content:
+            image/svg+xml:
+              schema: {type: string}
+        "400":
+          description: "`n` is not an integer >= 0 (\"Validation failed\", field `n`)."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404":
+          description: No job with this id, or the job has no snapshot n.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/snapshots/{n}:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - $ref: "#/components/parameters/SnapshotIndex"
+    get:
+      tags: [jobs]
+      operationId: getJobSnapshot
+      summary: One snapshot with every particle's position and velocity
+      description: |
+        `curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2`
+      responses:
+        "200":
+          description: The snapshot.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Snapshot"}
+        "400":
+          description: "`n` is not an integer >= 0 (\"Validation failed\", field `n`)."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404":
+          description: No job with this id, or the job has no snapshot n.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/params:
+    get:
+      tags: [jobs]
+      operationId: listParams
+      summary: Every run parameter with its type, default and help
+      description: |
+        The parameters of `JobParams`, as the server knows them. A default that
+        is derived from other parameters ("from e, t_col") has `default` null
+        and says how in `default_text`.
+
+        `curl http://127.0.0.1:8080/v1/params`
+      responses:
+        "200":
+          description: The parameters.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/ParamList"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
+  /v1/sweeps:
+    post:
+      tags: [sweeps]
+      operationId: createSweep
+      summary: Submit a parameter sweep
+      description: |
+        Queues one job per combination of the swept values of `gamma`,
+        `seeds`, `restitution` and `collision_time`, every other parameter
+        from `base`. An axis not swept takes its value from `base` (or the
+        default). Each child is an ordinary job (its `sweep_id` names the
+        sweep) and is checked against the same limits; a sweep has at most
+        2000 children.
+
+        ```sh
+        curl --json '{"base": {"particles": 100, "periods_measure": 200}, "gamma": {"from": 1.0, "to": 2.0, "step": 0.1}, "seeds": 4}' http://127.0.0.1:8080/v1/sweeps
+        ```
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/SweepRequest"}
+            example: {base: {periods_transient: 50, periods_measure: 100}, gamma: [1.2, 1.6, 2.0], seeds: 3}
+      responses:
+        "201":
+          description: The sweep and its children were queued.
+          headers:
+            Location:
+              description: The sweep's path, `/v1/sweeps/{id}`.
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Sweep"}
+        "200":
+          description: The Idempotency-Key was used before with the same sweep; that sweep.
+          headers:
+            Location:
+              description: The sweep's path, `/v1/sweeps/{id}`.
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Sweep"}
+        "400":
+          description: |
+            The body is not JSON; a member or an axis is invalid, or a child's
+            parameters are ("Validation failed"; fields as `gamma`, `seeds`,
+            `gamma.step` or `base.particles`); too many combinations; a child
+            is beyond this server's limits ("Limit exceeded"); or the
+            Idempotency-Key is not 1 to 255 visible ASCII characters.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/IdempotencyKeyReused"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+    get:
+      tags: [sweeps]
+      operationId: listSweeps
+      summary: List sweeps, newest first
+      description: |
+        Pages like `GET /v1/jobs`; the sweeps listed carry no `curves`.
+
+        `curl 'http://127.0.0.1:8080/v1/sweeps?limit=10'`
+      parameters:
+        - name: limit
+          in: query
+          description: Sweeps on one page.
+          schema: {type: integer, minimum: 1, maximum: 100, default: 20}
+        - name: page_token
+          in: query
+          description: The `next_page_token` of the page before; opaque.
+          schema: {type: string}
+      responses:
+        "200":
+          description: One page of sweeps.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/SweepList"}
+        "400":
+          description: "`limit` or `page_token` is not a valid value (\"Validation failed\")."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/sweeps/{id}:
+    parameters:
+      - $ref: "#/components/parameters/SweepId"
+    get:
+      tags: [sweeps]
+      operationId: getSweep
+      summary: A sweep with its progress, J and R per point and its Gamma_c estimate
+      description: |
+        `curl http://127.0.0.1:8080/v1/sweeps/9b1e0c7d2a4f6e8b3c5d`
+      responses:
+        "200":
+          description: The sweep.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Sweep"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/SweepNotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/sweeps/{id}:cancel:
+    parameters:
+      - $ref: "#/components/parameters/SweepId"
+    post:
+      tags: [sweeps]
+      operationId: cancelSweep
+      summary: Cancel every unfinished child of a sweep
+      description: |
+        Queued children are cancelled at once, running ones within about a
+        period; finished ones keep their results. Cancelling a finished sweep
+        changes nothing (200).
+
+        `curl -X POST http://127.0.0.1:8080/v1/sweeps/9b1e0c7d2a4f6e8b3c5d:cancel`
+      responses:
+        "200":
+          description: The sweep after the request.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Sweep"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/SweepNotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/sweeps/{id}/J.svg:
+    parameters:
+      - $ref: "#/components/parameters/SweepId"
+    get:
+      tags: [sweeps]
+      operationId: getSweepJSvg
+      summary: J against Gamma of a sweep's first curve, as an SVG picture
+      description: |
+        Seed means with their spread, and the hinge fit and Gamma_c once found.
+
+        `curl -o J.svg http://127.0.0.1:8080/v1/sweeps/9b1e0c7d2a4f6e8b3c5d/J.svg`
+      responses:
+        "200":
+          description: The picture.
+          content:
+            image/svg+xml:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/SweepNotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/SweepWithoutPoints"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/sweeps/{id}/R.svg:
+    parameters:
+      - $ref: "#/components/parameters/SweepId"
+    get:
+      tags: [sweeps]
+      operationId: getSweepRSvg
+      summary: R against Gamma of a sweep's first curve, as an SVG picture
+      description: |
+        `curl -o R.svg http://127.0.0.1:8080/v1/sweeps/9b1e0c7d2a4f6e8b3c5d/R.svg`
+      responses:
+        "200":
+          description: The picture.
+          content:
+            image/svg+xml:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/SweepNotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/SweepWithoutPoints"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /:
+    get:
+      tags: [web]
+      operationId: getWebPage
+      summary: The web page that submits, follows and shows jobs and sweeps
+      description: |
+        Open http://127.0.0.1:8080/ in a browser, or `curl http://127.0.0.1:8080/`.
+        Like every route but /healthz, it needs the token when the server has one.
+      responses:
+        "200":
+          description: The page.
+          content:
+            text/html:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
+  /app.js:
+    get:
+      tags: [web]
+      operationId: getWebScript
+      summary: The web page's script
+      description: |
+        `curl http://127.0.0.1:8080/app.js`
+      responses:
+        "200":
+          description: The script.
+          content:
+            text/javascript:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
+  /style.css:
+    get:
+      tags: [web]
+      operationId: getWebStyle
+      summary: The web page's style sheet
+      description: |
+        `curl http://127.0.0.1:8080/style.css`
+      responses:
+        "200":
+          description: The style sheet.
+          content:
+            text/css:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
+components:
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: |
+        The token the server was started with (`grainflow serve --token-file`,
+        or `GRAINFLOW_TOKEN`). Only needed when the server has one.
+
+  parameters:
+    JobId:
+      name: id
+      in: path
+      required: true
+      description: The job's id, as returned when it was created.
+      schema: {type: string, pattern: "^[A-Za-z0-9_-]{1,64}$"}
+      example: 3f2a9c0d41b7e8a65c12
+    SnapshotIndex:
+      name: "n"
+      in: path
+      required: true
+      description: The snapshot's index, as in the snapshot list.
+      schema: {type: integer, minimum: 0}
+    SweepId:
+      name: id
+      in: path
+      required: true
+      description: The sweep's id, as returned when it was created.
+      schema: {type: string, pattern: "^[A-Za-z0-9_-]{1,64}$"}
+      example: 9b1e0c7d2a4f6e8b3c5d
+    IdempotencyKey:
+      name: Idempotency-Key
+      in: header
+      required: false
+      description: |
+        A key of the client's choosing that makes the request safe to retry:
+        the same key with the same parameters returns the first job (200).
+      schema: {type: string, minLength: 1, maxLength: 255, pattern: "^[!-~]+$"}
+      example: study-7-run-1
+
+  headers:
+    RetryAfter:
+      description: Seconds to wait before trying again.
+      schema: {type: integer, minimum: 0}
+
+  responses:
+    Unauthorized:
+      description: |
+        The server has a token and the request has no `Authorization: Bearer`
+        header with it.
+      headers:
+        WWW-Authenticate:
+          description: "`Bearer`"
+          schema: {type: string, const: Bearer}
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    NotFound:
+      description: No job with this id.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    SweepNotFound:
+      description: No sweep with this id.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    SweepWithoutPoints:
+      description: The sweep has no points to draw.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    MethodNotAllowed:
+      description: |
+        The path exists but not with the method used (e.g. `PUT /v1/jobs`); the
+        `Allow` header lists the methods it has. (A response to the other
+        methods, listed with every operation as OpenAPI has no other place for it.)
+      headers:
+        Allow:
+          description: The methods of this path, e.g. `POST, GET`.
+          schema: {type: string}
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    NotFinished:
+      description: |
+        The job has not succeeded: it is queued or running (its data exist once
+        it has succeeded), or it failed or was cancelled (it has none).
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    LengthRequired:
+      description: The request has a `Transfer-Encoding` (a chunked body); send a Content-Length.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    PayloadTooLarge:
+      description: The body is larger than this server's limit (64 KiB by default).
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    UnsupportedMediaType:
+      description: |
+        The body's Content-Type is not JSON (`application/json` or `*/*+json`);
+        use `curl --json`, not `curl -d`.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    IdempotencyKeyReused:
+      description: The Idempotency-Key was used before with other parameters.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    ServiceUnavailable:
+      description: |
+        The queue is full ("Queue full", only on POST /v1/jobs), or the database
+        could not complete the request (locked, read-only, full disk); nothing
+        was changed. Retry after the seconds of `Retry-After`.
+      headers:
+        Retry-After: {$ref: "#/components/headers/RetryAfter"}
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+
+  schemas:
+    Health:
+      type: object
+      required: [status]
+      additionalProperties: false
+      properties:
+        status: {type: string, const: ok}
+
+    JobState:
+      type: string
+      enum: [queued, running, succeeded, failed, cancelled]
+      description: |
+        queued, then running, then one of the terminal states succeeded,
+        failed or cancelled. A running job whose server stops goes back to queued.
+
+    JobParams:
+      type: object
+      additionalProperties: false
+      description: |
+        The run parameters (MODEL.md; mass m = 1, lengths in the unit of the
+        diameter). Every one is optional. The contact is given either by
+        `restitution` and `collision_time` or by `stiffness` and `damping`
+        (with damping^2 < 2 stiffness), the vibration by `gamma` or by
+        `omega0`; with `gravity` 0, `omega0` is required. Further checks:
+        `width` and `lattice_spacing` at least `diameter`, `dt_max` at most
+        t_col/10, `side_damping` and `bottom_damping` below 1/dt_max.
+        Integers may be written as 10.0. In a Job, `params` holds the
+        parameters as used, the derived defaults filled in.
+      properties:
+        particles:
+          type: integer
+          description: number of disks N
+          default: 100
+          minimum: 1
+          maximum: 1000000
+        width:
+          type: number
+          description: vessel width W between the side walls
+          default: 26
+          exclusiveMinimum: 0
+          maximum: 1000000
+        diameter:
+          type: number
+          description: disk diameter d
+          default: 2
+          exclusiveMinimum: 0
+          maximum: 1000
+        restitution:
+          type: number
+          description: restitution coefficient e of a head-on collision
+          default: 0.9
+          exclusiveMinimum: 0
+          maximum: 1
+        collision_time:
+          type: number
+          description: duration t_col of a head-on collision
+          default: 0.1
+          exclusiveMinimum: 0
+          maximum: 10
+        stiffness:
+          type: number
+          description: |
+            contact stiffness k (give with damping, instead of restitution and
+            collision_time). Default: from e, t_col.
+          exclusiveMinimum: 0
+          maximum: 1000000000000
+        damping:
+          type: number
+          description: "contact damping eta (give with stiffness). Default: from e, t_col."
+          minimum: 0
+          maximum: 1000000
+        side_damping:
+          type: number
+          description: damping eta_w of the side walls
+          default: 20
+          minimum: 0
+          maximum: 1000000
+        bottom_damping:
+          type: number
+          description: "damping eta_w of the bottom. Default: eta, the contact damping."
+          minimum: 0
+          maximum: 1000000
+        amplitude:
+          type: number
+          description: vibration amplitude b
+          default: 1.1
+          exclusiveMinimum: 0
+          maximum: 1000
+        gamma:
+          type: number
+          description: dimensionless acceleration Gamma = b omega0^2 / g
+          default: 1.44
+          exclusiveMinimum: 0
+          maximum: 1000
+        omega0:
+          type: number
+          description: "angular frequency of the vibration (instead of gamma). Default: from gamma."
+          exclusiveMinimum: 0
+          maximum: 10000
+        gravity:
+          type: number
+          description: gravitational acceleration g
+          default: 1
+          minimum: 0
+          maximum: 1000
+        alpha:
+          type: number
+          description: largest displacement of any particle in one step
+          default: 0.01
+          exclusiveMinimum: 0
+          maximum: 10
+        dt_max:
+          type: number
+          description: "largest time step. Default: t_col/50."
+          exclusiveMinimum: 0
+          maximum: 1
+        integrator:
+          type: string
+          description: "time integrator: verlet or euler"
+          enum: [verlet, euler]
+          default: verlet
+        periods_transient:
+          type: integer
+          description: vibration periods before measuring
+          default: 200
+          minimum: 0
+          maximum: 100000
+        periods_measure:
+          type: integer
+          description: measured intervals M (one period each)
+          default: 400
+          minimum: 1
+          maximum: 100000
+        snapshot_every:
+          type: integer
+          description: periods between snapshots at the sampling phase; 0 keeps the settled state only
+          default: 10
+          minimum: 0
+          maximum: 100000
+        seed:
+          type: integer
+          description: seed of the initial random velocities (below 2^53, so that every JSON reader keeps it exact)
+          default: 1
+          minimum: 0
+          maximum: 9007199254740991
+        threads:
+          type: integer
+          description: |
+            threads that step the run (worth it from N ~ 1e4); results are
+            bit-identical for a fixed count
+          default: 1
+          minimum: 1
+          maximum: 64
+        checkpoint_every:
+          type: integer
+          description: periods between checkpoints a run can resume from bit-identically; 0 takes none
+          default: 20
+          minimum: 0
+          maximum: 100000
+        lattice_spacing:
+          type: number
+          description: spacing of the initial square lattice
+          default: 2.2
+          exclusiveMinimum: 0
+          maximum: 1000
+        initial_speed:
+          type: number
+          description: largest initial velocity component
+          default: 0.1
+          minimum: 0
+          maximum: 1000
+        settle_energy:
+          type: number
+          description: settling ends when the kinetic energy per particle is below this
+          default: 0.000001
+          minimum: 0
+          maximum: 1000
+        settle_time_max:
+          type: number
+          description: longest settling time
+          default: 300
+          minimum: 0
+          maximum: 1000000
+
+    Job:
+      type: object
+      required: [id, state, params, progress, created_at, started_at, finished_at, attempts, cancel_requested, links,
+                 sweep_id]
+      additionalProperties: false
+      properties:
+        id:
+          type: string
+          description: Opaque; 20 lowercase hex digits today.
+        state: {$ref: "#/components/schemas/JobState"}
+        params: {$ref: "#/components/schemas/JobParams"}
+        progress:
+          type: object
+          required: [fraction, periods_done, periods_total]
+          additionalProperties: false
+          properties:
+            fraction: {type: number, minimum: 0, maximum: 1, description: "of the vibrated periods"}
+            periods_done: {type: integer, minimum: 0}
+            periods_total: {type: integer, minimum: 0, description: "periods_transient + periods_measure"}
+        created_at: {type: string, format: date-time, description: "RFC 3339, UTC, milliseconds"}
+        started_at: {type: [string, "null"], format: date-time, description: "null until a worker took it"}
+        finished_at: {type: [string, "null"], format: date-time, description: "null until it ended"}
+        attempts: {type: integer, minimum: 0, description: "how often a worker took it up"}
+        cancel_requested: {type: boolean}
+        links:
+          type: object
+          required: [self, result, flow, snapshots]
+          additionalProperties: false
+          properties:
+            self: {type: string}
+            result: {type: string}
+            flow: {type: string}
+            snapshots: {type: string}
+        sweep_id: {type: [string, "null"], description: "The sweep that created it; null for a job submitted alone."}
+        error: {type: string, description: "Why it failed; present only when `state` is failed."}
+
+    JobList:
+      type: object
+      required: [jobs, next_page_token]
+      additionalProperties: false
+      properties:
+        jobs:
+          type: array
+          items: {$ref: "#/components/schemas/Job"}
+        next_page_token:
+          type: [string, "null"]
+          description: The `page_token` of the next page; null on the last page.
+
+    Result:
+      type: object
+      required: [id, J, R, Ybar, surface_height, derived, settling, steps, speed_limited_steps,
+                 neighbor_builds, sim_time, snapshots, wall_seconds]
+      additionalProperties: false
+      properties:
+        id: {type: string}
+        J: {type: number, description: "strength of the convection: sqrt of the sum of |J(X,Y)|^2"}
+        R: {type: number, description: "radius of the convection rolls: the spread of J(Y) above Ybar"}
+        Ybar: {type: integer, description: "the row of the static surface"}
+        surface_height: {type: number, description: "the static surface height h_s above the bottom"}
+        derived: {$ref: "#/components/schemas/Derived"}
+        settling: {$ref: "#/components/schemas/Settling"}
+        steps: {type: integer, minimum: 0, description: "all steps, settling included"}
+        speed_limited_steps: {type: integer, minimum: 0, description: "steps where alpha / max|v| < dt_max"}
+        neighbor_builds: {type: integer, minimum: 0}
+        sim_time: {type: number, description: "vibration time simulated"}
+        snapshots: {type: integer, minimum: 0}
+        wall_seconds: {type: number, description: "not part of the deterministic result"}
+
+    Derived:
+      type: object
+      description: The quantities derived from the parameters (MODEL.md).
+      required: [k, eta, omega, e, t_col, eta_side, eta_bottom, b, Gamma, omega0, T, dt_max, columns]
+      additionalProperties: false
+      properties:
+        k: {type: number, description: "contact stiffness"}
+        eta: {type: number, description: "contact damping"}
+        omega: {type: number, description: "sqrt(2k - eta^2), the head-on collision frequency"}
+        e: {type: number, description: "restitution"}
+        t_col: {type: number, description: "collision time"}
+        eta_side: {type: number}
+        eta_bottom: {type: number}
+        b: {type: number, description: "amplitude"}
+        Gamma:
+          type: [number, "null"]
+          description: b omega0^2 / g; null (infinite) when gravity is 0
+        omega0: {type: number}
+        T: {type: number, description: "the vibration period 2 pi / omega0"}
+        dt_max: {type: number}
+        columns: {type: integer, minimum: 1, description: "cells across the vessel: floor(W/d)"}
+
+    Settling:
+      type: object
+      required: [time, energy, converged, steps]
+      additionalProperties: false
+      properties:
+        time: {type: number, description: "how long it took"}
+        energy: {type: number, description: "kinetic energy per particle at its end"}
+        converged: {type: boolean, description: "energy fell below settle_energy before settle_time_max"}
+        steps: {type: integer, minimum: 0}
+
+    Flow:
+      type: object
+      required: [id, cell_size, columns, rows, cells, row_flow, Ybar, J]
+      additionalProperties: false
+      properties:
+        id: {type: string}
+        cell_size: {type: number, description: "the side of a cell, one diameter"}
+        columns: {type: integer, minimum: 1}
+        rows: {type: integer, minimum: 0}
+        cells:
+          type: array
+          description: rows x columns cells, row by row from the bottom (Y), then X
+          items:
+            type: object
+            required: ["X", "Y", jx, jy]
+            additionalProperties: false
+            properties:
+              "X": {type: integer, minimum: 0}
+              "Y": {type: integer, minimum: 0}
+              jx: {type: number}
+              jy: {type: number}
+        row_flow:
+          type: array
+          description: J(Y), one value per row
+          items: {type: number}
+        Ybar: {type: integer}
+        J: {type: number}
+
+    SnapshotMeta:
+      type: object
+      required: [index, period, time, bottom_y, particles, kind, href]
+      additionalProperties: false
+      properties:
+        index: {type: integer, minimum: 0}
+        period: {type: integer, minimum: -1, description: "the sample n of t_n = 3T/4 + nT; -1 for the settled state"}
+        time: {type: number, description: "vibration time t; 0 for the settled state"}
+        bottom_y: {type: number, description: "the height y_b of the bottom at that time"}
+        particles: {type: integer, minimum: 0}
+        kind: {type: string, enum: [settled, sample]}
+        href: {type: string, description: "the snapshot's path, /v1/jobs/{id}/snapshots/{index}"}
+
+    SnapshotList:
+      type: object
+      required: [id, snapshots]
+      additionalProperties: false
+      properties:
+        id: {type: string}
+        snapshots:
+          type: array
+          items: {$ref: "#/components/schemas/SnapshotMeta"}
+
+    Snapshot:
+      type: object
+      required: [id, index, period, time, bottom_y, particles, kind, x, y, vx, vy]
+      additionalProperties: false
+      properties:
+        id: {type: string}
+        index: {type: integer, minimum: 0}
+        period: {type: integer, minimum: -1}
+        time: {type: number}
+        bottom_y: {type: number}
+        particles: {type: integer, minimum: 0}
+        kind: {type: string, enum: [settled, sample]}
+        x: {type: array, items: {type: number}, description: "positions, one per particle"}
+        y: {type: array, items: {type: number}}
+        vx: {type: array, items: {type: number}, description: "velocities, one per particle"}
+        vy: {type: array, items: {type: number}}
+
+    ParamList:
+      type: object
+      required: [params]
+      additionalProperties: false
+      properties:
+        params:
+          type: array
+          items:
+            type: object
+            required: [name, type, default, default_text, help]
+            additionalProperties: false
+            properties:
+              name: {type: string}
+              type: {type: string, enum: [integer, number, string]}
+              default:
+                type: [number, string, "null"]
+                description: null when the default is derived from other parameters
+              default_text: {type: string}
+              help: {type: string}
+
+    SweepAxis:
+      type: [array, object]
+      description: |
+        The values of a swept parameter: a list of numbers, or a range
+        `{"from": 1.0, "to": 2.0, "step": 0.1}` (both ends included).
+      items: {type: number}
+      required: [from, to, step]
+      additionalProperties: false
+      properties:
+        from: {type: number}
+        to: {type: number}
+        step: {type: number, exclusiveMinimum: 0}
+
+    SweepRequest:
+      type: object
+      additionalProperties: false
+      properties:
+        base:
+          $ref: "#/components/schemas/JobParams"
+          description: The parameters every child shares; its gamma, seed, restitution, collision_time serve an axis not swept.
+        gamma: {$ref: "#/components/schemas/SweepAxis"}
+        restitution: {$ref: "#/components/schemas/SweepAxis"}
+        collision_time: {$ref: "#/components/schemas/SweepAxis"}
+        seeds:
+          type: [integer, array]
+          description: A count N (seeds 1 to N) or a list of seeds.
+          minimum: 1
+          items: {type: integer, minimum: 0}
+
+    Sweep:
+      type: object
+      required: [id, state, created_at, cancel_requested, spec, progress, links]
+      additionalProperties: false
+      properties:
+        id: {type: string}
+        state:
+          $ref: "#/components/schemas/JobState"
+          description: |
+            From the children's: queued until one starts, running until all have
+            ended, then cancelled (if cancelled or any child was), failed (if any
+            child failed) or succeeded.
+        created_at: {type: string, format: date-time}
+        cancel_requested: {type: boolean}
+        spec:
+          type: object
+          description: The sweep as understood, defaults filled in.
+          required: [base, gamma, seeds, restitution, collision_time]
+          additionalProperties: false
+          properties:
+            base: {$ref: "#/components/schemas/JobParams"}
+            gamma: {type: array, items: {type: number}}
+            seeds: {type: array, items: {type: integer}}
+            restitution: {type: array, items: {type: number}}
+            collision_time: {type: array, items: {type: number}}
+        progress:
+          type: object
+          required: [fraction, jobs_total, jobs_finished, jobs_by_state]
+          additionalProperties: false
+          properties:
+            fraction: {type: number, minimum: 0, maximum: 1}
+            jobs_total: {type: integer, minimum: 0}
+            jobs_finished: {type: integer, minimum: 0}
+            jobs_by_state:
+              type: object
+              required: [queued, running, succeeded, failed, cancelled]
+              additionalProperties: false
+              properties:
+                queued: {type: integer, minimum: 0}
+                running: {type: integer, minimum: 0}
+                succeeded: {type: integer, minimum: 0}
+                failed: {type: integer, minimum: 0}
+                cancelled: {type: integer, minimum: 0}
+        links:
+          type: object
+          required: [self, J_svg, R_svg]
+          additionalProperties: false
+          properties:
+            self: {type: string}
+            J_svg: {type: string}
+            R_svg: {type: string}
+        curves:
+          type: array
+          description: |
+            One curve per (restitution, collision_time), its points by gamma.
+            Absent in the sweep list.
+          items: {$ref: "#/components/schemas/SweepCurve"}
+
+    SweepCurve:
+      type: object
+      required: [restitution, collision_time, points, gamma_c]
+      additionalProperties: false
+      properties:
+        restitution: {type: number}
+        collision_time: {type: number}
+        points:
+          type: array
+          items:
+            type: object
+            required: [gamma, J, R, jobs]
+            additionalProperties: false
+            properties:
+              gamma: {type: number}
+              J: {$ref: "#/components/schemas/SeedStats"}
+              R: {$ref: "#/components/schemas/SeedStats"}
+              jobs: {type: array, items: {type: string}, description: "the ids of the point's jobs"}
+        gamma_c:
+          type: [object, "null"]
+          description: |
+            The onset of convection: a hinge fit J = J0 + A max(0, Gamma - Gamma_c)
+            to the seed means, its spread by bootstrap over seeds. null until the
+            sweep has succeeded, or with one gamma only; `value`, `std`, `p16`,
+            `p84`, `J0` and `slope` only when `found`.
+          required: [found, method, reason]
+          additionalProperties: false
+          properties:
+            found: {type: boolean}
+            method: {type: string}
+            reason: {type: string, description: "why no onset was found; empty when found"}
+            value: {type: number}
+            std: {type: number}
+            p16: {type: number}
+            p84: {type: number}
+            J0: {type: number}
+            slope: {type: number}
+
+    SeedStats:
+      type: object
+      description: A quantity over the seeds of one point, of the children that succeeded.
+      required: [mean, std, count]
+      additionalProperties: false
+      properties:
+        mean: {type: number}
+        std: {type: number, description: the sample standard deviation; 0 for one value}
+        count: {type: integer, minimum: 0}
+
+    SweepList:
+      type: object
+      required: [sweeps, next_page_token]
+      additionalProperties: false
+      properties:
+        sweeps:
+          type: array
+          items: {$ref: "#/components/schemas/Sweep"}
+        next_page_token: {type: [string, "null"]}
+
+    FieldError:
+      type: object
+      required: [field, message]
+      additionalProperties: false
+      properties:
+        field:
+          type: string
+          description: |
+            The parameter, query parameter (`state`, `limit`, `page_token`) or
+            path parameter (`n`) at fault; empty for the body as a whole.
+        message: {type: string}
+
+    Problem:
+      type: object
+      description: RFC 9457 problem details.
+      required: [type, title, status, detail, instance]
+      additionalProperties: false
+      properties:
+        type:
+          type: string
+          format: uri
+          description: "https://grainflow.dev/problems/ and the title as a slug, e.g. validation-failed"
+        title: {type: string, description: "the same for every problem of this kind"}
+        status: {type: integer, minimum: 400, maximum: 599}
+        detail: {type: string, description: "this occurrence, in words a user can act on"}
+        instance: {type: string, description: "the request path"}
+        errors:
+          type: array
+          description: For validation problems, every offending field.
+          items: {$ref: "#/components/schemas/FieldError"}
