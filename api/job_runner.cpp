@@ -2,6 +2,7 @@
 
 #include "api/jobs.hpp"
 #include "api/json_codec.hpp"
+#include "sim/checkpoint.hpp"
 #include "sim/run.hpp"
 
 #include <chrono>
@@ -15,6 +16,9 @@ using Clock = std::chrono::steady_clock;
 
 // Writing progress every period would cost more than the period at small N.
 constexpr auto progress_interval = std::chrono::milliseconds(250);
+// On a graceful stop a run goes on to its next checkpoint if it expects to
+// reach it within this time, and so loses none of its periods.
+constexpr double checkpoint_grace_seconds = 3;
 
 store::Snapshot to_store(const sim::Snapshot& s) {
   const std::size_t n = s.x.size();
@@ -51,8 +55,28 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
     if (!parsed.errors.empty()) throw std::invalid_argument("stored parameters are invalid: " + parsed.errors[0].field +
                                                             " " + parsed.errors[0].message);
     sim::RunControl control;
-    control.on_progress = poll;
+    // A checkpoint left by an earlier attempt: go on from it, with the
+    // snapshots it had taken (a checkpoint that does not decode is ignored).
+    std::optional<sim::Checkpoint> resume;
+    if (const std::optional<store::Checkpoint> saved = store.load_checkpoint(job.id)) resume = sim::decode(saved->data);
+    if (resume) {
+      store.delete_snapshots_from(job.id, resume->snapshots);
+      control.resume = &*resume;
+    } else {
+      store.delete_snapshots_from(job.id, 0);
+    }
+    int first_period = resume ? resume->period : 0, last_period = first_period;
+    control.on_progress = [&](const sim::Progress& p) {
+      last_period = p.periods_done;
+      poll(p);
+    };
     control.on_snapshot = [&](const sim::Snapshot& s) { store.add_snapshot(job.id, to_store(s)); };
+    control.on_checkpoint = [&](const sim::Checkpoint& c) { store.save_checkpoint(job.id, c.period, sim::encode(c)); };
+    control.finish_to_checkpoint = [&](int periods) {
+      if (!shutting_down || store.is_cancel_requested(job.id)) return false;
+      const int done = last_period - first_period;
+      return done > 0 && seconds() / done * periods < checkpoint_grace_seconds;
+    };
     control.cancel = &stop;
     const sim::RunResult r = sim::run(parsed.params, control);
     const std::int64_t particle_steps = r.steps * parsed.params.particles;

@@ -207,25 +207,21 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   // The spec as understood, defaults filled in: what a reader needs to repeat it.
   json spec = {{"base", json::parse(children.front().params_json)}};
   for (const char* name : {"gamma", "seed", "restitution", "collision_time"}) spec["base"].erase(name);
-  std::vector<std::set<double>> values(4);
+  // With omega0 or (stiffness, damping) in base a child has no gamma or no
+  // (restitution, collision_time) of its own: those axes are then absent.
+  std::map<std::string, std::set<json>> values;
   for (const Job& child : children) {
     const json p = json::parse(child.params_json);
-    values[0].insert(p["gamma"].get<double>());
-    values[1].insert(double(p["seed"].get<std::int64_t>()));
-    values[2].insert(p["restitution"].get<double>());
-    values[3].insert(p["collision_time"].get<double>());
+    for (const char* name : {"gamma", "seed", "restitution", "collision_time"})
+      if (p.contains(name)) values[name].insert(p[name]);
   }
-  spec["gamma"] = values[0];
-  spec["seeds"] = json::array();
-  for (double s : values[1]) spec["seeds"].push_back(std::int64_t(s));
-  spec["restitution"] = values[2];
-  spec["collision_time"] = values[3];
+  for (const auto& [name, set] : values) spec[name == "seed" ? "seeds" : name] = json(set);
   sweep.spec_json = spec.dump();
   sweep.idempotency_key = idempotency_key;
   sweep.request_fingerprint = sweep.spec_json;
   sweep.created_at_ms = now;
 
-  if (!idempotency_key || !store_.get_job_by_key(*idempotency_key)) {
+  if (!idempotency_key || !store_.get_sweep_by_key(*idempotency_key)) {
     if (store_.queue_depth() + std::int64_t(children.size()) > limits_.max_queued) return Reply::of(queue_full(limits_));
   }
   try {
@@ -353,8 +349,8 @@ Reply SweepService::curve_svg(const std::string& id, const std::string& quantity
       pic.fit = {{g0, j0}, {gcv, j0}, {g1, j0 + a * (g1 - gcv)}};
     }
   }
-  pic.title = (quantity == "J" ? "Total flow J" : "Vertical radius R") + std::string(" against Γ, sweep ") + id +
-              " (e = " + json(curve["restitution"]).dump() + ", t_col = " + json(curve["collision_time"]).dump() + ")";
+  pic.title = std::string(quantity == "J" ? "J" : "R") + " against Γ (e = " + json(curve["restitution"]).dump() +
+              ", t_col = " + json(curve["collision_time"]).dump() + ")";
   return {200, nullptr, {}, "image/svg+xml", api::curve_svg(pic)};
 }
 

@@ -187,7 +187,17 @@ void HttpServer::install_routes() {
       send_problem(req, res, {411, "Length required", "send the body with a Content-Length, not chunked"});
       return httplib::Server::HandlerResponse::Handled;
     }
-    if (options_.token && req.path != "/healthz") {
+    // A POST without a body often comes without Content-Length (curl -X POST
+    // .../jobs/ID:cancel). This httplib would then read the body until the
+    // connection closes, which for a request means until its read timeout;
+    // RFC 9112 says such a request has no body, so it gets an explicit
+    // length of zero. The Request is httplib's own, non-const object.
+    if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && !req.has_header("Content-Length"))
+      const_cast<httplib::Request&>(req).set_header("Content-Length", "0");
+    // The page and its files hold no data, and a browser cannot send a token
+    // to load them; the page then asks for the token and sends it itself.
+    const bool open_path = req.path == "/healthz" || req.path == "/" || req.path == "/app.js" || req.path == "/style.css";
+    if (options_.token && !open_path) {
       const std::string given = req.get_header_value("Authorization");
       if (!given.starts_with("Bearer ") || !same_secret(given.substr(7), *options_.token)) {
         send_problem(req, res, {401, "Unauthorized", "this server needs an Authorization: Bearer <token> header"});

@@ -35,6 +35,11 @@ void FlowAccumulator::add_interval(const CellSample& before, const CellSample& a
   ++intervals_;
 }
 
+void FlowAccumulator::restore(FlowField sum, int intervals) {
+  sum_ = std::move(sum);
+  intervals_ = intervals;
+}
+
 FlowField FlowAccumulator::field() const {
   FlowField f = sum_;
   if (intervals_ > 0) {

@@ -32,6 +32,7 @@ struct FlowField {
 
   double Jx(int X, int Y) const { return jx[std::size_t(Y * columns + X)]; }
   double Jy(int X, int Y) const { return jy[std::size_t(Y * columns + X)]; }
+  bool operator==(const FlowField&) const = default;
 };
 
 // Sums the cell-to-cell flow over measured intervals. A particle that moved
@@ -44,6 +45,10 @@ class FlowAccumulator {
   explicit FlowAccumulator(int columns);
   void add_interval(const CellSample& before, const CellSample& after);
   int intervals() const { return intervals_; }
+  // The sums so far, and a start from such sums: a run resumed from a
+  // checkpoint goes on adding where it stopped.
+  const FlowField& sum() const { return sum_; }
+  void restore(FlowField sum, int intervals);
   // The sum divided by the number of intervals M (zero when M = 0).
   FlowField field() const;
 

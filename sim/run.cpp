@@ -60,6 +60,81 @@ Snapshot snapshot(const System& s, int index, int period, double time) {
   return snap;
 }
 
+// Puts the slots in id order and forces a neighbour-list rebuild, so that
+// what follows depends on the particles' state alone, not on the history of
+// the slot order and the list: the run goes on identically whether it
+// continues here or resumes from a checkpoint taken here.
+void canonicalize(System& s) {
+  Particles& p = s.p;
+  const std::size_t n = std::size_t(p.size());
+  Particles q{int(n)};
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Index i = Eigen::Index(p.id[k]), j = Eigen::Index(k);
+    q.x[i] = p.x[j];
+    q.y[i] = p.y[j];
+    q.vx[i] = p.vx[j];
+    q.vy[i] = p.vy[j];
+    q.ax[i] = p.ax[j];
+    q.ay[i] = p.ay[j];
+  }
+  p = std::move(q);
+  s.neighbors.set_parts(s.neighbors.parts());
+}
+
+Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, const FlowAccumulator& flow,
+                         const CellSample& last_cells, std::int64_t builds) {
+  Checkpoint c;
+  c.period = period;
+  c.t = s.t;
+  c.steps = s.steps;
+  c.speed_limited_steps = s.speed_limited_steps;
+  c.neighbor_builds = builds;
+  c.settling_time = res.settling.time;
+  c.settling_energy = res.settling.energy;
+  c.settling_converged = res.settling.converged;
+  c.settling_steps = res.settling.steps;
+  c.surface_height = res.surface_height;
+  c.Ybar = res.Ybar;
+  c.snapshots = res.snapshots;
+  const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
+  c.x = vec(s.p.x);
+  c.y = vec(s.p.y);
+  c.vx = vec(s.p.vx);
+  c.vy = vec(s.p.vy);
+  c.ax = vec(s.p.ax);
+  c.ay = vec(s.p.ay);
+  c.flow_sum = flow.sum();
+  c.flow_intervals = flow.intervals();
+  c.last_cells = last_cells;
+  return c;
+}
+
+// The state of a canonical system (slots in id order) from a checkpoint.
+void restore(System& s, const Checkpoint& c, const Params& prm) {
+  const std::size_t n = std::size_t(prm.particles);
+  if (c.x.size() != n || c.last_cells.size() != n || c.period < 0 ||
+      c.period >= prm.periods_transient + prm.periods_measure || c.snapshots > snapshot_count(prm))
+    throw std::invalid_argument("the checkpoint does not belong to a run with these parameters");
+  const auto load = [](Eigen::ArrayXd& a, const std::vector<double>& v) {
+    a = Eigen::Map<const Eigen::ArrayXd>(v.data(), Eigen::Index(v.size()));
+  };
+  load(s.p.x, c.x);
+  load(s.p.y, c.y);
+  load(s.p.vx, c.vx);
+  load(s.p.vy, c.vy);
+  load(s.p.ax, c.ax);
+  load(s.p.ay, c.ay);
+  for (std::size_t i = 0; i < n; ++i) s.p.id[i] = std::int32_t(i);
+  s.t = c.t;
+  s.steps = c.steps;
+  s.speed_limited_steps = c.speed_limited_steps;
+  s.vessel.vibrating = true;
+  s.neighbors.set_parts(s.neighbors.parts());
+  // Velocity Verlet goes on with the accelerations of the step before, as
+  // the uninterrupted run does; Euler computes its own.
+  s.forces_current = prm.integrator == Integrator::verlet;
+}
+
 }  // namespace
 
 System initial_system(const Params& prm, const Derived& d) {
@@ -76,9 +151,10 @@ System initial_system(const Params& prm, const Derived& d) {
     p.vx[i] = prm.initial_speed * symmetric_unit(rng);
     p.vy[i] = prm.initial_speed * symmetric_unit(rng);
   }
-  return System(std::move(p), ContactLaw{d.k, d.eta, prm.diameter},
-                Vessel{prm.width, d.b, d.omega0, false}, WallLaw{d.k, r, d.eta_side, d.eta_bottom},
-                prm.gravity);
+  System s(std::move(p), ContactLaw{d.k, d.eta, prm.diameter}, Vessel{prm.width, d.b, d.omega0, false},
+           WallLaw{d.k, r, d.eta_side, d.eta_bottom}, prm.gravity);
+  s.set_threads(prm.threads);
+  return s;
 }
 
 Settling settle(System& s, const Params& prm, const Derived& d, const std::atomic<bool>* cancel) {
@@ -121,28 +197,45 @@ RunResult run(const Params& prm, const RunControl& control) {
   auto report = [&](int n) {
     if (control.on_progress) control.on_progress({double(n) / total, n, total});
   };
+  std::int64_t builds_before = 0;  // neighbour builds before the checkpoint resumed from
   auto finish = [&](RunStatus status, const System& s) {
     res.status = status;
     res.steps = s.steps;
     res.speed_limited_steps = s.speed_limited_steps;
-    res.neighbor_builds = s.neighbors.builds();
+    res.neighbor_builds = builds_before + s.neighbors.builds();
     res.sim_time = s.t;
     res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return res;
   };
 
   System s = initial_system(prm, d);
-  res.settling = settle(s, prm, d, control.cancel);
-  if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
-  res.surface_height = surface_height(s.p, s.vessel.bottom_y(0), prm.diameter, d.columns);
-  res.Ybar = surface_row(res.surface_height, prm.diameter);
-  if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, -1, 0));
-  ++res.snapshots;
-  report(0);
-
   FlowAccumulator flow(d.columns);
   CellSample before;
-  for (int n = 0; n <= total; ++n) {
+  int first = 0;
+  if (const Checkpoint* cp = control.resume) {
+    restore(s, *cp, prm);
+    res.settling = {cp->settling_time, cp->settling_energy, cp->settling_converged, cp->settling_steps};
+    res.surface_height = cp->surface_height;
+    res.Ybar = cp->Ybar;
+    res.snapshots = cp->snapshots;
+    flow = FlowAccumulator(d.columns);
+    flow.restore(cp->flow_sum, cp->flow_intervals);
+    before = cp->last_cells;
+    builds_before = cp->neighbor_builds;
+    first = cp->period + 1;
+    report(cp->period);
+  } else {
+    res.settling = settle(s, prm, d, control.cancel);
+    if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
+    res.surface_height = surface_height(s.p, s.vessel.bottom_y(0), prm.diameter, d.columns);
+    res.Ybar = surface_row(res.surface_height, prm.diameter);
+    if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, -1, 0));
+    ++res.snapshots;
+    report(0);
+  }
+
+  const int every = prm.checkpoint_every;
+  for (int n = first; n <= total; ++n) {
     const double t_n = 0.75 * d.T + n * d.T;  // bottom at y = 0, moving up
     advance_to(s, prm.integrator, d.dt_max, prm.alpha, t_n);
     check_stable(s);
@@ -154,14 +247,30 @@ RunResult run(const Params& prm, const RunControl& control) {
       ++res.snapshots;
     }
     report(n);
-    if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
+    const bool at_checkpoint = every > 0 && n % every == 0 && n < total;
+    if (at_checkpoint) {
+      canonicalize(s);
+      if (control.on_checkpoint)
+        control.on_checkpoint(checkpoint_of(s, res, n, flow, before, builds_before + s.neighbors.builds()));
+    }
+    if (stopped(control.cancel)) {
+      const bool saved = at_checkpoint && control.on_checkpoint;
+      const int to_next = every > 0 ? every - n % every : 0;
+      if (saved || every == 0 || n + to_next >= total || !control.finish_to_checkpoint ||
+          !control.finish_to_checkpoint(to_next))
+        return finish(RunStatus::cancelled, s);
+    }
   }
-
   res.flow = flow.field();
   res.row_flow = row_flow(res.flow);
   res.J = total_flow(res.flow);
   res.R = convection_radius(res.row_flow, res.Ybar);
   return finish(RunStatus::completed, s);
+}
+
+int snapshot_count(const Params& prm) {
+  const int total = prm.periods_transient + prm.periods_measure;
+  return 1 + (prm.snapshot_every > 0 ? total / prm.snapshot_every + 1 : 0);
 }
 
 }  // namespace grainflow::sim

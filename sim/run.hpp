@@ -3,6 +3,7 @@
 // vessel at rest, the static surface, the transient, the stroboscopic
 // samples at t_n = 3T/4 + nT, and the flow measurement.
 
+#include "sim/checkpoint.hpp"
 #include "sim/flow.hpp"
 #include "sim/params.hpp"
 #include "sim/system.hpp"
@@ -31,9 +32,17 @@ struct Progress {
 
 // How a caller follows and stops a run. Callbacks run on the run's thread.
 struct RunControl {
-  std::function<void(const Progress&)> on_progress;  // after settling and after every sample
-  std::function<void(const Snapshot&)> on_snapshot;
+  std::function<void(const Progress&)> on_progress = nullptr;  // after settling and after every sample
+  std::function<void(const Snapshot&)> on_snapshot = nullptr;
   const std::atomic<bool>* cancel = nullptr;  // checked at least once a period
+  // Every checkpoint_every periods (Params), after that period's sample.
+  std::function<void(const Checkpoint&)> on_checkpoint = nullptr;
+  // Asked when cancel is set between checkpoints: true runs on to the next
+  // checkpoint first (a graceful stop that would rather save its periods).
+  std::function<bool(int periods_to_checkpoint)> finish_to_checkpoint = nullptr;
+  // Go on from this checkpoint of a run with the same parameters, without
+  // settling again and without the snapshots taken before it.
+  const Checkpoint* resume = nullptr;
 };
 
 enum class RunStatus { completed, cancelled };
@@ -76,8 +85,9 @@ Settling settle(System&, const Params&, const Derived&, const std::atomic<bool>*
 // n % snapshot_every == 0.
 int snapshot_count(const Params&);
 
-// Throws std::invalid_argument for invalid parameters and std::runtime_error
-// when the integration becomes unstable.
+// Throws std::invalid_argument for invalid parameters or a checkpoint that
+// does not fit them, and std::runtime_error when the integration becomes
+// unstable.
 RunResult run(const Params&, const RunControl& = {});
 
 }  // namespace grainflow::sim

@@ -561,6 +561,10 @@ std::optional<Sweep> JobStore::get_sweep(const std::string& id) {
   return read([&](Connection& db) { return find_sweep(db, "id = ?1", id); });
 }
 
+std::optional<Sweep> JobStore::get_sweep_by_key(const std::string& idempotency_key) {
+  return read([&](Connection& db) { return find_sweep(db, "idempotency_key = ?1", idempotency_key); });
+}
+
 SweepPage JobStore::list_sweeps(std::int64_t limit, std::optional<std::int64_t> before_seq) {
   if (limit < 1) throw std::invalid_argument("list_sweeps: limit must be at least 1");
   const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());

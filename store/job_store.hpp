@@ -174,6 +174,7 @@ class JobStore {
   // transaction. Idempotency as for create_job, on the sweep.
   CreateSweepOutcome create_sweep(const Sweep& sweep, const std::vector<Job>& children);
   std::optional<Sweep> get_sweep(const std::string& id);
+  std::optional<Sweep> get_sweep_by_key(const std::string& idempotency_key);
   SweepPage list_sweeps(std::int64_t limit, std::optional<std::int64_t> before_seq);  // newest first
   std::vector<Job> sweep_children(const std::string& sweep_id);  // in creation order
   // Cancels the queued children at once and flags the running ones; returns the running ones' ids.

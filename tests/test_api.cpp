@@ -139,13 +139,9 @@ TEST_CASE("a chunked body is 411 and a body over the limit is 413") {
   config.http.max_body_bytes = 1024;
   test::Service service(dir.file("jobs.db"), config);
   auto c = service.client();
-  const auto chunked = c.Post("/v1/jobs", {{"Transfer-Encoding", "chunked"}},
-                              [](size_t offset, httplib::DataSink& sink) {
-                                if (offset == 0) sink.write("{}", 2);
-                                sink.done();
-                                return true;
-                              },
-                              "application/json");
+  // The body goes with the headers: the server answers before reading it and
+  // closes, so a client still streaming chunks would see a broken pipe.
+  const auto chunked = c.Post("/v1/jobs", {{"Transfer-Encoding", "chunked"}}, "2\r\n{}\r\n0\r\n\r\n", "application/json");
   check_problem(chunked, 411, "/v1/jobs");
   check_problem(post_json(c, "/v1/jobs", "{\"seed\": 1" + std::string(2000, ' ') + "}"), 413, "/v1/jobs");
 }
@@ -339,7 +335,7 @@ TEST_CASE("with a token every route but healthz needs the bearer token") {
   config.http.token = "s3cret-token-0123456789";
   test::Service service(dir.file("jobs.db"), config);
   auto c = service.client();
-  CHECK(c.Get("/healthz")->status == 200);
+  for (const char* open : {"/healthz", "/", "/app.js"}) CHECK(c.Get(open)->status == 200);
   for (const char* path : {"/v1/jobs", "/metrics", "/openapi.yaml"}) {
     const auto r = c.Get(path);
     check_problem(r, 401, path);

@@ -144,6 +144,18 @@ TEST_CASE("bad sweeps are 400 naming the member") {
   CHECK(c.Get("/v1/sweeps/nope")->status == 404);
 }
 
+TEST_CASE("a sweep over omega0 and a contact law given as stiffness and damping is accepted") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const auto r = post(c, "/v1/sweeps", R"({"base": {"omega0": 1.2, "stiffness": 500, "damping": 1, "periods_measure": 2}, "seeds": 2})");
+  REQUIRE(r);
+  CHECK(r->status == 201);
+  const json s = json::parse(r->body);
+  CHECK(s["spec"]["seeds"] == json::array({1, 2}));
+  CHECK_FALSE(s["spec"].contains("gamma"));
+}
+
 TEST_CASE("a job serves its flow field and snapshots as SVG pictures") {
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));

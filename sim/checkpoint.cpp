@@ -1,0 +1,121 @@
+#include "sim/checkpoint.hpp"
+
+#include <bit>
+#include <cstring>
+
+namespace grainflow::sim {
+
+namespace {
+
+static_assert(std::endian::native == std::endian::little, "the checkpoint format is little-endian");
+
+constexpr std::uint64_t magic = 0x31'50'4b'43'57'4f'4c'46;  // "FLOWCKP1"
+
+class Writer {
+ public:
+  void u64(std::uint64_t v) { raw(&v, sizeof v); }
+  void i64(std::int64_t v) { raw(&v, sizeof v); }
+  void f64(double v) { raw(&v, sizeof v); }
+  void doubles(const std::vector<double>& v) {
+    u64(v.size());
+    raw(v.data(), v.size() * sizeof(double));
+  }
+  std::vector<std::byte> out;
+
+ private:
+  void raw(const void* p, std::size_t n) {
+    const auto* b = static_cast<const std::byte*>(p);
+    out.insert(out.end(), b, b + n);
+  }
+};
+
+class Reader {
+ public:
+  explicit Reader(std::span<const std::byte> in) : in_(in) {}
+  bool u64(std::uint64_t& v) { return raw(&v, sizeof v); }
+  bool i64(std::int64_t& v) { return raw(&v, sizeof v); }
+  bool f64(double& v) { return raw(&v, sizeof v); }
+  bool i32(int& v) {
+    std::int64_t w = 0;
+    if (!i64(w) || w < INT32_MIN || w > INT32_MAX) return false;
+    v = int(w);
+    return true;
+  }
+  bool doubles(std::vector<double>& v, std::uint64_t max) {
+    std::uint64_t n = 0;
+    if (!u64(n) || n > max || n > (in_.size() - pos_) / sizeof(double)) return false;
+    v.resize(n);
+    return raw(v.data(), n * sizeof(double));
+  }
+  bool done() const { return pos_ == in_.size(); }
+
+ private:
+  bool raw(void* p, std::size_t n) {
+    if (in_.size() - pos_ < n) return false;
+    std::memcpy(p, in_.data() + pos_, n);
+    pos_ += n;
+    return true;
+  }
+  std::span<const std::byte> in_;
+  std::size_t pos_ = 0;
+};
+
+}  // namespace
+
+std::vector<std::byte> encode(const Checkpoint& c) {
+  Writer w;
+  w.u64(magic);
+  w.i64(c.period);
+  w.f64(c.t);
+  w.i64(c.steps);
+  w.i64(c.speed_limited_steps);
+  w.i64(c.neighbor_builds);
+  w.f64(c.settling_time);
+  w.f64(c.settling_energy);
+  w.i64(c.settling_converged);
+  w.i64(c.settling_steps);
+  w.f64(c.surface_height);
+  w.i64(c.Ybar);
+  w.i64(c.snapshots);
+  for (const auto* v : {&c.x, &c.y, &c.vx, &c.vy, &c.ax, &c.ay}) w.doubles(*v);
+  w.i64(c.flow_sum.columns);
+  w.i64(c.flow_sum.rows);
+  w.doubles(c.flow_sum.jx);
+  w.doubles(c.flow_sum.jy);
+  w.i64(c.flow_intervals);
+  w.u64(c.last_cells.size());
+  for (const Cell& cell : c.last_cells) {
+    w.i64(cell.X);
+    w.i64(cell.Y);
+  }
+  return std::move(w.out);
+}
+
+std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
+  Reader r(bytes);
+  Checkpoint c;
+  std::uint64_t m = 0, cells = 0;
+  std::int64_t converged = 0;
+  constexpr std::uint64_t max_values = std::uint64_t(1) << 32;
+  bool ok = r.u64(m) && m == magic && r.i32(c.period) && r.f64(c.t) && r.i64(c.steps) &&
+            r.i64(c.speed_limited_steps) && r.i64(c.neighbor_builds) && r.f64(c.settling_time) &&
+            r.f64(c.settling_energy) && r.i64(converged) && r.i64(c.settling_steps) && r.f64(c.surface_height) &&
+            r.i32(c.Ybar) && r.i32(c.snapshots);
+  for (auto* v : {&c.x, &c.y, &c.vx, &c.vy, &c.ax, &c.ay}) ok = ok && r.doubles(*v, max_values);
+  ok = ok && r.i32(c.flow_sum.columns) && r.i32(c.flow_sum.rows) && r.doubles(c.flow_sum.jx, max_values) &&
+       r.doubles(c.flow_sum.jy, max_values) && r.i32(c.flow_intervals) && r.u64(cells) && cells == c.x.size();
+  if (!ok) return std::nullopt;
+  c.settling_converged = converged != 0;
+  c.last_cells.resize(cells);
+  for (Cell& cell : c.last_cells)
+    if (!r.i32(cell.X) || !r.i32(cell.Y)) return std::nullopt;
+  const std::size_t n = c.x.size();
+  const bool consistent = r.done() && c.y.size() == n && c.vx.size() == n && c.vy.size() == n && c.ax.size() == n &&
+                          c.ay.size() == n && c.flow_sum.columns >= 0 && c.flow_sum.rows >= 0 &&
+                          c.flow_sum.jx.size() == std::size_t(c.flow_sum.columns) * std::size_t(c.flow_sum.rows) &&
+                          c.flow_sum.jy.size() == c.flow_sum.jx.size();
+  if (!consistent) return std::nullopt;
+  return c;
+}
+
+}  // namespace grainflow::sim

@@ -1,0 +1,42 @@
+#pragma once
+// A run's state at a checkpoint (sim::Params::checkpoint_every): enough to
+// go on exactly as the run would have. The random generator is used only
+// for the start, so it needs no state here. encode/decode give a portable
+// byte form (little-endian, versioned) for storage.
+
+#include "sim/flow.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+namespace grainflow::sim {
+
+struct Checkpoint {
+  int period = 0;  // the last sample taken, n of t_n
+  double t = 0;
+  std::int64_t steps = 0, speed_limited_steps = 0, neighbor_builds = 0;
+  // Settling and the static surface, measured once at the start.
+  double settling_time = 0, settling_energy = 0;
+  bool settling_converged = false;
+  std::int64_t settling_steps = 0;
+  double surface_height = 0;
+  int Ybar = 0;
+  int snapshots = 0;  // taken so far
+  // The particles by id, with the accelerations of the last step, which
+  // velocity Verlet carries into the next.
+  std::vector<double> x, y, vx, vy, ax, ay;
+  FlowField flow_sum;
+  int flow_intervals = 0;
+  CellSample last_cells;  // the cells at t_period, by id
+
+  friend bool operator==(const Checkpoint&, const Checkpoint&) = default;
+};
+
+std::vector<std::byte> encode(const Checkpoint&);
+// nullopt when the bytes are not a checkpoint of this version.
+std::optional<Checkpoint> decode(std::span<const std::byte>);
+
+}  // namespace grainflow::sim

@@ -1,0 +1,135 @@
+// Checkpoints: a run resumed from one gives the results of the run that was
+// never interrupted, bit for bit.
+
+#include "sim/checkpoint.hpp"
+#include "sim/run.hpp"
+
+#include <doctest/doctest.h>
+
+#include <bit>
+#include <cstring>
+
+using namespace grainflow::sim;
+
+namespace {
+
+Params short_run(int threads = 1) {
+  Params p;
+  p.gamma = 2.0;  // convecting: a wrong resume shows in the flow
+  p.periods_transient = 5;
+  p.periods_measure = 20;
+  p.snapshot_every = 3;
+  p.checkpoint_every = 5;
+  p.threads = threads;
+  return p;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+
+struct Recorded {
+  RunResult result;
+  std::vector<Snapshot> snapshots;
+  std::vector<Checkpoint> checkpoints;
+};
+
+Recorded record(const Params& prm, const Checkpoint* resume = nullptr) {
+  Recorded r;
+  RunControl control;
+  control.on_snapshot = [&](const Snapshot& s) { r.snapshots.push_back(s); };
+  control.on_checkpoint = [&](const Checkpoint& c) { r.checkpoints.push_back(c); };
+  control.resume = resume;
+  r.result = run(prm, control);
+  return r;
+}
+
+void check_resume_is_identical(const Params& prm) {
+  const Recorded whole = record(prm);
+  REQUIRE(whole.checkpoints.size() == 5);  // periods 0, 5, 10, 15, 20 of 0..25
+  for (const Checkpoint& cp : whole.checkpoints) {
+    CAPTURE(cp.period);
+    const Recorded resumed = record(prm, &cp);
+    CHECK(same_bits(resumed.result.J, whole.result.J));
+    CHECK(same_bits(resumed.result.R, whole.result.R));
+    CHECK(same_bits(resumed.result.flow.jx, whole.result.flow.jx));
+    CHECK(same_bits(resumed.result.flow.jy, whole.result.flow.jy));
+    CHECK(resumed.result.steps == whole.result.steps);
+    CHECK(resumed.result.neighbor_builds == whole.result.neighbor_builds);
+    CHECK(same_bits(resumed.result.sim_time, whole.result.sim_time));
+    CHECK(resumed.result.surface_height == whole.result.surface_height);
+    // The resumed run takes the snapshots after its checkpoint, the same ones.
+    REQUIRE(resumed.snapshots.size() == whole.snapshots.size() - std::size_t(cp.snapshots));
+    for (std::size_t k = 0; k < resumed.snapshots.size(); ++k) {
+      const Snapshot& a = resumed.snapshots[k];
+      const Snapshot& b = whole.snapshots[k + std::size_t(cp.snapshots)];
+      CHECK(a.index == b.index);
+      CHECK(same_bits(a.x, b.x));
+      CHECK(same_bits(a.y, b.y));
+      CHECK(same_bits(a.vx, b.vx));
+      CHECK(same_bits(a.vy, b.vy));
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("a checkpoint survives encode and decode unchanged") {
+  const Recorded r = record(short_run());
+  REQUIRE(!r.checkpoints.empty());
+  const Checkpoint& cp = r.checkpoints.back();
+  const std::vector<std::byte> bytes = encode(cp);
+  const std::optional<Checkpoint> back = decode(bytes);
+  REQUIRE(back);
+  CHECK(*back == cp);
+}
+
+TEST_CASE("bytes that are not a whole checkpoint decode to nothing") {
+  const std::vector<std::byte> bytes = encode(record(short_run()).checkpoints.front());
+  CHECK_FALSE(decode(std::span(bytes).first(bytes.size() - 1)));
+  CHECK_FALSE(decode(std::span(bytes).first(8)));
+  CHECK_FALSE(decode({}));
+  std::vector<std::byte> wrong = bytes;
+  wrong[0] ^= std::byte{1};  // the magic number
+  CHECK_FALSE(decode(wrong));
+  std::vector<std::byte> longer = bytes;
+  longer.push_back(std::byte{0});
+  CHECK_FALSE(decode(longer));
+}
+
+TEST_CASE("a run resumed from any of its checkpoints gives bit-identical J, R, flow and snapshots") {
+  check_resume_is_identical(short_run());
+}
+
+TEST_CASE("resuming is bit-identical with two threads too") { check_resume_is_identical(short_run(2)); }
+
+TEST_CASE("a cancel between checkpoints may run on to the next one and save it") {
+  const Params prm = short_run();
+  std::atomic<bool> cancel{false};
+  std::vector<Checkpoint> saved;
+  int asked = -1;
+  RunControl control;
+  control.on_progress = [&](const Progress& p) {
+    if (p.periods_done == 7) cancel = true;
+  };
+  control.cancel = &cancel;
+  control.on_checkpoint = [&](const Checkpoint& c) { saved.push_back(c); };
+  control.finish_to_checkpoint = [&](int periods) {
+    if (asked < 0) asked = periods;  // asked again at 8 and 9
+    return true;
+  };
+  const RunResult r = run(prm, control);
+  CHECK(r.status == RunStatus::cancelled);
+  CHECK(asked == 3);  // from period 7 to 10
+  REQUIRE(saved.size() == 3);  // 0, 5 and 10
+  CHECK(saved.back().period == 10);
+}
+
+TEST_CASE("a checkpoint of a run with other parameters is refused") {
+  const Recorded r = record(short_run());
+  Params other = short_run();
+  other.particles = 50;
+  CHECK_THROWS_AS(run(other, RunControl{.resume = &r.checkpoints.front()}), std::invalid_argument);
+}
