@@ -82,20 +82,21 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
     const std::int64_t particle_steps = r.steps * parsed.params.particles;
     const auto now = now_ms();
 
+    const int resumed_from = resume ? resume->period : -1;
     if (r.status == sim::RunStatus::cancelled) {
       if (shutting_down && !store.is_cancel_requested(job.id)) {
         store.release_job(job.id);
-        return {JobOutcome::released, "", particle_steps, seconds()};
+        return {JobOutcome::released, "", particle_steps, seconds(), resumed_from};
       }
       store.finish_job(job.id, store::JobState::cancelled, now, std::nullopt, std::nullopt, {});
-      return {JobOutcome::cancelled, "", particle_steps, seconds()};
+      return {JobOutcome::cancelled, "", particle_steps, seconds(), resumed_from};
     }
     const std::int64_t rows = r.flow.rows, columns = r.flow.columns;
     store.finish_job(job.id, store::JobState::succeeded, now, result_to_json(r).dump(), std::nullopt,
                      {{"flow_jx", {{rows, columns}, r.flow.jx}},
                       {"flow_jy", {{rows, columns}, r.flow.jy}},
                       {"row_flow", {{rows}, r.row_flow}}});
-    return {JobOutcome::succeeded, "", particle_steps, seconds()};
+    return {JobOutcome::succeeded, "", particle_steps, seconds(), resumed_from};
   } catch (const std::exception& e) {
     // The job fails with its message; if even that cannot be written (the
     // disk is full, say), it stays running and a restart runs it again.

@@ -18,6 +18,7 @@ struct JobRun {
   std::string message;            // the error when failed
   std::int64_t particle_steps = 0;  // particles x steps simulated
   double wall_seconds = 0;
+  int resumed_from = -1;  // the checkpoint's period when the run went on from one
 };
 
 // `stop` is set by a user's cancel or by the service shutting down (and by

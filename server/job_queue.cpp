@@ -91,12 +91,14 @@ void JobQueue::work() {
       std::lock_guard lock(mutex_);
       running_.erase(job->id);
     }
+    const std::string resumed =
+        run.resumed_from >= 0 ? " (resumed from its checkpoint at period " + std::to_string(run.resumed_from) + ")" : "";
     if (run.outcome == api::JobOutcome::failed)
       log("job %s failed after %.2f s: %s", job->id.c_str(), run.wall_seconds, run.message.c_str());
     else if (run.outcome == api::JobOutcome::released)
-      log("job %s queued again: the service is stopping", job->id.c_str());
+      log("job %s queued again: the service is stopping; it resumes from its last checkpoint", job->id.c_str());
     else
-      log("job %s %s after %.2f s", job->id.c_str(), outcome_name(run.outcome), run.wall_seconds);
+      log("job %s %s after %.2f s%s", job->id.c_str(), outcome_name(run.outcome), run.wall_seconds, resumed.c_str());
   }
 }
 
