@@ -1,0 +1,320 @@
+// Faults (issue 6): a database that is corrupt, read-only, locked or on a
+// full disk gives a clear error at start or a failed request, never a crash
+// or a lost acknowledged job; an exception inside a run fails that job with
+// its message and the workers go on serving.
+
+#include "service_fixture.hpp"
+
+#include <doctest/doctest.h>
+#include <sqlite3.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <fstream>
+#include <random>
+#include <set>
+
+using namespace grainflow;
+using nlohmann::json;
+using test::body_of;
+
+namespace {
+
+const std::string short_run = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 0, "seed": 3})";
+// Passes validation (side_damping below 1/dt_max) but contacts this soft
+// let the bed sink through the bottom: sim::run throws "unstable" in the
+// first few time units.
+const std::string unstable_run =
+    R"({"collision_time": 10, "side_damping": 1, "particles": 20, "periods_transient": 0,
+        "periods_measure": 2, "snapshot_every": 0})";
+
+httplib::Result post_json(httplib::Client& c, const std::string& body) {
+  return c.Post("/v1/jobs", body, "application/json");
+}
+
+json wait_for(httplib::Client& c, const std::string& id, std::set<std::string> states, double seconds = 60) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  json job;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const auto r = c.Get(("/v1/jobs/" + id).c_str());
+    if (r && r->status == 200) {
+      job = json::parse(r->body);
+      if (states.count(job["state"].get<std::string>())) return job;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  FAIL("job " << id << " still " << job.value("state", "unknown") << " after " << seconds << " s");
+  return job;
+}
+
+void check_problem(const httplib::Result& r, int status) {
+  REQUIRE(r);
+  CHECK(r->status == status);
+  CHECK(r->get_header_value("Content-Type") == "application/problem+json");
+  const json p = json::parse(r->body);
+  CHECK(p["status"] == status);
+  CHECK(!p["title"].get<std::string>().empty());
+  CHECK(!p["detail"].get<std::string>().empty());
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const store::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A raw connection of SQLite's own, as another program would hold one.
+struct RawConnection {
+  sqlite3* db = nullptr;
+  explicit RawConnection(const std::string& path) { REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK); }
+  ~RawConnection() { sqlite3_close(db); }
+  int exec(const std::string& sql) { return sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr); }
+};
+
+// Every job the service acknowledged (201) is in the store, in a fresh
+// process's view of the file.
+void check_all_present(const std::string& db, const std::vector<std::string>& ids) {
+  store::JobStore store(db);
+  for (const std::string& id : ids) CHECK_MESSAGE(store.get_job(id).has_value(), "acknowledged job " << id << " lost");
+}
+
+}  // namespace
+
+TEST_CASE("a database with corrupt pages is refused at start or fails requests, never crashes") {
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  {
+    store::JobStore store(db);
+    for (int i = 0; i < 200; ++i) {
+      store::Job job;
+      job.id = "job-" + std::to_string(i);
+      job.params_json = R"({"padding": ")" + std::string(400, 'x') + R"("})";
+      job.request_fingerprint = job.params_json;
+      job.created_at_ms = 1;
+      store.create_job(job);
+    }
+  }  // the last connection checkpoints the WAL into the file
+  const auto size = std::filesystem::file_size(db);
+  REQUIRE(size > 16 * 4096);
+  std::mt19937 random(7);
+  for (int round = 0; round < 2; ++round) {
+    {
+      // Round 0 keeps the header and schema page and ruins the pages of the
+      // jobs table; round 1 ruins the schema page too.
+      std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
+      f.seekp(round == 0 ? 2 * 4096 : 100);
+      for (std::uintmax_t i = round == 0 ? 2 * 4096 : 100; i < size; ++i) f.put(char(random()));
+    }
+    std::optional<std::string> refused;
+    try {
+      test::Service service(db);
+      auto c = service.client();
+      // Whatever the store finds, the service answers: 200, or a 503 problem.
+      for (const char* path : {"/v1/jobs", "/v1/jobs/job-3", "/v1/jobs?limit=100", "/healthz", "/metrics"}) {
+        const auto r = c.Get(path);
+        REQUIRE_MESSAGE(r, path);
+        CHECK_MESSAGE((r->status == 200 || r->status == 404 || r->status == 503), path << " " << r->status);
+        if (r->status == 503) check_problem(r, 503);
+      }
+      const auto created = post_json(c, short_run);
+      REQUIRE(created);
+      CHECK((created->status == 201 || created->status == 503));
+    } catch (const store::Error& e) {
+      refused = e.what();
+    }
+    if (refused) {
+      MESSAGE("round " << round << ": refused at start: " << *refused);
+      // The constructor names the file; a later step of the start-up
+      // (recover_orphans) gives SQLite's reason and the SQL only.
+      if (refused->starts_with("cannot open")) CHECK(refused->find(db) != std::string::npos);
+      CHECK((refused->find("malformed") != std::string::npos || refused->find("not a database") != std::string::npos));
+    }
+  }
+}
+
+TEST_CASE("a read-only database or one that cannot be created is refused at start with the reason") {
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  { store::JobStore store(db); }
+
+  if (geteuid() != 0) {
+    // Read-only file and folder: SQLite opens it read-only, which the store refuses.
+    REQUIRE(chmod(db.c_str(), 0444) == 0);
+    REQUIRE(chmod(std::filesystem::path(db).parent_path().c_str(), 0555) == 0);
+    const std::string message = error_of([&] { store::JobStore store(db); });
+    chmod(std::filesystem::path(db).parent_path().c_str(), 0755);
+    chmod(db.c_str(), 0644);
+    CHECK(message.find(db) != std::string::npos);
+    CHECK(message.find("read-only") != std::string::npos);
+  } else {
+    MESSAGE("running as root, where chmod does not stop writes: testing paths that cannot be opened instead");
+  }
+
+  // Root or not: a path under a regular file, and a folder in place of the file.
+  const std::string under_file = db + "/inner.db";
+  std::string message = error_of([&] { store::JobStore store(under_file); });
+  CHECK(message.find(under_file) != std::string::npos);
+  CHECK(message.find("cannot open") != std::string::npos);
+
+  const std::string folder = dir.file("folder.db");
+  std::filesystem::create_directory(folder);
+  message = error_of([&] { store::JobStore store(folder); });
+  CHECK(message.find(folder) != std::string::npos);
+  CHECK(!message.empty());
+}
+
+TEST_CASE("a database locked by another program is refused at start after the busy timeout") {
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  // A new file in rollback-journal mode, held by an exclusive transaction:
+  // switching it to WAL must wait, and gives up after the busy timeout.
+  RawConnection other(db);
+  REQUIRE(other.exec("CREATE TABLE t (x); BEGIN EXCLUSIVE; INSERT INTO t VALUES (1);") == SQLITE_OK);
+  const auto started = std::chrono::steady_clock::now();
+  const std::string message = error_of([&] { store::JobStore store(db); });
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  CHECK(message.find(db) != std::string::npos);
+  CHECK(message.find("locked") != std::string::npos);
+  CHECK(waited < 15);
+  other.exec("COMMIT");
+  CHECK(error_of([&] { store::JobStore store(db); }).empty());  // free again: it opens
+}
+
+TEST_CASE("while another program holds the write lock, submissions fail with 503 and reads go on") {
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  std::vector<std::string> acknowledged;
+  {
+    test::ServiceConfig config;
+    config.workers = 1;
+    test::Service service(db, config);
+    auto c = service.client();
+    const auto first = post_json(c, short_run);
+    REQUIRE(first);
+    REQUIRE(first->status == 201);
+    acknowledged.push_back(body_of(first)["id"]);
+    wait_for(c, acknowledged[0], {"succeeded"});
+
+    RawConnection other(db);
+    REQUIRE(other.exec("BEGIN EXCLUSIVE") == SQLITE_OK);  // in WAL mode: the write lock
+    const auto read = c.Get(("/v1/jobs/" + acknowledged[0]).c_str());
+    REQUIRE(read);
+    CHECK(read->status == 200);  // WAL readers do not wait for the writer
+    const auto blocked = post_json(c, short_run);  // waits the 5 s busy timeout, then gives up
+    check_problem(blocked, 503);
+    CHECK(json::parse(blocked->body)["detail"].get<std::string>().find("locked") != std::string::npos);
+    CHECK(blocked->get_header_value("Retry-After") == "5");
+    REQUIRE(other.exec("COMMIT") == SQLITE_OK);
+
+    const auto after = post_json(c, short_run);
+    REQUIRE(after);
+    REQUIRE(after->status == 201);  // the service recovers by itself
+    acknowledged.push_back(body_of(after)["id"]);
+    CHECK(wait_for(c, acknowledged[1], {"succeeded", "failed"})["state"] == "succeeded");
+    const json list = body_of(c.Get("/v1/jobs"));
+    CHECK(list["jobs"].size() == 2);  // nothing half-made by the refused request
+  }
+  check_all_present(db, acknowledged);
+}
+
+TEST_CASE("on a full disk submissions fail with 503, acknowledged jobs are kept, and the service recovers") {
+  // RLIMIT_FSIZE stands in for a full disk (it works as root too): a write
+  // past the limit fails with EFBIG, which SQLite reports as a disk I/O or
+  // full-disk error. SIGXFSZ would kill the process instead; ignore it.
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  std::vector<std::string> acknowledged;
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit old_limit{};
+  REQUIRE(getrlimit(RLIMIT_FSIZE, &old_limit) == 0);
+  {
+    test::ServiceConfig config;
+    config.workers = 1;
+    test::Service service(db, config);
+    auto c = service.client();
+    for (int i = 0; i < 3; ++i) {
+      const auto r = post_json(c, short_run);
+      REQUIRE(r);
+      REQUIRE(r->status == 201);
+      acknowledged.push_back(body_of(r)["id"]);
+    }
+    for (const std::string& id : acknowledged) wait_for(c, id, {"succeeded"});
+
+    rlimit full = old_limit;
+    full.rlim_cur = 4096;  // every file is "full" past its first page
+    REQUIRE(setrlimit(RLIMIT_FSIZE, &full) == 0);
+    int refused = 0;
+    for (int i = 0; i < 20; ++i) {
+      const auto r = post_json(c, std::string(R"({"seed": )") + std::to_string(100 + i) + "}");
+      REQUIRE(r);
+      if (r->status == 201) {
+        acknowledged.push_back(body_of(r)["id"]);  // a write that still fitted: it must survive
+      } else {
+        check_problem(r, 503);
+        ++refused;
+      }
+    }
+    const auto read = c.Get(("/v1/jobs/" + acknowledged[0]).c_str());
+    REQUIRE(read);
+    CHECK(read->status == 200);  // reads need no space
+    REQUIRE(setrlimit(RLIMIT_FSIZE, &old_limit) == 0);
+    CHECK(refused > 0);
+
+    const auto after = post_json(c, short_run);
+    REQUIRE(after);
+    REQUIRE(after->status == 201);
+    acknowledged.push_back(body_of(after)["id"]);
+    CHECK(wait_for(c, acknowledged.back(), {"succeeded", "failed"})["state"] == "succeeded");
+  }
+  setrlimit(RLIMIT_FSIZE, &old_limit);
+  std::signal(SIGXFSZ, old_handler);
+  check_all_present(db, acknowledged);
+}
+
+TEST_CASE("an exception inside a run fails that job with its message and the worker serves the next") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+
+  const auto r = post_json(c, unstable_run);
+  REQUIRE(r);
+  REQUIRE(r->status == 201);  // valid parameters: the failure comes from inside sim::run
+  const std::string unstable = body_of(r)["id"];
+
+  // Stored parameters that no longer validate (an older program wrote them,
+  // say): the runner refuses them with the field named.
+  store::Job bad;
+  bad.id = "bad-stored-params";
+  bad.params_json = R"({"particles": -5})";
+  bad.request_fingerprint = bad.params_json;
+  bad.periods_total = 6;
+  bad.created_at_ms = api::now_ms();
+  service.store().create_job(bad);
+
+  const auto next = post_json(c, short_run);
+  REQUIRE(next);
+  REQUIRE(next->status == 201);
+  const std::string good = body_of(next)["id"];
+
+  const json failed = wait_for(c, unstable, {"succeeded", "failed"});
+  CHECK(failed["state"] == "failed");
+  CHECK(failed["error"].get<std::string>().find("unstable") != std::string::npos);
+  const auto result = c.Get(("/v1/jobs/" + unstable + "/result").c_str());
+  check_problem(result, 409);
+  CHECK(json::parse(result->body)["detail"].get<std::string>().find("unstable") != std::string::npos);
+
+  const json refused = wait_for(c, bad.id, {"succeeded", "failed"});
+  CHECK(refused["state"] == "failed");
+  CHECK(refused["error"].get<std::string>().find("particles") != std::string::npos);
+
+  CHECK(wait_for(c, good, {"succeeded", "failed"})["state"] == "succeeded");
+  const json metrics_ok = body_of(c.Get("/healthz"));
+  CHECK(metrics_ok["status"] == "ok");
+}
