@@ -33,7 +33,8 @@ add_library(grainflow_sim
   sim/integrator.cpp
   sim/flow.cpp
   sim/surface.cpp
-  sim/run.cpp)
+  sim/run.cpp
+  sim/thread_pool.cpp)
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 
@@ -66,3 +67,11 @@ add_test(NAME sim COMMAND test_sim)
 add_executable(test_store tests/main.cpp tests/test_store.cpp)
 target_link_libraries(test_store PRIVATE grainflow_store doctest::doctest)
 add_test(NAME store COMMAND test_store)
+
+# performance (docs/performance.md): the threads of the DEM core, sqrt() as
+# one instruction (errno is never read), the benchmark, the force tests.
+target_link_libraries(grainflow_sim PUBLIC Threads::Threads)
+target_compile_options(grainflow_sim PRIVATE -fno-math-errno)
+add_executable(grainflow_bench bench/grainflow_bench.cpp)
+target_link_libraries(grainflow_bench PRIVATE grainflow_sim)
+target_sources(test_sim PRIVATE tests/test_forces.cpp)

@@ -1,13 +1,15 @@
 #include "sim/contact.hpp"
 
 #include <cmath>
+#include <vector>
 
 namespace grainflow::sim {
 
 namespace {
 
-// F_ij for one pair, added to i and subtracted from j. Coincident centres
-// (r = 0) have no normal; only the damping acts then.
+// F_ij for one pair, added to i and subtracted from j: the plain form, kept
+// for the all-pairs reference. Coincident centres (r = 0) have no normal;
+// only the damping acts then.
 inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fxi, double& fyi) {
   const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
   const double r2 = rx * rx + ry * ry;
@@ -22,16 +24,59 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
   p.ay[j] -= fy;
 }
 
+// The pairs of `pairs` that touch, then their forces: first a loop without
+// branches that picks the touching pairs out (about half of the listed ones;
+// a branch on it would be mispredicted at random), then the force of
+// add_pair, to the bit, for those only.
+void add_pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
+                     Particles& p) {
+  const ContactLaw c = law;  // a local copy: no store to a can change it
+  const double d2 = c.d * c.d;
+  // Raw restrict pointers: the compiler may then keep the loads of x and v
+  // apart from the stores to a, instead of reloading after every store.
+  const double* __restrict x = p.x.data();
+  const double* __restrict y = p.y.data();
+  const double* __restrict vx = p.vx.data();
+  const double* __restrict vy = p.vy.data();
+  double* __restrict ax = p.ax.data();
+  double* __restrict ay = p.ay.data();
+  const std::int32_t* __restrict pi = pairs.i.data();
+  const std::int32_t* __restrict pj = pairs.j.data();
+  std::int32_t* __restrict touch = touching.data();
+  const std::size_t n = pairs.size();
+  std::size_t m = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double rx = x[pi[k]] - x[pj[k]], ry = y[pi[k]] - y[pj[k]];
+    touch[m] = std::int32_t(k);
+    m += rx * rx + ry * ry < d2;
+  }
+  for (std::size_t q = 0; q < m; ++q) {
+    const std::int32_t i = pi[touch[q]], j = pj[touch[q]];
+    const double rx = x[i] - x[j], ry = y[i] - y[j];
+    const double r = std::sqrt(rx * rx + ry * ry);
+    const double s = r > 0 ? -c.k * (r - c.d) / r : 0.0;
+    const double fx = s * rx - c.eta * (vx[i] - vx[j]);
+    const double fy = s * ry - c.eta * (vy[i] - vy[j]);
+    ax[i] += fx;
+    ay[i] += fy;
+    ax[j] -= fx;
+    ay[j] -= fy;
+  }
+}
+
 }  // namespace
 
+void add_contact_forces(const ContactLaw& c, const NeighborList& nl, int t, Particles& p) {
+  add_pair_forces(c, nl.part(t).pairs, nl.part(t).touching, p);
+}
+
+void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, Particles& p) {
+  for (int t = 0; t < nl.parts(); ++t) add_pair_forces(c, nl.part(t).straddling, nl.part(t).touching, p);
+}
+
 void add_contact_forces(const ContactLaw& c, const NeighborList& nl, Particles& p) {
-  const auto& list = nl.neighbors();
-  for (int i = 0; i < p.size(); ++i) {
-    double fxi = 0, fyi = 0;
-    for (std::int32_t k = nl.begin(i); k < nl.begin(i + 1); ++k) add_pair(c, p, i, list[std::size_t(k)], fxi, fyi);
-    p.ax[i] += fxi;
-    p.ay[i] += fyi;
-  }
+  for (int t = 0; t < nl.parts(); ++t) add_contact_forces(c, nl, t, p);
+  add_straddling_forces(c, nl, p);
 }
 
 void add_contact_forces_all_pairs(const ContactLaw& c, Particles& p) {

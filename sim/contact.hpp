@@ -19,6 +19,12 @@ struct ContactLaw {
 // Adds F_ij to particle i and -F_ij to j for every touching pair in the list.
 void add_contact_forces(const ContactLaw&, const NeighborList&, Particles&);
 
+// The same in two steps, for threads: the pairs within part t, which touch
+// only the forces of part t's slots; then, once all parts are done, the pairs
+// that straddle two parts, in a fixed order.
+void add_contact_forces(const ContactLaw&, const NeighborList&, int t, Particles&);
+void add_straddling_forces(const ContactLaw&, const NeighborList&, Particles&);
+
 // The same forces from a plain loop over all pairs: the reference the
 // neighbor list is tested against.
 void add_contact_forces_all_pairs(const ContactLaw&, Particles&);

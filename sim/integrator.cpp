@@ -11,31 +11,55 @@ double adaptive_dt(const System& s, double dt_max, double alpha) {
 
 namespace {
 
+// One pass over the slots [lo, hi) per kick and drift. Restrict parameters
+// let the compiler vectorise: no store to x or v changes a.
+void kick(double* __restrict vx, double* __restrict vy, const double* __restrict ax,
+          const double* __restrict ay, double h, int lo, int hi) {
+  for (int i = lo; i < hi; ++i) {
+    vx[i] += h * ax[i];
+    vy[i] += h * ay[i];
+  }
+}
+
+void kick_drift(double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
+                const double* __restrict ax, const double* __restrict ay, double h, double dt, int lo, int hi) {
+  for (int i = lo; i < hi; ++i) {
+    vx[i] += h * ax[i];
+    vy[i] += h * ay[i];
+    x[i] += dt * vx[i];
+    y[i] += dt * vy[i];
+  }
+}
+
+// Each thread kicks and drifts its own part of the slots.
+void kick(System& s, double h) {
+  Particles& p = s.p;
+  s.for_parts([&](int lo, int hi) { kick(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi); });
+}
+
+void kick_drift(System& s, double h, double dt) {
+  Particles& p = s.p;
+  s.for_parts([&](int lo, int hi) {
+    kick_drift(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, lo, hi);
+  });
+}
+
 // Both steps end exactly at t_new, so that runs land on their sampling times
 // free of rounding in a sum of steps.
 void verlet_step(System& s, double t_new) {
-  Particles& p = s.p;
   const double dt = t_new - s.t;
   if (!s.forces_current) s.compute_forces();
   const double h = 0.5 * dt;
-  p.vx += h * p.ax;
-  p.vy += h * p.ay;
-  p.x += dt * p.vx;
-  p.y += dt * p.vy;
+  kick_drift(s, h, dt);
   s.t = t_new;
   s.compute_forces();
-  p.vx += h * p.ax;
-  p.vy += h * p.ay;
+  kick(s, h);
 }
 
 void euler_step(System& s, double t_new) {
-  Particles& p = s.p;
   const double dt = t_new - s.t;
   if (!s.forces_current) s.compute_forces();
-  p.vx += dt * p.ax;
-  p.vy += dt * p.ay;
-  p.x += dt * p.vx;
-  p.y += dt * p.vy;
+  kick_drift(s, dt, dt);
   s.t = t_new;
   s.forces_current = false;
 }

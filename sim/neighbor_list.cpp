@@ -2,21 +2,59 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <tuple>
 
 namespace grainflow::sim {
 
-NeighborList::NeighborList(double diameter, double skin) : diameter_(diameter), skin_(skin) {}
+NeighborList::NeighborList(double diameter, double skin) : diameter_(diameter), skin_(skin), parts_(1) {}
 
-bool NeighborList::needs_rebuild(const Particles& p) const {
-  if (x_built_.size() != p.x.size()) return true;
-  const double limit = 0.25 * skin_ * skin_;  // (skin/2)^2
-  return ((p.x - x_built_).square() + (p.y - y_built_).square()).maxCoeff() > limit;
+void NeighborList::set_parts(int parts) {
+  parts_.assign(std::size_t(parts), Part{});
+  x_built_.resize(0);  // forces the next update to rebuild
 }
 
-bool NeighborList::update(Particles& p) {
-  if (!needs_rebuild(p)) return false;
+// Since the last build each slot has moved by D_i. A pair's distance has then
+// changed by at most |D_i - D_j|, which is at most skin when either
+//   every |D_i| <= skin/2                      (the usual test), or
+//   the box of all D_i has a diagonal <= skin  (also true when the whole bed
+//                                               moves along with the vessel).
+// No pair farther apart than d + skin at the build can then be in contact.
+bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
+  if (x_built_.size() != p.x.size()) return true;
+  motion_.resize(parts_.size());
+  run_parts(pool, parts(), [&](int t) {
+    const Part& q = parts_[std::size_t(t)];
+    const double *x = p.x.data(), *y = p.y.data(), *x0 = x_built_.data(), *y0 = y_built_.data();
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    Motion m{0, inf, -inf, inf, -inf};
+    for (int i = q.lo; i < q.hi; ++i) {
+      const double dx = x[i] - x0[i], dy = y[i] - y0[i];
+      m.max_d2 = std::max(m.max_d2, dx * dx + dy * dy);
+      m.dx_lo = std::min(m.dx_lo, dx);
+      m.dx_hi = std::max(m.dx_hi, dx);
+      m.dy_lo = std::min(m.dy_lo, dy);
+      m.dy_hi = std::max(m.dy_hi, dy);
+    }
+    motion_[std::size_t(t)] = m;
+  });
+  Motion all = motion_[0];
+  for (const Motion& m : motion_) {
+    all.max_d2 = std::max(all.max_d2, m.max_d2);
+    all.dx_lo = std::min(all.dx_lo, m.dx_lo);
+    all.dx_hi = std::max(all.dx_hi, m.dx_hi);
+    all.dy_lo = std::min(all.dy_lo, m.dy_lo);
+    all.dy_hi = std::max(all.dy_hi, m.dy_hi);
+  }
+  const double box2 = (all.dx_hi - all.dx_lo) * (all.dx_hi - all.dx_lo) +
+                      (all.dy_hi - all.dy_lo) * (all.dy_hi - all.dy_lo);
+  return all.max_d2 > 0.25 * skin_ * skin_ && box2 > skin_ * skin_;
+}
+
+bool NeighborList::update(Particles& p, ThreadPool* pool) {
+  if (!needs_rebuild(p, pool)) return false;
   sort_by_cell(p);
-  build(p);
+  run_parts(pool, parts(), [&](int t) { build(p, t); });
   x_built_ = p.x;
   y_built_ = p.y;
   ++builds_;
@@ -36,21 +74,25 @@ void NeighborList::sort_by_cell(Particles& p) {
   if (cells > max_cells) cell_ *= std::sqrt(cells / max_cells);
   nx_ = int(x_span / cell_) + 1;
   ny_ = int(y_span / cell_) + 1;
+  // Along the longer side first: the cells around a slot then hold slots
+  // close to it in memory, and the parts are strips across the short side,
+  // which few pairs straddle.
+  x_major_ = nx_ > ny_;
 
   cell_of_.resize(std::size_t(n));
   cell_start_.assign(std::size_t(nx_) * std::size_t(ny_) + 1, 0);
   for (int i = 0; i < n; ++i) {
     const int cx = std::min(int((p.x[i] - x_lo_) / cell_), nx_ - 1);
     const int cy = std::min(int((p.y[i] - y_lo_) / cell_), ny_ - 1);
-    cell_of_[std::size_t(i)] = cy * nx_ + cx;
+    cell_of_[std::size_t(i)] = cell(cx, cy);
     ++cell_start_[std::size_t(cell_of_[std::size_t(i)]) + 1];
   }
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
 
   // A stable counting sort: the new order depends on the positions alone.
   order_.resize(std::size_t(n));
-  std::vector<std::int32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-  for (int i = 0; i < n; ++i) order_[std::size_t(fill[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
+  fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
+  for (int i = 0; i < n; ++i) order_[std::size_t(fill_[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
 
   scratch_.resize(n);
   for (Eigen::ArrayXd* a : {&p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay}) {
@@ -60,33 +102,41 @@ void NeighborList::sort_by_cell(Particles& p) {
   id_scratch_.resize(std::size_t(n));
   for (int s = 0; s < n; ++s) id_scratch_[std::size_t(s)] = p.id[std::size_t(order_[std::size_t(s)])];
   p.id.swap(id_scratch_);
+
+  for (int t = 0; t < parts(); ++t)
+    std::tie(parts_[std::size_t(t)].lo, parts_[std::size_t(t)].hi) = part_range(n, parts(), t);
 }
 
-void NeighborList::build(const Particles& p) {
-  const int n = p.size();
+void NeighborList::build(const Particles& p, int t) {
+  Part& part = parts_[std::size_t(t)];
   const double cutoff2 = (diameter_ + skin_) * (diameter_ + skin_);
-  start_.resize(std::size_t(n) + 1);
-  list_.clear();
-  for (int i = 0; i < n; ++i) {
-    start_[std::size_t(i)] = std::int32_t(list_.size());
-    const int cx = std::min(int((p.x[i] - x_lo_) / cell_), nx_ - 1);
-    const int cy = std::min(int((p.y[i] - y_lo_) / cell_), ny_ - 1);
+  const double *x = p.x.data(), *y = p.y.data();
+  for (Pairs* q : {&part.pairs, &part.straddling}) {
+    q->i.clear();
+    q->j.clear();
+  }
+  for (int i = part.lo; i < part.hi; ++i) {
+    const int cx = std::min(int((x[i] - x_lo_) / cell_), nx_ - 1);
+    const int cy = std::min(int((y[i] - y_lo_) / cell_), ny_ - 1);
     for (int dy = -1; dy <= 1; ++dy) {
-      const int y = cy + dy;
-      if (y < 0 || y >= ny_) continue;
+      const int cy2 = cy + dy;
+      if (cy2 < 0 || cy2 >= ny_) continue;
       for (int dx = -1; dx <= 1; ++dx) {
-        const int x = cx + dx;
-        if (x < 0 || x >= nx_) continue;
-        const std::size_t c = std::size_t(y * nx_ + x);
+        const int cx2 = cx + dx;
+        if (cx2 < 0 || cx2 >= nx_) continue;
+        const std::size_t c = std::size_t(cell(cx2, cy2));
         // Slots are sorted by cell, so j > i keeps each pair once.
         for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
-          const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
-          if (rx * rx + ry * ry < cutoff2) list_.push_back(j);
+          const double rx = x[i] - x[j], ry = y[i] - y[j];
+          if (rx * rx + ry * ry >= cutoff2) continue;
+          Pairs& q = j < part.hi ? part.pairs : part.straddling;
+          q.i.push_back(i);
+          q.j.push_back(j);
         }
       }
     }
   }
-  start_[std::size_t(n)] = std::int32_t(list_.size());
+  part.touching.resize(std::max(part.pairs.size(), part.straddling.size()));
 }
 
 }  // namespace grainflow::sim

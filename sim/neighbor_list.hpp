@@ -1,13 +1,22 @@
 #pragma once
 // A Verlet neighbor list built from a cell list: every pair closer than
-// d + skin, each pair once, rebuilt only when some particle has moved more
-// than skin/2 since the last build (then no pair can have come into contact
-// unseen). A rebuild also sorts the particle slots by cell, so that
-// neighbours sit close in memory.
+// d + skin, each pair once, rebuilt only when the pairs' distances may have
+// shrunk by more than the skin since the last build (then no pair can have
+// come into contact unseen). A rebuild also sorts the particle slots by cell,
+// along the longer side of the bed first, so that neighbours sit close in
+// memory.
+//
+// The slots are split into `parts` contiguous ranges, one per thread. A pair
+// whose slots lie in the same part is in that part's pairs; the few pairs
+// that straddle two parts are kept apart, so that a thread writes only the forces
+// of its own part's slots and the straddling pairs are added in a fixed order
+// afterwards: the sums are deterministic for a fixed number of parts.
 
 #include "sim/particles.hpp"
+#include "sim/thread_pool.hpp"
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace grainflow::sim {
@@ -16,27 +25,49 @@ class NeighborList {
  public:
   NeighborList(double diameter, double skin);
 
-  // Rebuilds when needed (always on the first call). Returns whether it did.
-  bool update(Particles& p);
+  // The number of parts; takes effect at the next rebuild, which it forces.
+  void set_parts(int parts);
+  int parts() const { return int(parts_.size()); }
 
-  // Slot i's neighbours j > i are neighbors()[begin(i) .. begin(i+1)).
-  std::int32_t begin(int i) const { return start_[std::size_t(i)]; }
-  const std::vector<std::int32_t>& neighbors() const { return list_; }
+  // Rebuilds when needed (always on the first call). Returns whether it did.
+  // With a pool (of parts() threads) the work is shared among its threads.
+  bool update(Particles& p, ThreadPool* pool = nullptr);
+
+  // Part t: its slots [lo, hi), the listed pairs (i[k], j[k]), i < j, with
+  // both slots in the part, by i; and the pairs with i in this part and j in
+  // a later one. Flat pair arrays rather than a list per slot: the force loop
+  // is then one loop without an inner loop of two or three turns.
+  struct Pairs {
+    std::vector<std::int32_t> i, j;
+    std::size_t size() const { return i.size(); }
+  };
+  struct Part {
+    int lo = 0, hi = 0;
+    Pairs pairs, straddling;
+    mutable std::vector<std::int32_t> touching;  // scratch of the force loop
+  };
+  const Part& part(int t) const { return parts_[std::size_t(t)]; }
   std::int64_t builds() const { return builds_; }
 
  private:
-  bool needs_rebuild(const Particles& p) const;
+  bool needs_rebuild(const Particles& p, ThreadPool* pool);
   void sort_by_cell(Particles& p);
-  void build(const Particles& p);
+  void build(const Particles& p, int t);
+  int cell(int cx, int cy) const { return x_major_ ? cx * ny_ + cy : cy * nx_ + cx; }
 
   double diameter_, skin_;
+  std::vector<Part> parts_;
   double cell_ = 0, x_lo_ = 0, y_lo_ = 0;
   int nx_ = 0, ny_ = 0;
-  std::vector<std::int32_t> cell_start_, cell_of_, order_;
-  std::vector<std::int32_t> start_, list_;
+  bool x_major_ = false;  // cells numbered column by column (the bed is wider than high)
+  std::vector<std::int32_t> cell_start_, cell_of_, order_, fill_;
   Eigen::ArrayXd x_built_, y_built_;
   Eigen::ArrayXd scratch_;
   std::vector<std::int32_t> id_scratch_;
+  struct Motion {
+    double max_d2, dx_lo, dx_hi, dy_lo, dy_hi;
+  };
+  std::vector<Motion> motion_;  // by part
   std::int64_t builds_ = 0;
 };
 

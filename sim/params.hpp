@@ -42,6 +42,9 @@ struct Params {
   int periods_measure = 200;              // M, the number of averaged intervals
   int snapshot_every = 10;                // K periods between snapshots; 0: settled state only
   std::uint64_t seed = 1;
+  // Threads that step one run. The forces are summed in an order that
+  // depends on it, so results are bit-identical for a fixed count only.
+  int threads = 1;
   // The start [choice]: a square lattice of this spacing, random velocities
   // uniform in [-initial_speed, initial_speed] per component, settled until
   // the kinetic energy per particle is below settle_energy or settle_time_max

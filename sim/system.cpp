@@ -15,12 +15,24 @@ System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w,
       neighbors(contact_law.d, neighbor_skin_per_diameter * contact_law.d) {}
 
 void System::compute_forces() {
-  neighbors.update(p);
-  p.ax.setZero();
-  p.ay.setConstant(-gravity);
-  add_contact_forces(contact, neighbors, p);
-  if (has_walls) add_wall_forces(vessel, walls, t, p);
+  neighbors.update(p, pool.get());
+  const double yb = vessel.bottom_y(t), vw = vessel.velocity(t);
+  // Each thread writes the forces of its own slots only; the pairs between
+  // two threads' slots follow, in a fixed order.
+  run_parts(pool.get(), threads(), [&](int t) {
+    const auto [lo, hi] = part_range(p.size(), threads(), t);
+    p.ax.segment(lo, hi - lo).setZero();
+    p.ay.segment(lo, hi - lo).setConstant(-gravity);
+    add_contact_forces(contact, neighbors, t, p);
+    if (has_walls) add_wall_forces(vessel, walls, yb, vw, lo, hi, p);
+  });
+  add_straddling_forces(contact, neighbors, p);
   forces_current = true;
+}
+
+void System::set_threads(int n) {
+  neighbors.set_parts(n);
+  pool = n > 1 ? std::make_unique<ThreadPool>(n) : nullptr;
 }
 
 double System::max_speed() const { return std::sqrt((p.vx.square() + p.vy.square()).maxCoeff()); }

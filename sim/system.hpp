@@ -5,9 +5,11 @@
 #include "sim/contact.hpp"
 #include "sim/neighbor_list.hpp"
 #include "sim/particles.hpp"
+#include "sim/thread_pool.hpp"
 #include "sim/vessel.hpp"
 
 #include <cstdint>
+#include <memory>
 
 namespace grainflow::sim {
 
@@ -30,9 +32,26 @@ struct System {
   std::int64_t steps = 0;
   std::int64_t speed_limited_steps = 0;  // steps shortened by alpha / max|v|
   bool forces_current = false;  // whether p.ax, p.ay belong to the present x, v, t
+  std::unique_ptr<ThreadPool> pool;  // none for one thread
 
   // dv_i/dt = sum_j F_ij + F_walls,i - g e_y (MODEL.md), at the present state.
   void compute_forces();
+
+  // The threads that step the system, 1 by default. Each thread owns one
+  // contiguous part of the slots (NeighborList); the forces are summed in an
+  // order that depends on the count, and only on it.
+  void set_threads(int threads);
+  int threads() const { return neighbors.parts(); }
+
+  // f(lo, hi) for every thread's part [lo, hi) of the slots, in parallel.
+  template <class F>
+  void for_parts(F&& f) {
+    const int n = p.size(), parts = threads();
+    run_parts(pool.get(), parts, [&](int t) {
+      const auto [lo, hi] = part_range(n, parts, t);
+      f(lo, hi);
+    });
+  }
 
   double max_speed() const;
   double kinetic_energy() const;

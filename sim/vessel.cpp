@@ -11,22 +11,36 @@ double Vessel::velocity(double t) const {
 }
 
 void add_wall_forces(const Vessel& v, const WallLaw& w, double t, Particles& p) {
-  const double yb = v.bottom_y(t), vw = v.velocity(t);
+  add_wall_forces(v, w, v.bottom_y(t), v.velocity(t), 0, p.size(), p);
+}
+
+void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p) {
+  const WallLaw w = law;  // a local copy: no store to a can change it
   const double r = w.radius, W = v.W;
-  for (int i = 0; i < p.size(); ++i) {
-    const double x = p.x[i], y = p.y[i];
-    // The damping acts on the full velocity relative to the wall.
+  double* __restrict ax = p.ax.data();
+  double* __restrict ay = p.ay.data();
+  const double* __restrict px = p.x.data();
+  const double* __restrict py = p.y.data();
+  const double* __restrict vx = p.vx.data();
+  const double* __restrict vy = p.vy.data();
+  // Plain branches: at any time few particles touch a wall, mostly the same
+  // ones as in the step before, so the branches are well predicted, and most
+  // particles take the first one only. The damping acts on the full velocity
+  // relative to the wall.
+  for (int i = lo; i < hi; ++i) {
+    const double x = px[i], y = py[i];
+    if (!(x < r || W - x < r || y - yb < r)) continue;
     if (x < r) {
-      p.ax[i] += w.k * (r - x) - w.eta_side * p.vx[i];
-      p.ay[i] -= w.eta_side * (p.vy[i] - vw);
+      ax[i] += w.k * (r - x) - w.eta_side * vx[i];
+      ay[i] -= w.eta_side * (vy[i] - vw);
     }
     if (W - x < r) {
-      p.ax[i] -= w.k * (r - (W - x)) + w.eta_side * p.vx[i];
-      p.ay[i] -= w.eta_side * (p.vy[i] - vw);
+      ax[i] -= w.k * (r - (W - x)) + w.eta_side * vx[i];
+      ay[i] -= w.eta_side * (vy[i] - vw);
     }
     if (y - yb < r) {
-      p.ax[i] -= w.eta_bottom * p.vx[i];
-      p.ay[i] += w.k * (r - (y - yb)) - w.eta_bottom * (p.vy[i] - vw);
+      ax[i] -= w.eta_bottom * vx[i];
+      ay[i] += w.k * (r - (y - yb)) - w.eta_bottom * (vy[i] - vw);
     }
   }
 }

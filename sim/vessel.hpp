@@ -27,6 +27,10 @@ struct WallLaw {
 // Adds k delta n_w - eta_w (v_i - v_w) for every wall particle i touches.
 void add_wall_forces(const Vessel&, const WallLaw&, double t, Particles&);
 
+// The same for the slots [lo, hi) only, with the bottom at y_b moving at v_w
+// (Vessel::bottom_y and velocity, evaluated once for all parts).
+void add_wall_forces(const Vessel&, const WallLaw&, double y_b, double v_w, int lo, int hi, Particles&);
+
 // The walls' spring energy sum k delta^2 / 2, for energy checks.
 double wall_potential_energy(const Vessel&, const WallLaw&, double t, const Particles&);
 

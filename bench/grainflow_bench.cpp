@@ -1,0 +1,182 @@
+// grainflow_bench: speed and memory of the DEM core on the vibrated bed,
+// the case of the LAMMPS peer (../shared/peers/lammps/bench.sh): Gamma = 1.44,
+// b = 1.1, W = 26 N / 100 (about 8 layers), fixed dt = 0.002, velocity Verlet.
+//
+// Per N the bed starts on a lattice of spacing 2.1, settles for 10 time units
+// with the vessel at rest, vibrates for one period (warm-up), and then runs
+// `reps` timed runs of whole periods (the cost of a step depends on the drive
+// phase). The row reports the median run. Each (N, threads) runs in a child
+// process of its own, so that its peak resident set over the child's
+// baseline is the memory that N particles need.
+//
+// Rates are per second of wall time, and also per second of the process's
+// CPU time ("cpu"): on a shared machine the wall time includes the time the
+// process waited for a core, the CPU time does not. With two threads the CPU
+// time is that of both.
+//
+//   grainflow_bench [--n 100,1000,10000,100000] [--threads 1,2] [--steps S] [--reps 3]
+//
+// Without --steps each timed run is about 1.4e8 particle-steps, rounded up
+// to whole periods, as in the LAMMPS bench. "speedup" is over the first
+// thread count given.
+
+#include "sim/integrator.hpp"
+#include "sim/params.hpp"
+#include "sim/run.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <unistd.h>
+#include <utility>
+#include <vector>
+
+using namespace grainflow;
+
+namespace {
+
+constexpr double dt = 0.002;
+constexpr double gamma_bench = 1.44;
+
+// A field of /proc/self/status in bytes (VmRSS: now, VmHWM: peak).
+std::int64_t status_bytes(const std::string& key) {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind(key + ":", 0) == 0) return std::stoll(line.substr(key.size() + 1)) * 1024;
+  return -1;
+}
+
+sim::Params bench_params(int n, int threads) {
+  sim::Params p;
+  p.particles = n;
+  p.width = 26.0 * n / 100;
+  p.gamma = gamma_bench;
+  p.dt_max = dt;
+  p.lattice_spacing = 2.1;
+  p.threads = threads;
+  return p;
+}
+
+int steps_per_period() {
+  const sim::Derived d = sim::derive(bench_params(100, 1));
+  return int(std::lround(d.T / dt));
+}
+
+int default_steps(int n) {
+  const int per = steps_per_period();
+  return per * std::max(1, int(std::ceil(1.4e8 / n / per)));
+}
+
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// One (N, threads) case; prints "wall cpu" seconds of each run, then the
+// peak resident set in bytes over the baseline.
+int child(int n, int threads, int steps, int reps) {
+  const std::int64_t baseline = status_bytes("VmRSS");
+  const sim::Params prm = bench_params(n, threads);
+  const sim::Derived d = sim::derive(prm);
+  sim::System s = sim::initial_system(prm, d);
+  s.vessel.vibrating = false;
+  for (int i = 0; i < int(std::lround(10 / dt)); ++i) sim::step(s, sim::Integrator::verlet, dt);
+  s.t = 0;
+  s.vessel.vibrating = true;
+  s.forces_current = false;
+  for (int i = 0; i < steps_per_period(); ++i) sim::step(s, sim::Integrator::verlet, dt);
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_seconds();
+    for (int i = 0; i < steps; ++i) sim::step(s, sim::Integrator::verlet, dt);
+    std::cout << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << ' '
+              << cpu_seconds() - c0 << ' ';
+  }
+  std::cout << status_bytes("VmHWM") - baseline << '\n';
+  return 0;
+}
+
+std::vector<int> int_list(const std::string& s) {
+  std::vector<int> v;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, ',');) v.push_back(std::stoi(item));
+  return v;
+}
+
+struct Row {
+  double seconds, cpu_seconds;  // the run of median wall time
+  double bytes_per_particle;
+};
+
+Row run_child(const std::string& self, int n, int threads, int steps, int reps) {
+  const std::string cmd = "'" + self + "' --child " + std::to_string(n) + " " + std::to_string(threads) +
+                          " " + std::to_string(steps) + " " + std::to_string(reps);
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) throw std::runtime_error("cannot run " + cmd);
+  std::vector<std::pair<double, double>> runs(static_cast<std::size_t>(reps));  // (wall, cpu)
+  double rss = 0;
+  bool ok = true;
+  for (auto& [wall, cpu] : runs) ok = ok && std::fscanf(f, "%lf %lf", &wall, &cpu) == 2;
+  ok = ok && std::fscanf(f, "%lf", &rss) == 1;
+  if (pclose(f) != 0 || !ok) throw std::runtime_error("failed: " + cmd);
+  std::sort(runs.begin(), runs.end());
+  const auto [wall, cpu] = runs[runs.size() / 2];
+  return {wall, cpu, rss / n};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.size() == 5 && args[0] == "--child")
+    return child(std::stoi(args[1]), std::stoi(args[2]), std::stoi(args[3]), std::stoi(args[4]));
+
+  std::vector<int> ns = {100, 1000, 10000, 100000}, threads = {1, 2};
+  int steps = 0, reps = 3;
+  for (std::size_t i = 0; i + 1 < args.size(); i += 2) {
+    if (args[i] == "--n") ns = int_list(args[i + 1]);
+    else if (args[i] == "--threads") threads = int_list(args[i + 1]);
+    else if (args[i] == "--steps") steps = std::stoi(args[i + 1]);
+    else if (args[i] == "--reps") reps = std::stoi(args[i + 1]);
+    else {
+      std::cerr << "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R]\n";
+      return 2;
+    }
+  }
+  if (args.size() % 2 != 0 || reps < 1) {
+    std::cerr << "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R]\n";
+    return 2;
+  }
+  char self[4096];
+  const ssize_t len = readlink("/proc/self/exe", self, sizeof self - 1);
+  if (len <= 0) return 1;
+  self[len] = '\0';
+
+  std::printf("# vibrated bed, Gamma = %g, b = 1.1, W = 26 N/100, dt = %g, verlet; median of %d runs\n",
+              gamma_bench, dt, reps);
+  std::printf("%8s %7s %8s %14s %12s %11s %9s %14s\n", "N", "threads", "steps", "particle-st/s", "steps/s",
+              "bytes/part", "speedup", "p-st/cpu-s");
+  for (int n : ns) {
+    const int st = steps > 0 ? steps : default_steps(n);
+    double single = 0;
+    for (int t : threads) {
+      const Row r = run_child(self, n, t, st, reps);
+      const double rate = double(n) * st / r.seconds;
+      if (single == 0) single = rate;  // speedup over the first thread count
+      std::printf("%8d %7d %8d %14.4g %12.4g %11.1f %9.2f %14.4g\n", n, t, st, rate, st / r.seconds,
+                  r.bytes_per_particle, rate / single, double(n) * st / r.cpu_seconds);
+      std::fflush(stdout);
+    }
+  }
+}

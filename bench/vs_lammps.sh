@@ -1,0 +1,60 @@
+#!/bin/sh
+# grainflow side by side with LAMMPS on the same model, the same N, W, dt and
+# number of steps: the deck ../shared/peers/lammps/in.taguchi in bench mode
+# (as its bench.sh runs it), then grainflow_bench, one after the other for
+# each N. Prints a markdown table of particle-steps/s and their ratio, per
+# second of wall time and per second of CPU time: on a shared machine the
+# wall time includes the time a process waited for a core (LAMMPS reports
+# its "CPU use" percentage; grainflow_bench measures its CPU time).
+#
+#   usage: sh bench/vs_lammps.sh
+#   env:   BUILD (build dir with grainflow_bench, default build), NS (default
+#          "100 1000 10000 100000"), REPS (timed runs per N and code, the
+#          median counts; default 3), DECK (default ../shared/peers/lammps/in.taguchi)
+#
+# Installs Debian's lammps (as root) if lmp is missing. Both codes run one
+# thread: LAMMPS is the Open MPI build run as a single rank without mpirun.
+set -eu
+root=$(cd "$(dirname "$0")/.." && pwd)
+BUILD=${BUILD:-$root/build}
+NS=${NS:-"100 1000 10000 100000"}
+REPS=${REPS:-3}
+DECK=${DECK:-$root/../shared/peers/lammps/in.taguchi}
+export OMP_NUM_THREADS=1
+
+if ! command -v lmp >/dev/null 2>&1; then
+  echo "installing lammps" >&2
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq lammps >/dev/null
+fi
+[ -x "$BUILD/grainflow_bench" ] || cmake --build "$BUILD" --target grainflow_bench
+
+# shared/ may be read-only: LAMMPS runs in a scratch directory.
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cp "$DECK" "$work/in.taguchi"
+
+median() { sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+
+echo "| N | steps | grainflow | LAMMPS | ratio | grainflow (cpu) | LAMMPS (cpu) | ratio (cpu) |"
+echo "|---|---|---|---|---|---|---|---|"
+for N in $NS; do
+  W=$(awk "BEGIN { print 26 * $N / 100 }")
+  # As bench.sh: about 1.4e8 particle-steps, rounded up to whole periods
+  # (the cost of a step depends on the drive phase), at least one period.
+  STEPS=$(awk "BEGIN { T = 2 * 3.141592653589793 / sqrt(1.44 / 1.1); p = int(T / 0.002 + 0.5);
+                       k = int(1.4e8 / $N / p); if (k * p * $N < 1.4e8) k++; if (k < 1) k = 1; print k * p }")
+  (cd "$work" && lmp -in in.taguchi -var mode bench -var N "$N" -var W "$W" -var Gamma 1.44 \
+      -var dt 0.002 -var a0 2.1 -var tsetb 10 -var skin 0.4 -var nsteps "$STEPS" -var nrep "$REPS" \
+      -log lammps.log -screen none)
+  # "Loop time of T ..." then "C% CPU use ...", for each timed run: the run
+  # of median loop time, with its CPU time T * C / 100.
+  lammps=$(sed -n '/TAGUCHI BENCH timed run/,$p' "$work/lammps.log" |
+           awk '/^Loop time/ { t = $4 } /% CPU use/ { sub("%", "", $1); print t, t * $1 / 100 }' |
+           sort -g | awk -v n="$N" -v s="$STEPS" '{ w[NR] = $1; c[NR] = $2 }
+             END { m = int((NR + 1) / 2); printf "%.3g %.3g", n * s / w[m], n * s / c[m] }')
+  ours=$("$BUILD/grainflow_bench" --n "$N" --threads 1 --steps "$STEPS" --reps "$REPS" |
+         awk -v n="$N" '$1 == n { print $4, $8 }')
+  echo "$N $STEPS $ours $lammps" | awk '{ printf "| %d | %d | %.3g | %.3g | %.2f | %.3g | %.3g | %.2f |\n",
+                                           $1, $2, $3, $5, $3 / $5, $4, $6, $4 / $6 }'
+done

@@ -1,0 +1,185 @@
+// The optimised force computation (neighbor list, parts per thread, walls
+// without branches) against a plain loop over all pairs written straight
+// from MODEL.md, and the determinism of runs for a fixed thread count.
+
+#include "sim/integrator.hpp"
+#include "sim/run.hpp"
+#include "support.hpp"
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstring>
+#include <random>
+
+using namespace grainflow;
+
+namespace {
+
+// MODEL.md's forces on every slot of s: gravity, every pair, every wall.
+void reference_forces(const sim::System& s, Eigen::ArrayXd& ax, Eigen::ArrayXd& ay) {
+  const sim::Particles& p = s.p;
+  const double k = s.contact.k, eta = s.contact.eta, d = s.contact.d;
+  ax.setZero(p.size());
+  ay.setConstant(p.size(), -s.gravity);
+  for (int i = 0; i < p.size(); ++i)
+    for (int j = 0; j < p.size(); ++j) {
+      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], r = std::hypot(rx, ry);
+      if (j == i || r >= d) continue;
+      ax[i] += -k * (r - d) * rx / r - eta * (p.vx[i] - p.vx[j]);
+      ay[i] += -k * (r - d) * ry / r - eta * (p.vy[i] - p.vy[j]);
+    }
+  if (!s.has_walls) return;
+  const double yb = s.vessel.bottom_y(s.t), vw = s.vessel.velocity(s.t), R = s.walls.radius;
+  for (int i = 0; i < p.size(); ++i) {
+    // distance to the wall, inward normal, damping
+    const struct { double gap, nx, ny, eta; } walls[] = {
+        {p.x[i], 1, 0, s.walls.eta_side},
+        {s.vessel.W - p.x[i], -1, 0, s.walls.eta_side},
+        {p.y[i] - yb, 0, 1, s.walls.eta_bottom}};
+    for (const auto& w : walls)
+      if (w.gap < R) {
+        ax[i] += s.walls.k * (R - w.gap) * w.nx - w.eta * p.vx[i];
+        ay[i] += s.walls.k * (R - w.gap) * w.ny - w.eta * (p.vy[i] - vw);
+      }
+  }
+}
+
+// The largest difference from the reference, relative to the largest force.
+double force_error(sim::System& s) {
+  s.compute_forces();
+  Eigen::ArrayXd ax, ay;
+  reference_forces(s, ax, ay);
+  const double scale = std::max({ax.abs().maxCoeff(), ay.abs().maxCoeff(), DBL_MIN});
+  return std::max((s.p.ax - ax).abs().maxCoeff(), (s.p.ay - ay).abs().maxCoeff()) / scale;
+}
+
+// n disks at random in a vessel of width W, about `layers` deep, many of
+// them overlapping each other or a wall; the vessel is vibrating at time t.
+sim::System random_bed(int n, double W, std::uint64_t seed, int threads, double t = 1.3) {
+  const sim::Derived d = sim::derive(sim::Params{});
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1), v(-1, 1);
+  const double height = 2.0 * n * 1.9 / W;  // slightly denser than touching
+  sim::Particles p(n);
+  for (int i = 0; i < n; ++i) {
+    p.x[i] = -0.3 + (W + 0.6) * u(rng);
+    p.y[i] = -0.3 + height * u(rng);
+    p.vx[i] = v(rng);
+    p.vy[i] = v(rng);
+  }
+  sim::System s(std::move(p), sim::ContactLaw{d.k, d.eta, 2.0}, sim::Vessel{W, 1.1, 1.14, true},
+                sim::WallLaw{d.k, 1.0, 20, d.eta}, 1.0);
+  s.t = t;
+  s.set_threads(threads);
+  return s;
+}
+
+bool same_bits(const Eigen::ArrayXd& a, const Eigen::ArrayXd& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * std::size_t(a.size())) == 0;
+}
+
+}  // namespace
+
+TEST_CASE("the optimised forces equal a plain all-pairs loop to 1e-12, walls included") {
+  for (int threads : {1, 2, 3}) {
+    for (int n : {1, 7, 100, 1000}) {
+      CAPTURE(threads);
+      CAPTURE(n);
+      sim::System s = random_bed(n, std::max(4.0, 0.26 * n), std::uint64_t(n + threads), threads);
+      CHECK(force_error(s) <= 1e-12);
+    }
+  }
+}
+
+TEST_CASE("the parts of two threads have pairs between them, and they are counted once") {
+  sim::System s = random_bed(1000, 260, 5, 2);
+  s.compute_forces();
+  CHECK(s.neighbors.part(0).straddling.size() > 0);
+  CHECK(force_error(s) <= 1e-12);
+}
+
+TEST_CASE("the forces stay exact while the list is reused, also when the whole bed moves") {
+  // A bed drifting as a whole (as it does with the vessel) keeps its list
+  // long; the pairs moving against each other force rebuilds. The forces
+  // must match all pairs on every step either way.
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    // A loose lattice (gaps of 0.2) drifting at (3, -2), with relative
+    // velocities of up to 0.2 per component: the particles collide gently.
+    sim::Particles p(200);
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> v(-1, 1);
+    for (int i = 0; i < p.size(); ++i) {
+      p.x[i] = 2.2 * (i % 20);
+      p.y[i] = 2.2 * (i / 20);
+      p.vx[i] = 3 + 0.2 * v(rng);
+      p.vy[i] = -2 + 0.2 * v(rng);
+    }
+    sim::System s = test::free_space(std::move(p), sim::derive(sim::Params{}));
+    s.set_threads(threads);
+    double worst = 0;
+    for (int n = 0; n < 400; ++n) {
+      sim::step(s, sim::Integrator::verlet, 0.002);
+      worst = std::max(worst, force_error(s));
+    }
+    CHECK(worst <= 1e-12);
+    MESSAGE("threads " << threads << ": " << s.neighbors.builds() << " builds in 400 steps");
+    // Every slot moves by 0.2 = skin/2 in 28 steps: the usual test alone
+    // would rebuild at least 14 times.
+    CHECK(s.neighbors.builds() <= 5);
+  }
+}
+
+TEST_CASE("stepping is bit-identical across repeated runs for a fixed thread count") {
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    auto advance = [&] {
+      sim::System s = random_bed(600, 156, 9, threads);
+      for (int n = 0; n < 1500; ++n) sim::step(s, sim::Integrator::verlet, 0.002);
+      return s;
+    };
+    const sim::System a = advance(), b = advance();
+    CHECK(a.p.id == b.p.id);
+    CHECK(same_bits(a.p.x, b.p.x));
+    CHECK(same_bits(a.p.y, b.p.y));
+    CHECK(same_bits(a.p.vx, b.p.vx));
+    CHECK(same_bits(a.p.vy, b.p.vy));
+  }
+}
+
+TEST_CASE("a run with two threads gives bit-identical J, R and snapshots when repeated") {
+  sim::Params prm;
+  prm.threads = 2;
+  prm.particles = 400;
+  prm.width = 104;
+  prm.settle_time_max = 3;
+  prm.periods_transient = 1;
+  prm.periods_measure = 1;
+  prm.snapshot_every = 1;
+  std::vector<sim::Snapshot> a, b;
+  const sim::RunResult ra = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { a.push_back(s); }, nullptr});
+  const sim::RunResult rb = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { b.push_back(s); }, nullptr});
+  CHECK(std::memcmp(&ra.J, &rb.J, sizeof ra.J) == 0);
+  CHECK(std::memcmp(&ra.R, &rb.R, sizeof ra.R) == 0);
+  CHECK(ra.steps == rb.steps);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    CHECK(std::memcmp(a[k].x.data(), b[k].x.data(), a[k].x.size() * sizeof(double)) == 0);
+    CHECK(std::memcmp(a[k].vy.data(), b[k].vy.data(), a[k].vy.size() * sizeof(double)) == 0);
+  }
+}
+
+TEST_CASE("threads is a parameter from 1 to 64") {
+  sim::Params p;
+  CHECK(p.threads == 1);
+  CHECK(sim::find_param("threads") != nullptr);
+  for (int bad : {0, 65}) {
+    p.threads = bad;
+    CHECK(!sim::validate(p).empty());
+  }
+  p.threads = 64;
+  CHECK(sim::validate(p).empty());
+}
