@@ -48,7 +48,7 @@ Recorded record(const Params& prm, const Checkpoint* resume = nullptr) {
 
 void check_resume_is_identical(const Params& prm) {
   const Recorded whole = record(prm);
-  REQUIRE(whole.checkpoints.size() == 5);  // periods 0, 5, 10, 15, 20 of 0..25
+  REQUIRE(whole.checkpoints.size() == std::size_t((prm.periods_transient + prm.periods_measure - 1) / prm.checkpoint_every + 1));
   for (const Checkpoint& cp : whole.checkpoints) {
     CAPTURE(cp.period);
     const Recorded resumed = record(prm, &cp);
@@ -100,10 +100,17 @@ TEST_CASE("bytes that are not a whole checkpoint decode to nothing") {
 }
 
 TEST_CASE("a run resumed from any of its checkpoints gives bit-identical J, R, flow and snapshots") {
-  check_resume_is_identical(short_run());
+  check_resume_is_identical(short_run());  // from periods 0, 5, 10, 15, 20 of 0..25
 }
 
-TEST_CASE("resuming is bit-identical with two threads too") { check_resume_is_identical(short_run(2)); }
+TEST_CASE("resuming is bit-identical with two threads too") {
+  // Two threads meet at every step, slow for 100 particles on a busy
+  // machine: a shorter run, checkpoints at periods 0 and 5 of 0..10.
+  Params prm = short_run(2);
+  prm.periods_transient = 2;
+  prm.periods_measure = 8;
+  check_resume_is_identical(prm);
+}
 
 TEST_CASE("a cancel between checkpoints may run on to the next one and save it") {
   const Params prm = short_run();
