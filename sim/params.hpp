@@ -38,13 +38,18 @@ struct Params {
   double alpha = 0.01;                    // largest displacement per step
   std::optional<double> dt_max;           // default t_col / 50 [choice]
   Integrator integrator = Integrator::verlet;
-  int periods_transient = 50;
-  int periods_measure = 200;              // M, the number of averaged intervals
+  int periods_transient = 200;  // docs/model.md: how these defaults were chosen
+  int periods_measure = 400;              // M, the number of averaged intervals
   int snapshot_every = 10;                // K periods between snapshots; 0: settled state only
   std::uint64_t seed = 1;
   // Threads that step one run. The forces are summed in an order that
   // depends on it, so results are bit-identical for a fixed count only.
   int threads = 1;
+  // Every this many periods the run puts its particles in id order and
+  // rebuilds its neighbour list, so that its state is a function of the
+  // particles alone, and offers a checkpoint: a run resumed from one gives
+  // bit-identical results. 0: never.
+  int checkpoint_every = 20;
   // The start [choice]: a square lattice of this spacing, random velocities
   // uniform in [-initial_speed, initial_speed] per component, settled until
   // the kinetic energy per particle is below settle_energy or settle_time_max
