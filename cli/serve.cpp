@@ -97,7 +97,10 @@ const std::vector<Option>& options() {
          o.http.max_body_bytes = std::size_t(n);
          return true;
        }},
-      INT_OPTION("connection-threads", "requests served at once", http.connection_threads, 1, 1024),
+      INT_OPTION("connection-threads", "connections served at once (each keep-alive connection holds one)",
+                 http.connection_threads, 1, 1024),
+      INT_OPTION("max-waiting-connections", "accepted connections waiting for a thread; beyond, new ones wait unaccepted",
+                 http.max_waiting_connections, 1, 100'000),
       INT_OPTION("read-timeout", "seconds to wait for a request", http.read_timeout_seconds, 1, 3600),
       INT_OPTION("write-timeout", "seconds to wait for a client to take a response", http.write_timeout_seconds, 1, 3600),
       INT_OPTION("keep-alive-timeout", "seconds an idle connection stays open", http.keep_alive_timeout_seconds, 1, 3600),

@@ -1,5 +1,6 @@
 #include "server/http_server.hpp"
 
+#include "server/connection_pool.hpp"
 #include "server/log.hpp"
 
 #include <httplib.h>
@@ -152,8 +153,8 @@ HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, store::
   http_->set_write_timeout(options_.write_timeout_seconds);
   http_->set_keep_alive_timeout(options_.keep_alive_timeout_seconds);
   http_->set_keep_alive_max_count(std::size_t(options_.keep_alive_max_requests));
-  const int threads = options_.connection_threads;
-  http_->new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
+  const std::size_t threads = std::size_t(options_.connection_threads), waiting = std::size_t(options_.max_waiting_connections);
+  http_->new_task_queue = [threads, waiting] { return new ConnectionPool(threads, waiting); };
   install_routes();
 }
 

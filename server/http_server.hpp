@@ -23,7 +23,8 @@ struct ServerOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                        // 0: any free port
   std::size_t max_body_bytes = 64 * 1024;
-  int connection_threads = 8;             // requests served at once
+  int connection_threads = 8;             // connections served at once
+  int max_waiting_connections = 64;       // accepted, waiting for a thread; beyond, the listen backlog
   int read_timeout_seconds = 5;
   int write_timeout_seconds = 5;
   int keep_alive_timeout_seconds = 2;     // also how long stop() may wait for idle connections
