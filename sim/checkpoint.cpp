@@ -24,6 +24,7 @@ class Writer {
 
  private:
   void raw(const void* p, std::size_t n) {
+    if (n == 0) return;  // p may be the null data() of an empty vector
     const auto* b = static_cast<const std::byte*>(p);
     out.insert(out.end(), b, b + n);
   }
@@ -52,6 +53,7 @@ class Reader {
  private:
   bool raw(void* p, std::size_t n) {
     if (in_.size() - pos_ < n) return false;
+    if (n == 0) return true;  // p may be the null data() of an empty vector
     std::memcpy(p, in_.data() + pos_, n);
     pos_ += n;
     return true;
