@@ -20,6 +20,7 @@
 #include <memory>
 #include <string>
 #include <unistd.h>
+#include <vector>
 
 namespace grainflow::fuzz {
 
@@ -50,16 +51,20 @@ inline std::string fresh_dir(const char* name) {
   const std::filesystem::path dir = base / (std::string("grainflow-") + name + "-" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  // The fuzzer's state is never destroyed (threads may outlive main), so the
+  // directory goes at exit; after a crash it stays for the post-mortem.
+  static std::vector<std::string> dirs;
+  if (dirs.empty())
+    std::atexit([] {
+      std::error_code ignored;
+      for (const std::string& d : dirs) std::filesystem::remove_all(d, ignored);
+    });
+  dirs.push_back(dir.string());
   return dir.string();
 }
 
-// Removes the directory when the fuzzer exits.
 struct DirGuard {
   std::string path;
-  ~DirGuard() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path, ignored);
-  }
 };
 
 inline bool valid_utf8(const std::string& s) {
