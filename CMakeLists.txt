@@ -15,6 +15,25 @@ if(GRAINFLOW_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Reliability builds (docs/reliability.md), each in a build directory of its own.
+# GRAINFLOW_FUZZ: the libFuzzer targets in fuzz/ (clang only); every library is
+# instrumented for coverage, AddressSanitizer and UBSan.
+# GRAINFLOW_TSAN: ThreadSanitizer, for the queue and worker tests (test_store, test_api).
+option(GRAINFLOW_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+option(GRAINFLOW_TSAN "Build with ThreadSanitizer" OFF)
+if(GRAINFLOW_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "GRAINFLOW_FUZZ needs clang: configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(GRAINFLOW_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(SQLite3 REQUIRED)
@@ -34,7 +53,9 @@ add_library(grainflow_sim
   sim/flow.cpp
   sim/surface.cpp
   sim/run.cpp
-  sim/thread_pool.cpp)
+  sim/onset.cpp
+  sim/thread_pool.cpp
+  sim/checkpoint.cpp)
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 
@@ -45,13 +66,40 @@ add_library(grainflow_store
 target_include_directories(grainflow_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_store PUBLIC SQLite::SQLite3)
 
-# api: JSON codecs and the HTTP routes.
-add_library(grainflow_api api/json_codec.cpp)
+# api: JSON codecs, the job routes free of HTTP, and the job runner.
+add_library(grainflow_api
+  api/json_codec.cpp
+  api/svg.cpp
+  api/problem.cpp
+  api/jobs.cpp
+  api/job_runner.cpp
+  api/sweeps.cpp)
 target_include_directories(grainflow_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(grainflow_api PUBLIC grainflow_sim nlohmann_json::nlohmann_json)
+target_link_libraries(grainflow_api PUBLIC grainflow_sim grainflow_store nlohmann_json::nlohmann_json)
 
-add_executable(grainflow cli/main.cpp)
-target_link_libraries(grainflow PRIVATE grainflow_api)
+# server: cpp-httplib, the worker threads, metrics. openapi.yaml and the web
+# page are compiled in.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml GRAINFLOW_OPENAPI_YAML)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/index.html GRAINFLOW_WEB_INDEX_HTML)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/app.js GRAINFLOW_WEB_APP_JS)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/style.css GRAINFLOW_WEB_STYLE_CSS)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  openapi.yaml web/index.html web/app.js web/style.css)
+configure_file(server/openapi_yaml.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_yaml.cpp @ONLY)
+configure_file(server/web_assets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp @ONLY)
+add_library(grainflow_server
+  server/http_server.cpp
+  server/job_queue.cpp
+  server/metrics.cpp
+  server/log.cpp
+  server/connection_pool.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/openapi_yaml.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
+target_include_directories(grainflow_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(grainflow_server PUBLIC grainflow_api PkgConfig::HTTPLIB Threads::Threads)
+
+add_executable(grainflow cli/main.cpp cli/serve.cpp)
+target_link_libraries(grainflow PRIVATE grainflow_server)
 
 enable_testing()
 add_executable(test_sim
@@ -60,13 +108,22 @@ add_executable(test_sim
   tests/test_collision.cpp
   tests/test_energy.cpp
   tests/test_flow.cpp
-  tests/test_run.cpp)
+  tests/test_run.cpp
+  tests/test_checkpoint.cpp)
 target_link_libraries(test_sim PRIVATE grainflow_sim doctest::doctest)
 add_test(NAME sim COMMAND test_sim)
 
 add_executable(test_store tests/main.cpp tests/test_store.cpp)
 target_link_libraries(test_store PRIVATE grainflow_store doctest::doctest)
 add_test(NAME store COMMAND test_store)
+
+add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp)
+target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)
+add_test(NAME api COMMAND test_api)
+add_test(NAME e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh $<TARGET_FILE:grainflow>)
+set_tests_properties(e2e PROPERTIES TIMEOUT 300)
+add_test(NAME resume COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/resume_after_kill.py $<TARGET_FILE:grainflow>)
+set_tests_properties(resume PROPERTIES TIMEOUT 300)
 
 # performance (docs/performance.md): the threads of the DEM core, sqrt() as
 # one instruction (errno is never read), the benchmark, the force tests.
@@ -75,3 +132,27 @@ target_compile_options(grainflow_sim PRIVATE -fno-math-errno)
 add_executable(grainflow_bench bench/grainflow_bench.cpp)
 target_link_libraries(grainflow_bench PRIVATE grainflow_sim)
 target_sources(test_sim PRIVATE tests/test_forces.cpp)
+
+add_executable(test_pictures tests/main.cpp tests/test_onset.cpp tests/test_svg.cpp)
+target_link_libraries(test_pictures PRIVATE grainflow_api doctest::doctest)
+add_test(NAME pictures COMMAND test_pictures)
+
+# Reliability: fault tests (a corrupt, read-only or locked database; a run that
+# throws), and the libFuzzer targets of the GRAINFLOW_FUZZ build (fuzz/run.sh).
+add_executable(test_faults tests/main.cpp tests/test_faults.cpp)
+target_link_libraries(test_faults PRIVATE grainflow_server doctest::doctest)
+add_test(NAME faults COMMAND test_faults)
+if(GRAINFLOW_FUZZ)
+  foreach(fuzz_target fuzz_params fuzz_create fuzz_route)
+    add_executable(${fuzz_target} fuzz/${fuzz_target}.cpp)
+    target_link_libraries(${fuzz_target} PRIVATE grainflow_server)
+    target_link_options(${fuzz_target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+endif()
+
+# openapi.yaml against the routes, the served bodies and the parameter table.
+find_package(yaml-cpp REQUIRED)
+add_executable(test_openapi tests/main.cpp tests/test_openapi.cpp)
+target_link_libraries(test_openapi PRIVATE grainflow_server doctest::doctest yaml-cpp)
+target_compile_definitions(test_openapi PRIVATE GRAINFLOW_OPENAPI_FILE="${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml")
+add_test(NAME openapi COMMAND test_openapi)

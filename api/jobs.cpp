@@ -173,7 +173,7 @@ Reply JobService::create(const std::string& body, const std::optional<std::strin
   json doc;
   try {
     doc = json::parse(body.empty() ? "{}" : body);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // a syntax error, or a number beyond a double
     return Reply::of(bad_request(std::string("the body is not valid JSON: ") + e.what()));
   }
   ParsedParams parsed = params_from_json(doc);

@@ -128,7 +128,7 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   json doc;
   try {
     doc = json::parse(body.empty() ? "{}" : body);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // a syntax error, or a number beyond a double
     return Reply::of(bad_request(std::string("the body is not valid JSON: ") + e.what()));
   }
   std::vector<sim::FieldError> errors;

@@ -27,6 +27,7 @@ constexpr const char* id_pattern = "([A-Za-z0-9_-]{1,64})";
 // The routes as regular expressions beside their OpenAPI paths.
 struct Pattern {
   std::string method, path, regex;
+  std::regex compiled{regex};  // for the 405 check of unmatched requests
 };
 
 const std::vector<Pattern>& patterns() {
@@ -63,7 +64,8 @@ const std::vector<Pattern>& patterns() {
 
 void send_json(httplib::Response& res, int status, const json& body, const char* type = "application/json") {
   res.status = status;
-  res.set_content(body.dump(), type);
+  // A path or value that is not UTF-8 comes back with U+FFFD, not an exception.
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), type);
 }
 
 void send_problem(const httplib::Request& req, httplib::Response& res, const api::Problem& p) {
@@ -153,6 +155,8 @@ HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, store::
   http_->set_write_timeout(options_.write_timeout_seconds);
   http_->set_keep_alive_timeout(options_.keep_alive_timeout_seconds);
   http_->set_keep_alive_max_count(std::size_t(options_.keep_alive_max_requests));
+  // Without it every small response waits ~40 ms for the client's delayed ACK.
+  http_->set_tcp_nodelay(true);
   const std::size_t threads = std::size_t(options_.connection_threads), waiting = std::size_t(options_.max_waiting_connections);
   http_->new_task_queue = [threads, waiting] { return new ConnectionPool(threads, waiting); };
   install_routes();
@@ -218,7 +222,7 @@ void HttpServer::install_routes() {
     if (status == 404) {
       std::string allowed;
       for (const Pattern& p : patterns())
-        if (std::regex_match(req.path, std::regex(p.regex)) && p.method != req.method)
+        if (p.method != req.method && std::regex_match(req.path, p.compiled))
           allowed += (allowed.empty() ? "" : ", ") + p.method;
       if (!allowed.empty()) {
         status = 405;

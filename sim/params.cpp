@@ -21,6 +21,9 @@ std::optional<Integrator> parse_integrator(std::string_view s) {
 
 namespace {
 
+// The flow field has W/d columns; beyond this it would not fit in memory.
+constexpr double max_columns = 1e6;
+
 // Seeds stay below 2^53 so that every JSON client reads them back exactly.
 constexpr std::int64_t max_seed = (std::int64_t{1} << 53) - 1;
 
@@ -237,6 +240,9 @@ std::vector<FieldError> validate(const Params& p) {
     fail("omega0", "is required when gravity is 0 (Gamma = b omega0^2 / g is then undefined)");
   if (p.width < p.diameter)
     fail("width", "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.width));
+  else if (p.width / p.diameter > max_columns)
+    fail("width", "must be at most " + fmt(max_columns) + " diameters (the flow field's columns), got " +
+                      fmt(p.width / p.diameter));
   if (p.lattice_spacing < p.diameter)
     fail("lattice_spacing",
          "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.lattice_spacing));

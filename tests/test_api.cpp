@@ -370,3 +370,19 @@ TEST_CASE("a job running when the service stops runs again after a restart and q
   CHECK(wait_for(c, running, {"succeeded", "failed"})["state"] == "succeeded");
   CHECK(wait_for(c, queued, {"succeeded", "failed"})["state"] == "succeeded");
 }
+
+TEST_CASE("a path that is not UTF-8 and a number beyond a double are problems, not crashes") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const auto r = c.Get("/%FF");
+  REQUIRE(r);
+  CHECK(r->status == 404);
+  CHECK(r->get_header_value("Content-Type") == "application/problem+json");
+  CHECK(c.Get("/v1/jobs/abc/snapshots/%FF")->status == 400);
+  check_problem(post_json(c, "/v1/jobs", R"({"gamma": 1e400})"), 400, "/v1/jobs");
+  const auto wide = post_json(c, "/v1/jobs", R"({"width": 1000000, "diameter": 0.0001})");
+  check_problem(wide, 400, "/v1/jobs");
+  CHECK(error_fields(wide).count("width") == 1);
+  CHECK(c.Get("/healthz")->status == 200);  // still serving
+}

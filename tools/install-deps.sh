@@ -3,7 +3,10 @@
 # Run as root on Debian bookworm. Quick when everything is there already.
 set -euo pipefail
 packages=(cmake g++ make pkg-config curl python3
-          libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev doctest-dev)
+          libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev doctest-dev
+          libyaml-cpp-dev
+          clang libclang-rt-14-dev  # clang: the libFuzzer build (fuzz/run.sh)
+          chromium)                 # the browser test of the web page (tests/browser)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -13,4 +16,14 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+# The browser test's driver, playwright-core, from tests/browser/package-lock.json
+# (Node.js and npm from Debian where the machine has none).
+if ! command -v npm >/dev/null 2>&1; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
+fi
+if [ ! -d "$(dirname "$0")/../tests/browser/node_modules/playwright-core" ]; then
+  (cd "$(dirname "$0")/../tests/browser" && npm ci --no-audit --no-fund --loglevel=error)
 fi
