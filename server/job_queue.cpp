@@ -6,6 +6,10 @@
 
 #include <chrono>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 namespace grainflow::server {
 
 namespace {
@@ -13,6 +17,8 @@ namespace {
 // Workers also look for work this often unprompted: a job queued by
 // recovery or by another process is not missed.
 constexpr auto idle_poll = std::chrono::seconds(1);
+
+constexpr int worker_nice = 10;
 
 const char* outcome_name(api::JobOutcome o) {
   switch (o) {
@@ -62,6 +68,9 @@ void JobQueue::stop() {
 }
 
 void JobQueue::work() {
+  // Below the connection threads: with every core simulating, status polls
+  // still get a core at once. On Linux a thread has its own nice value.
+  setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), worker_nice);
   while (!shutting_down_) {
     std::optional<store::Job> job;
     try {
