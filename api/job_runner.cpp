@@ -59,12 +59,10 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
     // snapshots it had taken (a checkpoint that does not decode is ignored).
     std::optional<sim::Checkpoint> resume;
     if (const std::optional<store::Checkpoint> saved = store.load_checkpoint(job.id)) resume = sim::decode(saved->data);
-    if (resume) {
-      store.delete_snapshots_from(job.id, resume->snapshots);
-      control.resume = &*resume;
-    } else {
-      store.delete_snapshots_from(job.id, 0);
-    }
+    // Snapshots after the checkpoint (all of them without one) belong to the
+    // attempt that died; the run takes them again.
+    store.delete_snapshots_from(job.id, resume ? resume->snapshots : 0);
+    if (resume) control.resume = &*resume;
     int first_period = resume ? resume->period : 0, last_period = first_period;
     control.on_progress = [&](const sim::Progress& p) {
       last_period = p.periods_done;

@@ -134,6 +134,18 @@ json JobService::job_to_json(const Job& job) {
   return j;
 }
 
+std::optional<Problem> parse_request(const std::string& body, const std::optional<std::string>& idempotency_key,
+                                     json& doc) {
+  if (idempotency_key && !valid_idempotency_key(*idempotency_key))
+    return bad_request("the Idempotency-Key header must be 1 to 255 visible ASCII characters");
+  try {
+    doc = json::parse(body.empty() ? "{}" : body);
+  } catch (const json::exception& e) {  // a syntax error, or a number beyond a double
+    return bad_request(std::string("the body is not valid JSON: ") + e.what());
+  }
+  return std::nullopt;
+}
+
 Problem queue_full(const Limits& limits) {
   Problem p{503, "Queue full",
             std::to_string(limits.max_queued) + " jobs are waiting, the most this server queues; retry later"};
@@ -168,14 +180,8 @@ std::optional<Problem> check_limits(const Limits& limits_, const sim::Params& p)
 }
 
 Reply JobService::create(const std::string& body, const std::optional<std::string>& idempotency_key) {
-  if (idempotency_key && !valid_idempotency_key(*idempotency_key))
-    return Reply::of(bad_request("the Idempotency-Key header must be 1 to 255 visible ASCII characters"));
   json doc;
-  try {
-    doc = json::parse(body.empty() ? "{}" : body);
-  } catch (const json::exception& e) {  // a syntax error, or a number beyond a double
-    return Reply::of(bad_request(std::string("the body is not valid JSON: ") + e.what()));
-  }
+  if (auto problem = parse_request(body, idempotency_key, doc)) return Reply::of(*problem);
   ParsedParams parsed = params_from_json(doc);
   if (!parsed.errors.empty()) return Reply::of(validation_failed(parsed.errors));
   const sim::Params params = sim::with_defaults(parsed.params);

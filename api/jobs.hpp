@@ -58,6 +58,10 @@ std::string page_token(std::int64_t before_seq);
 std::optional<std::int64_t> parse_page_token(const std::string& token);
 std::optional<std::int64_t> parse_int(const std::string& text);
 bool valid_idempotency_key(const std::string& key);
+// The checks every POST body goes through: the Idempotency-Key header, then
+// JSON syntax (an empty body reads as {}). Fills doc, or says why not.
+std::optional<Problem> parse_request(const std::string& body, const std::optional<std::string>& idempotency_key,
+                                     nlohmann::json& doc);
 std::string rfc3339(std::int64_t ms_since_epoch);
 
 class JobService {

@@ -123,14 +123,8 @@ SweepService::SweepService(store::JobStore& store, Limits limits, SweepLimits sw
       on_cancel_(std::move(on_cancel)) {}
 
 Reply SweepService::create(const std::string& body, const std::optional<std::string>& idempotency_key) {
-  if (idempotency_key && !valid_idempotency_key(*idempotency_key))
-    return Reply::of(bad_request("the Idempotency-Key header must be 1 to 255 visible ASCII characters"));
   json doc;
-  try {
-    doc = json::parse(body.empty() ? "{}" : body);
-  } catch (const json::exception& e) {  // a syntax error, or a number beyond a double
-    return Reply::of(bad_request(std::string("the body is not valid JSON: ") + e.what()));
-  }
+  if (auto problem = parse_request(body, idempotency_key, doc)) return Reply::of(*problem);
   std::vector<sim::FieldError> errors;
   if (!doc.is_object()) return Reply::of(validation_failed({{"", "the body must be a JSON object: {\"base\": {...}, \"gamma\": [...], \"seeds\": N}"}}));
   for (const auto& [key, value] : doc.items())

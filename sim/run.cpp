@@ -218,7 +218,6 @@ RunResult run(const Params& prm, const RunControl& control) {
     res.surface_height = cp->surface_height;
     res.Ybar = cp->Ybar;
     res.snapshots = cp->snapshots;
-    flow = FlowAccumulator(d.columns);
     flow.restore(cp->flow_sum, cp->flow_intervals);
     before = cp->last_cells;
     builds_before = cp->neighbor_builds;

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <memory>
 #include <random>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -102,6 +103,14 @@ class Service {
 inline nlohmann::json body_of(const httplib::Result& r) {
   if (!r) throw std::runtime_error("no response: " + httplib::to_string(r.error()));
   return nlohmann::json::parse(r->body);
+}
+
+// The fields a problem's errors name.
+inline std::set<std::string> error_fields(const httplib::Result& r) {
+  std::set<std::string> fields;
+  const nlohmann::json problem = nlohmann::json::parse(r->body);
+  for (const nlohmann::json& e : problem["errors"]) fields.insert(e["field"].get<std::string>());
+  return fields;
 }
 
 }  // namespace grainflow::test

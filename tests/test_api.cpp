@@ -9,6 +9,7 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::error_fields;
 
 namespace {
 
@@ -51,13 +52,6 @@ void check_problem(const httplib::Result& r, int status, const std::string& path
   CHECK(!p["title"].get<std::string>().empty());
   CHECK(!p["detail"].get<std::string>().empty());
   CHECK(p["instance"] == path);
-}
-
-std::set<std::string> error_fields(const httplib::Result& r) {
-  std::set<std::string> fields;
-  const json problem = json::parse(r->body);
-  for (const json& e : problem["errors"]) fields.insert(e["field"].get<std::string>());
-  return fields;
 }
 
 }  // namespace

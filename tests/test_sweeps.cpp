@@ -9,6 +9,7 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::error_fields;
 
 namespace {
 
@@ -28,13 +29,6 @@ json wait_sweep(httplib::Client& c, const std::string& id, std::set<std::string>
 
 httplib::Result post(httplib::Client& c, const std::string& path, const std::string& body) {
   return c.Post(path.c_str(), body, "application/json");
-}
-
-std::set<std::string> error_fields(const httplib::Result& r) {
-  std::set<std::string> fields;
-  const json problem = json::parse(r->body);
-  for (const json& e : problem["errors"]) fields.insert(e["field"].get<std::string>());
-  return fields;
 }
 
 }  // namespace
