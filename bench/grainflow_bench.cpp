@@ -84,7 +84,8 @@ double cpu_seconds() {
 }
 
 // One (N, threads) case; prints "wall cpu" seconds of each run, then the
-// peak resident set in bytes over the baseline.
+// neighbour-list builds per period over all runs and the peak resident set
+// in bytes over the baseline.
 int child(int n, int threads, int steps, int reps) {
   const std::int64_t baseline = status_bytes("VmRSS");
   const sim::Params prm = bench_params(n, threads);
@@ -96,6 +97,7 @@ int child(int n, int threads, int steps, int reps) {
   s.vessel.vibrating = true;
   s.forces_current = false;
   for (int i = 0; i < steps_per_period(); ++i) sim::step(s, sim::Integrator::verlet, dt);
+  const std::int64_t builds0 = s.neighbors.builds();
   for (int r = 0; r < reps; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     const double c0 = cpu_seconds();
@@ -103,7 +105,8 @@ int child(int n, int threads, int steps, int reps) {
     std::cout << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << ' '
               << cpu_seconds() - c0 << ' ';
   }
-  std::cout << status_bytes("VmHWM") - baseline << '\n';
+  std::cout << double(s.neighbors.builds() - builds0) * steps_per_period() / (double(steps) * reps) << ' '
+            << status_bytes("VmHWM") - baseline << '\n';
   return 0;
 }
 
@@ -116,6 +119,7 @@ std::vector<int> int_list(const std::string& s) {
 
 struct Row {
   double seconds, cpu_seconds;  // the run of median wall time
+  double builds_per_period;
   double bytes_per_particle;
 };
 
@@ -125,14 +129,14 @@ Row run_child(const std::string& self, int n, int threads, int steps, int reps) 
   FILE* f = popen(cmd.c_str(), "r");
   if (!f) throw std::runtime_error("cannot run " + cmd);
   std::vector<std::pair<double, double>> runs(static_cast<std::size_t>(reps));  // (wall, cpu)
-  double rss = 0;
+  double builds = 0, rss = 0;
   bool ok = true;
   for (auto& [wall, cpu] : runs) ok = ok && std::fscanf(f, "%lf %lf", &wall, &cpu) == 2;
-  ok = ok && std::fscanf(f, "%lf", &rss) == 1;
+  ok = ok && std::fscanf(f, "%lf %lf", &builds, &rss) == 2;
   if (pclose(f) != 0 || !ok) throw std::runtime_error("failed: " + cmd);
   std::sort(runs.begin(), runs.end());
   const auto [wall, cpu] = runs[runs.size() / 2];
-  return {wall, cpu, rss / n};
+  return {wall, cpu, builds, rss / n};
 }
 
 }  // namespace
@@ -165,8 +169,8 @@ int main(int argc, char** argv) {
 
   std::printf("# vibrated bed, Gamma = %g, b = 1.1, W = 26 N/100, dt = %g, verlet; median of %d runs\n",
               gamma_bench, dt, reps);
-  std::printf("%8s %7s %8s %14s %12s %11s %9s %14s\n", "N", "threads", "steps", "particle-st/s", "steps/s",
-              "bytes/part", "speedup", "p-st/cpu-s");
+  std::printf("%8s %7s %8s %14s %12s %11s %9s %14s %14s\n", "N", "threads", "steps", "particle-st/s", "steps/s",
+              "bytes/part", "speedup", "p-st/cpu-s", "builds/period");
   for (int n : ns) {
     const int st = steps > 0 ? steps : default_steps(n);
     double single = 0;
@@ -174,8 +178,8 @@ int main(int argc, char** argv) {
       const Row r = run_child(self, n, t, st, reps);
       const double rate = double(n) * st / r.seconds;
       if (single == 0) single = rate;  // speedup over the first thread count
-      std::printf("%8d %7d %8d %14.4g %12.4g %11.1f %9.2f %14.4g\n", n, t, st, rate, st / r.seconds,
-                  r.bytes_per_particle, rate / single, double(n) * st / r.cpu_seconds);
+      std::printf("%8d %7d %8d %14.4g %12.4g %11.1f %9.2f %14.4g %14.1f\n", n, t, st, rate, st / r.seconds,
+                  r.bytes_per_particle, rate / single, double(n) * st / r.cpu_seconds, r.builds_per_period);
       std::fflush(stdout);
     }
   }

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <tuple>
 
 namespace grainflow::sim {
@@ -15,40 +14,22 @@ void NeighborList::set_parts(int parts) {
 }
 
 // Since the last build each slot has moved by D_i. A pair's distance has then
-// changed by at most |D_i - D_j|, which is at most skin when either
-//   every |D_i| <= skin/2                      (the usual test), or
-//   the box of all D_i has a diagonal <= skin  (also true when the whole bed
-//                                               moves along with the vessel).
-// No pair farther apart than d + skin at the build can then be in contact.
+// changed by at most |D_i - D_j| <= |D_i - c| + |D_j - c| for any c, so no
+// pair farther apart than d + skin at the build can be in contact while every
+// |D_i - c| <= skin/2. c = D_0, the motion of slot 0, keeps the list while
+// the whole bed moves along with the vessel or flies. One vectorised maximum
+// per part.
 bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
   if (x_built_.size() != p.x.size()) return true;
-  motion_.resize(parts_.size());
+  const double cx = p.x[0] - x_built_[0], cy = p.y[0] - y_built_[0];
+  max_d2_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
-    const double *x = p.x.data(), *y = p.y.data(), *x0 = x_built_.data(), *y0 = y_built_.data();
-    constexpr double inf = std::numeric_limits<double>::infinity();
-    Motion m{0, inf, -inf, inf, -inf};
-    for (int i = q.lo; i < q.hi; ++i) {
-      const double dx = x[i] - x0[i], dy = y[i] - y0[i];
-      m.max_d2 = std::max(m.max_d2, dx * dx + dy * dy);
-      m.dx_lo = std::min(m.dx_lo, dx);
-      m.dx_hi = std::max(m.dx_hi, dx);
-      m.dy_lo = std::min(m.dy_lo, dy);
-      m.dy_hi = std::max(m.dy_hi, dy);
-    }
-    motion_[std::size_t(t)] = m;
+    const auto part = [&](const Eigen::ArrayXd& a) { return a.segment(q.lo, q.hi - q.lo); };
+    max_d2_[std::size_t(t)] = ((part(p.x) - part(x_built_) - cx).square() +
+                               (part(p.y) - part(y_built_) - cy).square()).maxCoeff();
   });
-  Motion all = motion_[0];
-  for (const Motion& m : motion_) {
-    all.max_d2 = std::max(all.max_d2, m.max_d2);
-    all.dx_lo = std::min(all.dx_lo, m.dx_lo);
-    all.dx_hi = std::max(all.dx_hi, m.dx_hi);
-    all.dy_lo = std::min(all.dy_lo, m.dy_lo);
-    all.dy_hi = std::max(all.dy_hi, m.dy_hi);
-  }
-  const double box2 = (all.dx_hi - all.dx_lo) * (all.dx_hi - all.dx_lo) +
-                      (all.dy_hi - all.dy_lo) * (all.dy_hi - all.dy_lo);
-  return all.max_d2 > 0.25 * skin_ * skin_ && box2 > skin_ * skin_;
+  return *std::max_element(max_d2_.begin(), max_d2_.end()) > 0.25 * skin_ * skin_;
 }
 
 bool NeighborList::update(Particles& p, ThreadPool* pool) {

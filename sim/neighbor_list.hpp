@@ -64,10 +64,7 @@ class NeighborList {
   Eigen::ArrayXd x_built_, y_built_;
   Eigen::ArrayXd scratch_;
   std::vector<std::int32_t> id_scratch_;
-  struct Motion {
-    double max_d2, dx_lo, dx_hi, dy_lo, dy_hi;
-  };
-  std::vector<Motion> motion_;  // by part
+  std::vector<double> max_d2_;  // by part
   std::int64_t builds_ = 0;
 };
 
