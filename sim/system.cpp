@@ -16,7 +16,7 @@ System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w,
 
 void System::compute_forces() {
   neighbors.update(p, pool.get());
-  const double yb = vessel.bottom_y(t), vw = vessel.velocity(t);
+  const auto [yb, vw] = vessel.bottom(t);
   // Each thread writes the forces of its own slots only; the pairs between
   // two threads' slots follow, in a fixed order.
   run_parts(pool.get(), threads(), [&](int t) {

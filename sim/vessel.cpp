@@ -6,12 +6,15 @@ namespace grainflow::sim {
 
 double Vessel::bottom_y(double t) const { return vibrating ? b * std::cos(omega0 * t) : b; }
 
-double Vessel::velocity(double t) const {
-  return vibrating ? -b * omega0 * std::sin(omega0 * t) : 0.0;
+Vessel::Bottom Vessel::bottom(double t) const {
+  if (!vibrating) return {b, 0.0};
+  const double phase = omega0 * t;
+  return {b * std::cos(phase), -b * omega0 * std::sin(phase)};
 }
 
 void add_wall_forces(const Vessel& v, const WallLaw& w, double t, Particles& p) {
-  add_wall_forces(v, w, v.bottom_y(t), v.velocity(t), 0, p.size(), p);
+  const Vessel::Bottom bottom = v.bottom(t);
+  add_wall_forces(v, w, bottom.y, bottom.v, 0, p.size(), p);
 }
 
 void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p) {

@@ -14,7 +14,12 @@ struct Vessel {
   bool vibrating;     // false while settling: at rest with the bottom at y = b
 
   double bottom_y(double t) const;
-  double velocity(double t) const;  // y component of v_w; the x component is 0
+  // y_b and the y component of v_w (the x component is 0) at t, from one
+  // sincos: the forces need both every step.
+  struct Bottom {
+    double y, v;
+  };
+  Bottom bottom(double t) const;
 };
 
 struct WallLaw {
@@ -28,7 +33,7 @@ struct WallLaw {
 void add_wall_forces(const Vessel&, const WallLaw&, double t, Particles&);
 
 // The same for the slots [lo, hi) only, with the bottom at y_b moving at v_w
-// (Vessel::bottom_y and velocity, evaluated once for all parts).
+// (Vessel::bottom, evaluated once for all parts).
 void add_wall_forces(const Vessel&, const WallLaw&, double y_b, double v_w, int lo, int hi, Particles&);
 
 // The walls' spring energy sum k delta^2 / 2, for energy checks.

@@ -32,7 +32,8 @@ void reference_forces(const sim::System& s, Eigen::ArrayXd& ax, Eigen::ArrayXd& 
       ay[i] += -k * (r - d) * ry / r - eta * (p.vy[i] - p.vy[j]);
     }
   if (!s.has_walls) return;
-  const double yb = s.vessel.bottom_y(s.t), vw = s.vessel.velocity(s.t), R = s.walls.radius;
+  const auto [yb, vw] = s.vessel.bottom(s.t);
+  const double R = s.walls.radius;
   for (int i = 0; i < p.size(); ++i) {
     // distance to the wall, inward normal, damping
     const struct { double gap, nx, ny, eta; } walls[] = {
