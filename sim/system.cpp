@@ -16,7 +16,7 @@ System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w,
 
 void System::compute_forces() {
   neighbors.update(p, pool.get());
-  const auto [yb, vw] = vessel.bottom(t);
+  const Vessel::Bottom bottom = vessel.bottom(t);
   // Each thread writes the forces of its own slots only; the pairs between
   // two threads' slots follow, in a fixed order.
   run_parts(pool.get(), threads(), [&](int t) {
@@ -24,7 +24,7 @@ void System::compute_forces() {
     p.ax.segment(lo, hi - lo).setZero();
     p.ay.segment(lo, hi - lo).setConstant(-gravity);
     add_contact_forces(contact, neighbors, t, p);
-    if (has_walls) add_wall_forces(vessel, walls, yb, vw, lo, hi, p);
+    if (has_walls) add_wall_forces(vessel, walls, bottom.y, bottom.v, lo, hi, p);
   });
   add_straddling_forces(contact, neighbors, p);
   forces_current = true;
