@@ -16,12 +16,34 @@ void NeighborList::set_parts(int parts) {
 // Since the last build each slot has moved by D_i. A pair's distance has then
 // changed by at most |D_i - D_j| <= |D_i - c| + |D_j - c| for any c, so no
 // pair farther apart than d + skin at the build can be in contact while every
-// |D_i - c| <= skin/2. c = D_0, the motion of slot 0, keeps the list while
-// the whole bed moves along with the vessel or flies. One vectorised maximum
-// per part.
+// |D_i - c| <= skin/2. Every step tests c = D_0 + shift: the motion of slot 0
+// follows the bed as it moves along with the vessel or flies, one vectorised
+// maximum per part. Only when that fails is the best c sought: the centre of
+// the box of all D_i. If it passes, the list is kept, and its offset from
+// D_0 becomes the shift of the next steps' tests.
 bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
   if (x_built_.size() != p.x.size()) return true;
-  const double cx = p.x[0] - x_built_[0], cy = p.y[0] - y_built_[0];
+  const double limit = 0.25 * skin_ * skin_;
+  const double d0x = p.x[0] - x_built_[0], d0y = p.y[0] - y_built_[0];
+  if (max_offset2(p, pool, d0x + shift_x_, d0y + shift_y_) <= limit) return false;
+  box_.resize(parts_.size());
+  run_parts(pool, parts(), [&](int t) {
+    const Part& q = parts_[std::size_t(t)];
+    const auto part = [&](const Eigen::ArrayXd& a) { return a.segment(q.lo, q.hi - q.lo); };
+    const auto dx = part(p.x) - part(x_built_), dy = part(p.y) - part(y_built_);
+    box_[std::size_t(t)] = {dx.minCoeff(), dx.maxCoeff(), dy.minCoeff(), dy.maxCoeff()};
+  });
+  Box all = box_[0];
+  for (const Box& b : box_) all = {std::min(all.x_lo, b.x_lo), std::max(all.x_hi, b.x_hi),
+                                   std::min(all.y_lo, b.y_lo), std::max(all.y_hi, b.y_hi)};
+  const double cx = 0.5 * (all.x_lo + all.x_hi), cy = 0.5 * (all.y_lo + all.y_hi);
+  if (max_offset2(p, pool, cx, cy) > limit) return true;
+  shift_x_ = cx - d0x;
+  shift_y_ = cy - d0y;
+  return false;
+}
+
+double NeighborList::max_offset2(const Particles& p, ThreadPool* pool, double cx, double cy) {
   max_d2_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
@@ -29,7 +51,7 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
     max_d2_[std::size_t(t)] = ((part(p.x) - part(x_built_) - cx).square() +
                                (part(p.y) - part(y_built_) - cy).square()).maxCoeff();
   });
-  return *std::max_element(max_d2_.begin(), max_d2_.end()) > 0.25 * skin_ * skin_;
+  return *std::max_element(max_d2_.begin(), max_d2_.end());
 }
 
 bool NeighborList::update(Particles& p, ThreadPool* pool) {
@@ -38,6 +60,7 @@ bool NeighborList::update(Particles& p, ThreadPool* pool) {
   run_parts(pool, parts(), [&](int t) { build(p, t); });
   x_built_ = p.x;
   y_built_ = p.y;
+  shift_x_ = shift_y_ = 0;
   ++builds_;
   return true;
 }

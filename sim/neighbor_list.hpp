@@ -51,6 +51,8 @@ class NeighborList {
 
  private:
   bool needs_rebuild(const Particles& p, ThreadPool* pool);
+  // max_i |D_i - c|^2 over all slots, D_i = the displacement since the build.
+  double max_offset2(const Particles& p, ThreadPool* pool, double cx, double cy);
   void sort_by_cell(Particles& p);
   void build(const Particles& p, int t);
   int cell(int cx, int cy) const { return x_major_ ? cx * ny_ + cy : cy * nx_ + cx; }
@@ -64,6 +66,11 @@ class NeighborList {
   Eigen::ArrayXd x_built_, y_built_;
   Eigen::ArrayXd scratch_;
   std::vector<std::int32_t> id_scratch_;
+  double shift_x_ = 0, shift_y_ = 0;  // of the reference motion from D_0
+  struct Box {
+    double x_lo, x_hi, y_lo, y_hi;
+  };
+  std::vector<Box> box_;        // of the D_i, by part
   std::vector<double> max_d2_;  // by part
   std::int64_t builds_ = 0;
 };
