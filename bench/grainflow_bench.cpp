@@ -5,16 +5,20 @@
 // Per N the bed starts on a lattice of spacing 2.1, settles for 10 time units
 // with the vessel at rest, vibrates for one period (warm-up), and then runs
 // `reps` timed runs of whole periods (the cost of a step depends on the drive
-// phase). The row reports the median run. Each (N, threads) runs in a child
-// process of its own, so that its peak resident set over the child's
-// baseline is the memory that N particles need.
+// phase). Each (N, threads) runs in a child process of its own, so that its
+// peak resident set over the child's baseline is the memory that N particles
+// need; `rounds` children per (N, threads), the thread counts in turn. The
+// row reports the median of all their runs. Several rounds, because on this
+// VM a process runs at one of two speeds some 30% apart and keeps it for its
+// lifetime: the runs of one child are not independent, nor is a speedup
+// taken from one child of each thread count.
 //
 // Rates are per second of wall time, and also per second of the process's
 // CPU time ("cpu"): on a shared machine the wall time includes the time the
 // process waited for a core, the CPU time does not. With two threads the CPU
 // time is that of both.
 //
-//   grainflow_bench [--n 100,1000,10000,100000] [--threads 1,2] [--steps S] [--reps 3]
+//   grainflow_bench [--n 100,1000,10000,100000] [--threads 1,2] [--steps S] [--reps 3] [--rounds 3]
 //
 // Without --steps each timed run is about 1.4e8 particle-steps, rounded up
 // to whole periods, as in the LAMMPS bench. "speedup" is over the first
@@ -117,26 +121,36 @@ std::vector<int> int_list(const std::string& s) {
   return v;
 }
 
-struct Row {
-  double seconds, cpu_seconds;  // the run of median wall time
-  double builds_per_period;
-  double bytes_per_particle;
+// The runs of the children of one (N, threads).
+struct Runs {
+  std::vector<std::pair<double, double>> wall_cpu;  // seconds of each run
+  double builds_per_period = 0;                     // the mean over the children
+  double bytes = 0;                                 // the largest peak over the baseline
+  int children = 0;
+
+  // The run of median wall time.
+  std::pair<double, double> median() const {
+    std::vector<std::pair<double, double>> sorted = wall_cpu;
+    std::sort(sorted.begin(), sorted.end());
+    return sorted[sorted.size() / 2];
+  }
 };
 
-Row run_child(const std::string& self, int n, int threads, int steps, int reps) {
+void run_child(const std::string& self, int n, int threads, int steps, int reps, Runs& into) {
   const std::string cmd = "'" + self + "' --child " + std::to_string(n) + " " + std::to_string(threads) +
                           " " + std::to_string(steps) + " " + std::to_string(reps);
   FILE* f = popen(cmd.c_str(), "r");
   if (!f) throw std::runtime_error("cannot run " + cmd);
-  std::vector<std::pair<double, double>> runs(static_cast<std::size_t>(reps));  // (wall, cpu)
+  std::vector<std::pair<double, double>> runs(static_cast<std::size_t>(reps));
   double builds = 0, rss = 0;
   bool ok = true;
   for (auto& [wall, cpu] : runs) ok = ok && std::fscanf(f, "%lf %lf", &wall, &cpu) == 2;
   ok = ok && std::fscanf(f, "%lf %lf", &builds, &rss) == 2;
   if (pclose(f) != 0 || !ok) throw std::runtime_error("failed: " + cmd);
-  std::sort(runs.begin(), runs.end());
-  const auto [wall, cpu] = runs[runs.size() / 2];
-  return {wall, cpu, builds, rss / n};
+  into.wall_cpu.insert(into.wall_cpu.end(), runs.begin(), runs.end());
+  into.builds_per_period = (into.builds_per_period * into.children + builds) / (into.children + 1);
+  into.bytes = std::max(into.bytes, rss);
+  ++into.children;
 }
 
 }  // namespace
@@ -146,20 +160,22 @@ int main(int argc, char** argv) {
   if (args.size() == 5 && args[0] == "--child")
     return child(std::stoi(args[1]), std::stoi(args[2]), std::stoi(args[3]), std::stoi(args[4]));
 
+  const char* usage = "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R] [--rounds C]\n";
   std::vector<int> ns = {100, 1000, 10000, 100000}, threads = {1, 2};
-  int steps = 0, reps = 3;
+  int steps = 0, reps = 3, rounds = 3;
   for (std::size_t i = 0; i + 1 < args.size(); i += 2) {
     if (args[i] == "--n") ns = int_list(args[i + 1]);
     else if (args[i] == "--threads") threads = int_list(args[i + 1]);
     else if (args[i] == "--steps") steps = std::stoi(args[i + 1]);
     else if (args[i] == "--reps") reps = std::stoi(args[i + 1]);
+    else if (args[i] == "--rounds") rounds = std::stoi(args[i + 1]);
     else {
-      std::cerr << "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R]\n";
+      std::cerr << usage;
       return 2;
     }
   }
-  if (args.size() % 2 != 0 || reps < 1) {
-    std::cerr << "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R]\n";
+  if (args.size() % 2 != 0 || reps < 1 || rounds < 1) {
+    std::cerr << usage;
     return 2;
   }
   char self[4096];
@@ -167,19 +183,22 @@ int main(int argc, char** argv) {
   if (len <= 0) return 1;
   self[len] = '\0';
 
-  std::printf("# vibrated bed, Gamma = %g, b = 1.1, W = 26 N/100, dt = %g, verlet; median of %d runs\n",
-              gamma_bench, dt, reps);
+  std::printf("# vibrated bed, Gamma = %g, b = 1.1, W = 26 N/100, dt = %g, verlet; median of %d runs (%d x %d)\n",
+              gamma_bench, dt, reps * rounds, rounds, reps);
   std::printf("%8s %7s %8s %14s %12s %11s %9s %14s %14s\n", "N", "threads", "steps", "particle-st/s", "steps/s",
               "bytes/part", "speedup", "p-st/cpu-s", "builds/period");
   for (int n : ns) {
     const int st = steps > 0 ? steps : default_steps(n);
+    std::vector<Runs> runs(threads.size());
+    for (int r = 0; r < rounds; ++r)
+      for (std::size_t k = 0; k < threads.size(); ++k) run_child(self, n, threads[k], st, reps, runs[k]);
     double single = 0;
-    for (int t : threads) {
-      const Row r = run_child(self, n, t, st, reps);
-      const double rate = double(n) * st / r.seconds;
+    for (std::size_t k = 0; k < threads.size(); ++k) {
+      const auto [wall, cpu] = runs[k].median();
+      const double rate = double(n) * st / wall;
       if (single == 0) single = rate;  // speedup over the first thread count
-      std::printf("%8d %7d %8d %14.4g %12.4g %11.1f %9.2f %14.4g %14.1f\n", n, t, st, rate, st / r.seconds,
-                  r.bytes_per_particle, rate / single, double(n) * st / r.cpu_seconds, r.builds_per_period);
+      std::printf("%8d %7d %8d %14.4g %12.4g %11.1f %9.2f %14.4g %14.1f\n", n, threads[k], st, rate, st / wall,
+                  runs[k].bytes / n, rate / single, double(n) * st / cpu, runs[k].builds_per_period);
       std::fflush(stdout);
     }
   }
