@@ -56,7 +56,7 @@ double NeighborList::max_offset2(const Particles& p, ThreadPool* pool, double cx
 
 bool NeighborList::update(Particles& p, ThreadPool* pool) {
   if (!needs_rebuild(p, pool)) return false;
-  sort_by_cell(p);
+  sort_by_cell(p, pool);
   run_parts(pool, parts(), [&](int t) { build(p, t); });
   x_built_ = p.x;
   y_built_ = p.y;
@@ -65,7 +65,7 @@ bool NeighborList::update(Particles& p, ThreadPool* pool) {
   return true;
 }
 
-void NeighborList::sort_by_cell(Particles& p) {
+void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
   const int n = p.size();
   x_lo_ = p.x.minCoeff();
   y_lo_ = p.y.minCoeff();
@@ -98,17 +98,22 @@ void NeighborList::sort_by_cell(Particles& p) {
   fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
   for (int i = 0; i < n; ++i) order_[std::size_t(fill_[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
 
-  scratch_.resize(n);
-  for (Eigen::ArrayXd* a : {&p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay}) {
-    for (int s = 0; s < n; ++s) scratch_[s] = (*a)[order_[std::size_t(s)]];
-    a->swap(scratch_);
-  }
-  id_scratch_.resize(std::size_t(n));
-  for (int s = 0; s < n; ++s) id_scratch_[std::size_t(s)] = p.id[std::size_t(order_[std::size_t(s)])];
-  p.id.swap(id_scratch_);
-
   for (int t = 0; t < parts(); ++t)
     std::tie(parts_[std::size_t(t)].lo, parts_[std::size_t(t)].hi) = part_range(n, parts(), t);
+
+  // The permutation, each thread its own part of the new slots, so that
+  // little of a rebuild is left on one thread at large N.
+  const auto permute = [&](auto& a, auto& scratch) {
+    run_parts(pool, parts(), [&](int t) {
+      for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s)
+        scratch[s] = a[order_[std::size_t(s)]];
+    });
+    a.swap(scratch);
+  };
+  scratch_.resize(n);
+  for (Eigen::ArrayXd* a : {&p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay}) permute(*a, scratch_);
+  id_scratch_.resize(std::size_t(n));
+  permute(p.id, id_scratch_);
 }
 
 void NeighborList::build(const Particles& p, int t) {

@@ -53,7 +53,7 @@ class NeighborList {
   bool needs_rebuild(const Particles& p, ThreadPool* pool);
   // max_i |D_i - c|^2 over all slots, D_i = the displacement since the build.
   double max_offset2(const Particles& p, ThreadPool* pool, double cx, double cy);
-  void sort_by_cell(Particles& p);
+  void sort_by_cell(Particles& p, ThreadPool* pool);
   void build(const Particles& p, int t);
   int cell(int cx, int cy) const { return x_major_ ? cx * ny_ + cy : cy * nx_ + cx; }
 
