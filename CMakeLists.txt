@@ -9,6 +9,28 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra)
 
+# Code for the CPU of the machine that builds it, much as GROMACS picks the
+# building machine's SIMD by default (docs/performance.md): with AVX the DEM
+# step runs about 20% faster on this project's machines. Configure with
+# -DGRAINFLOW_NATIVE=OFF for a binary that runs on any x86-64, or to profile
+# under valgrind (3.19 knows no AVX-512). -ffp-contract=off keeps every
+# floating-point operation as written (no fused multiply-add), so both builds
+# compute each force and each step with the same roundings.
+option(GRAINFLOW_NATIVE "Compile for the CPU of the building machine (-march=native)" ON)
+if(GRAINFLOW_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native GRAINFLOW_HAS_MARCH_NATIVE)
+  if(GRAINFLOW_HAS_MARCH_NATIVE)
+    add_compile_options(-march=native)
+    # GCC 12's own AVX-512 headers trip -Wmaybe-uninitialized wherever Eigen
+    # inlines a reduction (GCC bug 105593).
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      add_compile_options(-Wno-maybe-uninitialized)
+    endif()
+  endif()
+endif()
+add_compile_options(-ffp-contract=off)
+
 option(GRAINFLOW_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 if(GRAINFLOW_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
