@@ -6,11 +6,18 @@
 
 namespace grainflow::sim {
 
+namespace {
+
+// The entries of part q's slots.
+auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
+
+}  // namespace
+
 NeighborList::NeighborList(double diameter, double skin) : diameter_(diameter), skin_(skin), parts_(1) {}
 
 void NeighborList::set_parts(int parts) {
   parts_.assign(std::size_t(parts), Part{});
-  x_built_.resize(0);  // forces the next update to rebuild
+  invalidate();
 }
 
 // Since the last build each slot has moved by D_i. A pair's distance has then
@@ -29,8 +36,7 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
   box_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
-    const auto part = [&](const Eigen::ArrayXd& a) { return a.segment(q.lo, q.hi - q.lo); };
-    const auto dx = part(p.x) - part(x_built_), dy = part(p.y) - part(y_built_);
+    const auto dx = slots(p.x, q) - slots(x_built_, q), dy = slots(p.y, q) - slots(y_built_, q);
     box_[std::size_t(t)] = {dx.minCoeff(), dx.maxCoeff(), dy.minCoeff(), dy.maxCoeff()};
   });
   Box all = box_[0];
@@ -47,9 +53,8 @@ double NeighborList::max_offset2(const Particles& p, ThreadPool* pool, double cx
   max_d2_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
-    const auto part = [&](const Eigen::ArrayXd& a) { return a.segment(q.lo, q.hi - q.lo); };
-    max_d2_[std::size_t(t)] = ((part(p.x) - part(x_built_) - cx).square() +
-                               (part(p.y) - part(y_built_) - cy).square()).maxCoeff();
+    max_d2_[std::size_t(t)] = ((slots(p.x, q) - slots(x_built_, q) - cx).square() +
+                               (slots(p.y, q) - slots(y_built_, q) - cy).square()).maxCoeff();
   });
   return *std::max_element(max_d2_.begin(), max_d2_.end());
 }
@@ -98,12 +103,23 @@ void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
   fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
   for (int i = 0; i < n; ++i) order_[std::size_t(fill_[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
 
+  permute(p, pool);
+}
+
+void NeighborList::sort_by_id(Particles& p, ThreadPool* pool) {
+  order_.resize(p.id.size());
+  for (std::size_t s = 0; s < p.id.size(); ++s) order_[std::size_t(p.id[s])] = std::int32_t(s);
+  permute(p, pool);
+  invalidate();
+}
+
+// Each thread permutes its own part of the new slots, so that little of a
+// rebuild is left on one thread at large N.
+void NeighborList::permute(Particles& p, ThreadPool* pool) {
+  const int n = p.size();
   for (int t = 0; t < parts(); ++t)
     std::tie(parts_[std::size_t(t)].lo, parts_[std::size_t(t)].hi) = part_range(n, parts(), t);
-
-  // The permutation, each thread its own part of the new slots, so that
-  // little of a rebuild is left on one thread at large N.
-  const auto permute = [&](auto& a, auto& scratch) {
+  const auto permute_array = [&](auto& a, auto& scratch) {
     run_parts(pool, parts(), [&](int t) {
       for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s)
         scratch[s] = a[order_[std::size_t(s)]];
@@ -111,9 +127,9 @@ void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
     a.swap(scratch);
   };
   scratch_.resize(n);
-  for (Eigen::ArrayXd* a : {&p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay}) permute(*a, scratch_);
+  for (Eigen::ArrayXd* a : {&p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay}) permute_array(*a, scratch_);
   id_scratch_.resize(std::size_t(n));
-  permute(p.id, id_scratch_);
+  permute_array(p.id, id_scratch_);
 }
 
 void NeighborList::build(const Particles& p, int t) {

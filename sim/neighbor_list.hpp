@@ -33,6 +33,13 @@ class NeighborList {
   // With a pool (of parts() threads) the work is shared among its threads.
   bool update(Particles& p, ThreadPool* pool = nullptr);
 
+  // Puts the slots back in id order (slot i holds particle i) and forces the
+  // next update to rebuild.
+  void sort_by_id(Particles& p, ThreadPool* pool = nullptr);
+
+  // Forces the next update to rebuild: the particles were replaced.
+  void invalidate() { x_built_.resize(0); }
+
   // Part t: its slots [lo, hi), the listed pairs (i[k], j[k]), i < j, with
   // both slots in the part, by i; and the pairs with i in this part and j in
   // a later one. Flat pair arrays rather than a list per slot: the force loop
@@ -54,6 +61,8 @@ class NeighborList {
   // max_i |D_i - c|^2 over all slots, D_i = the displacement since the build.
   double max_offset2(const Particles& p, ThreadPool* pool, double cx, double cy);
   void sort_by_cell(Particles& p, ThreadPool* pool);
+  // Slot s takes what slot order_[s] held, in every array and the ids.
+  void permute(Particles& p, ThreadPool* pool);
   void build(const Particles& p, int t);
   int cell(int cx, int cy) const { return x_major_ ? cx * ny_ + cy : cy * nx_ + cx; }
 

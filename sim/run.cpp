@@ -64,22 +64,7 @@ Snapshot snapshot(const System& s, int index, int period, double time) {
 // what follows depends on the particles' state alone, not on the history of
 // the slot order and the list: the run goes on identically whether it
 // continues here or resumes from a checkpoint taken here.
-void canonicalize(System& s) {
-  Particles& p = s.p;
-  const std::size_t n = std::size_t(p.size());
-  Particles q{int(n)};
-  for (std::size_t k = 0; k < n; ++k) {
-    const Eigen::Index i = Eigen::Index(p.id[k]), j = Eigen::Index(k);
-    q.x[i] = p.x[j];
-    q.y[i] = p.y[j];
-    q.vx[i] = p.vx[j];
-    q.vy[i] = p.vy[j];
-    q.ax[i] = p.ax[j];
-    q.ay[i] = p.ay[j];
-  }
-  p = std::move(q);
-  s.neighbors.set_parts(s.neighbors.parts());
-}
+void canonicalize(System& s) { s.neighbors.sort_by_id(s.p, s.pool.get()); }
 
 Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, const FlowAccumulator& flow,
                          const CellSample& last_cells, std::int64_t builds) {
@@ -129,7 +114,7 @@ void restore(System& s, const Checkpoint& c, const Params& prm) {
   s.steps = c.steps;
   s.speed_limited_steps = c.speed_limited_steps;
   s.vessel.vibrating = true;
-  s.neighbors.set_parts(s.neighbors.parts());
+  s.neighbors.invalidate();
   // Velocity Verlet goes on with the accelerations of the step before, as
   // the uninterrupted run does; Euler computes its own.
   s.forces_current = prm.integrator == Integrator::verlet;

@@ -4,7 +4,7 @@
 
 namespace grainflow::sim {
 
-double Vessel::bottom_y(double t) const { return vibrating ? b * std::cos(omega0 * t) : b; }
+double Vessel::bottom_y(double t) const { return bottom(t).y; }
 
 Vessel::Bottom Vessel::bottom(double t) const {
   if (!vibrating) return {b, 0.0};

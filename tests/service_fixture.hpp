@@ -8,6 +8,7 @@
 #include "server/metrics.hpp"
 #include "store/job_store.hpp"
 
+#include <doctest/doctest.h>
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
@@ -111,6 +112,40 @@ inline std::set<std::string> error_fields(const httplib::Result& r) {
   const nlohmann::json problem = nlohmann::json::parse(r->body);
   for (const nlohmann::json& e : problem["errors"]) fields.insert(e["field"].get<std::string>());
   return fields;
+}
+
+inline httplib::Result post_json(httplib::Client& c, const std::string& path, const std::string& body,
+                                 httplib::Headers headers = {}) {
+  return c.Post(path.c_str(), headers, body, "application/json");
+}
+
+// Polls `path` (a job or a sweep) until its state is one of `states`; fails
+// the test after `seconds`. Answers other than 200 (a database made to fail)
+// are polled past.
+inline nlohmann::json wait_for_state(httplib::Client& c, const std::string& path, const std::set<std::string>& states,
+                                     double seconds) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  nlohmann::json body;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const auto r = c.Get(path.c_str());
+    if (r && r->status == 200) {
+      body = nlohmann::json::parse(r->body);
+      if (states.count(body["state"].get<std::string>())) return body;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  FAIL(path << " still " << body.value("state", "unknown") << " after " << seconds << " s");
+  return body;
+}
+
+inline nlohmann::json wait_for(httplib::Client& c, const std::string& job_id, const std::set<std::string>& states,
+                               double seconds = 60) {
+  return wait_for_state(c, "/v1/jobs/" + job_id, states, seconds);
+}
+
+inline nlohmann::json wait_sweep(httplib::Client& c, const std::string& sweep_id,
+                                 const std::set<std::string>& states, double seconds = 90) {
+  return wait_for_state(c, "/v1/sweeps/" + sweep_id, states, seconds);
 }
 
 }  // namespace grainflow::test

@@ -9,6 +9,8 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::post_json;
+using test::wait_for;
 using test::error_fields;
 
 namespace {
@@ -16,24 +18,6 @@ namespace {
 const std::string short_run = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 2, "seed": 3})";
 // About 100 s of simulation: long enough to be caught running.
 const std::string long_run = R"({"periods_transient": 10, "periods_measure": 20000, "snapshot_every": 0})";
-
-httplib::Result post_json(httplib::Client& c, const std::string& path, const std::string& body,
-                          httplib::Headers headers = {}) {
-  return c.Post(path.c_str(), headers, body, "application/json");
-}
-
-// Polls until the job is in one of `states`; fails the test after `seconds`.
-json wait_for(httplib::Client& c, const std::string& id, std::set<std::string> states, double seconds = 60) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  json job;
-  while (std::chrono::steady_clock::now() < deadline) {
-    job = body_of(c.Get(("/v1/jobs/" + id).c_str()));
-    if (states.count(job["state"].get<std::string>())) return job;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  FAIL("job " << id << " still " << job["state"] << " after " << seconds << " s");
-  return job;
-}
 
 std::string submit(httplib::Client& c, const std::string& body) {
   const auto r = post_json(c, "/v1/jobs", body);

@@ -19,6 +19,8 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::post_json;
+using test::wait_for;
 
 namespace {
 
@@ -29,25 +31,6 @@ const std::string short_run = R"({"periods_transient": 2, "periods_measure": 4, 
 const std::string unstable_run =
     R"({"collision_time": 10, "side_damping": 1, "particles": 20, "periods_transient": 0,
         "periods_measure": 2, "snapshot_every": 0})";
-
-httplib::Result post_json(httplib::Client& c, const std::string& body) {
-  return c.Post("/v1/jobs", body, "application/json");
-}
-
-json wait_for(httplib::Client& c, const std::string& id, std::set<std::string> states, double seconds = 60) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  json job;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const auto r = c.Get(("/v1/jobs/" + id).c_str());
-    if (r && r->status == 200) {
-      job = json::parse(r->body);
-      if (states.count(job["state"].get<std::string>())) return job;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  FAIL("job " << id << " still " << job.value("state", "unknown") << " after " << seconds << " s");
-  return job;
-}
 
 void check_problem(const httplib::Result& r, int status) {
   REQUIRE(r);
@@ -121,7 +104,7 @@ TEST_CASE("a database with corrupt pages is refused at start or fails requests, 
         CHECK_MESSAGE((r->status == 200 || r->status == 404 || r->status == 503), path << " " << r->status);
         if (r->status == 503) check_problem(r, 503);
       }
-      const auto created = post_json(c, short_run);
+      const auto created = post_json(c, "/v1/jobs", short_run);
       REQUIRE(created);
       CHECK((created->status == 201 || created->status == 503));
     } catch (const store::Error& e) {
@@ -194,7 +177,7 @@ TEST_CASE("while another program holds the write lock, submissions fail with 503
     config.workers = 1;
     test::Service service(db, config);
     auto c = service.client();
-    const auto first = post_json(c, short_run);
+    const auto first = post_json(c, "/v1/jobs", short_run);
     REQUIRE(first);
     REQUIRE(first->status == 201);
     acknowledged.push_back(body_of(first)["id"]);
@@ -205,13 +188,13 @@ TEST_CASE("while another program holds the write lock, submissions fail with 503
     const auto read = c.Get(("/v1/jobs/" + acknowledged[0]).c_str());
     REQUIRE(read);
     CHECK(read->status == 200);  // WAL readers do not wait for the writer
-    const auto blocked = post_json(c, short_run);  // waits the 5 s busy timeout, then gives up
+    const auto blocked = post_json(c, "/v1/jobs", short_run);  // waits the 5 s busy timeout, then gives up
     check_problem(blocked, 503);
     CHECK(json::parse(blocked->body)["detail"].get<std::string>().find("locked") != std::string::npos);
     CHECK(blocked->get_header_value("Retry-After") == "5");
     REQUIRE(other.exec("COMMIT") == SQLITE_OK);
 
-    const auto after = post_json(c, short_run);
+    const auto after = post_json(c, "/v1/jobs", short_run);
     REQUIRE(after);
     REQUIRE(after->status == 201);  // the service recovers by itself
     acknowledged.push_back(body_of(after)["id"]);
@@ -238,7 +221,7 @@ TEST_CASE("on a full disk submissions fail with 503, acknowledged jobs are kept,
     test::Service service(db, config);
     auto c = service.client();
     for (int i = 0; i < 3; ++i) {
-      const auto r = post_json(c, short_run);
+      const auto r = post_json(c, "/v1/jobs", short_run);
       REQUIRE(r);
       REQUIRE(r->status == 201);
       acknowledged.push_back(body_of(r)["id"]);
@@ -250,7 +233,7 @@ TEST_CASE("on a full disk submissions fail with 503, acknowledged jobs are kept,
     REQUIRE(setrlimit(RLIMIT_FSIZE, &full) == 0);
     int refused = 0;
     for (int i = 0; i < 20; ++i) {
-      const auto r = post_json(c, std::string(R"({"seed": )") + std::to_string(100 + i) + "}");
+      const auto r = post_json(c, "/v1/jobs", std::string(R"({"seed": )") + std::to_string(100 + i) + "}");
       REQUIRE(r);
       if (r->status == 201) {
         acknowledged.push_back(body_of(r)["id"]);  // a write that still fitted: it must survive
@@ -265,7 +248,7 @@ TEST_CASE("on a full disk submissions fail with 503, acknowledged jobs are kept,
     REQUIRE(setrlimit(RLIMIT_FSIZE, &old_limit) == 0);
     CHECK(refused > 0);
 
-    const auto after = post_json(c, short_run);
+    const auto after = post_json(c, "/v1/jobs", short_run);
     REQUIRE(after);
     REQUIRE(after->status == 201);
     acknowledged.push_back(body_of(after)["id"]);
@@ -283,7 +266,7 @@ TEST_CASE("an exception inside a run fails that job with its message and the wor
   test::Service service(dir.file("jobs.db"), config);
   auto c = service.client();
 
-  const auto r = post_json(c, unstable_run);
+  const auto r = post_json(c, "/v1/jobs", unstable_run);
   REQUIRE(r);
   REQUIRE(r->status == 201);  // valid parameters: the failure comes from inside sim::run
   const std::string unstable = body_of(r)["id"];
@@ -298,7 +281,7 @@ TEST_CASE("an exception inside a run fails that job with its message and the wor
   bad.created_at_ms = api::now_ms();
   service.store().create_job(bad);
 
-  const auto next = post_json(c, short_run);
+  const auto next = post_json(c, "/v1/jobs", short_run);
   REQUIRE(next);
   REQUIRE(next->status == 201);
   const std::string good = body_of(next)["id"];

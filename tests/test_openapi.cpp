@@ -19,6 +19,8 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::post_json;
+using test::wait_for;
 
 namespace {
 
@@ -244,23 +246,6 @@ json expect_documented(const std::string& method, const std::string& path, const
   const json body = json::parse(r->body);
   for (const std::string& e : schema_errors(media["schema"], body)) FAIL_CHECK(e);
   return body;
-}
-
-httplib::Result post_json(httplib::Client& c, const std::string& path, const std::string& body,
-                          httplib::Headers headers = {}) {
-  return c.Post(path.c_str(), headers, body, "application/json");
-}
-
-json wait_for(httplib::Client& c, const std::string& id, const std::set<std::string>& states, double seconds = 60) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  json job;
-  while (std::chrono::steady_clock::now() < deadline) {
-    job = body_of(c.Get(("/v1/jobs/" + id).c_str()));
-    if (states.count(job["state"].get<std::string>())) return job;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  FAIL("job " << id << " still " << job["state"] << " after " << seconds << " s");
-  return job;
 }
 
 const std::string short_run = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 2})";

@@ -9,27 +9,13 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::post_json;
+using test::wait_sweep;
 using test::error_fields;
 
 namespace {
 
 const std::string short_base = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 3})";
-
-json wait_sweep(httplib::Client& c, const std::string& id, std::set<std::string> states, double seconds = 90) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  json s;
-  while (std::chrono::steady_clock::now() < deadline) {
-    s = body_of(c.Get(("/v1/sweeps/" + id).c_str()));
-    if (states.count(s["state"].get<std::string>())) return s;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  FAIL("sweep " << id << " still " << s["state"] << " after " << seconds << " s");
-  return s;
-}
-
-httplib::Result post(httplib::Client& c, const std::string& path, const std::string& body) {
-  return c.Post(path.c_str(), body, "application/json");
-}
 
 }  // namespace
 
@@ -37,7 +23,7 @@ TEST_CASE("a sweep runs one child per combination and tabulates J and R over see
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
-  const auto r = post(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": {"from": 0.5, "to": 2.0, "step": 1.5}, "seeds": 2})");
+  const auto r = post_json(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": {"from": 0.5, "to": 2.0, "step": 1.5}, "seeds": 2})");
   REQUIRE(r);
   REQUIRE(r->status == 201);
   const json created = body_of(r);
@@ -89,7 +75,7 @@ TEST_CASE("cancelling a sweep cancels its children") {
   config.workers = 1;
   test::Service service(dir.file("jobs.db"), config);
   auto c = service.client();
-  const json s = body_of(post(c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "gamma": [1.0, 1.5, 2.0]})"));
+  const json s = body_of(post_json(c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "gamma": [1.0, 1.5, 2.0]})"));
   const std::string id = s["id"];
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (body_of(c.Get(("/v1/sweeps/" + id).c_str()))["progress"]["jobs_by_state"]["running"] != 1 &&
@@ -112,7 +98,7 @@ TEST_CASE("a sweep survives a restart and finishes") {
     config.workers = 1;
     test::Service service(db, config);
     auto c = service.client();
-    id = body_of(post(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": [0.8, 1.6], "seeds": [5]})"))["id"];
+    id = body_of(post_json(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": [0.8, 1.6], "seeds": [5]})"))["id"];
   }
   test::Service service(db);
   auto c = service.client();
@@ -123,17 +109,17 @@ TEST_CASE("bad sweeps are 400 naming the member") {
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
-  auto r = post(c, "/v1/sweeps", R"({"base": {"particles": 0}, "gamma": {"from": 1, "to": 0.5, "step": 0.1}, "seeds": 0, "colour": 1})");
+  auto r = post_json(c, "/v1/sweeps", R"({"base": {"particles": 0}, "gamma": {"from": 1, "to": 0.5, "step": 0.1}, "seeds": 0, "colour": 1})");
   REQUIRE(r);
   CHECK(r->status == 400);
   CHECK(r->get_header_value("Content-Type") == "application/problem+json");
   CHECK(error_fields(r) == std::set<std::string>{"colour", "gamma.to", "seeds"});
-  r = post(c, "/v1/sweeps", R"({"base": {"particles": 0}, "gamma": [1, -2]})");
+  r = post_json(c, "/v1/sweeps", R"({"base": {"particles": 0}, "gamma": [1, -2]})");
   CHECK(error_fields(r) == std::set<std::string>{"base.particles", "gamma"});
-  r = post(c, "/v1/sweeps", R"({"gamma": {"from": 0.1, "to": 1000, "step": 0.01}})");
+  r = post_json(c, "/v1/sweeps", R"({"gamma": {"from": 0.1, "to": 1000, "step": 0.01}})");
   CHECK(r->status == 400);
   CHECK(error_fields(r) == std::set<std::string>{"gamma"});
-  r = post(c, "/v1/sweeps", R"({"seeds": [1.5]})");
+  r = post_json(c, "/v1/sweeps", R"({"seeds": [1.5]})");
   CHECK(error_fields(r) == std::set<std::string>{"seeds"});
   CHECK(c.Get("/v1/sweeps/nope")->status == 404);
 }
@@ -142,7 +128,7 @@ TEST_CASE("a sweep over omega0 and a contact law given as stiffness and damping 
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
-  const auto r = post(c, "/v1/sweeps", R"({"base": {"omega0": 1.2, "stiffness": 500, "damping": 1, "periods_measure": 2}, "seeds": 2})");
+  const auto r = post_json(c, "/v1/sweeps", R"({"base": {"omega0": 1.2, "stiffness": 500, "damping": 1, "periods_measure": 2}, "seeds": 2})");
   REQUIRE(r);
   CHECK(r->status == 201);
   const json s = json::parse(r->body);
@@ -154,7 +140,7 @@ TEST_CASE("a job serves its flow field and snapshots as SVG pictures") {
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
-  const std::string id = body_of(post(c, "/v1/jobs", short_base))["id"];
+  const std::string id = body_of(post_json(c, "/v1/jobs", short_base))["id"];
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (body_of(c.Get(("/v1/jobs/" + id).c_str()))["state"] != "succeeded" && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
