@@ -1,5 +1,6 @@
 // The job API over HTTP against the real server on a loopback port.
 
+#include "support.hpp"  // Eigen before httplib: its resolv.h defines _res, an Eigen parameter name
 #include "service_fixture.hpp"
 
 #include <doctest/doctest.h>
@@ -66,7 +67,7 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   const json result = body_of(c.Get(("/v1/jobs/" + id + "/result").c_str()));
   for (const char* key : {"J", "R", "Ybar", "surface_height", "derived", "steps", "sim_time", "wall_seconds"})
     CHECK_MESSAGE(result.contains(key), key);
-  CHECK(result["derived"]["k"].get<double>() == doctest::Approx(494.04).epsilon(1e-4));
+  CHECK(std::abs(result["derived"]["k"].get<double>() - 494.04) <= 0.5e-2);  // MODEL.md's k, to its 2 decimals
   CHECK(result["Ybar"] == 7);
 
   const json flow = body_of(c.Get(("/v1/jobs/" + id + "/flow").c_str()));
@@ -77,7 +78,8 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   // J = sqrt(sum |J(X,Y)|^2) from the served cells reproduces the result's J.
   double sum = 0;
   for (const json& cell : flow["cells"]) sum += std::pow(cell["jx"].get<double>(), 2) + std::pow(cell["jy"].get<double>(), 2);
-  CHECK(std::sqrt(sum) == doctest::Approx(result["J"].get<double>()).epsilon(1e-12));
+  // The same squares summed in the same order as sim::total_flow: rounding only.
+  CHECK(std::sqrt(sum) == test::relative(result["J"].get<double>(), 1e-12));
 
   // The settled state, then samples n = 0, 2, 4, 6.
   const json list = body_of(c.Get(("/v1/jobs/" + id + "/snapshots").c_str()));
@@ -88,7 +90,8 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   CHECK(snap["particles"] == 100);
   CHECK(snap["x"].size() == 100);
   CHECK(snap["vy"].size() == 100);
-  CHECK(snap["bottom_y"].get<double>() == doctest::Approx(0).scale(1).epsilon(1e-9));  // sampled at 3T/4
+  // Sampled at 3T/4, where b cos(omega0 t) is 0 up to the rounding of t ~ 30: 1e-14.
+  CHECK(std::abs(snap["bottom_y"].get<double>()) < 1e-12);
 }
 
 TEST_CASE("invalid parameters are 400 with every offending field named") {

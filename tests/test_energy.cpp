@@ -88,9 +88,10 @@ TEST_CASE("a single particle in free fall follows y0 - t^2/2 exactly with verlet
   sim::System s = test::free_space(std::move(p), d, /*gravity=*/1);
   for (double t : {1.0, 5.0, 10.0}) {
     sim::advance_to(s, sim::Integrator::verlet, d.dt_max, 0.01, t);
-    // Verlet is exact for a constant force; only rounding remains.
-    CHECK(s.p.y[0] == doctest::Approx(100 - t * t / 2).epsilon(1e-12));
-    CHECK(s.p.vy[0] == doctest::Approx(-t).epsilon(1e-12));
+    // Verlet is exact for a constant force; only rounding remains, about
+    // one ulp per step over up to 5,000 steps: below 1e-12 relative.
+    CHECK(s.p.y[0] == test::relative(100 - t * t / 2, 1e-12));
+    CHECK(s.p.vy[0] == test::relative(-t, 1e-12));
   }
 }
 
@@ -104,5 +105,5 @@ TEST_CASE("a single particle in free fall follows y0 - t^2/2 with euler to first
   // Semi-implicit Euler falls ahead by t dt / 2 for steps of length dt; the
   // adaptive step (alpha / |v| once |v| > 5) only makes them shorter.
   CHECK(std::abs(s.p.y[0] - (100 - t * t / 2)) <= t * d.dt_max / 2 + 1e-9);
-  CHECK(s.p.vy[0] == doctest::Approx(-t).epsilon(1e-12));
+  CHECK(s.p.vy[0] == test::relative(-t, 1e-12));  // exact for a constant force, to rounding
 }

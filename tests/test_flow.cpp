@@ -5,11 +5,14 @@
 #include "sim/particles.hpp"
 #include "sim/surface.hpp"
 
+#include "support.hpp"
+
 #include <doctest/doctest.h>
 
 #include <cmath>
 
 using namespace grainflow::sim;
+namespace test = grainflow::test;
 
 TEST_CASE("a particle crossing one cell boundary adds its displacement to both cells") {
   const FlowField f = measure_flow({{{0, 0}}, {{1, 0}}}, 3);  // one interval, M = 1
@@ -17,7 +20,7 @@ TEST_CASE("a particle crossing one cell boundary adds its displacement to both c
   CHECK(f.Jx(1, 0) == 1);
   CHECK(f.Jx(2, 0) == 0);
   CHECK(f.Jy(0, 0) == 0);
-  CHECK(total_flow(f) == doctest::Approx(std::sqrt(2.0)));
+  CHECK(total_flow(f) == test::relative(std::sqrt(2.0), 1e-15));  // exact sums, one sqrt
   CHECK(row_flow(f) == std::vector<double>{std::sqrt(2.0)});
 }
 
@@ -39,7 +42,7 @@ TEST_CASE("the flow is averaged over the M intervals") {
   CHECK(f.Jx(0, 0) == 0.5);
   CHECK(f.Jx(1, 0) == 1.0);
   CHECK(f.Jx(2, 0) == 0.5);
-  CHECK(total_flow(f) == doctest::Approx(std::sqrt(1.5)));
+  CHECK(total_flow(f) == test::relative(std::sqrt(1.5), 1e-15));  // sums of halves are exact; one sqrt
 }
 
 TEST_CASE("a jump across a corner counts both displacement components in both cells") {
@@ -61,12 +64,12 @@ TEST_CASE("row flow and the vertical radius of two moving particles, by hand") {
   CHECK(JY[0] == 0);
   CHECK(JY[1] == 1);
   CHECK(JY[2] == 1);
-  CHECK(JY[3] == doctest::Approx(std::sqrt(2.0)));
-  CHECK(total_flow(f) == doctest::Approx(2.0));  // sqrt(1 + 1 + 1 + 1)
+  CHECK(JY[3] == test::relative(std::sqrt(2.0), 1e-15));  // exact sums, one sqrt
+  CHECK(total_flow(f) == test::relative(2.0, 1e-15));  // sqrt(1 + 1 + 1 + 1), exact
   // Ybar = 2: weights 1 (Y = 2) and sqrt 2 (Y = 3), a two-point distribution
   // with p = sqrt2 / (1 + sqrt2) at Y = 3, so R^2 = p (1 - p).
   const double p = std::sqrt(2.0) / (1 + std::sqrt(2.0));
-  CHECK(convection_radius(JY, 2) == doctest::Approx(std::sqrt(p * (1 - p))));
+  CHECK(convection_radius(JY, 2) == test::relative(std::sqrt(p * (1 - p)), 1e-14));  // a few roundings in the weighted sums
   // Ybar = 3: one row, no spread.
   CHECK(convection_radius(JY, 3) == 0);
 }
@@ -77,7 +80,7 @@ TEST_CASE("the vertical radius is 0 where the rows above the surface carry no fl
 }
 
 TEST_CASE("the vertical radius of uniform flow over three rows is sqrt(2/3)") {
-  CHECK(convection_radius({5.0, 1.0, 1.0, 1.0}, 1) == doctest::Approx(std::sqrt(2.0 / 3.0)));
+  CHECK(convection_radius({5.0, 1.0, 1.0, 1.0}, 1) == test::relative(std::sqrt(2.0 / 3.0), 1e-14));  // weighted sums of three rows
 }
 
 TEST_CASE("cells are d x d in vessel coordinates and clamped to the grid") {
@@ -95,7 +98,7 @@ TEST_CASE("the static surface is the mean of the columns' highest tops") {
   p.x << 1, 1, 3;
   p.y << 2, 4, 2;
   const double h = surface_height(p, 1.0, 2.0, 2);
-  CHECK(h == doctest::Approx(3.0));
+  CHECK(h == test::relative(3.0, 1e-14));  // a mean of two column tops
   CHECK(surface_row(h, 2.0) == 1);
 }
 
@@ -103,5 +106,6 @@ TEST_CASE("an empty column counts as height 0 in the static surface") {
   Particles p(1);
   p.x << 1;
   p.y << 1;  // top at 2 above the bottom at 0
-  CHECK(surface_height(p, 0.0, 2.0, 2) == doctest::Approx(1.0));
+  // a mean of two column tops
+  CHECK(surface_height(p, 0.0, 2.0, 2) == test::relative(1.0, 1e-14));
 }

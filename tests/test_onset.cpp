@@ -3,6 +3,8 @@
 
 #include "sim/onset.hpp"
 
+#include "support.hpp"
+
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -10,6 +12,7 @@
 #include <random>
 
 using namespace grainflow::sim;
+namespace test = grainflow::test;
 
 namespace {
 
@@ -40,7 +43,7 @@ TEST_CASE("aggregate gives the mean, the sample standard deviation and the count
   CHECK(s.count == 4);
   CHECK(s.mean == 2.5);
   // sum of squared deviations 2.25 + 0.25 + 0.25 + 2.25 = 5, divisor 4 - 1
-  CHECK(s.std == doctest::Approx(std::sqrt(5.0 / 3.0)));
+  CHECK(s.std == test::relative(std::sqrt(5.0 / 3.0), 1e-14));  // four terms, one sqrt
 
   const auto all = aggregate(std::vector<SweepPoint>{{0.5, {7}}, {0.6, {}}});
   REQUIRE(all.size() == 2);
@@ -61,9 +64,9 @@ TEST_CASE("a noise-free hinge is fitted exactly, also between the grid candidate
     J.push_back(0.2 + 0.8 * std::max(0.0, gamma.back() - 1.137));
   }
   const HingeFit f = fit_hinge(gamma, J);
-  CHECK(f.gamma_c == doctest::Approx(1.137).epsilon(1e-9));
-  CHECK(f.j0 == doctest::Approx(0.2).epsilon(1e-9));
-  CHECK(f.slope == doctest::Approx(0.8).epsilon(1e-9));
+  CHECK(f.gamma_c == test::relative(1.137, 1e-9));
+  CHECK(f.j0 == test::relative(0.2, 1e-9));
+  CHECK(f.slope == test::relative(0.8, 1e-9));
   CHECK(f.rss < 1e-20);
 }
 
@@ -76,7 +79,7 @@ TEST_CASE("a noisy onset at Gamma_c = 1.1 is recovered within its bootstrap spre
   CHECK(e.reason.empty());
   CHECK(std::abs(e.fit.gamma_c - 1.1) < 0.05);
   CHECK(std::abs(e.fit.gamma_c - 1.1) < 4 * e.gamma_c_std);
-  CHECK(e.fit.slope == doctest::Approx(1.0).epsilon(0.05));  // sigma_A ~ 0.007
+  CHECK(e.fit.slope == test::relative(1.0, 0.05));  // sigma_A ~ 0.007: 5% is 7 of them
   CHECK(e.gamma_c_p16 < e.fit.gamma_c);
   CHECK(e.fit.gamma_c < e.gamma_c_p84);
   CHECK(e.resamples_with_rise == 200);
@@ -121,7 +124,7 @@ TEST_CASE("an exactly constant curve has no rise") {
   const OnsetEstimate e = estimate_onset(points);
   CHECK_FALSE(e.found);
   CHECK(e.reason == "no rise: the best hinge is flat");
-  CHECK(e.fit.j0 == doctest::Approx(0.1));
+  CHECK(e.fit.j0 == test::relative(0.1, 1e-12));  // the mean of equal values, to rounding
 }
 
 TEST_CASE("a falling curve has no onset: A is constrained to be >= 0") {
@@ -139,7 +142,7 @@ TEST_CASE("fewer than 3 Gamma values with data give no onset") {
 TEST_CASE("a noise-free onset with one seed per point is found, with no spread") {
   const OnsetEstimate e = estimate_onset(sweep(Curve{.noise = 0, .seeds = 1}, 1));
   REQUIRE(e.found);
-  CHECK(e.fit.gamma_c == doctest::Approx(1.1).epsilon(1e-9));
+  CHECK(e.fit.gamma_c == test::relative(1.1, 1e-9));  // exact data: the search's resolution
   CHECK(e.gamma_c_std < 1e-12);  // 200 equal values; only rounding in their standard deviation
 }
 
@@ -170,7 +173,8 @@ TEST_CASE("a curved rise biases Gamma_c as docs/pictures.md states") {
     REQUIRE(e.found);
     return e.fit.gamma_c;
   };
-  CHECK(gamma_c_of(0.5) == doctest::Approx(0.72).epsilon(0.005));
-  CHECK(gamma_c_of(1.0) == doctest::Approx(1.10).epsilon(1e-9));
-  CHECK(gamma_c_of(2.0) == doctest::Approx(1.68).epsilon(0.005));
+  // The documentation gives two decimals: 0.5% is about one unit of the last.
+  CHECK(gamma_c_of(0.5) == test::relative(0.72, 0.005));
+  CHECK(gamma_c_of(1.0) == test::relative(1.10, 1e-9));
+  CHECK(gamma_c_of(2.0) == test::relative(1.68, 0.005));
 }

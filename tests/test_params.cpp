@@ -1,11 +1,14 @@
 #include "sim/params.hpp"
 
+#include "support.hpp"
+
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <numbers>
 
 using namespace grainflow::sim;
+namespace test = grainflow::test;
 
 namespace {
 
@@ -19,17 +22,20 @@ TEST_CASE("the defaults are valid and give the paper's contact constants") {
   const Params p;
   CHECK(validate(p).empty());
   const Derived d = derive(p);
-  // MODEL.md: e = 0.9, t_col = 0.1  =>  eta = 1.05361, k = 494.04
-  CHECK(d.eta == doctest::Approx(1.05361).epsilon(1e-5));
-  CHECK(d.k == doctest::Approx(494.04).epsilon(1e-4));
-  CHECK(d.omega == doctest::Approx(std::numbers::pi / 0.1));
+  // MODEL.md: e = 0.9, t_col = 0.1  =>  eta = 1.05361, k = 494.04, rounded
+  // there to half a unit of the last place given.
+  CHECK(std::abs(d.eta - 1.05361) <= 0.5e-5);
+  CHECK(std::abs(d.k - 494.04) <= 0.5e-2);
+  // The derivations below are one or two floating-point operations each:
+  // a few ulps, well within 1e-14.
+  CHECK(d.omega == test::relative(std::numbers::pi / 0.1, 1e-14));
   CHECK(d.eta_bottom == d.eta);
   CHECK(d.eta_side == 20);
-  CHECK(d.dt_max == doctest::Approx(0.1 / 50));
+  CHECK(d.dt_max == test::relative(0.1 / 50, 1e-14));
   CHECK(d.columns == 13);
   // Gamma = b omega0^2 / g
-  CHECK(d.b * d.omega0 * d.omega0 == doctest::Approx(1.44));
-  CHECK(d.T == doctest::Approx(2 * std::numbers::pi / d.omega0));
+  CHECK(d.b * d.omega0 * d.omega0 == test::relative(1.44, 1e-14));
+  CHECK(d.T == test::relative(2 * std::numbers::pi / d.omega0, 1e-14));
 }
 
 TEST_CASE("stiffness and damping derive back to the restitution and collision time") {
@@ -38,15 +44,17 @@ TEST_CASE("stiffness and damping derive back to the restitution and collision ti
   p.damping = 1.0536051565782627;
   REQUIRE(validate(p).empty());
   const Derived d = derive(p);
-  CHECK(d.e == doctest::Approx(0.9).epsilon(1e-12));
-  CHECK(d.t_col == doctest::Approx(0.1).epsilon(1e-12));
+  // k and eta are the defaults' to 16 digits; exp, sqrt and a division
+  // leave a few ulps.
+  CHECK(d.e == test::relative(0.9, 1e-12));
+  CHECK(d.t_col == test::relative(0.1, 1e-12));
 }
 
 TEST_CASE("omega0 may be given instead of gamma") {
   Params p;
   p.omega0 = 2.0;
   REQUIRE(validate(p).empty());
-  CHECK(derive(p).Gamma == doctest::Approx(1.1 * 4));
+  CHECK(derive(p).Gamma == test::relative(1.1 * 4, 1e-14));  // b omega0^2, two multiplications
 }
 
 TEST_CASE("with_defaults fills every optional and derives to the same values") {

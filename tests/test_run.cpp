@@ -5,6 +5,8 @@
 #include "sim/integrator.hpp"
 #include "sim/run.hpp"
 
+#include "support.hpp"
+
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -12,6 +14,7 @@
 #include <random>
 
 using namespace grainflow::sim;
+namespace test = grainflow::test;
 
 namespace {
 
@@ -121,7 +124,7 @@ TEST_CASE("samples fall on the phase where the bottom is at y = 0") {
   const double T = derive(prm).T;
   for (std::size_t k = 1; k < snaps.size(); ++k) {
     CHECK(snaps[k].period == int(5 * (k - 1)));
-    CHECK(snaps[k].time == doctest::Approx(0.75 * T + snaps[k].period * T));
+    CHECK(snaps[k].time == test::relative(0.75 * T + snaps[k].period * T, 1e-14));  // computed so
     CHECK(std::abs(snaps[k].bottom_y) < 1e-12);
     CHECK(snaps[k].x.size() == 100);
   }

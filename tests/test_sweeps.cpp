@@ -1,5 +1,6 @@
 // Sweeps and pictures over HTTP against the real server on a loopback port.
 
+#include "support.hpp"  // Eigen before httplib: its resolv.h defines _res, an Eigen parameter name
 #include "service_fixture.hpp"
 
 #include <doctest/doctest.h>
@@ -50,8 +51,12 @@ TEST_CASE("a sweep runs one child per combination and tabulates J and R over see
     }
     REQUIRE(J.size() == 2);
     CHECK(p["J"]["count"] == 2);
-    CHECK(p["J"]["mean"].get<double>() == doctest::Approx((J[0] + J[1]) / 2).epsilon(1e-12));
-    CHECK(p["J"]["std"].get<double>() == doctest::Approx(std::abs(J[0] - J[1]) / std::sqrt(2.0)).epsilon(1e-9));
+    // The same two numbers summed in another order: a few ulps. The standard
+    // deviation takes differences from the rounded mean, off by
+    // ulp(mean) / |J0 - J1| relative: 1e-9 holds unless the seeds agree to
+    // seven digits.
+    CHECK(p["J"]["mean"].get<double>() == test::relative((J[0] + J[1]) / 2, 1e-14));
+    CHECK(p["J"]["std"].get<double>() == test::relative(std::abs(J[0] - J[1]) / std::sqrt(2.0), 1e-9));
   }
   // Two points are too few for an onset; the estimate says why.
   CHECK(done["curves"][0]["gamma_c"]["found"] == false);
