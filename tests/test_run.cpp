@@ -4,11 +4,11 @@
 #include "sim/contact.hpp"
 #include "sim/integrator.hpp"
 #include "sim/run.hpp"
-
 #include "support.hpp"
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -113,7 +113,7 @@ TEST_CASE("the neighbor list gives the forces of a plain all-pairs loop to 1e-12
   }
 }
 
-TEST_CASE("samples fall on the phase where the bottom is at y = 0") {
+TEST_CASE("samples fall on the phase where the bottom is at y = 0, moving up") {
   const Params prm = short_run(1.44);
   std::vector<Snapshot> snaps;
   run(prm, {nullptr, [&](const Snapshot& s) { snaps.push_back(s); }, nullptr});
@@ -126,9 +126,190 @@ TEST_CASE("samples fall on the phase where the bottom is at y = 0") {
     CHECK(snaps[k].period == int(5 * (k - 1)));
     CHECK(snaps[k].time == test::relative(0.75 * T + snaps[k].period * T, 1e-14));  // computed so
     CHECK(std::abs(snaps[k].bottom_y) < 1e-12);
+    // y_b = 0 also at T/4 + nT, moving down: the velocity tells them apart.
+    const Vessel vessel{prm.width, derive(prm).b, derive(prm).omega0, true};
+    CHECK(vessel.bottom(snaps[k].time).v > 0);
     CHECK(snaps[k].x.size() == 100);
   }
 }
+
+TEST_CASE("at the sampling phase a bed riding the bottom moves up with it at b omega0") {
+  // At Gamma = 0.5 < 1 the bed never leaves the bottom: every particle moves
+  // with the vessel, v_w(3T/4) = -b omega0 sin(3 pi / 2) = +b omega0 = 0.742.
+  // Sampled at T/4 the mean would be -0.742, at T/2 or T 0. Measured: 0.763
+  // at all four samples, 2.9% more: the bed is a column of springs whose
+  // compression follows the bottom's acceleration, and at 3T/4 that
+  // compression is being released (the acceleration grows from 0 towards
+  // -b omega0^2), adding to the bed's upward speed. 5% allows for it.
+  Params prm = short_run(0.5);
+  const Derived d = derive(prm);
+  std::vector<Snapshot> snaps;
+  run(prm, {nullptr, [&](const Snapshot& s) { snaps.push_back(s); }, nullptr});
+  REQUIRE(snaps.size() == 5);
+  for (std::size_t k = 1; k < snaps.size(); ++k) {
+    double mean_vy = 0;
+    for (double v : snaps[k].vy) mean_vy += v / double(snaps[k].vy.size());
+    MESSAGE("sample " << snaps[k].period << ": mean vy " << mean_vy << ", b omega0 " << d.b * d.omega0);
+    CHECK(mean_vy == test::relative(d.b * d.omega0, 0.05));
+  }
+}
+
+TEST_CASE("the wall law run builds takes side and bottom damping and the radius d/2 from the parameters") {
+  // initial_system is the System run() steps. Three particles far apart, one
+  // at each wall, with the vessel vibrating at T/4 (y_b = 0, v_w = -b omega0):
+  // each feels k delta n_w - eta_w (v - v_w) of its own wall (MODEL.md).
+  Params prm;
+  prm.particles = 3;
+  prm.diameter = 2.4;  // radius 1.2, not the default 1
+  prm.lattice_spacing = 3;
+  prm.side_damping = 7;
+  prm.bottom_damping = 3;
+  const Derived d = derive(prm);
+  System s = initial_system(prm, d);
+  CHECK(s.walls.radius == 1.2);
+  CHECK(s.walls.eta_side == 7);
+  CHECK(s.walls.eta_bottom == 3);
+  CHECK(s.walls.k == d.k);
+  s.vessel.vibrating = true;
+  s.t = d.T / 4;
+  const double vw = -d.b * d.omega0, W = prm.width, k = d.k;
+  REQUIRE(std::abs(s.vessel.bottom_y(s.t)) < 1e-12);
+  struct Case {
+    double x, y, vx, vy, ax, ay;
+  };
+  const Case cases[3] = {
+      // the left wall, 0.2 inside its reach
+      {1.0, 12, -1, 0.5, k * 0.2 + 7 * 1, -7 * (0.5 - vw) - 1},
+      // the right wall, 0.1 inside
+      {W - 1.1, 20, 2, 0, -(k * 0.1 + 7 * 2), -7 * (0 - vw) - 1},
+      // the bottom, 0.3 inside
+      {13, 0.9, 0.4, -1, -3 * 0.4, k * 0.3 - 3 * (-1 - vw) - 1},
+  };
+  for (int i = 0; i < 3; ++i) {
+    const int slot = int(std::find(s.p.id.begin(), s.p.id.end(), i) - s.p.id.begin());
+    s.p.x[slot] = cases[i].x;
+    s.p.y[slot] = cases[i].y;
+    s.p.vx[slot] = cases[i].vx;
+    s.p.vy[slot] = cases[i].vy;
+  }
+  s.neighbors.invalidate();
+  s.compute_forces();
+  for (int i = 0; i < 3; ++i) {
+    const int slot = int(std::find(s.p.id.begin(), s.p.id.end(), i) - s.p.id.begin());
+    CAPTURE(i);
+    // A handful of operations on numbers of order k: a few ulps.
+    CHECK(s.p.ax[slot] == test::relative(cases[i].ax, 1e-12));
+    CHECK(s.p.ay[slot] == test::relative(cases[i].ay, 1e-12));
+  }
+}
+
+TEST_CASE("the flow is averaged over exactly periods_measure intervals, those after the transient") {
+  // Every sample is a snapshot and every period a checkpoint: J(X,Y) is
+  // recomputed from the snapshots n = periods_transient .. total alone, and
+  // the checkpoints count the intervals summed so far.
+  Params prm = short_run(2.0);
+  prm.snapshot_every = 1;
+  prm.checkpoint_every = 1;
+  const Derived d = derive(prm);
+  std::vector<CellSample> measured;
+  std::vector<std::pair<int, int>> intervals;  // (period, intervals summed)
+  const RunResult r = run(prm, {nullptr,
+                                [&](const Snapshot& s) {
+                                  if (s.period < prm.periods_transient) return;
+                                  CellSample c(s.x.size());
+                                  for (std::size_t i = 0; i < s.x.size(); ++i)
+                                    c[i] = cell_of(s.x[i], s.y[i] - s.bottom_y, prm.diameter, d.columns);
+                                  measured.push_back(c);
+                                },
+                                nullptr, [&](const Checkpoint& c) { intervals.push_back({c.period, c.flow_intervals}); }});
+  REQUIRE(measured.size() == std::size_t(prm.periods_measure + 1));
+  const FlowField expected = measure_flow(measured, d.columns);
+  REQUIRE(total_flow(expected) > 0);  // Gamma = 2: particles change cells
+  CHECK(r.flow == expected);
+  CHECK(r.J == total_flow(expected));
+  REQUIRE(intervals.size() == std::size_t(prm.periods_transient + prm.periods_measure));
+  for (const auto& [period, count] : intervals) {
+    CAPTURE(period);
+    CHECK(count == std::max(0, period - prm.periods_transient));
+  }
+}
+
+TEST_CASE("verlet and euler differ in a run by Euler's g dt^2 / 2 per step of free fall") {
+  // One particle, no settling, falling from rest far above the bottom until
+  // the first sample at t = 3T/4 = 4.12. Verlet is exact for the constant
+  // force; semi-implicit Euler (v += a dt, x += v dt) falls g dt^2 / 2
+  // further in every step: g t dt_max / 2 in all, less by at most
+  // dt_max^2 / 2 for the one step shortened to land on t (5e-4 relative).
+  // The speed stays below alpha / dt_max = 5, so every other step is dt_max.
+  Params prm;
+  prm.particles = 1;
+  prm.lattice_spacing = 20;  // y0 = b + d/2 + 18
+  prm.initial_speed = 0;
+  prm.settle_time_max = 0;
+  prm.periods_transient = 0;
+  prm.periods_measure = 1;
+  prm.snapshot_every = 1;
+  const Derived d = derive(prm);
+  auto first_sample = [&](Integrator integrator) {
+    prm.integrator = integrator;
+    std::vector<Snapshot> snaps;
+    run(prm, {nullptr, [&](const Snapshot& s) { snaps.push_back(s); }, nullptr});
+    REQUIRE(snaps.size() == 3);
+    REQUIRE(snaps[1].period == 0);
+    return snaps[1];
+  };
+  const Snapshot v = first_sample(Integrator::verlet), e = first_sample(Integrator::euler);
+  const double t = 0.75 * d.T, y0 = d.b + 1 + 18;
+  REQUIRE(y0 - t * t / 2 > d.b + 1);  // still in the air
+  MESSAGE("verlet y " << v.y[0] << ", euler y " << e.y[0] << ", difference " << v.y[0] - e.y[0]);
+  // Rounding only: about an ulp of y per step over 2,060 steps.
+  CHECK(v.y[0] == test::relative(y0 - t * t / 2, 1e-12));
+  CHECK(v.vy[0] == test::relative(-t, 1e-12));
+  CHECK(e.vy[0] == test::relative(-t, 1e-12));
+  CHECK(v.y[0] - e.y[0] == test::relative(prm.gravity * t * d.dt_max / 2, 1e-3));
+}
+
+TEST_CASE("rolls at Gamma = 2.71 go up in the centre and down along the walls, whatever the seed") {
+  // Sum of J_y over the central columns 5-7 and over the wall columns 0 and
+  // 12 (bench/figures.sh "rolls"). Measured at 20 + 40 periods, seeds 1-8:
+  // centre +2.5 to +5.8, walls -7.1 to -10.0; at the default 200 + 400
+  // periods +3.0 to +4.7 and -8.2 to -9.4. 60 periods already give the
+  // sign with a margin of more than 2 in the centre and 7 at the walls.
+  for (std::uint64_t seed : {1, 2, 3}) {
+    Params prm = short_run(2.71, seed);
+    prm.periods_transient = 20;
+    prm.periods_measure = 40;
+    prm.snapshot_every = 0;
+    const FlowField f = run(prm).flow;
+    double centre = 0, walls = 0;
+    for (int Y = 0; Y < f.rows; ++Y) {
+      for (int X = 5; X <= 7; ++X) centre += f.Jy(X, Y);
+      walls += f.Jy(0, Y) + f.Jy(f.columns - 1, Y);
+    }
+    MESSAGE("seed " << seed << ": centre " << centre << ", walls " << walls);
+    CHECK(centre > 1);
+    CHECK(walls < -3);
+  }
+}
+
+TEST_CASE("J and R of a default run at Gamma = 2.71 lie where docs/reproduction.md puts them") {
+  // docs/reproduction.md, default periods: J = 2.940 +- 0.059, R = 1.775 +-
+  // 0.093 over 3 seeds. Over seeds 1-8 (bench/figures.sh "seeds 2.71"): J
+  // 2.68-3.15 (sd 0.14), R 1.65-1.86 (sd 0.08). The windows are those means
+  // +- 0.5 and +- 0.35, more than 3.5 seed standard deviations; a factor 2
+  // in J (a displacement counted once, or M doubled), or rolls that do not
+  // reach the surface rows, fall outside.
+  Params prm;
+  prm.gamma = 2.71;
+  prm.snapshot_every = 0;
+  const RunResult r = run(prm);
+  MESSAGE("J " << r.J << ", R " << r.R);
+  CHECK(r.J > 2.44);
+  CHECK(r.J < 3.44);
+  CHECK(r.R > 1.42);
+  CHECK(r.R < 2.13);
+}
+
 
 TEST_CASE("progress is reported after every period and ends at 1") {
   const Params prm = short_run(1.44);
