@@ -2,6 +2,10 @@
 
 #include "support.hpp"  // Eigen before httplib: its resolv.h defines _res, an Eigen parameter name
 #include "service_fixture.hpp"
+#include "svg_arrows.hpp"
+
+#include "api/json_codec.hpp"
+#include "sim/run.hpp"
 
 #include <doctest/doctest.h>
 
@@ -92,6 +96,69 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   CHECK(snap["vy"].size() == 100);
   // Sampled at 3T/4, where b cos(omega0 t) is 0 up to the rounding of t ~ 30: 1e-14.
   CHECK(std::abs(snap["bottom_y"].get<double>()) < 1e-12);
+}
+
+TEST_CASE("the JSON codec keeps jx and jy of each cell apart, with their signs, row-major") {
+  // 3 columns, 2 rows; no two values alike, and of both signs.
+  sim::FlowField f{3, 2, {0.5, -0.25, 0, 1.5, 0, -2}, {-0.75, 0.125, 3, 0, -1, 0.25}};
+  const json j = api::flow_to_json(f, {0.1, 0.2}, 2.0);
+  REQUIRE(j["cells"].size() == 6);
+  const json& c = j["cells"][4];  // X = 1, Y = 1
+  CHECK(c["X"] == 1);
+  CHECK(c["Y"] == 1);
+  CHECK(c["jx"] == 0.0);
+  CHECK(c["jy"] == -1.0);
+  CHECK(j["cells"][1]["jx"] == -0.25);  // X = 1, Y = 0
+  CHECK(j["cells"][1]["jy"] == 0.125);
+  CHECK(j["cells"][5]["jx"] == -2.0);  // X = 2, Y = 1
+  CHECK(j["cells"][5]["jy"] == 0.25);
+  CHECK(j["columns"] == 3);
+  CHECK(j["rows"] == 2);
+}
+
+TEST_CASE("a flow field with jx != jy reaches /flow and /flow.svg with both components and their signs") {
+  // The service's run and one run here of the same parameters are
+  // bit-identical (same build, one thread), so every served cell must be the
+  // one sim::run computed: a swap or a sign flip in the job runner's arrays,
+  // the store, the route or the codec shows.
+  const std::string body = R"({"gamma": 2.71, "periods_transient": 5, "periods_measure": 20, "snapshot_every": 0, "seed": 2})";
+  const api::ParsedParams parsed = api::params_from_json(json::parse(body));
+  REQUIRE(parsed.errors.empty());
+  const sim::RunResult here = sim::run(parsed.params);
+
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const std::string id = submit(c, body);
+  REQUIRE(wait_for(c, id, {"succeeded", "failed"})["state"] == "succeeded");
+  const json flow = body_of(c.Get(("/v1/jobs/" + id + "/flow").c_str()));
+  REQUIRE(flow["columns"] == here.flow.columns);
+  REQUIRE(flow["rows"] == here.flow.rows);
+  REQUIRE(flow["cells"].size() == here.flow.jx.size());
+  int differ = 0, signs[4] = {0, 0, 0, 0};  // jx > 0, jx < 0, jy > 0, jy < 0
+  std::vector<test::ArrowCell> drawn;
+  for (const json& cell : flow["cells"]) {
+    const int X = cell["X"], Y = cell["Y"];
+    const double jx = cell["jx"], jy = cell["jy"];
+    CAPTURE(X);
+    CAPTURE(Y);
+    CHECK(jx == here.flow.Jx(X, Y));
+    CHECK(jy == here.flow.Jy(X, Y));
+    differ += jx != jy;
+    signs[0] += jx > 0.05, signs[1] += jx < -0.05, signs[2] += jy > 0.05, signs[3] += jy < -0.05;
+    if (jx != 0 || jy != 0) drawn.push_back({X, Y, jx, jy});
+  }
+  MESSAGE(differ << " cells with jx != jy; |j| > 0.05: jx+ " << signs[0] << ", jx- " << signs[1] << ", jy+ "
+                 << signs[2] << ", jy- " << signs[3]);
+  // The field must be able to show a swap and a sign flip of each component.
+  CHECK(differ > 50);
+  for (int k : signs) CHECK(k >= 5);
+  CHECK(flow["J"].get<double>() == here.J);
+
+  const auto svg = c.Get(("/v1/jobs/" + id + "/flow.svg").c_str());
+  REQUIRE(svg);
+  REQUIRE(svg->status == 200);
+  test::check_flow_arrows(svg->body, drawn, flow["columns"], 26.0 / 2.0, flow["Ybar"]);
 }
 
 TEST_CASE("invalid parameters are 400 with every offending field named") {

@@ -2,15 +2,19 @@
 // elements, checked by a minimal XML reader below.
 
 #include "api/svg.hpp"
+#include "support.hpp"
+#include "svg_arrows.hpp"
 
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 using namespace grainflow::api;
+namespace test = grainflow::test;
 
 namespace {
 
@@ -173,6 +177,10 @@ TEST_CASE("a flow picture has exactly one arrow per non-zero cell, the surface a
   const std::string svg = flow_svg(p);
   const auto el = parse_xml(svg);
   CHECK(count_class(el, "arrow") == non_zero);
+  std::vector<test::ArrowCell> drawn;
+  for (const FlowCell& c : p.cells)
+    if (c.jx != 0 || c.jy != 0) drawn.push_back({c.X, c.Y, c.jx, c.jy});
+  test::check_flow_arrows(svg, drawn, 13, 13, 5);
   CHECK(count(el, "line", "surface") == 1);
   CHECK(count(el, "line", "legend-arrow") == 1);
   CHECK(count(el, "path", "grid") == 1);
@@ -219,9 +227,59 @@ TEST_CASE("a curve without Gamma_c has no Gamma_c marks") {
   CHECK(count_class(el, "fit") == 0);
 }
 
-TEST_CASE("pictures are deterministic") {
-  const SnapshotPicture s{.width = 26, .diameter = 2, .bottom_y = 0, .x = {1, 3}, .y = {1, 1}, .title = "t"};
-  CHECK(snapshot_svg(s) == snapshot_svg(s));
+TEST_CASE("a flow arrow starts behind its cell's centre and points along (jx, jy), y up") {
+  // jx = 0.3 right, jy = -0.4 down in cell (3, 1); a smaller arrow up and
+  // left in (10, 6). In SVG y grows downwards: the first arrow's y2 > y1.
+  const std::vector<FlowCell> cells = {{3, 1, 0.3, -0.4}, {10, 6, -0.05, 0.1}};
+  const std::string svg = flow_svg({.columns = 13, .rows = 8, .cell_size = 2, .cells = cells, .Ybar = 5,
+                                    .width = 26, .title = ""});
+  const auto arrows = test::svg_lines(svg, "arrow");
+  REQUIRE(arrows.size() == 2);
+  CHECK(arrows[0].x2 > arrows[0].x1);
+  CHECK(arrows[0].y2 > arrows[0].y1);
+  CHECK(arrows[1].x2 < arrows[1].x1);
+  CHECK(arrows[1].y2 < arrows[1].y1);
+  // Lengths in the ratio of |J|: 0.5 against 0.112.
+  const double l0 = std::hypot(arrows[0].x2 - arrows[0].x1, arrows[0].y2 - arrows[0].y1);
+  const double l1 = std::hypot(arrows[1].x2 - arrows[1].x1, arrows[1].y2 - arrows[1].y1);
+  // Coordinates have 2 decimals: 0.014 px of the 8 px arrow, 2e-3 of its length.
+  CHECK(l1 / l0 == test::relative(std::hypot(0.05, 0.1) / 0.5, 3e-3));
+  // The second is right of and above the first: column 10 against 3, row 6 against 1.
+  CHECK((arrows[1].x1 + arrows[1].x2) / 2 > (arrows[0].x1 + arrows[0].x2) / 2);
+  CHECK((arrows[1].y1 + arrows[1].y2) / 2 < (arrows[0].y1 + arrows[0].y2) / 2);
+  test::check_flow_arrows(svg, {{3, 1, 0.3, -0.4}, {10, 6, -0.05, 0.1}}, 13, 13, 5);
+}
+
+TEST_CASE("a snapshot draws each particle where it is, with radius d/2, between the walls and above the bottom") {
+  // The picture's scale and origin from its own walls: the left wall is the
+  // d/2 wide rect ending at x = 0, the bottom the rect whose top edge is y_b.
+  const SnapshotPicture s{.width = 26, .diameter = 2, .bottom_y = 0.5, .x = {1, 25, 13}, .y = {1.5, 6, 20}, .title = ""};
+  const auto el = parse_xml(snapshot_svg(s));
+  auto attr = [](const Element& e, const char* name) { return std::stod(e.attrs.at(name)); };
+  const Element* left_wall = nullptr;
+  const Element* bottom = nullptr;
+  std::vector<const Element*> circles;
+  for (const Element& e : el) {
+    const auto cls = e.attrs.find("class");
+    if (cls == e.attrs.end()) continue;
+    if (cls->second == "wall" && !left_wall) left_wall = &e;
+    if (cls->second == "bottom") bottom = &e;
+    if (cls->second == "particle") circles.push_back(&e);
+  }
+  REQUIRE(left_wall);
+  REQUIRE(bottom);
+  REQUIRE(circles.size() == 3);
+  const double scale = attr(*left_wall, "width") / 1.0;  // px per unit of length; the wall is d/2 = 1 wide
+  const double x0 = attr(*left_wall, "x") + attr(*left_wall, "width"), y_bottom = attr(*bottom, "y");
+  for (std::size_t i = 0; i < 3; ++i) {
+    CAPTURE(i);
+    // 2-decimal coordinates, and the scale read from a 2-decimal width:
+    // 0.005 px per unit of length, over at most 26 units.
+    const double tol = 0.01 + 0.005 * 26;
+    CHECK(std::abs(attr(*circles[i], "cx") - (x0 + scale * s.x[i])) < tol);
+    CHECK(std::abs(attr(*circles[i], "cy") - (y_bottom - scale * (s.y[i] - s.bottom_y))) < tol);
+    CHECK(std::abs(attr(*circles[i], "r") - scale * 1.0) < 0.011);
+  }
 }
 
 TEST_CASE("a vessel or a grid without size is refused rather than drawn") {
