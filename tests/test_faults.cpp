@@ -8,7 +8,9 @@
 #include <doctest/doctest.h>
 #include <sqlite3.h>
 #include <sys/resource.h>
+#include <grp.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -49,6 +51,34 @@ std::string error_of(const std::function<void()>& f) {
     return e.what();
   }
   return "";
+}
+
+// What opening the store gives in a child process that has become the user
+// nobody: root's way to meet a file it may not write (chmod does not stop
+// root itself, and CI runs as root).
+std::string error_as_nobody(const std::string& db) {
+  int fd[2];
+  REQUIRE(pipe(fd) == 0);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    close(fd[0]);
+    std::string message = "could not become nobody";
+    if (setgroups(0, nullptr) == 0 && setgid(65534) == 0 && setuid(65534) == 0)
+      message = error_of([&] { store::JobStore store(db); });
+    const ssize_t ignored = write(fd[1], message.data(), message.size());
+    (void)ignored;
+    _exit(0);
+  }
+  close(fd[1]);
+  std::string message;
+  char buf[512];
+  for (ssize_t n; (n = read(fd[0], buf, sizeof buf)) > 0;) message.append(buf, std::size_t(n));
+  close(fd[0]);
+  int status = 0;
+  REQUIRE(waitpid(pid, &status, 0) == pid);
+  REQUIRE(WIFEXITED(status));
+  return message;
 }
 
 // A raw connection of SQLite's own, as another program would hold one.
@@ -93,30 +123,15 @@ TEST_CASE("a database with corrupt pages is refused at start or fails requests, 
       f.seekp(round == 0 ? 2 * 4096 : 100);
       for (std::uintmax_t i = round == 0 ? 2 * 4096 : 100; i < size; ++i) f.put(char(random()));
     }
-    std::optional<std::string> refused;
-    try {
-      test::Service service(db);
-      auto c = service.client();
-      // Whatever the store finds, the service answers: 200, or a 503 problem.
-      for (const char* path : {"/v1/jobs", "/v1/jobs/job-3", "/v1/jobs?limit=100", "/healthz", "/metrics"}) {
-        const auto r = c.Get(path);
-        REQUIRE_MESSAGE(r, path);
-        CHECK_MESSAGE((r->status == 200 || r->status == 404 || r->status == 503), path << " " << r->status);
-        if (r->status == 503) check_problem(r, 503);
-      }
-      const auto created = post_json(c, "/v1/jobs", short_run);
-      REQUIRE(created);
-      CHECK((created->status == 201 || created->status == 503));
-    } catch (const store::Error& e) {
-      refused = e.what();
-    }
-    if (refused) {
-      MESSAGE("round " << round << ": refused at start: " << *refused);
-      // The constructor names the file; a later step of the start-up
-      // (recover_orphans) gives SQLite's reason and the SQL only.
-      if (refused->starts_with("cannot open")) CHECK(refused->find(db) != std::string::npos);
-      CHECK((refused->find("malformed") != std::string::npos || refused->find("not a database") != std::string::npos));
-    }
+    // Both rounds are refused at start, never served half-read: round 0 by
+    // the start-up recovery, which reads every job page (its message gives
+    // SQLite's reason and the SQL only), round 1 when the store opens the
+    // file (the constructor names it).
+    const std::string refused = error_of([&] { test::Service service(db); });
+    MESSAGE("round " << round << ": refused at start: " << refused);
+    CHECK(refused.find("malformed") != std::string::npos);
+    if (round == 0) CHECK(refused.find("UPDATE jobs") != std::string::npos);
+    if (round == 1) CHECK(refused.starts_with("cannot open job store '" + db + "'"));
   }
 }
 
@@ -125,30 +140,26 @@ TEST_CASE("a read-only database or one that cannot be created is refused at star
   const std::string db = dir.file("jobs.db");
   { store::JobStore store(db); }
 
-  if (geteuid() != 0) {
-    // Read-only file and folder: SQLite opens it read-only, which the store refuses.
-    REQUIRE(chmod(db.c_str(), 0444) == 0);
-    REQUIRE(chmod(std::filesystem::path(db).parent_path().c_str(), 0555) == 0);
-    const std::string message = error_of([&] { store::JobStore store(db); });
-    chmod(std::filesystem::path(db).parent_path().c_str(), 0755);
-    chmod(db.c_str(), 0644);
-    CHECK(message.find(db) != std::string::npos);
-    CHECK(message.find("read-only") != std::string::npos);
-  } else {
-    MESSAGE("running as root, where chmod does not stop writes: testing paths that cannot be opened instead");
-  }
+  // Read-only file and folder: SQLite opens it read-only, which the store
+  // refuses. Root opens them from a child that has become nobody.
+  REQUIRE(chmod(db.c_str(), 0444) == 0);
+  REQUIRE(chmod(std::filesystem::path(db).parent_path().c_str(), 0555) == 0);
+  std::string message = geteuid() == 0 ? error_as_nobody(db) : error_of([&] { store::JobStore store(db); });
+  chmod(std::filesystem::path(db).parent_path().c_str(), 0755);
+  chmod(db.c_str(), 0644);
+  MESSAGE("read-only: " << message);
+  CHECK(message.find(db) != std::string::npos);
+  CHECK(message.find("read-only") != std::string::npos);
 
-  // Root or not: a path under a regular file, and a folder in place of the file.
+  // A path under a regular file, and a folder in place of the file.
   const std::string under_file = db + "/inner.db";
-  std::string message = error_of([&] { store::JobStore store(under_file); });
-  CHECK(message.find(under_file) != std::string::npos);
-  CHECK(message.find("cannot open") != std::string::npos);
+  message = error_of([&] { store::JobStore store(under_file); });
+  CHECK(message == "cannot open SQLite database '" + under_file + "': unable to open database file");
 
   const std::string folder = dir.file("folder.db");
   std::filesystem::create_directory(folder);
   message = error_of([&] { store::JobStore store(folder); });
-  CHECK(message.find(folder) != std::string::npos);
-  CHECK(!message.empty());
+  CHECK(message == "cannot open SQLite database '" + folder + "': unable to open database file");
 }
 
 TEST_CASE("a database locked by another program is refused at start after the busy timeout") {
@@ -231,22 +242,16 @@ TEST_CASE("on a full disk submissions fail with 503, acknowledged jobs are kept,
     rlimit full = old_limit;
     full.rlim_cur = 4096;  // every file is "full" past its first page
     REQUIRE(setrlimit(RLIMIT_FSIZE, &full) == 0);
-    int refused = 0;
+    // Every commit appends at least one WAL frame (4096 + 24 bytes) after the
+    // WAL's 32-byte header, so none fits under the limit: all 20 are 503.
     for (int i = 0; i < 20; ++i) {
       const auto r = post_json(c, "/v1/jobs", std::string(R"({"seed": )") + std::to_string(100 + i) + "}");
-      REQUIRE(r);
-      if (r->status == 201) {
-        acknowledged.push_back(body_of(r)["id"]);  // a write that still fitted: it must survive
-      } else {
-        check_problem(r, 503);
-        ++refused;
-      }
+      check_problem(r, 503);
     }
     const auto read = c.Get(("/v1/jobs/" + acknowledged[0]).c_str());
     REQUIRE(read);
     CHECK(read->status == 200);  // reads need no space
     REQUIRE(setrlimit(RLIMIT_FSIZE, &old_limit) == 0);
-    CHECK(refused > 0);
 
     const auto after = post_json(c, "/v1/jobs", short_run);
     REQUIRE(after);
