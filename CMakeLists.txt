@@ -144,6 +144,10 @@ target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)
 add_test(NAME api COMMAND test_api)
 add_test(NAME e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh $<TARGET_FILE:grainflow>)
 set_tests_properties(e2e PROPERTIES TIMEOUT 300)
+# The README's `grainflow run` example prints every key the README names.
+add_test(NAME readme COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/readme_run.py $<TARGET_FILE:grainflow>
+                             ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
+set_tests_properties(readme PROPERTIES TIMEOUT 300)
 add_test(NAME resume COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/resume_after_kill.py $<TARGET_FILE:grainflow>)
 set_tests_properties(resume PROPERTIES TIMEOUT 300)
 
@@ -153,6 +157,9 @@ target_link_libraries(grainflow_sim PUBLIC Threads::Threads)
 target_compile_options(grainflow_sim PRIVATE -fno-math-errno)
 add_executable(grainflow_bench bench/grainflow_bench.cpp)
 target_link_libraries(grainflow_bench PRIVATE grainflow_sim)
+# The figures docs/model.md and the README quote, printed as their tables.
+add_executable(doc_figures bench/doc_figures.cpp)
+target_link_libraries(doc_figures PRIVATE grainflow_sim)
 target_sources(test_sim PRIVATE tests/test_forces.cpp)
 
 add_executable(test_pictures tests/main.cpp tests/test_onset.cpp tests/test_svg.cpp)

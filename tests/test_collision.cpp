@@ -15,40 +15,8 @@ using namespace grainflow;
 
 namespace {
 
-struct Collision {
-  double restitution, duration;
-};
-
-// The particles approach at relative speed 1 from a gap of 0.5 + 0.3 dt, so
-// that the contact begins 0.3 of a step after a step at every dt. (From a gap
-// of exactly 0.5 it begins on a step, where rounding of r - d decides whether
-// the dashpot's jump to -eta v is felt a step early: an O(dt) error whose
-// sign changes from one dt to the next.) Contact start and end are
-// interpolated linearly between steps, so that the duration is resolved
-// better than one step.
-Collision head_on(sim::Integrator integrator, const sim::Params& prm) {
-  const sim::Derived d = sim::derive(prm);
-  sim::Particles p(2);
-  p.x << 10, 12.5 + 0.3 * d.dt_max;
-  p.y << 10, 10;
-  p.vx << 0.5, -0.5;
-  sim::System s = test::free_space(std::move(p), d);
-  const double v_before = 1.0;
-  auto gap = [&] { return std::hypot(s.p.x[1] - s.p.x[0], s.p.y[1] - s.p.y[0]) - prm.diameter; };
-  double t_in = -1, t_out = -1, g_prev = gap(), t_prev = 0;
-  while (s.t < 5 && t_out < 0) {
-    sim::step(s, integrator, sim::adaptive_dt(s, d.dt_max, prm.alpha));
-    const double g = gap();
-    if (t_in < 0 && g < 0) t_in = t_prev + (s.t - t_prev) * g_prev / (g_prev - g);
-    if (t_in >= 0 && g >= 0) t_out = t_prev + (s.t - t_prev) * g_prev / (g_prev - g);
-    g_prev = g;
-    t_prev = s.t;
-  }
-  REQUIRE(t_out > 0);
-  // The particles are apart but may still be sorted in either slot order.
-  const double v_after = std::abs(s.p.vx[1] - s.p.vx[0]);
-  return {v_after / v_before, t_out - t_in};
-}
+using test::Collision;
+using test::head_on;
 
 sim::Params with_dt(double restitution, double collision_time, double dt_per_collision) {
   sim::Params prm;

@@ -21,41 +21,18 @@ sim::Params elastic() {
   return prm;
 }
 
-// The largest relative deviation of the total energy over `steps` steps.
-double energy_drift(sim::System& s, const sim::Params& prm, int steps) {
-  const sim::Derived d = sim::derive(prm);
-  const double e0 = s.kinetic_energy() + s.potential_energy();
-  double worst = 0;
-  for (int n = 1; n <= steps; ++n) {
-    sim::step(s, sim::Integrator::verlet, sim::adaptive_dt(s, d.dt_max, prm.alpha));
-    if (n % 500 == 0) worst = std::max(worst, std::abs(s.kinetic_energy() + s.potential_energy() - e0) / e0);
-  }
-  return worst;
-}
-
 }  // namespace
 
 TEST_CASE("elastic particles in free space keep their energy to 1e-4 over 1e5 verlet steps") {
-  const sim::Params prm = elastic();
-  const sim::Derived d = sim::derive(prm);
-  REQUIRE(d.eta == 0);
-  // A 6 x 6 lattice (spacing 2.2, gaps of 0.2) with random velocities: the
-  // particles collide many times, elastically, before they fly apart. The
-  // error is made at the kinks of the force where contacts begin and end,
-  // and it scales as dt^2: measured 5.4e-5 at dt = t_col/50. (A start with
-  // overlapping particles is no fair test: 60 contacts released at once give
-  // 1.3e-4 at spacing 1.96, 5e-4 at 1.99.)
-  sim::Particles p(36);
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (int i = 0; i < 36; ++i) {
-    p.x[i] = 2.2 * (i % 6);
-    p.y[i] = 2.2 * (i / 6);
-    p.vx[i] = u(rng);
-    p.vy[i] = u(rng);
-  }
-  sim::System s = test::free_space(std::move(p), d);
-  CHECK(energy_drift(s, prm, 100'000) < 1e-4);
+  REQUIRE(sim::derive(elastic()).eta == 0);
+  // test::elastic_lattice_drift: a 6 x 6 lattice (spacing 2.2, gaps of 0.2)
+  // with random velocities: the particles collide many times, elastically,
+  // before they fly apart. The error is made at the kinks of the force where
+  // contacts begin and end, and it scales as dt^2: measured 5.75e-5 at
+  // dt = t_col/50 (bench/doc_figures checks). (A start with overlapping
+  // particles is no fair test: 60 contacts released at once give 1.3e-4 at
+  // spacing 1.96, 5e-4 at 1.99.)
+  CHECK(test::elastic_lattice_drift(100'000) < 1e-4);
 }
 
 TEST_CASE("elastic particles bouncing in a resting vessel with elastic walls keep their energy to 1e-3") {
@@ -78,7 +55,7 @@ TEST_CASE("elastic particles bouncing in a resting vessel with elastic walls kee
     s.p.vx[i] = u(rng);
     s.p.vy[i] = u(rng);
   }
-  CHECK(energy_drift(s, prm, 100'000) < 1e-3);
+  CHECK(test::energy_drift(s, prm, 100'000) < 1e-3);
 }
 
 TEST_CASE("a single particle in free fall follows y0 - t^2/2 exactly with verlet") {

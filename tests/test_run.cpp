@@ -40,18 +40,15 @@ TEST_CASE("100 settled particles overlap by less than 2% of d and all lie inside
   System s = initial_system(prm, d);
   const Settling st = settle(s, prm, d);
   CHECK(st.converged);
-  const double dmm = prm.diameter, r = dmm / 2, yb = s.vessel.bottom_y(0);
-  double worst = 0;
+  const double yb = s.vessel.bottom_y(0);
   for (int i = 0; i < s.p.size(); ++i) {
     CHECK(s.p.x[i] > 0);
     CHECK(s.p.x[i] < prm.width);
     CHECK(s.p.y[i] > yb);
-    worst = std::max({worst, r - s.p.x[i], r - (prm.width - s.p.x[i]), r - (s.p.y[i] - yb)});
-    for (int j = i + 1; j < s.p.size(); ++j)
-      worst = std::max(worst, dmm - std::hypot(s.p.x[i] - s.p.x[j], s.p.y[i] - s.p.y[j]));
   }
-  MESSAGE("largest overlap / d = " << worst / dmm << ", settled after t = " << st.time);
-  CHECK(worst < 0.02 * dmm);
+  const double worst = grainflow::test::largest_overlap(s, prm.diameter);
+  MESSAGE("largest overlap / d = " << worst << ", settled after t = " << st.time);
+  CHECK(worst < 0.02);
 }
 
 TEST_CASE("the same parameters and seed give bit-identical J, R, flow and snapshots") {
@@ -280,12 +277,7 @@ TEST_CASE("rolls at Gamma = 2.71 go up in the centre and down along the walls, w
     prm.periods_transient = 20;
     prm.periods_measure = 40;
     prm.snapshot_every = 0;
-    const FlowField f = run(prm).flow;
-    double centre = 0, walls = 0;
-    for (int Y = 0; Y < f.rows; ++Y) {
-      for (int X = 5; X <= 7; ++X) centre += f.Jy(X, Y);
-      walls += f.Jy(0, Y) + f.Jy(f.columns - 1, Y);
-    }
+    const auto [centre, walls] = test::rolls(run(prm).flow);
     MESSAGE("seed " << seed << ": centre " << centre << ", walls " << walls);
     CHECK(centre > 1);
     CHECK(walls < -3);
