@@ -11,7 +11,8 @@
 //                           seed, and their mean and standard deviation (about 2.5 s a run)
 //   doc_figures readme      the README's example result and flow lines (a default run)
 //
-// Wall seconds are of this process on whatever else the machine is doing;
+// The wall seconds in `readme` are of this process on whatever else the
+// machine is doing, the CPU seconds in `defaults` are the process's own;
 // every other figure is deterministic for one build on one kind of CPU
 // (docs/model.md, "start").
 
@@ -22,6 +23,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -73,6 +75,14 @@ std::string grouped(long long n) {
   return out;
 }
 
+// The process's CPU time: unlike the wall time, it does not count the time
+// the run waited for a core on a shared machine.
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 void checks() {
   const sim::Params paper;
   sim::Params other;
@@ -97,6 +107,17 @@ void checks() {
   sim::Params low = at(0.5, 1, 10, 30), high = at(2.0, 1, 10, 30);
   const double J_low = sim::run(low).J, J_high = sim::run(high).J;
 
+  const double t = 0.75 * d.T;
+  const double euler_ahead = test::snapshots_of(test::free_fall_run(sim::Integrator::verlet))[1].y[0] -
+                             test::snapshots_of(test::free_fall_run(sim::Integrator::euler))[1].y[0];
+
+  sim::Params riding = at(0.5, 1, 5, 10);
+  riding.snapshot_every = 5;
+  const sim::Derived dr = sim::derive(riding);
+  double vy_lo = 1e300, vy_hi = -1e300;
+  for (const sim::Snapshot& s : test::snapshots_of(riding))
+    if (s.period >= 0) vy_lo = std::min(vy_lo, test::mean(s.vy)), vy_hi = std::max(vy_hi, test::mean(s.vy));
+
   std::printf("| MODEL.md check | test | measured |\n|---|---|---|\n");
   std::printf("| head-on collision: restitution within 1%% of e, duration within 2%% of t_col | `test_collision.cpp` | "
               "%+.2f%% and %+.2f%% (e = 0.9, t_col = 0.1); %+.2f%% and %+.2f%% (e = 0.7, t_col = 0.05); the errors are "
@@ -117,6 +138,16 @@ void checks() {
   std::printf("| short runs: J(Gamma = 0.5) far below J(Gamma = 2.0) | `test_run.cpp` | J(0.5) = %.3g, J(2.0) = %.4g "
               "(10 + 30 periods) |\n",
               J_low, J_high);
+  std::printf("| `integrator` is used: one particle's free fall in a run to t = 3T/4 | `test_run.cpp` | verlet exact; euler "
+              "%.5f lower, against g t dt_max / 2 = %.5f |\n",
+              euler_ahead, t * d.dt_max / 2);
+  std::printf("| J(X,Y) averages exactly periods_measure intervals | `test_run.cpp` | recomputed from the snapshots, equal "
+              "to the last bit |\n");
+  std::printf("| samples at 3T/4, the vessel moving up | `test_run.cpp` | a bed riding the bottom at Gamma = 0.5: mean vy "
+              "%.3f-%.3f against b omega0 = %.3f |\n",
+              vy_lo, vy_hi, dr.b * dr.omega0);
+  std::printf("| rolls up in the centre, down at the walls (Gamma = 2.71); J and R of a default run there | "
+              "`test_run.cpp` | the seeds table below |\n");
 }
 
 void dashpot() {
@@ -131,20 +162,17 @@ void dashpot() {
 
 void defaults() {
   const int seeds = 8;
-  std::printf("| periods_transient | periods_measure | mean J | sd | sd/mean | sd/mean of the %d-seed mean | wall s per "
+  std::printf("| periods_transient | periods_measure | mean J | sd | sd/mean | sd/mean of the %d-seed mean | CPU s per "
               "run |\n|---|---|---|---|---|---|---|\n",
               seeds);
   for (auto [transient, measure] : {std::pair{50, 200}, {100, 400}, {200, 400}, {100, 800}}) {
     std::vector<double> J;
-    double wall = 0;
-    for (int seed = 1; seed <= seeds; ++seed) {
-      const sim::RunResult r = sim::run(at(1.44, std::uint64_t(seed), transient, measure));
-      J.push_back(r.J);
-      wall += r.wall_seconds / seeds;
-    }
+    const double cpu0 = cpu_seconds();
+    for (int seed = 1; seed <= seeds; ++seed) J.push_back(sim::run(at(1.44, std::uint64_t(seed), transient, measure)).J);
+    const double cpu = (cpu_seconds() - cpu0) / seeds;
     const Spread s = spread(J);
     std::printf("| %d | %d | %.3f | %.3f | %.0f%% | %.0f%% | %.1f |\n", transient, measure, s.mean, s.sd,
-                100 * s.sd / s.mean, 100 * s.sd / s.mean / std::sqrt(double(seeds)), wall);
+                100 * s.sd / s.mean, 100 * s.sd / s.mean / std::sqrt(double(seeds)), cpu);
     std::fflush(stdout);
   }
 }

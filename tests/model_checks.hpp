@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <random>
 #include <stdexcept>
+#include <vector>
 
 namespace grainflow::test {
 
@@ -101,6 +102,35 @@ inline double largest_overlap(const sim::System& s, double d) {
       worst = std::max(worst, d - std::hypot(s.p.x[i] - s.p.x[j], s.p.y[i] - s.p.y[j]));
   }
   return worst / d;
+}
+
+// A run of one particle that falls from rest, with no settling, far above
+// the bottom until its first sample at t = 3T/4 (snapshot 1): with
+// lattice_spacing 20 it starts at y0 = b + d/2 + 18 and is still in the air.
+inline sim::Params free_fall_run(sim::Integrator integrator) {
+  sim::Params prm;
+  prm.particles = 1;
+  prm.lattice_spacing = 20;
+  prm.initial_speed = 0;
+  prm.settle_time_max = 0;
+  prm.periods_transient = 0;
+  prm.periods_measure = 1;
+  prm.snapshot_every = 1;
+  prm.integrator = integrator;
+  return prm;
+}
+
+// The snapshots a run takes.
+inline std::vector<sim::Snapshot> snapshots_of(const sim::Params& prm) {
+  std::vector<sim::Snapshot> out;
+  sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { out.push_back(s); }, nullptr});
+  return out;
+}
+
+inline double mean(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m += x / double(v.size());
+  return m;
 }
 
 // Sum of J_y over the three central columns and over the two wall columns:

@@ -138,14 +138,12 @@ TEST_CASE("at the sampling phase a bed riding the bottom moves up with it at b o
   // compression follows the bottom's acceleration, and at 3T/4 that
   // compression is being released (the acceleration grows from 0 towards
   // -b omega0^2), adding to the bed's upward speed. 5% allows for it.
-  Params prm = short_run(0.5);
+  const Params prm = short_run(0.5);
   const Derived d = derive(prm);
-  std::vector<Snapshot> snaps;
-  run(prm, {nullptr, [&](const Snapshot& s) { snaps.push_back(s); }, nullptr});
+  const std::vector<Snapshot> snaps = test::snapshots_of(prm);
   REQUIRE(snaps.size() == 5);
   for (std::size_t k = 1; k < snaps.size(); ++k) {
-    double mean_vy = 0;
-    for (double v : snaps[k].vy) mean_vy += v / double(snaps[k].vy.size());
+    const double mean_vy = test::mean(snaps[k].vy);
     MESSAGE("sample " << snaps[k].period << ": mean vy " << mean_vy << ", b omega0 " << d.b * d.omega0);
     CHECK(mean_vy == test::relative(d.b * d.omega0, 0.05));
   }
@@ -238,19 +236,10 @@ TEST_CASE("verlet and euler differ in a run by Euler's g dt^2 / 2 per step of fr
   // further in every step: g t dt_max / 2 in all, less by at most
   // dt_max^2 / 2 for the one step shortened to land on t (5e-4 relative).
   // The speed stays below alpha / dt_max = 5, so every other step is dt_max.
-  Params prm;
-  prm.particles = 1;
-  prm.lattice_spacing = 20;  // y0 = b + d/2 + 18
-  prm.initial_speed = 0;
-  prm.settle_time_max = 0;
-  prm.periods_transient = 0;
-  prm.periods_measure = 1;
-  prm.snapshot_every = 1;
+  const Params prm = test::free_fall_run(Integrator::verlet);
   const Derived d = derive(prm);
   auto first_sample = [&](Integrator integrator) {
-    prm.integrator = integrator;
-    std::vector<Snapshot> snaps;
-    run(prm, {nullptr, [&](const Snapshot& s) { snaps.push_back(s); }, nullptr});
+    const std::vector<Snapshot> snaps = test::snapshots_of(test::free_fall_run(integrator));
     REQUIRE(snaps.size() == 3);
     REQUIRE(snaps[1].period == 0);
     return snaps[1];
@@ -268,7 +257,8 @@ TEST_CASE("verlet and euler differ in a run by Euler's g dt^2 / 2 per step of fr
 
 TEST_CASE("rolls at Gamma = 2.71 go up in the centre and down along the walls, whatever the seed") {
   // Sum of J_y over the central columns 5-7 and over the wall columns 0 and
-  // 12 (bench/figures.sh "rolls"). Measured at 20 + 40 periods, seeds 1-8:
+  // 12 (test::rolls). Measured at 20 + 40 periods, seeds 1-8 (doc_figures
+  // seeds --gamma 2.71 --periods 20,40):
   // centre +2.5 to +5.8, walls -7.1 to -10.0; at the default 200 + 400
   // periods +3.0 to +4.7 and -8.2 to -9.4. 60 periods already give the
   // sign with a margin of more than 2 in the centre and 7 at the walls.
@@ -286,7 +276,7 @@ TEST_CASE("rolls at Gamma = 2.71 go up in the centre and down along the walls, w
 
 TEST_CASE("J and R of a default run at Gamma = 2.71 lie where docs/reproduction.md puts them") {
   // docs/reproduction.md, default periods: J = 2.940 +- 0.059, R = 1.775 +-
-  // 0.093 over 3 seeds. Over seeds 1-8 (bench/figures.sh "seeds 2.71"): J
+  // 0.093 over 3 seeds. Over seeds 1-8 (bench/doc_figures seeds): J
   // 2.68-3.15 (sd 0.14), R 1.65-1.86 (sd 0.08). The windows are those means
   // +- 0.5 and +- 0.35, more than 3.5 seed standard deviations; a factor 2
   // in J (a displacement counted once, or M doubled), or rolls that do not
@@ -301,7 +291,6 @@ TEST_CASE("J and R of a default run at Gamma = 2.71 lie where docs/reproduction.
   CHECK(r.R > 1.42);
   CHECK(r.R < 2.13);
 }
-
 
 TEST_CASE("progress is reported after every period and ends at 1") {
   const Params prm = short_run(1.44);
