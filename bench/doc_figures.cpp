@@ -5,7 +5,7 @@
 //   doc_figures checks      docs/model.md "Checks (tests/)" (about 10 s)
 //   doc_figures dashpot     docs/model.md "The dashpot and the order of the integrators"
 //   doc_figures defaults    docs/model.md "The defaults for periods_transient and
-//                           periods_measure": 4 lengths x 8 seeds at Gamma = 1.44 (about 90 s)
+//                           periods_measure": 4 lengths x 8 seeds at Gamma = 1.44 (about 60 s of CPU)
 //   doc_figures seeds [--gamma 1.44,2.71] [--seeds 8] [--periods 200,400]
 //                           docs/model.md "Seen against the paper": J, R and the rolls per
 //                           seed, and their mean and standard deviation (about 2.5 s a run)
