@@ -111,6 +111,7 @@ configure_file(server/openapi_yaml.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_ya
 configure_file(server/web_assets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp @ONLY)
 add_library(grainflow_server
   server/http_server.cpp
+  server/routes.cpp
   server/job_queue.cpp
   server/metrics.cpp
   server/log.cpp

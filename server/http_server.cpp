@@ -22,46 +22,6 @@ using Clock = std::chrono::steady_clock;
 thread_local std::string current_route;
 thread_local Clock::time_point request_started;
 
-constexpr const char* id_pattern = "([A-Za-z0-9_-]{1,64})";
-
-// The routes as regular expressions beside their OpenAPI paths.
-struct Pattern {
-  std::string method, path, regex;
-  std::regex compiled{regex};  // for the 405 check of unmatched requests
-};
-
-const std::vector<Pattern>& patterns() {
-  static const std::string id = id_pattern;
-  static const std::vector<Pattern> all = {
-      {"GET", "/healthz", "/healthz"},
-      {"GET", "/metrics", "/metrics"},
-      {"GET", "/openapi.yaml", "/openapi.yaml"},
-      {"POST", "/v1/jobs", "/v1/jobs"},
-      {"GET", "/v1/jobs", "/v1/jobs"},
-      {"GET", "/v1/jobs/{id}", "/v1/jobs/" + id},
-      {"DELETE", "/v1/jobs/{id}", "/v1/jobs/" + id},
-      {"POST", "/v1/jobs/{id}:cancel", "/v1/jobs/" + id + ":cancel"},
-      {"GET", "/v1/jobs/{id}/result", "/v1/jobs/" + id + "/result"},
-      {"GET", "/v1/jobs/{id}/flow", "/v1/jobs/" + id + "/flow"},
-      {"GET", "/v1/jobs/{id}/snapshots", "/v1/jobs/" + id + "/snapshots"},
-      {"GET", "/v1/jobs/{id}/flow.svg", "/v1/jobs/" + id + "/flow\\.svg"},
-      // Before {n}, which would take "3.svg" as an index.
-      {"GET", "/v1/jobs/{id}/snapshots/{n}.svg", "/v1/jobs/" + id + "/snapshots/([^/]{1,32})\\.svg"},
-      {"GET", "/v1/jobs/{id}/snapshots/{n}", "/v1/jobs/" + id + "/snapshots/([^/.]{1,32})"},
-      {"GET", "/v1/params", "/v1/params"},
-      {"POST", "/v1/sweeps", "/v1/sweeps"},
-      {"GET", "/v1/sweeps", "/v1/sweeps"},
-      {"GET", "/v1/sweeps/{id}", "/v1/sweeps/" + id},
-      {"POST", "/v1/sweeps/{id}:cancel", "/v1/sweeps/" + id + ":cancel"},
-      {"GET", "/v1/sweeps/{id}/J.svg", "/v1/sweeps/" + id + "/J\\.svg"},
-      {"GET", "/v1/sweeps/{id}/R.svg", "/v1/sweeps/" + id + "/R\\.svg"},
-      {"GET", "/", "/"},
-      {"GET", "/app.js", "/app\\.js"},
-      {"GET", "/style.css", "/style\\.css"},
-  };
-  return all;
-}
-
 void send_json(httplib::Response& res, int status, const json& body, const char* type = "application/json") {
   res.status = status;
   // A path or value that is not UTF-8 comes back with U+FFFD, not an exception.
@@ -92,30 +52,11 @@ void send(const httplib::Request& req, httplib::Response& res, api::Reply reply)
   }
 }
 
-std::optional<std::string> header(const httplib::Request& req, const char* name) {
-  if (!req.has_header(name)) return std::nullopt;
-  return req.get_header_value(name);
-}
-
-std::optional<std::string> param(const httplib::Request& req, const char* name) {
-  if (!req.has_param(name)) return std::nullopt;
-  return req.get_param_value(name);
-}
-
 // Equal-length comparison whose time does not depend on where they differ.
 bool same_secret(const std::string& a, const std::string& b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
   for (std::size_t i = 0; i < a.size(); ++i) diff |= std::uint8_t(a[i]) ^ std::uint8_t(i < b.size() ? b[i] : 0);
   return diff == 0;
-}
-
-bool json_content_type(const httplib::Request& req) {
-  if (!req.has_header("Content-Type")) return true;
-  std::string type = req.get_header_value("Content-Type");
-  type = type.substr(0, type.find(';'));
-  while (!type.empty() && type.back() == ' ') type.pop_back();
-  for (char& c : type) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return type == "application/json" || type.ends_with("+json");
 }
 
 std::string status_title(int status) {
@@ -137,14 +78,7 @@ std::string status_title(int status) {
 
 }  // namespace
 
-const std::vector<Route>& HttpServer::routes() {
-  static const std::vector<Route> all = [] {
-    std::vector<Route> r;
-    for (const Pattern& p : patterns()) r.push_back({p.method, p.path});
-    return r;
-  }();
-  return all;
-}
+const std::vector<Route>& HttpServer::routes() { return route_table(); }
 
 HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, store::JobStore& store, Metrics& metrics,
                        ServerOptions options)
@@ -221,7 +155,7 @@ void HttpServer::install_routes() {
     std::string detail;
     if (status == 404) {
       std::string allowed;
-      for (const Pattern& p : patterns())
+      for (const Route& p : route_table())
         if (p.method != req.method && std::regex_match(req.path, p.compiled))
           allowed += (allowed.empty() ? "" : ", ") + p.method;
       if (!allowed.empty()) {
@@ -262,63 +196,16 @@ void HttpServer::install_routes() {
       log("%s %s %d %.1f ms", req.method.c_str(), req.path.c_str(), res.status, seconds * 1e3);
   });
 
-  const auto route = [&](const std::string& method, const std::string& path, auto handler) {
-    const Pattern* p = nullptr;
-    for (const Pattern& q : patterns())
-      if (q.method == method && q.path == path) p = &q;
-    if (!p) throw std::logic_error("route missing from the table: " + method + " " + path);
-    auto wrapped = [path, handler](Req req, Res res) {
-      current_route = path;
-      handler(req, res);
+  for (const Route& r : route_table()) {
+    const auto serve = [this, &r](Req req, Res res) {
+      current_route = r.path;
+      send(req, res, r.handler(services_, req));
     };
-    if (method == "GET") s.Get(p->regex, wrapped);
-    else if (method == "POST") s.Post(p->regex, wrapped);
-    else s.Delete(p->regex, wrapped);
-  };
-
-  route("GET", "/healthz", [this](Req, Res res) {
-    store_.queue_depth();  // the database answers
-    send_json(res, 200, {{"status", "ok"}});
-  });
-  route("GET", "/metrics", [this](Req, Res res) { res.set_content(metrics_.render(store_), "text/plain; version=0.0.4"); });
-  route("GET", "/openapi.yaml", [](Req, Res res) { res.set_content(openapi_yaml, "application/yaml"); });
-  route("POST", "/v1/jobs", [this](Req req, Res res) {
-    if (!json_content_type(req))
-      return send_problem(req, res, {415, "Unsupported media type",
-                                     "send the parameters as JSON with Content-Type: application/json "
-                                     "(curl --json '{...}')"});
-    send(req, res, jobs_.create(req.body, header(req, "Idempotency-Key")));
-  });
-  route("GET", "/v1/jobs", [this](Req req, Res res) {
-    send(req, res, jobs_.list({param(req, "state"), param(req, "limit"), param(req, "page_token")}));
-  });
-  route("GET", "/v1/jobs/{id}", [this](Req req, Res res) { send(req, res, jobs_.get(req.matches[1])); });
-  route("DELETE", "/v1/jobs/{id}", [this](Req req, Res res) { send(req, res, jobs_.remove(req.matches[1])); });
-  route("POST", "/v1/jobs/{id}:cancel", [this](Req req, Res res) { send(req, res, jobs_.cancel(req.matches[1])); });
-  route("GET", "/v1/jobs/{id}/result", [this](Req req, Res res) { send(req, res, jobs_.result(req.matches[1])); });
-  route("GET", "/v1/jobs/{id}/flow", [this](Req req, Res res) { send(req, res, jobs_.flow(req.matches[1])); });
-  route("GET", "/v1/jobs/{id}/snapshots", [this](Req req, Res res) { send(req, res, jobs_.snapshots(req.matches[1])); });
-  route("GET", "/v1/jobs/{id}/snapshots/{n}", [this](Req req, Res res) { send(req, res, jobs_.snapshot(req.matches[1], req.matches[2])); });
-  route("GET", "/v1/jobs/{id}/flow.svg", [this](Req req, Res res) { send(req, res, jobs_.flow_svg(req.matches[1])); });
-  route("GET", "/v1/jobs/{id}/snapshots/{n}.svg",
-        [this](Req req, Res res) { send(req, res, jobs_.snapshot_svg(req.matches[1], req.matches[2])); });
-  route("GET", "/v1/params", [](Req req, Res res) { send(req, res, api::JobService::params()); });
-  route("POST", "/v1/sweeps", [this](Req req, Res res) {
-    if (!json_content_type(req))
-      return send_problem(req, res, {415, "Unsupported media type",
-                                     "send the sweep as JSON with Content-Type: application/json (curl --json '{...}')"});
-    send(req, res, sweeps_.create(req.body, header(req, "Idempotency-Key")));
-  });
-  route("GET", "/v1/sweeps", [this](Req req, Res res) {
-    send(req, res, sweeps_.list({std::nullopt, param(req, "limit"), param(req, "page_token")}));
-  });
-  route("GET", "/v1/sweeps/{id}", [this](Req req, Res res) { send(req, res, sweeps_.get(req.matches[1])); });
-  route("POST", "/v1/sweeps/{id}:cancel", [this](Req req, Res res) { send(req, res, sweeps_.cancel(req.matches[1])); });
-  route("GET", "/v1/sweeps/{id}/J.svg", [this](Req req, Res res) { send(req, res, sweeps_.curve_svg(req.matches[1], "J")); });
-  route("GET", "/v1/sweeps/{id}/R.svg", [this](Req req, Res res) { send(req, res, sweeps_.curve_svg(req.matches[1], "R")); });
-  route("GET", "/", [](Req, Res res) { res.set_content(web_index_html, "text/html; charset=utf-8"); });
-  route("GET", "/app.js", [](Req, Res res) { res.set_content(web_app_js, "text/javascript; charset=utf-8"); });
-  route("GET", "/style.css", [](Req, Res res) { res.set_content(web_style_css, "text/css; charset=utf-8"); });
+    if (r.method == "GET") s.Get(r.regex, serve);
+    else if (r.method == "POST") s.Post(r.regex, serve);
+    else if (r.method == "DELETE") s.Delete(r.regex, serve);
+    else throw std::logic_error("no httplib registration for method " + r.method);
+  }
 }
 
 }  // namespace grainflow::server

@@ -6,6 +6,7 @@
 #include "api/jobs.hpp"
 #include "api/sweeps.hpp"
 #include "server/metrics.hpp"
+#include "server/routes.hpp"
 
 #include <cstddef>
 #include <memory>
@@ -33,11 +34,6 @@ struct ServerOptions {
   bool log_requests = true;
 };
 
-struct Route {
-  std::string method;
-  std::string path;  // as in openapi.yaml, e.g. "/v1/jobs/{id}"
-};
-
 class HttpServer {
  public:
   HttpServer(api::JobService&, api::SweepService&, store::JobStore&, Metrics&, ServerOptions);
@@ -62,6 +58,7 @@ class HttpServer {
   Metrics& metrics_;
   ServerOptions options_;
   std::unique_ptr<httplib::Server> http_;
+  Services services_{jobs_, sweeps_, store_, metrics_};
 };
 
 // Compiled in from openapi.yaml and web/.

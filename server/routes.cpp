@@ -1,0 +1,114 @@
+#include "server/routes.hpp"
+
+#include "server/http_server.hpp"
+
+#include <httplib.h>
+
+#include <optional>
+
+namespace grainflow::server {
+
+namespace {
+
+using Req = const httplib::Request&;
+using S = const Services&;
+using api::Reply;
+
+constexpr const char* id_pattern = "([A-Za-z0-9_-]{1,64})";
+
+std::optional<std::string> header(Req req, const char* name) {
+  if (!req.has_header(name)) return std::nullopt;
+  return req.get_header_value(name);
+}
+
+std::optional<std::string> param(Req req, const char* name) {
+  if (!req.has_param(name)) return std::nullopt;
+  return req.get_param_value(name);
+}
+
+bool json_content_type(Req req) {
+  if (!req.has_header("Content-Type")) return true;
+  std::string type = req.get_header_value("Content-Type");
+  type = type.substr(0, type.find(';'));
+  while (!type.empty() && type.back() == ' ') type.pop_back();
+  for (char& c : type) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return type == "application/json" || type.ends_with("+json");
+}
+
+Reply not_json(const char* what) {
+  return Reply::of({415, "Unsupported media type",
+                    std::string("send ") + what + " as JSON with Content-Type: application/json (curl --json '{...}')"});
+}
+
+Reply text(const char* content_type, std::string body) { return {200, nullptr, {}, content_type, std::move(body)}; }
+
+}  // namespace
+
+Route::Route(std::string method, std::string path, Handler handler)
+    : method(std::move(method)), path(std::move(path)), handler(handler), regex(path_regex(this->path)),
+      compiled(regex) {}
+
+std::string path_regex(std::string_view path) {
+  std::string out;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (path[i] == '.') {
+      out += "\\.";
+    } else if (path[i] == '{') {
+      const std::size_t close = path.find('}', i);
+      const std::string_view name = path.substr(i + 1, close - i - 1);
+      const bool suffix_follows = close + 1 < path.size() && path[close + 1] == '.';
+      out += name == "id" ? id_pattern : suffix_follows ? "([^/]{1,32})" : "([^/.]{1,32})";
+      i = close;
+    } else {
+      out += path[i];
+    }
+  }
+  return out;
+}
+
+const std::vector<Route>& route_table() {
+  static const std::vector<Route> all = {
+      {"GET", "/healthz",
+       [](S s, Req) {
+         s.store.queue_depth();  // the database answers
+         return Reply::ok({{"status", "ok"}});
+       }},
+      {"GET", "/metrics", [](S s, Req) { return text("text/plain; version=0.0.4", s.metrics.render(s.store)); }},
+      {"GET", "/openapi.yaml", [](S, Req) { return text("application/yaml", openapi_yaml); }},
+      {"POST", "/v1/jobs",
+       [](S s, Req req) {
+         if (!json_content_type(req)) return not_json("the parameters");
+         return s.jobs.create(req.body, header(req, "Idempotency-Key"));
+       }},
+      {"GET", "/v1/jobs",
+       [](S s, Req req) { return s.jobs.list({param(req, "state"), param(req, "limit"), param(req, "page_token")}); }},
+      {"GET", "/v1/jobs/{id}", [](S s, Req req) { return s.jobs.get(req.matches[1]); }},
+      {"DELETE", "/v1/jobs/{id}", [](S s, Req req) { return s.jobs.remove(req.matches[1]); }},
+      {"POST", "/v1/jobs/{id}:cancel", [](S s, Req req) { return s.jobs.cancel(req.matches[1]); }},
+      {"GET", "/v1/jobs/{id}/result", [](S s, Req req) { return s.jobs.result(req.matches[1]); }},
+      {"GET", "/v1/jobs/{id}/flow", [](S s, Req req) { return s.jobs.flow(req.matches[1]); }},
+      {"GET", "/v1/jobs/{id}/snapshots", [](S s, Req req) { return s.jobs.snapshots(req.matches[1]); }},
+      {"GET", "/v1/jobs/{id}/flow.svg", [](S s, Req req) { return s.jobs.flow_svg(req.matches[1]); }},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}.svg",
+       [](S s, Req req) { return s.jobs.snapshot_svg(req.matches[1], req.matches[2]); }},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}", [](S s, Req req) { return s.jobs.snapshot(req.matches[1], req.matches[2]); }},
+      {"GET", "/v1/params", [](S, Req) { return api::JobService::params(); }},
+      {"POST", "/v1/sweeps",
+       [](S s, Req req) {
+         if (!json_content_type(req)) return not_json("the sweep");
+         return s.sweeps.create(req.body, header(req, "Idempotency-Key"));
+       }},
+      {"GET", "/v1/sweeps",
+       [](S s, Req req) { return s.sweeps.list({std::nullopt, param(req, "limit"), param(req, "page_token")}); }},
+      {"GET", "/v1/sweeps/{id}", [](S s, Req req) { return s.sweeps.get(req.matches[1]); }},
+      {"POST", "/v1/sweeps/{id}:cancel", [](S s, Req req) { return s.sweeps.cancel(req.matches[1]); }},
+      {"GET", "/v1/sweeps/{id}/J.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "J"); }},
+      {"GET", "/v1/sweeps/{id}/R.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "R"); }},
+      {"GET", "/", [](S, Req) { return text("text/html; charset=utf-8", web_index_html); }},
+      {"GET", "/app.js", [](S, Req) { return text("text/javascript; charset=utf-8", web_app_js); }},
+      {"GET", "/style.css", [](S, Req) { return text("text/css; charset=utf-8", web_style_css); }},
+  };
+  return all;
+}
+
+}  // namespace grainflow::server
