@@ -95,7 +95,9 @@ add_library(grainflow_api
   api/problem.cpp
   api/jobs.cpp
   api/job_runner.cpp
-  api/sweeps.cpp)
+  api/sweeps.cpp
+  api/formats.cpp
+  api/downloads.cpp)
 target_include_directories(grainflow_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_api PUBLIC grainflow_sim grainflow_store nlohmann_json::nlohmann_json)
 

@@ -35,6 +35,18 @@ info:
     each); at most 1000 jobs wait in the queue (503 with Retry-After beyond).
     All are settings of `grainflow serve`; a job beyond one is a 400
     "Limit exceeded" naming the parameter to change.
+
+    **Files.** Besides JSON, a job's results come in the formats DEM tools
+    open directly: snapshots as LAMMPS text dumps (`.dump`, and all of them
+    as `trajectory.dump`), legacy VTK (`.vtk`) and CSV (`.csv`); the flow
+    field as CSV and VTK; a sweep as `table.csv`; the job list as
+    `/v1/jobs.csv`. `Accept: text/csv` on `/flow` and `/snapshots/{n}` gives
+    the CSV. Every double is printed with `%.17g` and reads back to itself.
+
+    **Compression.** A response is compressed when the request's
+    `Accept-Encoding` offers brotli (`br`, preferred) or `gzip`, and sent
+    as it is otherwise (`curl --compressed`, Python's urllib and pandas
+    with gzip).
 servers:
   - url: http://127.0.0.1:8080
     description: "`grainflow serve` with its defaults"
@@ -241,6 +253,43 @@ paths:
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "503": {$ref: "#/components/responses/ServiceUnavailable"}
 
+  /v1/jobs.csv:
+    get:
+      tags: [jobs]
+      operationId: listJobsCsv
+      summary: Every job (or every job in one state) as a CSV table
+      description: |
+        A row per job, newest first, no index column: `id,state,created_at,
+        finished_at,sweep_id`, then every run parameter any listed job has
+        (as used, defaults filled in), then `J,R,Ybar,surface_height`, empty
+        until the job has succeeded. Not paged. Numbers printed with `%.17g`.
+
+        `curl -o jobs.csv 'http://127.0.0.1:8080/v1/jobs.csv?state=succeeded'`
+      parameters:
+        - name: state
+          in: query
+          required: false
+          description: Only jobs in this state.
+          schema: {type: string, enum: [queued, running, succeeded, failed, cancelled]}
+      responses:
+        "200":
+          description: The table.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/csv:
+              schema: {type: string}
+        "400":
+          description: "`state` is not a job state."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
   /v1/jobs/{id}:
     parameters:
       - $ref: "#/components/parameters/JobId"
@@ -352,13 +401,23 @@ paths:
         The mean particle flux J(X, Y) in cells of one diameter, every cell
         listed row by row, and the row flow J(Y). `J` and `Ybar` repeat the result's.
 
-        `curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow`
+        With `Accept: text/csv` (and application/json not preferred) the
+        body is `/flow.csv`'s.
+
+        ```sh
+        curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow
+        curl -H 'Accept: text/csv' http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow
+        ```
       responses:
         "200":
           description: The flow field.
+          headers:
+            Vary: {$ref: "#/components/headers/VaryAccept"}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Flow"}
+            text/csv:
+              schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
@@ -400,6 +459,107 @@ paths:
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/flow.csv:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobFlowCsv
+      summary: The flow field of a succeeded job as CSV
+      description: |
+        Columns `X,Y,jx,jy`, a row per cell (X fastest), no index column: the
+        cell (X, Y) spans x in [X d, (X+1) d) from the left wall and y in
+        [Y d, (Y+1) d) above the bottom; J in cells per period. Numbers as in
+        the JSON, printed with `%.17g`. Also served by `/flow` with
+        `Accept: text/csv`.
+
+        `curl -o flow.csv http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow.csv`
+      responses:
+        "200":
+          description: The cells.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/csv:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "500":
+          description: The job succeeded but its flow field is missing from the store.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/flow.vtk:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobFlowVtk
+      summary: The flow field of a succeeded job as legacy VTK STRUCTURED_POINTS
+      description: |
+        ASCII legacy VTK 3.0: DIMENSIONS columns rows 1, ORIGIN at the centre
+        of cell (0, 0) (d/2, d/2, 0), SPACING d (the cell size), and POINT_DATA
+        `J` (VECTORS, z = 0). ParaView's Glyph filter on `J` draws the arrows
+        of the flow field.
+
+        `curl -o flow.vtk http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow.vtk`
+      responses:
+        "200":
+          description: The field.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/plain:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "500":
+          description: The job succeeded but its flow field is missing from the store.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/trajectory.dump:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobTrajectoryDump
+      summary: Every snapshot of a job as one LAMMPS text dump, frame after frame
+      description: |
+        The frames of `/snapshots/{n}.dump` for every snapshot there is, in
+        index order (`ITEM: TIMESTEP` is the index n), sent as they are read
+        (chunked). A running job's trajectory holds the frames taken so far.
+        OVITO, VMD, `ase.io.read(f, format="lammps-dump-text", index=":")` and
+        LAMMPS's `read_dump` read it.
+
+        `curl -o trajectory.dump http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/trajectory.dump`
+      responses:
+        "200":
+          description: The trajectory.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/plain:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "503": {$ref: "#/components/responses/ServiceUnavailable"}
 
   /v1/jobs/{id}/snapshots:
@@ -462,6 +622,138 @@ paths:
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "503": {$ref: "#/components/responses/ServiceUnavailable"}
 
+  /v1/jobs/{id}/snapshots/{n}.dump:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - $ref: "#/components/parameters/SnapshotIndex"
+    get:
+      tags: [jobs]
+      operationId: getJobSnapshotDump
+      summary: One snapshot as a LAMMPS text dump (OVITO, VMD, ASE, read_dump)
+      description: |
+        The frame as LAMMPS's `dump custom ... id type x y vx vy radius`
+        writes it: `ITEM: TIMESTEP` (the snapshot index n; its period and time
+        are in the snapshot list), `ITEM: NUMBER OF ATOMS`,
+        `ITEM: BOX BOUNDS ff ff pp` (x: the walls 0..W, y: the bottom to the
+        top of the highest particle, each widened to include every particle's
+        edge; z: -d/2..d/2, so a 2D LAMMPS deck reads it), then
+        `ITEM: ATOMS id type x y vx vy radius` (type 1).
+        Positions in the vessel frame: x from the left wall, y - y_b(t) above
+        the bottom (at the samples t_n = 3T/4 + nT the bottom is at y_b = 0 up to
+        rounding; the settled frame, index 0, has y_b = b). Velocities are the
+        lab-frame ones of the JSON snapshot. Particle ids are the index in the
+        JSON arrays + 1. Every number is printed with `%.17g` and reads back
+        to the same double.
+
+        `curl -o snapshot-2.dump http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2.dump`
+      responses:
+        "200":
+          description: The file.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/plain:
+              schema: {type: string}
+        "400":
+          description: "`n` is not an integer >= 0 (\"Validation failed\", field `n`)."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404":
+          description: No job with this id, or the job has no snapshot n.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/snapshots/{n}.vtk:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - $ref: "#/components/parameters/SnapshotIndex"
+    get:
+      tags: [jobs]
+      operationId: getJobSnapshotVtk
+      summary: One snapshot as legacy VTK POLYDATA (ParaView, VisIt)
+      description: |
+        ASCII legacy VTK 3.0: the particles as POINTS (z = 0) with one
+        VERTICES cell each, and POINT_DATA `radius` (SCALARS) and `velocity`
+        (VECTORS, z = 0). The title line names the index, period, time and y_b.
+        Positions in the vessel frame: x from the left wall, y - y_b(t) above
+        the bottom (at the samples t_n = 3T/4 + nT the bottom is at y_b = 0 up to
+        rounding; the settled frame, index 0, has y_b = b). Velocities are the
+        lab-frame ones of the JSON snapshot. Particle ids are the index in the
+        JSON arrays + 1. Every number is printed with `%.17g` and reads back
+        to the same double.
+
+        `curl -o snapshot-2.vtk http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2.vtk`
+      responses:
+        "200":
+          description: The file.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/plain:
+              schema: {type: string}
+        "400":
+          description: "`n` is not an integer >= 0 (\"Validation failed\", field `n`)."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404":
+          description: No job with this id, or the job has no snapshot n.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/jobs/{id}/snapshots/{n}.csv:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - $ref: "#/components/parameters/SnapshotIndex"
+    get:
+      tags: [jobs]
+      operationId: getJobSnapshotCsv
+      summary: One snapshot as CSV (pandas, gnuplot)
+      description: |
+        Columns `id,x,y,vx,vy`, a row per particle, no index column: the
+        numbers of the JSON snapshot (lab frame, y_b in the snapshot list),
+        printed with `%.17g`, so `pandas.read_csv(url, float_precision="round_trip")`
+        reads them back bit for bit. Also served by `/snapshots/{n}` with
+        `Accept: text/csv`.
+
+        `curl -o snapshot-2.csv http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2.csv`
+      responses:
+        "200":
+          description: The file.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/csv:
+              schema: {type: string}
+        "400":
+          description: "`n` is not an integer >= 0 (\"Validation failed\", field `n`)."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404":
+          description: No job with this id, or the job has no snapshot n.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
   /v1/jobs/{id}/snapshots/{n}:
     parameters:
       - $ref: "#/components/parameters/JobId"
@@ -471,13 +763,23 @@ paths:
       operationId: getJobSnapshot
       summary: One snapshot with every particle's position and velocity
       description: |
-        `curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2`
+        With `Accept: text/csv` (and application/json not preferred) the
+        body is `/snapshots/{n}.csv`'s.
+
+        ```sh
+        curl http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2
+        curl -H 'Accept: text/csv' http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2
+        ```
       responses:
         "200":
           description: The snapshot.
+          headers:
+            Vary: {$ref: "#/components/headers/VaryAccept"}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Snapshot"}
+            text/csv:
+              schema: {type: string}
         "400":
           description: "`n` is not an integer >= 0 (\"Validation failed\", field `n`)."
           content:
@@ -706,6 +1008,39 @@ paths:
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "503": {$ref: "#/components/responses/ServiceUnavailable"}
 
+  /v1/sweeps/{id}/table.csv:
+    parameters:
+      - $ref: "#/components/parameters/SweepId"
+    get:
+      tags: [sweeps]
+      operationId: getSweepTableCsv
+      summary: A sweep's results as one CSV table
+      description: |
+        Columns `kind`, every parameter that differs between the sweep's
+        jobs (seed apart), then `seed,job_id,state,J,R,J_std,R_std,count`.
+        A point is one combination of the varying parameters. Each point has
+        a row of `kind` `run` for each of its jobs (seed, job, state and, once
+        succeeded, its J and R), then a row of `kind` `mean` with the mean and
+        the sample standard deviation over its succeeded jobs and their
+        `count`, as in the sweep's curves. Empty cells are absent values (NaN
+        in pandas). Numbers printed with `%.17g`.
+
+        `curl -o table.csv http://127.0.0.1:8080/v1/sweeps/9b1e0c7d2a4f6e8b3c5d/table.csv`
+      responses:
+        "200":
+          description: The table.
+          headers:
+            Content-Disposition: {$ref: "#/components/headers/ContentDisposition"}
+          content:
+            text/csv:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/SweepNotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
   /:
     get:
       tags: [web]
@@ -805,6 +1140,12 @@ components:
     RetryAfter:
       description: Seconds to wait before trying again.
       schema: {type: integer, minimum: 0}
+    ContentDisposition:
+      description: "`attachment` with the file's name, e.g. `3f2a9c0d41b7e8a65c12-snapshot-2.dump`."
+      schema: {type: string}
+    VaryAccept:
+      description: "`Accept`: the body is JSON or CSV by the Accept header."
+      schema: {type: string, const: Accept}
 
   responses:
     Unauthorized:

@@ -39,6 +39,11 @@ struct Reply {
   // A non-JSON body (an SVG picture) when content_type is set.
   std::string content_type{};
   std::string text{};
+  // Or a body of content_type made piece by piece after the handler
+  // returned (a trajectory of many frames): each call appends the next
+  // piece to `out` and returns true while there is more; throwing ends the
+  // response before its end, so the client sees it is incomplete.
+  std::function<bool(std::string& out)> stream{};
   static Reply ok(nlohmann::json body, int status = 200) { return {status, std::move(body), {}}; }
   static Reply of(const Problem&);
 };
@@ -83,6 +88,9 @@ class JobService {
   Reply flow_svg(const std::string& id);
   Reply snapshot_svg(const std::string& id, const std::string& index);
 
+  // The finished job, or the problem why its data are not there (404, 409).
+  std::pair<std::optional<store::Job>, std::optional<Reply>> finished(const std::string& id);
+
   // The job resource as the API shows it.
   static nlohmann::json job_to_json(const store::Job&);
   // Every run parameter with its type, default and help.
@@ -90,8 +98,6 @@ class JobService {
 
  private:
   nlohmann::json body_params(const std::string& id);
-  // The finished job, or the problem why its data are not there (404, 409).
-  std::pair<std::optional<store::Job>, std::optional<Reply>> finished(const std::string& id);
 
   store::JobStore& store_;
   Limits limits_;

@@ -35,6 +35,25 @@ void send_problem(const httplib::Request& req, httplib::Response& res, const api
 
 void send(const httplib::Request& req, httplib::Response& res, api::Reply reply) {
   for (const auto& [name, value] : reply.headers) res.set_header(name, value);
+  if (reply.stream) {
+    res.status = reply.status;
+    // Runs after the handler, on the same connection thread; an exception
+    // here would end the process, so it ends the response instead.
+    res.set_chunked_content_provider(
+        reply.content_type, [stream = std::move(reply.stream), path = req.path](std::size_t, httplib::DataSink& sink) {
+          std::string piece;
+          try {
+            const bool more = stream(piece);
+            if (!piece.empty() && !sink.write(piece.data(), piece.size())) return false;
+            if (!more) sink.done();
+            return true;
+          } catch (const std::exception& e) {
+            log("error while sending %s: %s", path.c_str(), e.what());
+            return false;
+          }
+        });
+    return;
+  }
   if (!reply.content_type.empty()) {
     res.status = reply.status;
     res.set_content(reply.text, reply.content_type.c_str());

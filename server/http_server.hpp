@@ -58,7 +58,8 @@ class HttpServer {
   Metrics& metrics_;
   ServerOptions options_;
   std::unique_ptr<httplib::Server> http_;
-  Services services_{jobs_, sweeps_, store_, metrics_};
+  api::Downloads downloads_{store_, jobs_};
+  Services services_{jobs_, sweeps_, downloads_, store_, metrics_};
 };
 
 // Compiled in from openapi.yaml and web/.

@@ -42,6 +42,15 @@ Reply not_json(const char* what) {
 
 Reply text(const char* content_type, std::string body) { return {200, nullptr, {}, content_type, std::move(body)}; }
 
+// JSON, or the CSV file when the Accept header asks for it; caches learn
+// that the body depends on the header.
+template <typename Json, typename Csv>
+Reply negotiated(Req req, Json as_json, Csv as_csv) {
+  Reply r = api::accepts_csv(req.get_header_value("Accept")) ? as_csv() : as_json();
+  r.headers.emplace_back("Vary", "Accept");
+  return r;
+}
+
 }  // namespace
 
 Route::Route(std::string method, std::string path, Handler handler)
@@ -86,12 +95,30 @@ const std::vector<Route>& route_table() {
       {"DELETE", "/v1/jobs/{id}", [](S s, Req req) { return s.jobs.remove(req.matches[1]); }},
       {"POST", "/v1/jobs/{id}:cancel", [](S s, Req req) { return s.jobs.cancel(req.matches[1]); }},
       {"GET", "/v1/jobs/{id}/result", [](S s, Req req) { return s.jobs.result(req.matches[1]); }},
-      {"GET", "/v1/jobs/{id}/flow", [](S s, Req req) { return s.jobs.flow(req.matches[1]); }},
+      {"GET", "/v1/jobs.csv", [](S s, Req req) { return s.downloads.jobs_table(param(req, "state")); }},
+      {"GET", "/v1/jobs/{id}/flow",
+       [](S s, Req req) {
+         const std::string id = req.matches[1];
+         return negotiated(req, [&] { return s.jobs.flow(id); }, [&] { return s.downloads.flow(id, "csv"); });
+       }},
+      {"GET", "/v1/jobs/{id}/flow.csv", [](S s, Req req) { return s.downloads.flow(req.matches[1], "csv"); }},
+      {"GET", "/v1/jobs/{id}/flow.vtk", [](S s, Req req) { return s.downloads.flow(req.matches[1], "vtk"); }},
+      {"GET", "/v1/jobs/{id}/trajectory.dump", [](S s, Req req) { return s.downloads.trajectory(req.matches[1]); }},
       {"GET", "/v1/jobs/{id}/snapshots", [](S s, Req req) { return s.jobs.snapshots(req.matches[1]); }},
       {"GET", "/v1/jobs/{id}/flow.svg", [](S s, Req req) { return s.jobs.flow_svg(req.matches[1]); }},
       {"GET", "/v1/jobs/{id}/snapshots/{n}.svg",
        [](S s, Req req) { return s.jobs.snapshot_svg(req.matches[1], req.matches[2]); }},
-      {"GET", "/v1/jobs/{id}/snapshots/{n}", [](S s, Req req) { return s.jobs.snapshot(req.matches[1], req.matches[2]); }},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}.dump",
+       [](S s, Req req) { return s.downloads.snapshot(req.matches[1], req.matches[2], "dump"); }},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}.vtk",
+       [](S s, Req req) { return s.downloads.snapshot(req.matches[1], req.matches[2], "vtk"); }},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}.csv",
+       [](S s, Req req) { return s.downloads.snapshot(req.matches[1], req.matches[2], "csv"); }},
+      {"GET", "/v1/jobs/{id}/snapshots/{n}",
+       [](S s, Req req) {
+         const std::string id = req.matches[1], n = req.matches[2];
+         return negotiated(req, [&] { return s.jobs.snapshot(id, n); }, [&] { return s.downloads.snapshot(id, n, "csv"); });
+       }},
       {"GET", "/v1/params", [](S, Req) { return api::JobService::params(); }},
       {"POST", "/v1/sweeps",
        [](S s, Req req) {
@@ -104,6 +131,7 @@ const std::vector<Route>& route_table() {
       {"POST", "/v1/sweeps/{id}:cancel", [](S s, Req req) { return s.sweeps.cancel(req.matches[1]); }},
       {"GET", "/v1/sweeps/{id}/J.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "J"); }},
       {"GET", "/v1/sweeps/{id}/R.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "R"); }},
+      {"GET", "/v1/sweeps/{id}/table.csv", [](S s, Req req) { return s.downloads.sweep_table(req.matches[1]); }},
       {"GET", "/", [](S, Req) { return text("text/html; charset=utf-8", web_index_html); }},
       {"GET", "/app.js", [](S, Req) { return text("text/javascript; charset=utf-8", web_app_js); }},
       {"GET", "/style.css", [](S, Req) { return text("text/css; charset=utf-8", web_style_css); }},

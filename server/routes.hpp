@@ -4,6 +4,7 @@
 // and handler. The regular expression that matches a request path is
 // derived from the path, so the table is the only list of routes.
 
+#include "api/downloads.hpp"
 #include "api/jobs.hpp"
 #include "api/sweeps.hpp"
 #include "server/metrics.hpp"
@@ -23,6 +24,7 @@ namespace grainflow::server {
 struct Services {
   api::JobService& jobs;
   api::SweepService& sweeps;
+  api::Downloads& downloads;
   store::JobStore& store;
   Metrics& metrics;
 };

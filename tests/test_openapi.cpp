@@ -478,6 +478,23 @@ TEST_CASE("the server's responses carry exactly the documented fields") {
   CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg", c.Get((base + "/snapshots/x.svg").c_str()))["status"] == 400);
   CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg", c.Get((base + "/snapshots/99.svg").c_str()))["status"] == 404);
   for (const char* path : {"/", "/app.js", "/style.css"}) CHECK_FALSE(expect_documented("GET", path, c.Get(path)).get<std::string>().empty());
+  // The files, each with its documented media type.
+  for (const std::string file : {"/flow.csv", "/flow.vtk", "/trajectory.dump"})
+    CHECK_FALSE(expect_documented("GET", "/v1/jobs/{id}" + file, c.Get((base + file).c_str())).get<std::string>().empty());
+  for (const std::string suffix : {"dump", "vtk", "csv"}) {
+    const std::string path = "/v1/jobs/{id}/snapshots/{n}." + suffix;
+    CHECK_FALSE(expect_documented("GET", path, c.Get((base + "/snapshots/1." + suffix).c_str())).get<std::string>().empty());
+    CHECK(expect_documented("GET", path, c.Get((base + "/snapshots/x." + suffix).c_str()))["status"] == 400);
+    CHECK(expect_documented("GET", path, c.Get((base + "/snapshots/99." + suffix).c_str()))["status"] == 404);
+  }
+  const httplib::Headers csv = {{"Accept", "text/csv"}};
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/flow", c.Get((base + "/flow").c_str(), csv)).get<std::string>().starts_with("X,Y,"));
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get((base + "/snapshots/1").c_str(), csv))
+            .get<std::string>()
+            .starts_with("id,x,y,vx,vy\n"));
+  CHECK(expect_documented("GET", "/v1/jobs.csv", c.Get("/v1/jobs.csv?state=succeeded")).get<std::string>().starts_with("id,"));
+  CHECK(expect_documented("GET", "/v1/jobs.csv", c.Get("/v1/jobs.csv?state=sleeping"))["status"] == 400);
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/trajectory.dump", c.Get("/v1/jobs/feedbeef/trajectory.dump"))["status"] == 404);
 
   // The parameter list agrees with JobParams.
   const json params = expect_documented("GET", "/v1/params", c.Get("/v1/params"));
@@ -583,6 +600,8 @@ TEST_CASE("a sweep, its list, its pictures and its cancel carry exactly the docu
   CHECK(expect_documented("GET", "/v1/sweeps", c.Get("/v1/sweeps?limit=1000"))["status"] == 400);
   for (const std::string picture : {"/J.svg", "/R.svg"})
     expect_documented("GET", "/v1/sweeps/{id}" + picture, c.Get((base + picture).c_str()));
+  CHECK(expect_documented("GET", "/v1/sweeps/{id}/table.csv", c.Get((base + "/table.csv").c_str())).get<std::string>().starts_with("kind,gamma,seed,"));
+  CHECK(expect_documented("GET", "/v1/sweeps/{id}/table.csv", c.Get("/v1/sweeps/feedbeef/table.csv"))["status"] == 404);
   expect_documented("POST", "/v1/sweeps/{id}:cancel", c.Post((base + ":cancel").c_str()));
 
   // Problems.
