@@ -181,3 +181,12 @@ add_executable(test_openapi tests/main.cpp tests/test_openapi.cpp)
 target_link_libraries(test_openapi PRIVATE grainflow_server doctest::doctest yaml-cpp)
 target_compile_definitions(test_openapi PRIVATE GRAINFLOW_OPENAPI_FILE="${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml")
 add_test(NAME openapi COMMAND test_openapi)
+
+# The file formats (api/formats.hpp): the writers on hand-made frames, and the
+# served files read by LAMMPS, VTK, pandas and ASE (Debian's Python modules
+# import under /usr/bin/python3 only).
+add_executable(test_formats tests/main.cpp tests/test_formats.cpp)
+target_link_libraries(test_formats PRIVATE grainflow_server doctest::doctest)
+add_test(NAME formats_writers COMMAND test_formats)
+add_test(NAME formats_readers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/formats_readers.py $<TARGET_FILE:grainflow>)
+set_tests_properties(formats_readers PROPERTIES TIMEOUT 300)

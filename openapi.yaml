@@ -631,13 +631,14 @@ paths:
       operationId: getJobSnapshotDump
       summary: One snapshot as a LAMMPS text dump (OVITO, VMD, ASE, read_dump)
       description: |
-        The frame as LAMMPS's `dump custom ... id type x y vx vy radius`
-        writes it: `ITEM: TIMESTEP` (the snapshot index n; its period and time
+        The frame as LAMMPS's `dump custom ... id type x y z vx vy vz radius`
+        writes it (z = vz = 0: ASE reads positions and velocities only as
+        three columns): `ITEM: TIMESTEP` (the snapshot index n; its period and time
         are in the snapshot list), `ITEM: NUMBER OF ATOMS`,
         `ITEM: BOX BOUNDS ff ff pp` (x: the walls 0..W, y: the bottom to the
         top of the highest particle, each widened to include every particle's
         edge; z: -d/2..d/2, so a 2D LAMMPS deck reads it), then
-        `ITEM: ATOMS id type x y vx vy radius` (type 1).
+        `ITEM: ATOMS id type x y z vx vy vz radius` (type 1).
         Positions in the vessel frame: x from the left wall, y - y_b(t) above
         the bottom (at the samples t_n = 3T/4 + nT the bottom is at y_b = 0 up to
         rounding; the settled frame, index 0, has y_b = b). Velocities are the

@@ -44,9 +44,10 @@ void line(std::string& out, T... values) {
 
 double radius(const sim::Params& p) { return p.diameter / 2; }
 
-// LAMMPS `dump custom ... id type x y vx vy radius`, frame after frame: the
-// header lines exactly as LAMMPS writes them, so read_dump, OVITO, VMD and
-// ASE read it. TIMESTEP is the snapshot index n of /snapshots/{n} (0: the
+// LAMMPS `dump custom ... id type x y z vx vy vz radius`, frame after frame:
+// the header lines exactly as LAMMPS writes them, so read_dump, OVITO, VMD
+// and ASE read it. z = vz = 0 are written because ASE 3.22 (Debian's) takes
+// positions and velocities only as three columns each. TIMESTEP is the snapshot index n of /snapshots/{n} (0: the
 // settled bed); each frame's period and time are in /snapshots. Bounds: the
 // walls 0..W in x (ff), the bottom 0 to the highest particle's top in y
 // (ff), one diameter around z = 0 (pp) so a 2D LAMMPS deck accepts it.
@@ -76,11 +77,11 @@ class LammpsDump final : public Writer {
     line(out, xlo, xhi);
     line(out, ylo, yhi);
     line(out, -r, r);
-    out += "ITEM: ATOMS id type x y vx vy radius\n";
+    out += "ITEM: ATOMS id type x y z vx vy vz radius\n";
     for (std::size_t i = 0; i < n; ++i) {
       append_number(out, std::int64_t(i + 1));
       out += " 1 ";
-      line(out, s.x[i], s.y[i] - s.bottom_y, s.vx[i], s.vy[i], r);
+      line(out, s.x[i], s.y[i] - s.bottom_y, 0.0, s.vx[i], s.vy[i], 0.0, r);
     }
   }
 };

@@ -6,7 +6,8 @@ packages=(cmake g++ make pkg-config curl python3
           libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev doctest-dev
           libyaml-cpp-dev
           clang libclang-rt-14-dev  # clang: the libFuzzer build (fuzz/run.sh)
-          chromium)                 # the browser test of the web page (tests/browser)
+          chromium                  # the browser test of the web page (tests/browser)
+          lammps python3-vtk9 python3-pandas python3-ase)  # the readers of the file formats (tests/formats)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
