@@ -123,7 +123,7 @@ add_library(grainflow_server
 target_include_directories(grainflow_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_server PUBLIC grainflow_api PkgConfig::HTTPLIB Threads::Threads)
 
-add_executable(grainflow cli/main.cpp cli/serve.cpp)
+add_executable(grainflow cli/main.cpp cli/serve.cpp cli/progress.cpp)
 target_link_libraries(grainflow PRIVATE grainflow_server)
 
 enable_testing()
@@ -190,3 +190,4 @@ target_link_libraries(test_formats PRIVATE grainflow_server doctest::doctest)
 add_test(NAME formats_writers COMMAND test_formats)
 add_test(NAME formats_readers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/formats_readers.py $<TARGET_FILE:grainflow>)
 set_tests_properties(formats_readers PROPERTIES TIMEOUT 300)
+add_test(NAME cli_run COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_run.sh $<TARGET_FILE:grainflow>)

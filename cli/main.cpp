@@ -1,15 +1,23 @@
 // grainflow: the command-line entry point.
-//   grainflow run [--name value ...]   one run, printed as one JSON object
+//   grainflow run [--name value ...]   one run, printed as one JSON object,
+//                                      with --out DIR also written as files
 //   grainflow serve [--port 8080 ...]   the HTTP service
 
+#include "api/formats.hpp"
 #include "api/json_codec.hpp"
+#include "cli/progress.hpp"
 #include "cli/serve.hpp"
 #include "sim/params.hpp"
 #include "sim/run.hpp"
 
+#include <unistd.h>
+
 #include <charconv>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -48,6 +56,9 @@ void print_run_help() {
     std::cout << left << p.help << " [" << p.default_text << "]\n";
   }
   std::cout << "  --snapshots                   also print the snapshots (positions and velocities)\n"
+               "  --out DIR                     also write result.json, flow.csv, flow.vtk, trajectory.dump\n"
+               "                                and snapshot-N.vtk into DIR (created if missing)\n"
+               "  --quiet                       no progress on stderr (a bar on a terminal, else a line per 10%)\n"
                "  --help                        this text\n";
 }
 
@@ -70,9 +81,52 @@ int fail(const std::string& message) {
   return usage_error;
 }
 
+void write_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  f << text;
+  if (!f.flush()) throw std::runtime_error("cannot write " + path.string());
+}
+
+// The files of --out, written as the run goes: a VTK file per snapshot and
+// the trajectory frame by frame, the rest at the end.
+class OutputFiles {
+ public:
+  OutputFiles(std::filesystem::path dir, const sim::Params& params) : dir_(std::move(dir)), params_(params) {
+    std::filesystem::create_directories(dir_);
+    trajectory_.open(dir_ / "trajectory.dump", std::ios::binary);
+    if (!trajectory_) throw std::runtime_error("cannot write " + (dir_ / "trajectory.dump").string());
+  }
+
+  void snapshot(const sim::Snapshot& s) {
+    std::string text;
+    api::find_writer("vtk")->particles(text, {params_, s});
+    write_file(dir_ / ("snapshot-" + std::to_string(s.index) + ".vtk"), text);
+    text.clear();
+    api::find_writer("dump")->particles(text, {params_, s});
+    if (!trajectory_.write(text.data(), std::streamsize(text.size())))
+      throw std::runtime_error("cannot write " + (dir_ / "trajectory.dump").string());
+  }
+
+  void finish(const std::string& result_json, const sim::FlowField& flow) {
+    write_file(dir_ / "result.json", result_json);
+    for (const char* suffix : {"csv", "vtk"}) {
+      std::string text;
+      api::find_writer(suffix)->flow(text, {params_, flow});
+      write_file(dir_ / ("flow." + std::string(suffix)), text);
+    }
+    if (!trajectory_.flush()) throw std::runtime_error("cannot write " + (dir_ / "trajectory.dump").string());
+  }
+
+ private:
+  std::filesystem::path dir_;
+  sim::Params params_;
+  std::ofstream trajectory_;
+};
+
 int run_command(const std::vector<std::string>& args) {
   sim::Params params;
-  bool with_snapshots = false;
+  bool with_snapshots = false, quiet = false;
+  std::optional<std::string> out_dir;
   std::vector<sim::FieldError> errors;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -82,6 +136,17 @@ int run_command(const std::vector<std::string>& args) {
     }
     if (a == "--snapshots") {
       with_snapshots = true;
+      continue;
+    }
+    if (a == "--quiet") {
+      quiet = true;
+      continue;
+    }
+    if (a == "--out" || a.starts_with("--out=")) {
+      if (a != "--out") out_dir = a.substr(6);
+      else if (i + 1 < args.size()) out_dir = args[++i];
+      else return fail("option '--out' needs a directory");
+      if (out_dir->empty()) return fail("option '--out' needs a directory");
       continue;
     }
     if (a.rfind("--", 0) != 0) return fail("unexpected argument '" + a + "'");
@@ -110,16 +175,28 @@ int run_command(const std::vector<std::string>& args) {
     return fail(line);
   }
 
+  const sim::Params used = sim::with_defaults(params);
+  std::optional<OutputFiles> files;
+  if (out_dir) files.emplace(*out_dir, used);
+  std::optional<cli::ProgressReport> progress;
+  if (!quiet) progress.emplace(stderr, isatty(STDERR_FILENO) == 1, used.particles, used.periods_transient);
+
   api::json snapshots = api::json::array();
   sim::RunControl control;
-  if (with_snapshots)
-    control.on_snapshot = [&](const sim::Snapshot& s) { snapshots.push_back(api::snapshot_to_json(s)); };
+  control.on_snapshot = [&](const sim::Snapshot& s) {
+    if (with_snapshots) snapshots.push_back(api::snapshot_to_json(s));
+    if (files) files->snapshot(s);
+  };
+  if (progress) control.on_progress = [&](const sim::Progress& p) { progress->update(p); };
   const sim::RunResult r = sim::run(params, control);
+  if (progress) progress->finish();
   api::json out = api::result_to_json(r);
-  out["params"] = api::params_to_json(sim::with_defaults(params));
+  out["params"] = api::params_to_json(used);
   out["field"] = api::flow_to_json(r.flow, r.row_flow, params.diameter);
   if (with_snapshots) out["snapshots"] = std::move(snapshots);
-  std::cout << out.dump(2) << "\n";
+  const std::string text = out.dump(2) + "\n";
+  if (files) files->finish(text, r.flow);
+  std::cout << text;
   return 0;
 }
 

@@ -179,8 +179,8 @@ RunResult run(const Params& prm, const RunControl& control) {
   RunResult res;
   const Derived& d = res.derived = derive(prm);
   const int total = prm.periods_transient + prm.periods_measure;
-  auto report = [&](int n) {
-    if (control.on_progress) control.on_progress({double(n) / total, n, total});
+  auto report = [&](int n, std::int64_t steps) {
+    if (control.on_progress) control.on_progress({double(n) / total, n, total, steps});
   };
   std::int64_t builds_before = 0;  // neighbour builds before the checkpoint resumed from
   auto finish = [&](RunStatus status, const System& s) {
@@ -207,7 +207,7 @@ RunResult run(const Params& prm, const RunControl& control) {
     before = cp->last_cells;
     builds_before = cp->neighbor_builds;
     first = cp->period + 1;
-    report(cp->period);
+    report(cp->period, s.steps);
   } else {
     res.settling = settle(s, prm, d, control.cancel);
     if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
@@ -215,7 +215,7 @@ RunResult run(const Params& prm, const RunControl& control) {
     res.Ybar = surface_row(res.surface_height, prm.diameter);
     if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, -1, 0));
     ++res.snapshots;
-    report(0);
+    report(0, s.steps);
   }
 
   const int every = prm.checkpoint_every;
@@ -230,7 +230,7 @@ RunResult run(const Params& prm, const RunControl& control) {
       if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, n, t_n));
       ++res.snapshots;
     }
-    report(n);
+    report(n, s.steps);
     const bool at_checkpoint = every > 0 && n % every == 0 && n < total;
     if (at_checkpoint) {
       canonicalize(s);

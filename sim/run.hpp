@@ -28,6 +28,7 @@ struct Progress {
   double fraction;    // of the vibrated periods
   int periods_done;   // samples taken after the first: n of t_n
   int periods_total;  // periods_transient + periods_measure
+  std::int64_t steps = 0;  // integration steps so far, settling included
 };
 
 // How a caller follows and stops a run. Callbacks run on the run's thread.

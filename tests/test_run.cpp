@@ -130,11 +130,15 @@ TEST_CASE("samples fall on the phase where the bottom is at y = 0") {
 TEST_CASE("progress is reported after every period and ends at 1") {
   const Params prm = short_run(1.44);
   std::vector<Progress> seen;
-  run(prm, {[&](const Progress& p) { seen.push_back(p); }, nullptr, nullptr});
+  const RunResult r = run(prm, {[&](const Progress& p) { seen.push_back(p); }, nullptr, nullptr});
   REQUIRE(seen.size() == 1 + 16);  // after settling, then samples 0..15
   CHECK(seen.back().fraction == 1.0);
   CHECK(seen.back().periods_done == 15);
   CHECK(seen.back().periods_total == 15);
+  // The step count, settling included, grows with every period to the run's total.
+  CHECK(seen.front().steps == r.settling.steps);
+  for (std::size_t i = 2; i < seen.size(); ++i) CHECK(seen[i].steps > seen[i - 1].steps);
+  CHECK(seen.back().steps == r.steps);
 }
 
 TEST_CASE("a cancelled run stops within a period") {
