@@ -873,6 +873,13 @@
       settling.length ? kvTable('Settling of the initial bed', settling) : null);
   }
 
+  // Every file of a job or a sweep, in the formats DEM tools open (OVITO,
+  // ParaView, LAMMPS, ASE, pandas); each link names the file it saves.
+  function downloadList(files) {
+    return h('ul', { class: 'downloads' }, files.map(([label, path, name, note]) =>
+      h('li', null, h('a', { href: path, download: name }, label), note ? ` ${note}` : '')));
+  }
+
   function snapshotPlayer(jobId, snapshots) {
     const img = h('img', { id: 'snapshot-image', alt: '' });
     const caption = h('figcaption', { id: 'snapshot-caption', 'aria-live': 'polite' });
@@ -881,12 +888,19 @@
     const next = h('button', { type: 'button', id: 'snapshot-next', 'aria-label': 'Next snapshot' }, 'Next ▶');
     const slider = h('input', { type: 'range', id: 'snapshot-position', min: 0, max: Math.max(0, snapshots.length - 1), value: 0, step: 1 });
     const status = h('p', { class: 'hint', id: 'snapshot-status' });
+    const files = h('p', { class: 'hint', id: 'snapshot-files' });
     const section = h('section', { id: 'snapshot-player', class: 'panel player', 'aria-labelledby': 'snapshot-title', 'data-position': '0' },
       h('h2', { id: 'snapshot-title' }, 'Snapshots'),
       h('figure', null, h('div', { class: 'picture' }, img), caption),
       h('div', { class: 'controls' }, prev, play, next,
         h('label', { for: slider.id, class: 'slider' }, h('span', { class: 'visually-hidden' }, 'Snapshot'), slider)),
-      status);
+      files, status);
+    const showFiles = (s) => {
+      const base = `/v1/jobs/${encodeURIComponent(jobId)}/snapshots/${s.index}`;
+      const name = `${jobId}-snapshot-${s.index}`;
+      add(clear(files), ['This snapshot: ', [['JSON', '', 'json'], ['CSV', '.csv', 'csv'], ['LAMMPS dump', '.dump', 'dump'], ['VTK', '.vtk', 'vtk'], ['SVG', '.svg', 'svg']]
+        .map(([label, suffix, ext], k) => [k ? ' · ' : '', h('a', { href: base + suffix, download: `${name}.${ext}` }, label)])]);
+    };
     if (!snapshots.length) {
       clear(section).append(h('h2', { id: 'snapshot-title' }, 'Snapshots'), h('p', null, 'This job kept no snapshots.'));
       return { section, stop() {} };
@@ -923,6 +937,7 @@
         if (want !== pos) return;
         shown = want;
         const s = snapshots[want];
+        showFiles(s);
         img.alt = describe(s, want);
         caption.textContent = describe(s, want);
         section.dataset.position = String(want);
@@ -1024,7 +1039,19 @@
             h('a', { href: `/v1/jobs/${enc}/flow`, target: '_blank', rel: 'noopener' }, 'JSON'))),
         flowStatus);
       const playerBox = h('div', null, h('section', { class: 'panel' }, h('h2', null, 'Snapshots'), h('p', { class: 'loading' }, 'Loading snapshots…')));
-      results.append(h('div', { class: 'two' }, resultBox, h('div', { class: 'stack' }, flowBox, playerBox)));
+      const jobBase = `/v1/jobs/${enc}`;
+      const downloadBox = h('section', { class: 'panel', id: 'job-downloads', 'aria-labelledby': 'job-downloads-title' },
+        h('h2', { id: 'job-downloads-title' }, 'Downloads'),
+        downloadList([
+          ['Result (JSON)', `${jobBase}/result`, `${id}-result.json`],
+          ['Flow field (JSON)', `${jobBase}/flow`, `${id}-flow.json`],
+          ['Flow field (CSV)', `${jobBase}/flow.csv`, `${id}-flow.csv`, 'X, Y, jx, jy per cell, for pandas or gnuplot'],
+          ['Flow field (VTK)', `${jobBase}/flow.vtk`, `${id}-flow.vtk`, 'for ParaView (Glyph filter on J)'],
+          ['Flow field (SVG)', `${jobBase}/flow.svg`, `${id}-flow.svg`],
+          ['Trajectory (LAMMPS dump)', `${jobBase}/trajectory.dump`, `${id}-trajectory.dump`, 'every snapshot, for OVITO, VMD, ASE or read_dump'],
+          ['Snapshot list (JSON)', `${jobBase}/snapshots`, `${id}-snapshots.json`, 'each snapshot\'s files are under the player'],
+        ]));
+      results.append(h('div', { class: 'two' }, resultBox, h('div', { class: 'stack' }, flowBox, playerBox)), downloadBox);
 
       request(`/v1/jobs/${enc}/result`).then((result) => {
         if (ctx.gone) return;
@@ -1167,7 +1194,16 @@
           h('figure', null, h('div', { class: 'picture' }, jImg), h('figcaption', null, 'J, the convection intensity (Taguchi\'s Fig. 4). ', h('a', { href: `/v1/sweeps/${enc}/J.svg`, download: `J-${id}.svg` }, 'SVG'))),
           h('figure', null, h('div', { class: 'picture' }, rImg), h('figcaption', null, 'R, the vertical radius of the flow (Fig. 5b). ', h('a', { href: `/v1/sweeps/${enc}/R.svg`, download: `R-${id}.svg` }, 'SVG')))),
         figStatus),
-      h('h2', null, 'Table and Γc'), curves, base);
+      h('h2', null, 'Table and Γc'), curves,
+      h('section', { class: 'panel', id: 'sweep-downloads', 'aria-labelledby': 'sweep-downloads-title' },
+        h('h2', { id: 'sweep-downloads-title' }, 'Downloads'),
+        downloadList([
+          ['Table (CSV)', `/v1/sweeps/${enc}/table.csv`, `${id}-table.csv`, 'a row per point and seed and a mean row per point, for pandas'],
+          ['Sweep with its curves (JSON)', `/v1/sweeps/${enc}`, `${id}-sweep.json`],
+          ['J against Γ (SVG)', `/v1/sweeps/${enc}/J.svg`, `J-${id}.svg`],
+          ['R against Γ (SVG)', `/v1/sweeps/${enc}/R.svg`, `R-${id}.svg`],
+        ])),
+      base);
 
     cancel.addEventListener('click', () => act(cancel, async () => {
       await request(`/v1/sweeps/${enc}:cancel`, { method: 'POST' });

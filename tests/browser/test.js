@@ -150,6 +150,13 @@ async function main() {
       await shot(page, 'job');
     });
 
+    await step('every download link of the job and of its shown snapshot answers 200', async () => {
+      const hrefs = await page.$$eval('#job-downloads a, #snapshot-files a', (as) => as.map((a) => a.getAttribute('href')));
+      expect(hrefs.length === 12, `${hrefs.length} download links, not 7 + 5`);
+      const statuses = await page.evaluate(async (list) => Promise.all(list.map(async (u) => (await fetch(u)).status)), hrefs);
+      expect(statuses.every((st) => st === 200), `statuses ${JSON.stringify(statuses)} for ${JSON.stringify(hrefs)}`);
+    });
+
     await step('a small Gamma sweep submitted through the form finishes with its curves', async () => {
       await page.click('.crumbs a');
       await page.waitForSelector('#sweep-form');
@@ -173,6 +180,9 @@ async function main() {
         const img = document.getElementById(id);
         return img && img.complete && img.naturalWidth > 0;
       }));
+      const hrefs = await page.$$eval('#sweep-downloads a', (as) => as.map((a) => a.getAttribute('href')));
+      const statuses = await page.evaluate(async (list) => Promise.all(list.map(async (u) => (await fetch(u)).status)), hrefs);
+      expect(hrefs.length === 4 && statuses.every((st) => st === 200), `sweep downloads ${JSON.stringify(hrefs)}: ${JSON.stringify(statuses)}`);
       await shot(page, 'sweep');
     });
 
