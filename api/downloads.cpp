@@ -151,18 +151,11 @@ Reply Downloads::flow(const std::string& id, std::string_view suffix) {
   if (!w || !w->holds_flow()) return unknown_format(suffix);
   auto [job, problem] = jobs_.finished(id);
   if (problem) return *problem;
-  const auto jx = store_.get_array(id, "flow_jx");
-  const auto jy = store_.get_array(id, "flow_jy");
-  if (!jx || !jy || jx->shape.size() != 2)
-    return Reply::of({500, "Internal error", "the flow field of job " + id + " is missing from the store"});
-  sim::FlowField f;
-  f.rows = int(jx->shape[0]);
-  f.columns = int(jx->shape[1]);
-  f.jx = jx->data;
-  f.jy = jy->data;
+  const std::optional<sim::FlowField> f = stored_flow(store_, id);
+  if (!f) return Reply::of(flow_missing(id));
   const sim::Params params = job_params(*job);
   std::string body;
-  w->flow(body, {params, f});
+  w->flow(body, {params, *f});
   return file(*w, std::move(body), id + "-flow." + std::string(suffix));
 }
 

@@ -47,10 +47,12 @@ double radius(const sim::Params& p) { return p.diameter / 2; }
 // LAMMPS `dump custom ... id type x y z vx vy vz radius`, frame after frame:
 // the header lines exactly as LAMMPS writes them, so read_dump, OVITO, VMD
 // and ASE read it. z = vz = 0 are written because ASE 3.22 (Debian's) takes
-// positions and velocities only as three columns each. TIMESTEP is the snapshot index n of /snapshots/{n} (0: the
-// settled bed); each frame's period and time are in /snapshots. Bounds: the
-// walls 0..W in x (ff), the bottom 0 to the highest particle's top in y
-// (ff), one diameter around z = 0 (pp) so a 2D LAMMPS deck accepts it.
+// positions and velocities only as three columns each. TIMESTEP is the
+// snapshot index n of /snapshots/{n} (0: the settled bed); each frame's
+// period and time are in /snapshots. Bounds: the walls 0..W in x (ff), the
+// bottom 0 to the highest particle's top in y (ff), each widened to every
+// particle's edge, and one diameter around z = 0 (pp) so that a 2D LAMMPS
+// deck accepts it.
 class LammpsDump final : public Writer {
  public:
   std::string_view suffix() const override { return "dump"; }

@@ -289,19 +289,29 @@ Reply JobService::result(const std::string& id) {
   return Reply::ok(std::move(body));
 }
 
-Reply JobService::flow(const std::string& id) {
-  auto [job, problem] = finished(id);
-  if (problem) return *problem;
-  const auto jx = store_.get_array(id, "flow_jx");
-  const auto jy = store_.get_array(id, "flow_jy");
-  const auto rows = store_.get_array(id, "row_flow");
-  if (!jx || !jy || !rows || jx->shape.size() != 2)
-    return Reply::of({500, "Internal error", "the flow field of job " + id + " is missing from the store"});
+std::optional<sim::FlowField> stored_flow(store::JobStore& store, const std::string& id) {
+  const auto jx = store.get_array(id, "flow_jx");
+  const auto jy = store.get_array(id, "flow_jy");
+  if (!jx || !jy || jx->shape.size() != 2) return std::nullopt;
   sim::FlowField f;
   f.rows = int(jx->shape[0]);
   f.columns = int(jx->shape[1]);
   f.jx = jx->data;
   f.jy = jy->data;
+  return f;
+}
+
+Problem flow_missing(const std::string& id) {
+  return {500, "Internal error", "the flow field of job " + id + " is missing from the store"};
+}
+
+Reply JobService::flow(const std::string& id) {
+  auto [job, problem] = finished(id);
+  if (problem) return *problem;
+  const std::optional<sim::FlowField> stored = stored_flow(store_, id);
+  const auto rows = store_.get_array(id, "row_flow");
+  if (!stored || !rows) return Reply::of(flow_missing(id));
+  const sim::FlowField& f = *stored;
   const json params = json::parse(job->params_json);
   json body = flow_to_json(f, rows->data, params.value("diameter", 2.0));
   const json result = json::parse(job->result_json.value_or("{}"));

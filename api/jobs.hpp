@@ -4,6 +4,7 @@
 // cpp-httplib; tests can call them directly.
 
 #include "api/problem.hpp"
+#include "sim/flow.hpp"
 #include "sim/params.hpp"
 #include "store/job_store.hpp"
 
@@ -68,6 +69,10 @@ bool valid_idempotency_key(const std::string& key);
 std::optional<Problem> parse_request(const std::string& body, const std::optional<std::string>& idempotency_key,
                                      nlohmann::json& doc);
 std::string rfc3339(std::int64_t ms_since_epoch);
+// A succeeded job's flow field as the store keeps it, or nullopt when it is
+// missing (flow_missing() is then the problem to answer).
+std::optional<sim::FlowField> stored_flow(store::JobStore&, const std::string& id);
+Problem flow_missing(const std::string& id);
 
 class JobService {
  public:
