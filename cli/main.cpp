@@ -189,7 +189,7 @@ int run_command(const std::vector<std::string>& args) {
   };
   if (progress) control.on_progress = [&](const sim::Progress& p) { progress->update(p); };
   const sim::RunResult r = sim::run(params, control);
-  if (progress) progress->finish();
+  progress.reset();
   api::json out = api::result_to_json(r);
   out["params"] = api::params_to_json(used);
   out["field"] = api::flow_to_json(r.flow, r.row_flow, params.diameter);

@@ -66,7 +66,7 @@ void ProgressReport::update(const sim::Progress& p) {
   std::fflush(out_);
 }
 
-void ProgressReport::finish() {
+ProgressReport::~ProgressReport() {
   if (terminal_) std::fprintf(out_, "\n");
   std::fflush(out_);
 }

@@ -22,9 +22,12 @@ std::string clock_text(double seconds);
 class ProgressReport {
  public:
   ProgressReport(std::FILE* out, bool terminal, int particles, int periods_transient);
+  // Ends the bar's line, also when the run ends with an exception, so that
+  // its message starts a line of its own.
+  ~ProgressReport();
+  ProgressReport(const ProgressReport&) = delete;
+  ProgressReport& operator=(const ProgressReport&) = delete;
   void update(const sim::Progress&);
-  // Ends the bar's line on a terminal.
-  void finish();
 
  private:
   using Clock = std::chrono::steady_clock;
