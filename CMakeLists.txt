@@ -95,7 +95,9 @@ add_library(grainflow_api
   api/problem.cpp
   api/jobs.cpp
   api/job_runner.cpp
-  api/sweeps.cpp)
+  api/sweeps.cpp
+  api/formats.cpp
+  api/downloads.cpp)
 target_include_directories(grainflow_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_api PUBLIC grainflow_sim grainflow_store nlohmann_json::nlohmann_json)
 
@@ -111,6 +113,7 @@ configure_file(server/openapi_yaml.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_ya
 configure_file(server/web_assets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp @ONLY)
 add_library(grainflow_server
   server/http_server.cpp
+  server/routes.cpp
   server/job_queue.cpp
   server/metrics.cpp
   server/log.cpp
@@ -120,7 +123,7 @@ add_library(grainflow_server
 target_include_directories(grainflow_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_server PUBLIC grainflow_api PkgConfig::HTTPLIB Threads::Threads)
 
-add_executable(grainflow cli/main.cpp cli/serve.cpp)
+add_executable(grainflow cli/main.cpp cli/serve.cpp cli/progress.cpp)
 target_link_libraries(grainflow PRIVATE grainflow_server)
 
 enable_testing()
@@ -185,3 +188,13 @@ add_executable(test_openapi tests/main.cpp tests/test_openapi.cpp)
 target_link_libraries(test_openapi PRIVATE grainflow_server doctest::doctest yaml-cpp)
 target_compile_definitions(test_openapi PRIVATE GRAINFLOW_OPENAPI_FILE="${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml")
 add_test(NAME openapi COMMAND test_openapi)
+
+# The file formats (api/formats.hpp): the writers on hand-made frames, and the
+# served files read by LAMMPS, VTK, pandas and ASE (Debian's Python modules
+# import under /usr/bin/python3 only).
+add_executable(test_formats tests/main.cpp tests/test_formats.cpp)
+target_link_libraries(test_formats PRIVATE grainflow_server doctest::doctest)
+add_test(NAME formats_writers COMMAND test_formats)
+add_test(NAME formats_readers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/formats_readers.py $<TARGET_FILE:grainflow>)
+set_tests_properties(formats_readers PROPERTIES TIMEOUT 300)
+add_test(NAME cli_run COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_run.sh $<TARGET_FILE:grainflow>)

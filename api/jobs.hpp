@@ -4,6 +4,7 @@
 // cpp-httplib; tests can call them directly.
 
 #include "api/problem.hpp"
+#include "sim/flow.hpp"
 #include "sim/params.hpp"
 #include "store/job_store.hpp"
 
@@ -39,6 +40,11 @@ struct Reply {
   // A non-JSON body (an SVG picture) when content_type is set.
   std::string content_type{};
   std::string text{};
+  // Or a body of content_type made piece by piece after the handler
+  // returned (a trajectory of many frames): each call appends the next
+  // piece to `out` and returns true while there is more; throwing ends the
+  // response before its end, so the client sees it is incomplete.
+  std::function<bool(std::string& out)> stream{};
   static Reply ok(nlohmann::json body, int status = 200) { return {status, std::move(body), {}}; }
   static Reply of(const Problem&);
 };
@@ -63,6 +69,10 @@ bool valid_idempotency_key(const std::string& key);
 std::optional<Problem> parse_request(const std::string& body, const std::optional<std::string>& idempotency_key,
                                      nlohmann::json& doc);
 std::string rfc3339(std::int64_t ms_since_epoch);
+// A succeeded job's flow field as the store keeps it, or nullopt when it is
+// missing (flow_missing() is then the problem to answer).
+std::optional<sim::FlowField> stored_flow(store::JobStore&, const std::string& id);
+Problem flow_missing(const std::string& id);
 
 class JobService {
  public:
@@ -83,6 +93,9 @@ class JobService {
   Reply flow_svg(const std::string& id);
   Reply snapshot_svg(const std::string& id, const std::string& index);
 
+  // The finished job, or the problem why its data are not there (404, 409).
+  std::pair<std::optional<store::Job>, std::optional<Reply>> finished(const std::string& id);
+
   // The job resource as the API shows it.
   static nlohmann::json job_to_json(const store::Job&);
   // Every run parameter with its type, default and help.
@@ -90,8 +103,6 @@ class JobService {
 
  private:
   nlohmann::json body_params(const std::string& id);
-  // The finished job, or the problem why its data are not there (404, 409).
-  std::pair<std::optional<store::Job>, std::optional<Reply>> finished(const std::string& id);
 
   store::JobStore& store_;
   Limits limits_;
