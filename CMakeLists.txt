@@ -81,8 +81,10 @@ add_library(grainflow_sim
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 
-# store: SQLite persistence of jobs, results, flow fields and snapshots.
+# store: persistence of jobs, results, flow fields and snapshots, and the queue's leases, on
+# SQLite (a file) or PostgreSQL (a server, through libpq).
 add_library(grainflow_store
+  store/database.cpp
   store/sqlite.cpp
   store/job_store.cpp)
 target_include_directories(grainflow_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -146,6 +148,8 @@ add_test(NAME e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh $<TARGET
 set_tests_properties(e2e PROPERTIES TIMEOUT 300)
 add_test(NAME resume COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/resume_after_kill.py $<TARGET_FILE:grainflow>)
 set_tests_properties(resume PROPERTIES TIMEOUT 300)
+add_test(NAME two_serves COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/two_serves_sqlite.py $<TARGET_FILE:grainflow>)
+set_tests_properties(two_serves PROPERTIES TIMEOUT 120)
 
 # performance (docs/performance.md): the threads of the DEM core, sqrt() as
 # one instruction (errno is never read), the benchmark, the force tests.

@@ -35,19 +35,36 @@ store::Snapshot to_store(const sim::Snapshot& s) {
 
 }  // namespace
 
-JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>& stop,
+JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease_ms, std::atomic<bool>& stop,
                const std::atomic<bool>& shutting_down) {
   const auto started = Clock::now();
   const auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - started).count(); };
+  const store::Lease lease = store::lease_of(job);
+  // Set when the store refuses a write: another attempt holds the job now.
+  bool lost = false;
+  const auto held = [&](bool written) {
+    if (!written) lost = stop = true;
+  };
   // The user's cancel reaches the run through `stop` from this process, and
-  // through the store from anywhere else (a deleted job reads as cancelled).
+  // through the store from anywhere else (a deleted job reads as lost).
   auto last_write = Clock::now();
   const auto poll = [&](const sim::Progress& p) {
     const auto now = Clock::now();
     if (now - last_write < progress_interval && p.fraction < 1) return;
     last_write = now;
-    store.update_progress(job.id, p.fraction, p.periods_done, p.periods_total);
-    if (store.is_cancel_requested(job.id)) stop = true;
+    try {
+      const store::Renewal r =
+          store.update_progress(lease, p.fraction, p.periods_done, p.periods_total, now_ms(), lease_ms);
+      if (r == store::Renewal::cancel_requested) stop = true;
+      held(r != store::Renewal::lost);
+    } catch (const store::Error&) {
+      // The database is out of reach for now: simulate on; the next write
+      // tries again, and fencing refuses it if the lease ran out meanwhile.
+    }
+  };
+  const auto lost_run = [&](std::int64_t particle_steps, int resumed_from) {
+    return JobRun{JobOutcome::lost, "its lease ran out and another attempt holds it", particle_steps, seconds(),
+                  resumed_from};
   };
 
   try {
@@ -61,15 +78,19 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
     if (const std::optional<store::Checkpoint> saved = store.load_checkpoint(job.id)) resume = sim::decode(saved->data);
     // Snapshots after the checkpoint (all of them without one) belong to the
     // attempt that died; the run takes them again.
-    store.delete_snapshots_from(job.id, resume ? resume->snapshots : 0);
+    held(store.delete_snapshots_from(lease, resume ? resume->snapshots : 0));
     if (resume) control.resume = &*resume;
     int first_period = resume ? resume->period : 0, last_period = first_period;
     control.on_progress = [&](const sim::Progress& p) {
       last_period = p.periods_done;
       poll(p);
     };
-    control.on_snapshot = [&](const sim::Snapshot& s) { store.add_snapshot(job.id, to_store(s)); };
-    control.on_checkpoint = [&](const sim::Checkpoint& c) { store.save_checkpoint(job.id, c.period, sim::encode(c)); };
+    control.on_snapshot = [&](const sim::Snapshot& s) {
+      if (!lost) held(store.add_snapshot(lease, to_store(s)));
+    };
+    control.on_checkpoint = [&](const sim::Checkpoint& c) {
+      if (!lost) held(store.save_checkpoint(lease, c.period, sim::encode(c)));
+    };
     control.finish_to_checkpoint = [&](int periods) {
       if (!shutting_down || store.is_cancel_requested(job.id)) return false;
       const int done = last_period - first_period;
@@ -81,25 +102,38 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
     const auto now = now_ms();
 
     const int resumed_from = resume ? resume->period : -1;
+    if (lost) return lost_run(particle_steps, resumed_from);
     if (r.status == sim::RunStatus::cancelled) {
       if (shutting_down && !store.is_cancel_requested(job.id)) {
-        store.release_job(job.id);
+        if (!store.release_job(lease)) return lost_run(particle_steps, resumed_from);
         return {JobOutcome::released, "", particle_steps, seconds(), resumed_from};
       }
-      store.finish_job(job.id, store::JobState::cancelled, now, std::nullopt, std::nullopt, {});
+      if (!store.finish_job(lease, store::JobState::cancelled, now, std::nullopt, std::nullopt, {}))
+        return lost_run(particle_steps, resumed_from);
       return {JobOutcome::cancelled, "", particle_steps, seconds(), resumed_from};
     }
     const std::int64_t rows = r.flow.rows, columns = r.flow.columns;
-    store.finish_job(job.id, store::JobState::succeeded, now, result_to_json(r).dump(), std::nullopt,
-                     {{"flow_jx", {{rows, columns}, r.flow.jx}},
-                      {"flow_jy", {{rows, columns}, r.flow.jy}},
-                      {"row_flow", {{rows}, r.row_flow}}});
+    if (!store.finish_job(lease, store::JobState::succeeded, now, result_to_json(r).dump(), std::nullopt,
+                          {{"flow_jx", {{rows, columns}, r.flow.jx}},
+                           {"flow_jy", {{rows, columns}, r.flow.jy}},
+                           {"row_flow", {{rows}, r.row_flow}}}))
+      return lost_run(particle_steps, resumed_from);
     return {JobOutcome::succeeded, "", particle_steps, seconds(), resumed_from};
+  } catch (const store::Error& e) {
+    // The database failed, not the job: hand it back (or, if even that
+    // cannot be written, leave it to the rescue when its lease ends), to go
+    // on from its last checkpoint.
+    try {
+      store.release_job(lease);
+    } catch (const store::Error&) {
+    }
+    return {JobOutcome::released, e.what(), 0, seconds()};
   } catch (const std::exception& e) {
     // The job fails with its message; if even that cannot be written (the
-    // disk is full, say), it stays running and a restart runs it again.
+    // disk is full, say), it stays running and is rescued when its lease ends.
     try {
-      store.finish_job(job.id, store::JobState::failed, now_ms(), std::nullopt, std::string(e.what()), {});
+      if (lost || !store.finish_job(lease, store::JobState::failed, now_ms(), std::nullopt, std::string(e.what()), {}))
+        return lost_run(0, -1);
     } catch (const std::exception&) {
     }
     return {JobOutcome::failed, e.what(), 0, seconds()};

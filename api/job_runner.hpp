@@ -11,7 +11,9 @@
 
 namespace grainflow::api {
 
-enum class JobOutcome { succeeded, failed, cancelled, released };
+// lost: the job's lease ran out and another attempt took it over; this run's writes were
+// refused and it stopped.
+enum class JobOutcome { succeeded, failed, cancelled, released, lost };
 
 struct JobRun {
   JobOutcome outcome;
@@ -25,8 +27,10 @@ struct JobRun {
 // the run itself when the store says the job was cancelled); the
 // simulation checks it at least once a period. A job stopped while
 // `shutting_down` is set, and not cancelled by its user, goes back to the
-// queue (released) to run again after a restart.
-JobRun run_job(store::JobStore&, const store::Job&, std::atomic<bool>& stop,
+// queue (released) to run again after a restart. Every write names the job's
+// lease (the claim's attempt); each progress write renews the lease for
+// lease_ms.
+JobRun run_job(store::JobStore&, const store::Job&, std::int64_t lease_ms, std::atomic<bool>& stop,
                const std::atomic<bool>& shutting_down);
 
 }  // namespace grainflow::api

@@ -1,6 +1,7 @@
 // grainflow: the command-line entry point.
 //   grainflow run [--name value ...]   one run, printed as one JSON object
 //   grainflow serve [--port 8080 ...]   the HTTP service
+//   grainflow worker --db URI ...       workers only, for more machines
 
 #include "api/json_codec.hpp"
 #include "cli/serve.hpp"
@@ -33,6 +34,7 @@ void print_main_help() {
                "Usage:\n"
                "  grainflow run [options]   run one simulation and print its result as JSON\n"
                "  grainflow serve [options] serve the job API over HTTP ('grainflow serve --help')\n"
+               "  grainflow worker [options] run jobs of a shared database ('grainflow worker --help')\n"
                "  grainflow --help          this text; 'grainflow run --help' lists the run options\n";
 }
 
@@ -144,5 +146,6 @@ int main(int argc, char** argv) {
     }
   }
   if (args[0] == "serve") return cli::serve_command({args.begin() + 1, args.end()});
+  if (args[0] == "worker") return cli::worker_command({args.begin() + 1, args.end()});
   return fail("unknown command '" + args[0] + "'");
 }

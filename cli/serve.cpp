@@ -28,6 +28,8 @@ struct ServeOptions {
   std::string db = "data/grainflow.db";
   int workers = int(std::max(1u, std::thread::hardware_concurrency()));
   int max_attempts = 3;
+  int lease_seconds = 30;
+  int max_seconds = 0;  // grainflow worker: stop taking jobs after this long (0: never)
   std::optional<std::string> token_file;
 };
 
@@ -66,14 +68,20 @@ const std::vector<Option>& options() {
        [](ServeOptions& o) { return o.http.host; },
        [](ServeOptions& o, const std::string& v) { o.http.host = v; return !v.empty(); }},
       INT_OPTION("port", "TCP port; 0 picks a free one", http.port, 0, 65535),
-      {"db", "SQLite database file, created with its folder if missing", [](ServeOptions& o) { return o.db; },
+      {"db", "SQLite database file, created with its folder if missing, or a PostgreSQL URI "
+             "(postgresql://user@host/dbname) shared by any number of nodes",
+       [](ServeOptions& o) { return o.db; },
        [](ServeOptions& o, const std::string& v) { o.db = v; return !v.empty(); }},
-      INT_OPTION("workers", "simulations run at once", workers, 1, 256),
+      INT_OPTION("workers", "simulations run at once; serve --workers 0 is an API node only", workers, 0, 256),
+      INT_OPTION("lease-seconds", "a running job's lease, renewed by its worker; after it ends any node rescues "
+                 "the job", lease_seconds, 2, 86400),
       {"token-file", "file holding a bearer token every route but /healthz requires "
                      "(or set GRAINFLOW_TOKEN)",
        [](ServeOptions&) { return std::string("none"); },
        [](ServeOptions& o, const std::string& v) { o.token_file = v; return !v.empty(); }},
-      INT_OPTION("max-attempts", "runs of a job interrupted by crashes before it fails", max_attempts, 1, 100),
+      INT_OPTION("max-attempts", "runs of a job whose lease ran out before it fails", max_attempts, 1, 100),
+      INT_OPTION("max-seconds", "grainflow worker only: hand back running jobs and exit after this long "
+                 "(a Slurm allocation); 0 never", max_seconds, 0, 100'000'000),
       INT_OPTION("max-particles", "largest particles of one job", limits.max_particles, 1, 10'000'000),
       INT_OPTION("max-periods", "largest periods_transient + periods_measure", limits.max_periods, 1, 100'000'000),
       {"max-work", "largest particles x periods of one job", [](ServeOptions& o) { return nlohmann::json(o.limits.max_work).dump(); },
@@ -110,14 +118,28 @@ const std::vector<Option>& options() {
 
 #undef INT_OPTION
 
-void print_help() {
+// The options grainflow worker takes; the others are the HTTP node's.
+bool for_worker(const std::string& name) {
+  return name == "db" || name == "workers" || name == "lease-seconds" || name == "max-attempts" ||
+         name == "max-seconds";
+}
+
+void print_help(bool is_worker) {
   ServeOptions defaults;
-  std::cout << "Usage: grainflow serve [options]\n\n"
-               "Serves the job API over HTTP (see /openapi.yaml): POST /v1/jobs queues a run, workers run\n"
-               "them, results, flow fields and snapshots are kept in SQLite. SIGTERM or SIGINT stops it\n"
-               "gracefully: requests in flight finish, running jobs go back to the queue.\n\n"
-               "Options (default in brackets):\n";
+  if (is_worker)
+    std::cout << "Usage: grainflow worker --db URI [options]\n\n"
+                 "Runs queued jobs of a shared database without serving HTTP; logs to stderr. Exits 0 after\n"
+                 "SIGTERM, SIGINT or --max-seconds (running jobs save a checkpoint and go back to the queue),\n"
+                 "1 when the database cannot be opened. See docs/scale-out.md.\n\n"
+                 "Options (default in brackets):\n";
+  else
+    std::cout << "Usage: grainflow serve [options]\n\n"
+                 "Serves the job API over HTTP (see /openapi.yaml): POST /v1/jobs queues a run, workers run\n"
+                 "them, results, flow fields and snapshots are kept in SQLite or PostgreSQL. SIGTERM or SIGINT\n"
+                 "stops it gracefully: requests in flight finish, running jobs go back to the queue.\n\n"
+                 "Options (default in brackets):\n";
   for (const Option& o : options()) {
+    if (is_worker ? !for_worker(o.name) : std::string(o.name) == "max-seconds") continue;
     std::string left = std::string("  --") + o.name + " X";
     if (left.size() < 26) left.resize(26, ' ');
     std::cout << left << o.help << " [" << o.show(defaults) << "]\n";
@@ -144,18 +166,17 @@ std::optional<std::string> read_token(const ServeOptions& o, std::string& error)
   return std::nullopt;
 }
 
-}  // namespace
-
-int serve_command(const std::vector<std::string>& args) {
-  ServeOptions o;
+// Reads --name value and --name=value into o; nonzero: the exit status of a usage error.
+int parse_options(const std::vector<std::string>& args, const std::string& command, bool is_worker, ServeOptions& o) {
+  const std::string see = " (see 'grainflow " + command + " --help')\n";
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string name = args[i], value;
     if (name == "--help" || name == "-h") {
-      print_help();
-      return 0;
+      print_help(is_worker);
+      return -1;
     }
     if (!name.starts_with("--")) {
-      std::cerr << "grainflow serve: unexpected argument '" << name << "' (see 'grainflow serve --help')\n";
+      std::cerr << "grainflow " << command << ": unexpected argument '" << name << "'" << see;
       return 2;
     }
     name = name.substr(2);
@@ -165,21 +186,63 @@ int serve_command(const std::vector<std::string>& args) {
     } else if (i + 1 < args.size()) {
       value = args[++i];
     } else {
-      std::cerr << "grainflow serve: --" << name << " needs a value (see 'grainflow serve --help')\n";
+      std::cerr << "grainflow " << command << ": --" << name << " needs a value" << see;
       return 2;
     }
     const Option* opt = nullptr;
     for (const Option& c : options())
       if (name == c.name) opt = &c;
-    if (!opt) {
-      std::cerr << "grainflow serve: unknown option --" << name << " (see 'grainflow serve --help')\n";
+    if (!opt || (is_worker && !for_worker(name)) || (!is_worker && name == "max-seconds")) {
+      std::cerr << "grainflow " << command << ": unknown option --" << name << see;
       return 2;
     }
     if (!opt->set(o, value)) {
-      std::cerr << "grainflow serve: --" << name << " " << value << " is not valid: " << opt->help << "\n";
+      std::cerr << "grainflow " << command << ": --" << name << " " << value << " is not valid: " << opt->help << "\n";
       return 2;
     }
   }
+  return 0;
+}
+
+// SIGTERM and SIGINT are taken by sigwait, not by whichever thread they hit.
+sigset_t block_stop_signals() {
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+  return signals;
+}
+
+std::unique_ptr<store::JobStore> open_store(const std::string& db) {
+  if (!store::is_postgres_uri(db)) {
+    const std::filesystem::path path(db);
+    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  }
+  return std::make_unique<store::JobStore>(db);
+}
+
+server::QueueOptions queue_options(const ServeOptions& o) {
+  server::QueueOptions q;
+  q.lease_ms = std::int64_t(o.lease_seconds) * 1000;
+  q.max_attempts = o.max_attempts;
+  return q;
+}
+
+// A URI's password is not for the log.
+std::string shown_db(const std::string& db) {
+  if (!store::is_postgres_uri(db)) return db;
+  const auto scheme = db.find("://") + 3, at = db.find('@', scheme), colon = db.find(':', scheme);
+  if (at == std::string::npos || colon == std::string::npos || colon > at) return db;
+  return db.substr(0, colon + 1) + "***" + db.substr(at);
+}
+
+}  // namespace
+
+int serve_command(const std::vector<std::string>& args) {
+  ServeOptions o;
+  if (const int rc = parse_options(args, "serve", false, o)) return rc < 0 ? 0 : rc;
   std::string token_error;
   o.http.token = read_token(o, token_error);
   if (!token_error.empty()) {
@@ -187,23 +250,12 @@ int serve_command(const std::vector<std::string>& args) {
     return 2;
   }
 
-  // The signals are taken by sigwait below, not by whichever thread they hit.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  std::signal(SIGPIPE, SIG_IGN);
-
+  sigset_t signals = block_stop_signals();
   try {
-    const std::filesystem::path db(o.db);
-    if (db.has_parent_path()) std::filesystem::create_directories(db.parent_path());
-    store::JobStore store(o.db);
-    const std::int64_t requeued = store.recover_orphans(o.max_attempts, api::now_ms());
-    if (requeued > 0) log("%lld interrupted jobs queued again", static_cast<long long>(requeued));
-
+    const std::unique_ptr<store::JobStore> opened = open_store(o.db);
+    store::JobStore& store = *opened;
     server::Metrics metrics;
-    server::JobQueue queue(store, metrics, o.workers);
+    server::JobQueue queue(store, metrics, o.workers, queue_options(o));
     api::JobService jobs(store, o.limits, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
     api::SweepService sweeps(store, o.limits, {}, [&] { queue.notify(); },
                              [&](const std::string& id) { queue.cancel(id); });
@@ -212,7 +264,7 @@ int serve_command(const std::vector<std::string>& args) {
     queue.start();
     std::thread listener([&] { http.listen(); });
     log("grainflow serving on http://%s:%d with %d workers, database %s%s", o.http.host.c_str(), port, o.workers,
-        o.db.c_str(), o.http.token ? ", bearer token required" : "");
+        shown_db(o.db).c_str(), o.http.token ? ", bearer token required" : "");
 
     int sig = 0;
     sigwait(&signals, &sig);
@@ -224,6 +276,36 @@ int serve_command(const std::vector<std::string>& args) {
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "grainflow serve: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+int worker_command(const std::vector<std::string>& args) {
+  ServeOptions o;
+  if (const int rc = parse_options(args, "worker", true, o)) return rc < 0 ? 0 : rc;
+  sigset_t signals = block_stop_signals();
+  try {
+    const std::unique_ptr<store::JobStore> store = open_store(o.db);
+    server::Metrics metrics;
+    server::JobQueue queue(*store, metrics, o.workers, queue_options(o));
+    queue.start();
+    log("grainflow worker with %d workers, lease %d s, database %s%s", o.workers, o.lease_seconds,
+        shown_db(o.db).c_str(),
+        o.max_seconds > 0 ? (", for " + std::to_string(o.max_seconds) + " s").c_str() : "");
+    int sig = 0;
+    if (o.max_seconds > 0) {
+      const timespec limit{o.max_seconds, 0};
+      sig = sigtimedwait(&signals, nullptr, &limit);
+    } else {
+      sigwait(&signals, &sig);
+    }
+    log("%s: stopping; running jobs save a checkpoint and go back to the queue",
+        sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : "--max-seconds reached");
+    queue.stop();
+    log("stopped");
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "grainflow worker: " << e.what() << "\n";
     return 1;
   }
 }

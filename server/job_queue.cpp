@@ -14,10 +14,6 @@ namespace grainflow::server {
 
 namespace {
 
-// Workers also look for work this often unprompted: a job queued by
-// recovery or by another process is not missed.
-constexpr auto idle_poll = std::chrono::seconds(1);
-
 constexpr int worker_nice = 10;
 
 const char* outcome_name(api::JobOutcome o) {
@@ -26,21 +22,78 @@ const char* outcome_name(api::JobOutcome o) {
     case api::JobOutcome::failed: return "failed";
     case api::JobOutcome::cancelled: return "cancelled";
     case api::JobOutcome::released: return "released";
+    case api::JobOutcome::lost: return "lost";
   }
   return "unknown";
 }
 
+std::string default_node_id() {
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  return std::string(host) + ":" + std::to_string(getpid());
+}
+
 }  // namespace
 
-JobQueue::JobQueue(store::JobStore& store, Metrics& metrics, int workers)
-    : store_(store), metrics_(metrics), worker_count_(workers) {
+JobQueue::JobQueue(store::JobStore& store, Metrics& metrics, int workers, QueueOptions options)
+    : store_(store), metrics_(metrics), worker_count_(workers), options_(std::move(options)) {
+  if (options_.node_id.empty()) options_.node_id = default_node_id();
   metrics_.set_workers(workers);
 }
 
 JobQueue::~JobQueue() { stop(); }
 
 void JobQueue::start() {
-  for (int i = 0; i < worker_count_; ++i) workers_.emplace_back([this] { work(); });
+  // Before the workers: a job whose worker died is queued again at once if its lease has ended.
+  rescue();
+  housekeeper_ = std::thread([this] { housekeep(); });
+  for (int i = 0; i < worker_count_; ++i) workers_.emplace_back([this, i] { work(i); });
+}
+
+void JobQueue::rescue() {
+  try {
+    const store::Rescued r = store_.rescue_expired(api::now_ms(), options_.max_attempts);
+    if (r.total() == 0) return;
+    metrics_.add_rescues(r.total());
+    log("%lld interrupted jobs queued again, %lld failed, %lld cancelled: their leases ran out",
+        static_cast<long long>(r.requeued), static_cast<long long>(r.failed), static_cast<long long>(r.cancelled));
+    if (r.requeued > 0) notify();
+  } catch (const std::exception& e) {
+    log("cannot rescue expired leases: %s", e.what());
+  }
+}
+
+void JobQueue::housekeep() {
+  using Clock = std::chrono::steady_clock;
+  // A third of a lease between renewals: two may fail before the lease ends.
+  const auto renew_every = std::chrono::milliseconds(std::max<std::int64_t>(options_.lease_ms / 3, 100));
+  const auto rescue_every = std::chrono::milliseconds(std::max<std::int64_t>(options_.lease_ms / 2, 100));
+  const auto wait = std::min(std::chrono::milliseconds(500), renew_every);
+  auto next_renewal = Clock::now() + renew_every, next_rescue = Clock::now() + rescue_every;
+  while (!shutting_down_) {
+    if (store_.wait_for_queued(wait)) notify();
+    if (Clock::now() >= next_renewal) {
+      next_renewal = Clock::now() + renew_every;
+      std::vector<Running> running;
+      {
+        std::lock_guard lock(mutex_);
+        for (const auto& [id, r] : running_) running.push_back(r);
+      }
+      for (const Running& r : running) {
+        try {
+          const store::Renewal renewal = store_.renew_lease(r.lease, api::now_ms(), options_.lease_ms);
+          metrics_.add_lease_renewals(1);
+          if (renewal != store::Renewal::held) *r.stop = true;
+        } catch (const std::exception& e) {
+          log("cannot renew the lease of job %s: %s", r.lease.job_id.c_str(), e.what());
+        }
+      }
+    }
+    if (Clock::now() >= next_rescue) {
+      next_rescue = Clock::now() + rescue_every;
+      rescue();
+    }
+  }
 }
 
 void JobQueue::notify() {
@@ -53,46 +106,49 @@ void JobQueue::notify() {
 
 void JobQueue::cancel(const std::string& id) {
   std::lock_guard lock(mutex_);
-  if (auto it = running_.find(id); it != running_.end()) *it->second = true;
+  if (auto it = running_.find(id); it != running_.end()) *it->second.stop = true;
 }
 
 void JobQueue::stop() {
   {
     std::lock_guard lock(mutex_);
     if (shutting_down_.exchange(true) && workers_.empty()) return;
-    for (auto& [id, flag] : running_) *flag = true;
+    for (auto& [id, r] : running_) *r.stop = true;
   }
   wake_.notify_all();
   for (std::thread& t : workers_) t.join();
   workers_.clear();
+  if (housekeeper_.joinable()) housekeeper_.join();
 }
 
-void JobQueue::work() {
+void JobQueue::work(int index) {
+  const std::string worker_id = options_.node_id + "/" + std::to_string(index);
   // Below the connection threads: with every core simulating, status polls
   // still get a core at once. On Linux a thread has its own nice value.
   setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), worker_nice);
   while (!shutting_down_) {
     std::optional<store::Job> job;
     try {
-      job = store_.claim_next(api::now_ms());
+      job = store_.claim_next(api::now_ms(), worker_id, options_.lease_ms);
     } catch (const std::exception& e) {
       log("worker: cannot claim a job: %s", e.what());
     }
     if (!job) {
       std::unique_lock lock(mutex_);
-      wake_.wait_for(lock, idle_poll, [&] { return pending_ || shutting_down_; });
+      wake_.wait_for(lock, store_.idle_poll(), [&] { return pending_ || shutting_down_; });
       pending_ = false;
       continue;
     }
     auto stop = std::make_shared<std::atomic<bool>>(false);
     {
       std::lock_guard lock(mutex_);
-      running_[job->id] = stop;
+      running_[job->id] = {stop, store::lease_of(*job)};
       if (shutting_down_) *stop = true;
     }
-    log("job %s running (attempt %lld)", job->id.c_str(), static_cast<long long>(job->attempts));
+    log("job %s running on %s (attempt %lld)", job->id.c_str(), worker_id.c_str(),
+        static_cast<long long>(job->attempt));
     metrics_.worker_busy(+1);
-    const api::JobRun run = api::run_job(store_, *job, *stop, shutting_down_);
+    const api::JobRun run = api::run_job(store_, *job, options_.lease_ms, *stop, shutting_down_);
     metrics_.worker_busy(-1);
     metrics_.add_particle_steps(run.particle_steps);
     metrics_.job_finished(outcome_name(run.outcome));
@@ -105,7 +161,11 @@ void JobQueue::work() {
     if (run.outcome == api::JobOutcome::failed)
       log("job %s failed after %.2f s: %s", job->id.c_str(), run.wall_seconds, run.message.c_str());
     else if (run.outcome == api::JobOutcome::released)
-      log("job %s queued again: the service is stopping; it resumes from its last checkpoint", job->id.c_str());
+      log("job %s queued again: %s; it resumes from its last checkpoint", job->id.c_str(),
+          run.message.empty() ? "the service is stopping" : run.message.c_str());
+    else if (run.outcome == api::JobOutcome::lost)
+      log("job %s attempt %lld: write refused, %s; this run stopped after %.2f s", job->id.c_str(),
+          static_cast<long long>(job->attempt), run.message.c_str(), run.wall_seconds);
     else
       log("job %s %s after %.2f s%s", job->id.c_str(), outcome_name(run.outcome), run.wall_seconds, resumed.c_str());
   }

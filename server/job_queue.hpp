@@ -1,7 +1,10 @@
 #pragma once
-// The worker threads: each takes the oldest queued job from the store, runs
-// it, and waits for the next. The queue itself is the jobs table, so it
-// survives restarts; this class only wakes and stops the workers.
+// The worker threads: each claims the oldest queued job from the store under
+// a lease, runs it, and waits for the next. The queue itself is the jobs
+// table, so it survives restarts and is shared by every process on the same
+// database; this class wakes and stops the workers, and its housekeeping
+// thread (also with no workers) renews this node's leases, rescues expired
+// ones of any node, and turns the database's notices into wake-ups.
 
 #include "server/metrics.hpp"
 #include "store/job_store.hpp"
@@ -17,9 +20,15 @@
 
 namespace grainflow::server {
 
+struct QueueOptions {
+  std::int64_t lease_ms = store::kDefaultLeaseMs;
+  int max_attempts = 3;   // claims of a job whose leases ran out before it fails
+  std::string node_id;    // names this process in worker ids; empty: host:pid
+};
+
 class JobQueue {
  public:
-  JobQueue(store::JobStore&, Metrics&, int workers);
+  JobQueue(store::JobStore&, Metrics&, int workers, QueueOptions = {});
   ~JobQueue();
   JobQueue(const JobQueue&) = delete;
   JobQueue& operator=(const JobQueue&) = delete;
@@ -32,17 +41,25 @@ class JobQueue {
   void stop();
 
  private:
-  void work();
+  struct Running {
+    std::shared_ptr<std::atomic<bool>> stop;
+    store::Lease lease;
+  };
+  void work(int index);
+  void housekeep();
+  void rescue();
 
   store::JobStore& store_;
   Metrics& metrics_;
   int worker_count_;
+  QueueOptions options_;
   std::vector<std::thread> workers_;
+  std::thread housekeeper_;
   std::mutex mutex_;
   std::condition_variable wake_;
   bool pending_ = false;  // a notify() not yet seen by a worker
   std::atomic<bool> shutting_down_{false};
-  std::map<std::string, std::shared_ptr<std::atomic<bool>>> running_;  // id -> its stop flag
+  std::map<std::string, Running> running_;  // by job id
 };
 
 }  // namespace grainflow::server

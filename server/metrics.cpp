@@ -51,6 +51,12 @@ std::string Metrics::render(store::JobStore& store) const {
     << "grainflow_workers " << workers_ << "\n";
   o << "# HELP grainflow_workers_busy Worker threads running a job.\n# TYPE grainflow_workers_busy gauge\n"
     << "grainflow_workers_busy " << busy_ << "\n";
+  o << "# HELP grainflow_lease_renewals_total Leases this process renewed apart from progress writes.\n"
+    << "# TYPE grainflow_lease_renewals_total counter\n"
+    << "grainflow_lease_renewals_total " << renewals_ << "\n";
+  o << "# HELP grainflow_rescues_total Jobs of expired leases (of any node) this process rescued.\n"
+    << "# TYPE grainflow_rescues_total counter\n"
+    << "grainflow_rescues_total " << rescues_ << "\n";
   o << "# HELP grainflow_particle_steps_total Particle-steps simulated by finished runs.\n"
     << "# TYPE grainflow_particle_steps_total counter\n"
     << "grainflow_particle_steps_total " << particle_steps_ << "\n";

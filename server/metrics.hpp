@@ -24,6 +24,8 @@ class Metrics {
   void job_finished(const std::string& outcome);
   void set_workers(int total) { workers_ = total; }
   void worker_busy(int delta) { busy_ += delta; }
+  void add_lease_renewals(std::int64_t n) { renewals_ += n; }
+  void add_rescues(std::int64_t n) { rescues_ += n; }
 
   std::string render(store::JobStore&) const;
 
@@ -40,7 +42,7 @@ class Metrics {
   std::map<std::tuple<std::string, std::string, int>, std::int64_t> requests_;
   std::map<std::string, Histogram> latency_;  // by route
   std::map<std::string, std::int64_t> finished_;
-  std::atomic<std::int64_t> particle_steps_{0};
+  std::atomic<std::int64_t> particle_steps_{0}, renewals_{0}, rescues_{0};
   std::atomic<int> workers_{0}, busy_{0};
 };
 

@@ -18,7 +18,7 @@ constexpr std::array<std::string_view, 5> kStateNames = {"queued", "running", "s
 
 // Step i takes the schema from user_version i to i + 1. Released steps are never edited: a
 // change to the schema is a new step appended here.
-constexpr std::array<std::string_view, 2> kMigrations = {
+constexpr std::array<std::string_view, 3> kSqliteMigrations = {
     R"sql(
 CREATE TABLE jobs (
   seq INTEGER PRIMARY KEY,
@@ -84,26 +84,91 @@ CREATE TABLE job_checkpoints (
   data BLOB NOT NULL
 ) STRICT;
 )sql",
+    R"sql(
+-- Leases: the claim that holds a running job, and until when. attempt is the fencing token
+-- (every claim increments it); a running job without a lease (from before this step) counts
+-- as expired.
+ALTER TABLE jobs ADD COLUMN attempt INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN worker_id TEXT;
+ALTER TABLE jobs ADD COLUMN lease_until_ms INTEGER;
+UPDATE jobs SET attempt = attempts;
+)sql",
+};
+
+// The same schema on PostgreSQL (which started at the third SQLite step), with the same
+// rule: append steps, never edit a released one.
+constexpr std::array<std::string_view, 1> kPostgresMigrations = {
+    R"sql(
+CREATE TABLE sweeps (
+  seq bigint GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  id text NOT NULL UNIQUE,
+  spec_json text NOT NULL,
+  idempotency_key text UNIQUE,
+  request_fingerprint text NOT NULL,
+  created_at_ms bigint NOT NULL,
+  cancel_requested bigint NOT NULL CHECK (cancel_requested IN (0, 1))
+);
+CREATE TABLE jobs (
+  seq bigint GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  id text NOT NULL UNIQUE,
+  state text NOT NULL CHECK (state IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')),
+  params_json text NOT NULL,
+  idempotency_key text UNIQUE,
+  request_fingerprint text NOT NULL,
+  progress double precision NOT NULL CHECK (progress BETWEEN 0 AND 1),
+  periods_done bigint NOT NULL,
+  periods_total bigint NOT NULL,
+  created_at_ms bigint NOT NULL,
+  started_at_ms bigint,
+  finished_at_ms bigint,
+  error text,
+  attempts bigint NOT NULL,
+  cancel_requested bigint NOT NULL CHECK (cancel_requested IN (0, 1)),
+  result_json text,
+  sweep_id text REFERENCES sweeps (id) ON DELETE CASCADE,
+  attempt bigint NOT NULL DEFAULT 0,
+  worker_id text,
+  lease_until_ms bigint
+);
+CREATE INDEX jobs_by_state ON jobs (state, seq);
+CREATE INDEX jobs_by_sweep ON jobs (sweep_id, seq);
+CREATE TABLE job_arrays (
+  job_id text NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+  name text NOT NULL,
+  shape text NOT NULL,
+  data bytea NOT NULL,
+  PRIMARY KEY (job_id, name)
+);
+CREATE TABLE job_snapshots (
+  job_id text NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,
+  idx bigint NOT NULL,
+  period bigint NOT NULL,
+  time double precision NOT NULL,
+  bottom_y double precision NOT NULL,
+  particles bigint NOT NULL,
+  kind text NOT NULL,
+  shape text NOT NULL,
+  data bytea NOT NULL,
+  PRIMARY KEY (job_id, idx)
+);
+CREATE TABLE job_checkpoints (
+  job_id text PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+  period bigint NOT NULL,
+  data bytea NOT NULL
+);
+)sql",
 };
 
 constexpr std::string_view kJobColumns =
     "seq, id, state, params_json, idempotency_key, request_fingerprint, progress, periods_done, "
     "periods_total, created_at_ms, started_at_ms, finished_at_ms, error, attempts, "
-    "cancel_requested, result_json, sweep_id";
-
-template <class... Params>
-Statement query(Connection& db, std::string_view sql, const Params&... params) {
-  Statement st = db.prepare(sql);
-  [[maybe_unused]] int index = 0;
-  (st.bind(++index, params), ...);
-  return st;
-}
+    "cancel_requested, result_json, sweep_id, attempt, worker_id, lease_until_ms";
 
 std::string select_jobs(std::string_view tail) {
   return std::string("SELECT ").append(kJobColumns).append(" FROM jobs ").append(tail);
 }
 
-Job job_from_row(const Statement& st) {
+Job job_from_row(const Row& st) {
   Job job;
   job.seq = st.column_int64(0);
   job.id = st.column_text(1);
@@ -125,14 +190,17 @@ Job job_from_row(const Statement& st) {
   job.cancel_requested = st.column_int64(14) != 0;
   job.result_json = st.column_optional_text(15);
   job.sweep_id = st.column_optional_text(16);
+  job.attempt = st.column_int64(17);
+  job.worker_id = st.column_optional_text(18);
+  job.lease_until_ms = st.column_optional_int64(19);
   return job;
 }
 
 // `condition` is a fixed SQL condition with one parameter, ?1.
-std::optional<Job> find_job(Connection& db, std::string_view condition, const std::string& value) {
-  Statement st = query(db, select_jobs(std::string("WHERE ").append(condition)), value);
-  if (!st.step()) return std::nullopt;
-  return job_from_row(st);
+std::optional<Job> find_job(Session& db, std::string_view condition, const std::string& value) {
+  const Result r = db.run(select_jobs(std::string("WHERE ").append(condition)), value);
+  if (r.rows.empty()) return std::nullopt;
+  return job_from_row(r.rows[0]);
 }
 
 // nullopt when a dimension is negative or the product overflows.
@@ -161,7 +229,7 @@ std::string shape_text(const DoubleArray& array) {
   return text;
 }
 
-DoubleArray array_from_row(const Statement& st, int shape_column, int data_column) {
+DoubleArray array_from_row(const Row& st, int shape_column, int data_column) {
   const std::string text = st.column_text(shape_column);
   const auto corrupt = [&] {
     return Error(SQLITE_CORRUPT, "stored array with shape '" + text + "' does not decode");
@@ -182,77 +250,48 @@ DoubleArray array_from_row(const Statement& st, int shape_column, int data_colum
 
 constexpr std::string_view kSnapshotMetaColumns = "idx, period, time, bottom_y, particles, kind";
 
-SnapshotMeta snapshot_meta_from_row(const Statement& st) {
+SnapshotMeta snapshot_meta_from_row(const Row& st) {
   return SnapshotMeta{st.column_int64(0), st.column_int64(1), st.column_double(2),
                       st.column_double(3), st.column_int64(4), st.column_text(5)};
 }
 
-void migrate(Connection& db) {
-  Transaction tx(db);
-  std::int64_t version = 0;
-  {
-    Statement st = db.prepare("PRAGMA user_version");
-    st.step();
-    version = st.column_int64(0);
-  }
-  const auto latest = static_cast<std::int64_t>(kMigrations.size());
-  if (version > latest) {
-    throw Error(SQLITE_ERROR, "its schema version " + std::to_string(version) +
-                                  " is newer than this program supports (" +
-                                  std::to_string(latest) + "); use a newer grainflow");
-  }
-  for (std::int64_t v = version; v < latest; ++v) {
-    db.exec(std::string(kMigrations[static_cast<std::size_t>(v)]));
-    // PRAGMA takes no parameters; the number comes from this code, not from input.
-    db.exec("PRAGMA user_version = " + std::to_string(v + 1));
-  }
-  tx.commit();
-}
-
-void insert_job(Connection& db, const Job& job) {
-  query(db,
+void insert_job(Session& db, const Job& job) {
+  db.run(
         "INSERT INTO jobs (id, state, params_json, idempotency_key, request_fingerprint, progress, "
         "periods_done, periods_total, created_at_ms, attempts, cancel_requested, sweep_id) "
         "VALUES (?1, 'queued', ?2, ?3, ?4, 0, 0, ?5, ?6, 0, 0, ?7)",
         job.id, job.params_json, job.idempotency_key, job.request_fingerprint, job.periods_total,
-        job.created_at_ms, job.sweep_id)
-      .step();
+        job.created_at_ms, job.sweep_id);
 }
 
 constexpr std::string_view kSweepColumns =
     "seq, id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested";
 
-Sweep sweep_from_row(const Statement& st) {
+Sweep sweep_from_row(const Row& st) {
   return Sweep{st.column_int64(0),          st.column_text(1),         st.column_text(2),
                st.column_optional_text(3),  st.column_text(4),         st.column_int64(5),
                st.column_int64(6) != 0};
 }
 
-std::optional<Sweep> find_sweep(Connection& db, std::string_view condition, const std::string& value) {
-  Statement st = query(db, std::string("SELECT ").append(kSweepColumns).append(" FROM sweeps WHERE ").append(condition),
-                       value);
-  if (!st.step()) return std::nullopt;
-  return sweep_from_row(st);
+std::optional<Sweep> find_sweep(Session& db, std::string_view condition, const std::string& value) {
+  const Result r =
+      db.run(std::string("SELECT ").append(kSweepColumns).append(" FROM sweeps WHERE ").append(condition), value);
+  if (r.rows.empty()) return std::nullopt;
+  return sweep_from_row(r.rows[0]);
 }
 
-Connection open_writer(const std::string& path) {
-  Connection db(path);
-  try {
-    if (db.read_only()) throw Error(SQLITE_READONLY, "the file is read-only");
-    {
-      // WAL lets readers run while the writer writes; the mode is stored in the file.
-      Statement st = db.prepare("PRAGMA journal_mode = WAL");
-      st.step();
-      std::string mode = st.column_text(0);
-      if (mode != "wal") {
-        throw Error(SQLITE_ERROR, "cannot switch it to WAL journal mode (it stays '" + mode + "')");
-      }
-    }
-    migrate(db);
-  } catch (const Error& e) {
-    throw Error(e.code(), "cannot open job store '" + path + "': " + e.what());
-  }
-  return db;
+// The row lock a claim or a fenced write takes so that concurrent transactions (PostgreSQL)
+// skip or wait for each other; SQLite runs one write transaction at a time and needs none.
+std::string_view lock_clause(Dialect d, bool skip_locked) {
+  if (d == Dialect::sqlite) return "";
+  return skip_locked ? " FOR UPDATE SKIP LOCKED" : " FOR UPDATE";
+}
+
+std::unique_ptr<Database> open_and_migrate(const std::string& db) {
+  std::unique_ptr<Database> database = open_database(db);
+  if (database->dialect() == Dialect::sqlite) database->migrate(kSqliteMigrations);
+  else database->migrate(kPostgresMigrations);
+  return database;
 }
 
 }  // namespace
@@ -271,396 +310,381 @@ bool is_terminal(JobState state) {
          state == JobState::cancelled;
 }
 
-JobStore::JobStore(const std::string& path)
-    : path_(std::filesystem::absolute(path).string()), writer_(open_writer(path_)) {}
 
-template <class Read>
-auto JobStore::read(Read&& fn) {
-  std::unique_ptr<Connection> db;
-  {
-    std::lock_guard lock(readers_mutex_);
-    if (!idle_readers_.empty()) {
-      db = std::move(idle_readers_.back());
-      idle_readers_.pop_back();
-    }
+JobStore::JobStore(const std::string& db) : db_(open_and_migrate(db)) {}
+
+template <class Fn>
+auto JobStore::write(Fn&& fn) {
+  using R = std::invoke_result_t<Fn&, Session&>;
+  if constexpr (std::is_void_v<R>) {
+    db_->transaction([&](Session& s) { fn(s); });
+  } else {
+    std::optional<R> out;
+    db_->transaction([&](Session& s) { out.emplace(fn(s)); });
+    return std::move(*out);
   }
-  if (!db) db = std::make_unique<Connection>(path_);
-  // If fn throws, this connection is closed rather than returned; the pool refills on demand.
-  auto result = fn(*db);
-  std::lock_guard lock(readers_mutex_);
-  idle_readers_.push_back(std::move(db));
-  return result;
+}
+
+template <class Fn>
+auto JobStore::read(Fn&& fn) {
+  std::optional<std::invoke_result_t<Fn&, Session&>> out;
+  db_->read([&](Session& s) { out.emplace(fn(s)); });
+  return std::move(*out);
+}
+
+template <class Fn>
+bool JobStore::fenced(const Lease& lease, Fn&& fn) {
+  const std::string holds = std::string("SELECT 1 FROM jobs WHERE id = ?1 AND state = 'running' AND attempt = ?2")
+                                .append(lock_clause(db_->dialect(), false));
+  return write([&](Session& s) {
+    if (s.run(holds, lease.job_id, lease.attempt).rows.empty()) return false;
+    fn(s);
+    return true;
+  });
 }
 
 CreateOutcome JobStore::create_job(const Job& job) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  if (job.idempotency_key) {
-    if (std::optional<Job> existing = find_job(writer_, "idempotency_key = ?1", *job.idempotency_key)) {
-      if (existing->request_fingerprint != job.request_fingerprint) {
-        throw IdempotencyConflict("idempotency key '" + *job.idempotency_key +
-                                  "' was already used for job " + existing->id +
-                                  " with a different request");
+  return write([&](Session& s) -> CreateOutcome {
+    if (job.idempotency_key) {
+      if (std::optional<Job> existing = find_job(s, "idempotency_key = ?1", *job.idempotency_key)) {
+        if (existing->request_fingerprint != job.request_fingerprint) {
+          throw IdempotencyConflict("idempotency key '" + *job.idempotency_key + "' was already used for job " +
+                                    existing->id + " with a different request");
+        }
+        return {std::move(*existing), false};
       }
-      return {std::move(*existing), false};
     }
-  }
-  insert_job(writer_, job);
-  std::optional<Job> created = find_job(writer_, "id = ?1", job.id);
-  tx.commit();
-  return {std::move(*created), true};
+    insert_job(s, job);
+    db_->notify_queued(s);
+    return {*find_job(s, "id = ?1", job.id), true};
+  });
 }
 
 std::optional<Job> JobStore::get_job(const std::string& id) {
-  return read([&](Connection& db) { return find_job(db, "id = ?1", id); });
+  return read([&](Session& s) { return find_job(s, "id = ?1", id); });
 }
 
 std::optional<Job> JobStore::get_job_by_key(const std::string& idempotency_key) {
-  return read([&](Connection& db) { return find_job(db, "idempotency_key = ?1", idempotency_key); });
+  return read([&](Session& s) { return find_job(s, "idempotency_key = ?1", idempotency_key); });
 }
 
 JobPage JobStore::list_jobs(std::optional<JobState> state, std::int64_t limit,
                             std::optional<std::int64_t> before_seq) {
   if (limit < 1) throw std::invalid_argument("list_jobs: limit must be at least 1");
   const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());
-  return read([&](Connection& db) {
-    // No LIMIT: rows come lazily in index order, so reading one row past the page tells whether
-    // there is another page.
-    Statement st =
-        state ? query(db, select_jobs("WHERE state = ?1 AND seq < ?2 ORDER BY seq DESC"),
-                      to_string(*state), before)
-              : query(db, select_jobs("WHERE seq < ?1 ORDER BY seq DESC"), before);
+  return read([&](Session& s) {
+    // One row past the page tells whether there is another page.
+    const Result r = state ? s.run(select_jobs("WHERE state = ?1 AND seq < ?2 ORDER BY seq DESC LIMIT ?3"),
+                                   to_string(*state), before, limit + 1)
+                           : s.run(select_jobs("WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"), before, limit + 1);
     JobPage page;
-    while (st.step()) {
+    for (const Row& row : r.rows) {
       if (static_cast<std::int64_t>(page.jobs.size()) == limit) {
         page.next_before_seq = page.jobs.back().seq;
         break;
       }
-      page.jobs.push_back(job_from_row(st));
+      page.jobs.push_back(job_from_row(row));
     }
     return page;
   });
 }
 
-std::optional<Job> JobStore::claim_next(std::int64_t now_ms) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  std::string id;
-  {
-    Statement st = writer_.prepare(
-        "SELECT id FROM jobs WHERE state = 'queued' AND cancel_requested = 0 ORDER BY seq LIMIT 1");
-    if (!st.step()) return std::nullopt;
-    id = st.column_text(0);
-  }
-  query(writer_,
-        "UPDATE jobs SET state = 'running', started_at_ms = ?1, attempts = attempts + 1, "
-        "progress = 0, periods_done = 0 WHERE id = ?2",
-        now_ms, id)
-      .step();
-  query(writer_, "DELETE FROM job_arrays WHERE job_id = ?1", id).step();
-  // A job with a checkpoint resumes from it and keeps the snapshots taken before it; the runner
-  // removes the later ones.
-  query(writer_,
-        "DELETE FROM job_snapshots WHERE job_id = ?1 "
-        "AND NOT EXISTS (SELECT 1 FROM job_checkpoints WHERE job_id = ?1)",
-        id)
-      .step();
-  std::optional<Job> claimed = find_job(writer_, "id = ?1", id);
-  tx.commit();
-  return claimed;
-}
-
-void JobStore::update_progress(const std::string& id, double progress, std::int64_t periods_done,
-                               std::int64_t periods_total) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_,
-        "UPDATE jobs SET progress = ?1, periods_done = ?2, periods_total = ?3 "
-        "WHERE id = ?4 AND state = 'running'",
-        progress, periods_done, periods_total, id)
-      .step();
-  tx.commit();
-}
-
-std::optional<Job> JobStore::request_cancel(const std::string& id, std::int64_t now_ms) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_,
-        "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
-        "WHERE id = ?2 AND state = 'queued'",
-        now_ms, id)
-      .step();
-  query(writer_, "UPDATE jobs SET cancel_requested = 1 WHERE id = ?1 AND state = 'running'", id)
-      .step();
-  std::optional<Job> job = find_job(writer_, "id = ?1", id);
-  tx.commit();
-  return job;
-}
-
-bool JobStore::is_cancel_requested(const std::string& id) {
-  return read([&](Connection& db) {
-    Statement st = query(db, "SELECT cancel_requested FROM jobs WHERE id = ?1", id);
-    return !st.step() || st.column_int64(0) != 0;
+std::optional<Job> JobStore::claim_next(std::int64_t now_ms, std::string_view worker_id, std::int64_t lease_ms) {
+  if (lease_ms < 1) throw std::invalid_argument("claim_next: lease_ms must be at least 1");
+  // One statement picks and marks the job; on PostgreSQL concurrent claimers skip each other's
+  // locked rows instead of waiting for them.
+  const std::string claim =
+      std::string(
+          "UPDATE jobs SET state = 'running', started_at_ms = ?1, attempts = attempts + 1, attempt = attempt + 1, "
+          "worker_id = ?2, lease_until_ms = ?3, progress = 0, periods_done = 0 "
+          "WHERE seq = (SELECT seq FROM jobs WHERE state = 'queued' AND cancel_requested = 0 ORDER BY seq LIMIT 1")
+          .append(lock_clause(db_->dialect(), true))
+          .append(") RETURNING ")
+          .append(kJobColumns);
+  return write([&](Session& s) -> std::optional<Job> {
+    const Result r = s.run(claim, now_ms, worker_id, now_ms + lease_ms);
+    if (r.rows.empty()) return std::nullopt;
+    Job job = job_from_row(r.rows[0]);
+    s.run("DELETE FROM job_arrays WHERE job_id = ?1", job.id);
+    // A job with a checkpoint resumes from it and keeps the snapshots taken before it; the runner
+    // removes the later ones.
+    s.run("DELETE FROM job_snapshots WHERE job_id = ?1 "
+          "AND NOT EXISTS (SELECT 1 FROM job_checkpoints WHERE job_id = ?1)",
+          job.id);
+    return job;
   });
 }
 
-void JobStore::add_snapshot(const std::string& id, const Snapshot& snapshot) {
-  const std::string shape = shape_text(snapshot.state);
-  const SnapshotMeta& m = snapshot.meta;
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_,
-        "INSERT INTO job_snapshots (job_id, idx, period, time, bottom_y, particles, kind, shape, "
-        "data) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
-        id, m.index, m.period, m.time, m.bottom_y, m.particles, m.kind, shape,
-        std::span<const double>(snapshot.state.data))
-      .step();
-  tx.commit();
+Renewal JobStore::renew_lease(const Lease& lease, std::int64_t now_ms, std::int64_t lease_ms) {
+  return write([&](Session& s) {
+    const Result r = s.run(
+        "UPDATE jobs SET lease_until_ms = ?1 WHERE id = ?2 AND state = 'running' AND attempt = ?3 "
+        "RETURNING cancel_requested",
+        now_ms + lease_ms, lease.job_id, lease.attempt);
+    if (r.rows.empty()) return Renewal::lost;
+    return r.rows[0].column_int64(0) != 0 ? Renewal::cancel_requested : Renewal::held;
+  });
 }
 
-bool JobStore::finish_job(const std::string& id, JobState final_state, std::int64_t now_ms,
-                          const std::optional<std::string>& result_json,
-                          const std::optional<std::string>& error,
+Renewal JobStore::update_progress(const Lease& lease, double progress, std::int64_t periods_done,
+                                  std::int64_t periods_total, std::int64_t now_ms, std::int64_t lease_ms) {
+  return write([&](Session& s) {
+    const Result r = s.run(
+        "UPDATE jobs SET progress = ?1, periods_done = ?2, periods_total = ?3, lease_until_ms = ?4 "
+        "WHERE id = ?5 AND state = 'running' AND attempt = ?6 RETURNING cancel_requested",
+        progress, periods_done, periods_total, now_ms + lease_ms, lease.job_id, lease.attempt);
+    if (r.rows.empty()) return Renewal::lost;
+    return r.rows[0].column_int64(0) != 0 ? Renewal::cancel_requested : Renewal::held;
+  });
+}
+
+std::optional<Job> JobStore::request_cancel(const std::string& id, std::int64_t now_ms) {
+  return write([&](Session& s) {
+    s.run("UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
+          "WHERE id = ?2 AND state = 'queued'",
+          now_ms, id);
+    s.run("UPDATE jobs SET cancel_requested = 1 WHERE id = ?1 AND state = 'running'", id);
+    return find_job(s, "id = ?1", id);
+  });
+}
+
+bool JobStore::is_cancel_requested(const std::string& id) {
+  return read([&](Session& s) {
+    const Result r = s.run("SELECT cancel_requested FROM jobs WHERE id = ?1", id);
+    return r.rows.empty() || r.rows[0].column_int64(0) != 0;
+  });
+}
+
+bool JobStore::add_snapshot(const Lease& lease, const Snapshot& snapshot) {
+  const std::string shape = shape_text(snapshot.state);
+  const SnapshotMeta& m = snapshot.meta;
+  return fenced(lease, [&](Session& s) {
+    s.run("INSERT INTO job_snapshots (job_id, idx, period, time, bottom_y, particles, kind, shape, data) "
+          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+          lease.job_id, m.index, m.period, m.time, m.bottom_y, m.particles, m.kind, shape,
+          std::span<const double>(snapshot.state.data));
+  });
+}
+
+bool JobStore::finish_job(const Lease& lease, JobState final_state, std::int64_t now_ms,
+                          const std::optional<std::string>& result_json, const std::optional<std::string>& error,
                           const std::vector<std::pair<std::string, DoubleArray>>& arrays) {
   if (!is_terminal(final_state)) {
-    throw std::invalid_argument("finish_job: " + std::string(to_string(final_state)) +
-                                " is not a terminal state");
+    throw std::invalid_argument("finish_job: " + std::string(to_string(final_state)) + " is not a terminal state");
   }
   const bool succeeded = final_state == JobState::succeeded;
   std::vector<std::string> shapes;  // validated before anything is written
   if (succeeded) {
     for (const auto& [name, array] : arrays) shapes.push_back(shape_text(array));
   }
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_,
-        "UPDATE jobs SET state = ?1, finished_at_ms = ?2, result_json = ?3, error = ?4, "
-        "progress = CASE WHEN ?1 = 'succeeded' THEN 1.0 ELSE progress END "
-        "WHERE id = ?5 AND state = 'running'",
-        to_string(final_state), now_ms, succeeded ? result_json : std::nullopt,
-        final_state == JobState::failed ? error : std::nullopt, id)
-      .step();
-  if (writer_.changes() == 0) return false;
-  for (std::size_t i = 0; i < shapes.size(); ++i) {
-    query(writer_, "INSERT INTO job_arrays (job_id, name, shape, data) VALUES (?1, ?2, ?3, ?4)", id,
-          arrays[i].first, shapes[i], std::span<const double>(arrays[i].second.data))
-        .step();
-  }
-  query(writer_, "DELETE FROM job_checkpoints WHERE job_id = ?1", id).step();
-  tx.commit();
-  return true;
+  return fenced(lease, [&](Session& s) {
+    s.run("UPDATE jobs SET state = ?1, finished_at_ms = ?2, result_json = ?3, error = ?4, "
+          "progress = CASE WHEN ?1 = 'succeeded' THEN 1.0 ELSE progress END, lease_until_ms = NULL "
+          "WHERE id = ?5",
+          to_string(final_state), now_ms, succeeded ? result_json : std::nullopt,
+          final_state == JobState::failed ? error : std::nullopt, lease.job_id);
+    for (std::size_t i = 0; i < shapes.size(); ++i) {
+      s.run("INSERT INTO job_arrays (job_id, name, shape, data) VALUES (?1, ?2, ?3, ?4)", lease.job_id,
+            arrays[i].first, shapes[i], std::span<const double>(arrays[i].second.data));
+    }
+    s.run("DELETE FROM job_checkpoints WHERE job_id = ?1", lease.job_id);
+  });
 }
 
 std::optional<DoubleArray> JobStore::get_array(const std::string& id, const std::string& name) {
-  return read([&](Connection& db) -> std::optional<DoubleArray> {
-    Statement st =
-        query(db, "SELECT shape, data FROM job_arrays WHERE job_id = ?1 AND name = ?2", id, name);
-    if (!st.step()) return std::nullopt;
-    return array_from_row(st, 0, 1);
+  return read([&](Session& s) -> std::optional<DoubleArray> {
+    const Result r = s.run("SELECT shape, data FROM job_arrays WHERE job_id = ?1 AND name = ?2", id, name);
+    if (r.rows.empty()) return std::nullopt;
+    return array_from_row(r.rows[0], 0, 1);
   });
 }
 
 std::vector<SnapshotMeta> JobStore::list_snapshots(const std::string& id) {
-  return read([&](Connection& db) {
-    Statement st = query(db,
-                         std::string("SELECT ").append(kSnapshotMetaColumns)
-                             .append(" FROM job_snapshots WHERE job_id = ?1 ORDER BY idx"),
-                         id);
+  return read([&](Session& s) {
+    const Result r = s.run(
+        std::string("SELECT ").append(kSnapshotMetaColumns).append(" FROM job_snapshots WHERE job_id = ?1 ORDER BY idx"),
+        id);
     std::vector<SnapshotMeta> metas;
-    while (st.step()) metas.push_back(snapshot_meta_from_row(st));
+    for (const Row& row : r.rows) metas.push_back(snapshot_meta_from_row(row));
     return metas;
   });
 }
 
 std::optional<Snapshot> JobStore::get_snapshot(const std::string& id, std::int64_t index) {
-  return read([&](Connection& db) -> std::optional<Snapshot> {
-    Statement st = query(db,
-                         std::string("SELECT ").append(kSnapshotMetaColumns)
-                             .append(", shape, data FROM job_snapshots WHERE job_id = ?1 AND idx = ?2"),
-                         id, index);
-    if (!st.step()) return std::nullopt;
-    return Snapshot{snapshot_meta_from_row(st), array_from_row(st, 6, 7)};
+  return read([&](Session& s) -> std::optional<Snapshot> {
+    const Result r = s.run(std::string("SELECT ")
+                               .append(kSnapshotMetaColumns)
+                               .append(", shape, data FROM job_snapshots WHERE job_id = ?1 AND idx = ?2"),
+                           id, index);
+    if (r.rows.empty()) return std::nullopt;
+    return Snapshot{snapshot_meta_from_row(r.rows[0]), array_from_row(r.rows[0], 6, 7)};
   });
 }
 
 bool JobStore::delete_job(const std::string& id) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_, "DELETE FROM jobs WHERE id = ?1", id).step();
-  const bool deleted = writer_.changes() > 0;
-  tx.commit();
-  return deleted;
+  return write([&](Session& s) { return s.run("DELETE FROM jobs WHERE id = ?1", id).changes > 0; });
 }
 
-bool JobStore::release_job(const std::string& id) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_,
-        "UPDATE jobs SET state = 'queued', started_at_ms = NULL, progress = 0, periods_done = 0, "
-        "attempts = attempts - 1 WHERE id = ?1 AND state = 'running'",
-        id)
-      .step();
-  const bool released = writer_.changes() == 1;
-  tx.commit();
-  return released;
+bool JobStore::release_job(const Lease& lease) {
+  return write([&](Session& s) {
+    const bool released =
+        s.run("UPDATE jobs SET state = 'queued', started_at_ms = NULL, progress = 0, periods_done = 0, "
+              "attempts = attempts - 1, lease_until_ms = NULL WHERE id = ?1 AND state = 'running' AND attempt = ?2",
+              lease.job_id, lease.attempt)
+            .changes == 1;
+    if (released) db_->notify_queued(s);
+    return released;
+  });
 }
 
-std::int64_t JobStore::recover_orphans(std::int64_t max_attempts, std::int64_t now_ms) {
-  if (max_attempts < 1) throw std::invalid_argument("recover_orphans: max_attempts must be >= 1");
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  // Requeued, a cancel-requested job would never be claimed again: finish the cancel instead.
-  query(writer_,
-        "UPDATE jobs SET state = 'cancelled', finished_at_ms = ?1 "
-        "WHERE state = 'running' AND cancel_requested = 1",
-        now_ms)
-      .step();
-  query(writer_,
-        "UPDATE jobs SET state = 'failed', finished_at_ms = ?1, "
-        "error = 'abandoned after ' || attempts || ' attempts (the service stopped while it ran)' "
-        "WHERE state = 'running' AND attempts >= ?2",
-        now_ms, max_attempts)
-      .step();
-  query(writer_,
-        "UPDATE jobs SET state = 'queued', started_at_ms = NULL, progress = 0, periods_done = 0 "
-        "WHERE state = 'running'")
-      .step();
-  const std::int64_t requeued = writer_.changes();
-  tx.commit();
-  return requeued;
+Rescued JobStore::rescue_expired(std::int64_t now_ms, std::int64_t max_attempts) {
+  if (max_attempts < 1) throw std::invalid_argument("rescue_expired: max_attempts must be >= 1");
+  constexpr std::string_view expired = "state = 'running' AND (lease_until_ms IS NULL OR lease_until_ms < ?1)";
+  return write([&](Session& s) {
+    Rescued rescued;
+    // Requeued, a cancel-requested job would never be claimed again: finish the cancel instead.
+    rescued.cancelled =
+        s.run(std::string("UPDATE jobs SET state = 'cancelled', finished_at_ms = ?1, lease_until_ms = NULL WHERE ")
+                  .append(expired)
+                  .append(" AND cancel_requested = 1"),
+              now_ms)
+            .changes;
+    rescued.failed = s.run(std::string("UPDATE jobs SET state = 'failed', finished_at_ms = ?1, lease_until_ms = NULL, "
+                                       "error = 'abandoned after ' || attempts || "
+                                       "' attempts (its worker stopped renewing its lease)' WHERE ")
+                               .append(expired)
+                               .append(" AND attempts >= ?2"),
+                           now_ms, max_attempts)
+                         .changes;
+    rescued.requeued = s.run(std::string("UPDATE jobs SET state = 'queued', started_at_ms = NULL, progress = 0, "
+                                         "periods_done = 0, lease_until_ms = NULL WHERE ")
+                                 .append(expired),
+                             now_ms)
+                           .changes;
+    if (rescued.cancelled + rescued.failed > 0) {
+      s.run("DELETE FROM job_checkpoints WHERE job_id IN "
+            "(SELECT id FROM jobs WHERE state IN ('failed', 'cancelled'))");
+    }
+    if (rescued.requeued > 0) db_->notify_queued(s);
+    return rescued;
+  });
 }
 
 CreateSweepOutcome JobStore::create_sweep(const Sweep& sweep, const std::vector<Job>& children) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  if (sweep.idempotency_key) {
-    if (std::optional<Sweep> existing = find_sweep(writer_, "idempotency_key = ?1", *sweep.idempotency_key)) {
-      if (existing->request_fingerprint != sweep.request_fingerprint) {
-        throw IdempotencyConflict("idempotency key '" + *sweep.idempotency_key + "' was already used for sweep " +
-                                  existing->id + " with a different request");
+  return write([&](Session& s) -> CreateSweepOutcome {
+    if (sweep.idempotency_key) {
+      if (std::optional<Sweep> existing = find_sweep(s, "idempotency_key = ?1", *sweep.idempotency_key)) {
+        if (existing->request_fingerprint != sweep.request_fingerprint) {
+          throw IdempotencyConflict("idempotency key '" + *sweep.idempotency_key + "' was already used for sweep " +
+                                    existing->id + " with a different request");
+        }
+        return {std::move(*existing), false};
       }
-      return {std::move(*existing), false};
     }
-  }
-  query(writer_,
-        "INSERT INTO sweeps (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested) "
-        "VALUES (?1, ?2, ?3, ?4, ?5, 0)",
-        sweep.id, sweep.spec_json, sweep.idempotency_key, sweep.request_fingerprint, sweep.created_at_ms)
-      .step();
-  for (Job child : children) {
-    child.sweep_id = sweep.id;
-    child.idempotency_key.reset();
-    insert_job(writer_, child);
-  }
-  std::optional<Sweep> created = find_sweep(writer_, "id = ?1", sweep.id);
-  tx.commit();
-  return {std::move(*created), true};
+    s.run("INSERT INTO sweeps (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested) "
+          "VALUES (?1, ?2, ?3, ?4, ?5, 0)",
+          sweep.id, sweep.spec_json, sweep.idempotency_key, sweep.request_fingerprint, sweep.created_at_ms);
+    for (Job child : children) {
+      child.sweep_id = sweep.id;
+      child.idempotency_key.reset();
+      insert_job(s, child);
+    }
+    if (!children.empty()) db_->notify_queued(s);
+    return {*find_sweep(s, "id = ?1", sweep.id), true};
+  });
 }
 
 std::optional<Sweep> JobStore::get_sweep(const std::string& id) {
-  return read([&](Connection& db) { return find_sweep(db, "id = ?1", id); });
+  return read([&](Session& s) { return find_sweep(s, "id = ?1", id); });
 }
 
 std::optional<Sweep> JobStore::get_sweep_by_key(const std::string& idempotency_key) {
-  return read([&](Connection& db) { return find_sweep(db, "idempotency_key = ?1", idempotency_key); });
+  return read([&](Session& s) { return find_sweep(s, "idempotency_key = ?1", idempotency_key); });
 }
 
 SweepPage JobStore::list_sweeps(std::int64_t limit, std::optional<std::int64_t> before_seq) {
   if (limit < 1) throw std::invalid_argument("list_sweeps: limit must be at least 1");
   const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());
-  return read([&](Connection& db) {
-    Statement st = query(db,
-                         std::string("SELECT ").append(kSweepColumns).append(
-                             " FROM sweeps WHERE seq < ?1 ORDER BY seq DESC"),
-                         before);
+  return read([&](Session& s) {
+    const Result r = s.run(std::string("SELECT ").append(kSweepColumns).append(
+                               " FROM sweeps WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
+                           before, limit + 1);
     SweepPage page;
-    while (st.step()) {
+    for (const Row& row : r.rows) {
       if (static_cast<std::int64_t>(page.sweeps.size()) == limit) {
         page.next_before_seq = page.sweeps.back().seq;
         break;
       }
-      page.sweeps.push_back(sweep_from_row(st));
+      page.sweeps.push_back(sweep_from_row(row));
     }
     return page;
   });
 }
 
 std::vector<Job> JobStore::sweep_children(const std::string& sweep_id) {
-  return read([&](Connection& db) {
-    Statement st = query(db, select_jobs("WHERE sweep_id = ?1 ORDER BY seq"), sweep_id);
+  return read([&](Session& s) {
     std::vector<Job> jobs;
-    while (st.step()) jobs.push_back(job_from_row(st));
+    for (const Row& row : s.run(select_jobs("WHERE sweep_id = ?1 ORDER BY seq"), sweep_id).rows)
+      jobs.push_back(job_from_row(row));
     return jobs;
   });
 }
 
 std::vector<std::string> JobStore::request_sweep_cancel(const std::string& sweep_id, std::int64_t now_ms) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_, "UPDATE sweeps SET cancel_requested = 1 WHERE id = ?1", sweep_id).step();
-  query(writer_,
-        "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
-        "WHERE sweep_id = ?2 AND state = 'queued'",
-        now_ms, sweep_id)
-      .step();
-  query(writer_, "UPDATE jobs SET cancel_requested = 1 WHERE sweep_id = ?1 AND state = 'running'", sweep_id).step();
-  std::vector<std::string> running;
-  {
-    Statement st = query(writer_, "SELECT id FROM jobs WHERE sweep_id = ?1 AND state = 'running'", sweep_id);
-    while (st.step()) running.push_back(st.column_text(0));
-  }
-  tx.commit();
-  return running;
-}
-
-void JobStore::save_checkpoint(const std::string& id, std::int64_t period, std::span<const std::byte> data) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_,
-        "INSERT INTO job_checkpoints (job_id, period, data) SELECT ?1, ?2, ?3 "
-        "WHERE EXISTS (SELECT 1 FROM jobs WHERE id = ?1 AND state = 'running') "
-        "ON CONFLICT (job_id) DO UPDATE SET period = excluded.period, data = excluded.data",
-        id, period, data)
-      .step();
-  tx.commit();
-}
-
-std::optional<Checkpoint> JobStore::load_checkpoint(const std::string& id) {
-  return read([&](Connection& db) -> std::optional<Checkpoint> {
-    Statement st = query(db, "SELECT period, data FROM job_checkpoints WHERE job_id = ?1", id);
-    if (!st.step()) return std::nullopt;
-    const std::span<const std::byte> blob = st.column_blob(1);
-    return Checkpoint{st.column_int64(0), std::vector<std::byte>(blob.begin(), blob.end())};
+  return write([&](Session& s) {
+    s.run("UPDATE sweeps SET cancel_requested = 1 WHERE id = ?1", sweep_id);
+    s.run("UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
+          "WHERE sweep_id = ?2 AND state = 'queued'",
+          now_ms, sweep_id);
+    std::vector<std::string> running;
+    for (const Row& row :
+         s.run("UPDATE jobs SET cancel_requested = 1 WHERE sweep_id = ?1 AND state = 'running' RETURNING id", sweep_id)
+             .rows)
+      running.push_back(row.column_text(0));
+    return running;
   });
 }
 
-void JobStore::delete_snapshots_from(const std::string& id, std::int64_t first_index) {
-  std::lock_guard lock(write_mutex_);
-  Transaction tx(writer_);
-  query(writer_, "DELETE FROM job_snapshots WHERE job_id = ?1 AND idx >= ?2", id, first_index).step();
-  tx.commit();
+bool JobStore::save_checkpoint(const Lease& lease, std::int64_t period, std::span<const std::byte> data) {
+  return fenced(lease, [&](Session& s) {
+    s.run("INSERT INTO job_checkpoints (job_id, period, data) VALUES (?1, ?2, ?3) "
+          "ON CONFLICT (job_id) DO UPDATE SET period = excluded.period, data = excluded.data",
+          lease.job_id, period, data);
+  });
+}
+
+std::optional<Checkpoint> JobStore::load_checkpoint(const std::string& id) {
+  return read([&](Session& s) -> std::optional<Checkpoint> {
+    const Result r = s.run("SELECT period, data FROM job_checkpoints WHERE job_id = ?1", id);
+    if (r.rows.empty()) return std::nullopt;
+    const std::span<const std::byte> blob = r.rows[0].column_blob(1);
+    return Checkpoint{r.rows[0].column_int64(0), std::vector<std::byte>(blob.begin(), blob.end())};
+  });
+}
+
+bool JobStore::delete_snapshots_from(const Lease& lease, std::int64_t first_index) {
+  return fenced(lease, [&](Session& s) {
+    s.run("DELETE FROM job_snapshots WHERE job_id = ?1 AND idx >= ?2", lease.job_id, first_index);
+  });
 }
 
 std::map<JobState, std::int64_t> JobStore::count_by_state() {
-  return read([&](Connection& db) {
+  return read([&](Session& s) {
     std::map<JobState, std::int64_t> counts;
     for (std::size_t i = 0; i < kStateNames.size(); ++i) counts[static_cast<JobState>(i)] = 0;
-    Statement st = db.prepare("SELECT state, count(*) FROM jobs GROUP BY state");
-    while (st.step()) {
-      if (std::optional<JobState> state = parse_job_state(st.column_text(0))) {
-        counts[*state] = st.column_int64(1);
-      }
+    for (const Row& row : s.run("SELECT state, count(*) FROM jobs GROUP BY state").rows) {
+      if (std::optional<JobState> state = parse_job_state(row.column_text(0))) counts[*state] = row.column_int64(1);
     }
     return counts;
   });
 }
 
 std::int64_t JobStore::queue_depth() {
-  return read([&](Connection& db) {
-    Statement st = db.prepare("SELECT count(*) FROM jobs WHERE state = 'queued'");
-    st.step();
-    return st.column_int64(0);
-  });
+  return read([&](Session& s) { return s.run("SELECT count(*) FROM jobs WHERE state = 'queued'").rows[0].column_int64(0); });
 }
+
+bool JobStore::wait_for_queued(std::chrono::milliseconds timeout) { return db_->wait_for_queued(timeout); }
+
+std::chrono::milliseconds JobStore::idle_poll() const { return db_->idle_poll(); }
 
 }  // namespace grainflow::store

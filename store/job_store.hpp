@@ -1,11 +1,11 @@
-// SQLite persistence of jobs, their results, named arrays (flow fields) and snapshots.
-// JSON documents are opaque text here; this layer knows SQLite and the standard library only.
+// Persistence of jobs, their results, named arrays (flow fields) and snapshots, and the queue
+// with its leases, over a Database driver (SQLite file or PostgreSQL server). JSON documents are
+// opaque text here; this layer knows SQL and the standard library only.
 #pragma once
 
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <span>
 #include <cstddef>
@@ -15,7 +15,7 @@
 #include <utility>
 #include <vector>
 
-#include "store/sqlite.hpp"
+#include "store/database.hpp"
 
 namespace grainflow::store {
 
@@ -36,7 +36,13 @@ struct Job {
   std::int64_t created_at_ms = 0;      // ms since Unix epoch (caller supplies "now")
   std::optional<std::int64_t> started_at_ms, finished_at_ms;
   std::optional<std::string> error;    // message when failed
-  std::int64_t attempts = 0;           // number of times a worker claimed it
+  std::int64_t attempts = 0;           // claims that count towards max_attempts (not hand-backs)
+  // The fencing token: every claim increments it, hand-backs included, and every write of a
+  // worker about the job names it (Lease), so the writes of an attempt that lost the job are
+  // refused.
+  std::int64_t attempt = 0;
+  std::optional<std::string> worker_id;     // who claimed it last
+  std::optional<std::int64_t> lease_until_ms;  // while running: rescued by any node after this
   bool cancel_requested = false;
   std::optional<std::string> result_json;  // opaque JSON text when succeeded
   std::optional<std::string> sweep_id;     // the sweep that created it
@@ -103,21 +109,51 @@ struct Checkpoint {
   std::vector<std::byte> data;
 };
 
+// A worker's hold on a claimed job: the job and the attempt that claimed it.
+struct Lease {
+  std::string job_id;
+  std::int64_t attempt = 0;
+};
+inline Lease lease_of(const Job& job) { return {job.id, job.attempt}; }
+
+// What a lease renewal found.
+enum class Renewal {
+  held,              // renewed; carry on
+  cancel_requested,  // renewed, and the job's user asked to cancel it
+  lost,              // the job was rescued, finished or deleted: stop, write nothing more
+};
+
+// Jobs that rescue_expired took from workers whose lease ran out.
+struct Rescued {
+  std::int64_t requeued = 0, failed = 0, cancelled = 0;
+  std::int64_t total() const { return requeued + failed + cancelled; }
+};
+
+constexpr std::int64_t kDefaultLeaseMs = 30'000;
+
 struct JobPage {
   std::vector<Job> jobs;
   std::optional<std::int64_t> next_before_seq;  // pass as before_seq to get the next page
 };
 
-// Thread-safe: share one JobStore between all threads. Writes go through one connection behind a
-// mutex, each in a BEGIN IMMEDIATE transaction. Reads use a pool of read connections that grows to
-// the number of threads reading at once, so in WAL mode they never wait for the writer.
-// Failures of SQLite throw store::Error; invalid arguments throw std::invalid_argument.
+// Thread-safe: share one JobStore between all threads of a process, and one database between any
+// number of processes. Every write is one transaction of the driver (SQLite: BEGIN IMMEDIATE on
+// one writer connection; PostgreSQL: a pooled connection). Failures of the database throw
+// store::Error; invalid arguments throw std::invalid_argument.
+//
+// The queue: claim_next marks a job running under a lease (worker id, attempt, expiry). The
+// worker renews the lease (renew_lease, update_progress); its other writes (snapshots,
+// checkpoint, finish, release) name the lease and are refused once the job was rescued. Any
+// node calls rescue_expired now and then: expired leases go back to the queue (or fail after
+// max_attempts) and resume from their checkpoint. A process that died holding jobs is the
+// case of a lease nobody renews.
 class JobStore {
  public:
-  // Opens or creates the database, switches it to WAL and migrates the schema. Throws Error with
-  // the path and the reason when the file is not a database, is read-only, is locked, or has a
-  // schema newer than this program knows.
-  explicit JobStore(const std::string& path);
+  // `db`: a SQLite file (created if missing) or a PostgreSQL connection URI (postgresql://...).
+  // Opens it, migrates the schema, and throws Error naming the file or URI and the reason when
+  // it is not a database, is read-only, is locked, cannot be reached, or has a schema newer than
+  // this program knows.
+  explicit JobStore(const std::string& db);
   JobStore(const JobStore&) = delete;
   JobStore& operator=(const JobStore&) = delete;
 
@@ -134,25 +170,30 @@ class JobStore {
   JobPage list_jobs(std::optional<JobState> state, std::int64_t limit,
                     std::optional<std::int64_t> before_seq);
   // Atomically takes the oldest queued job that has not had cancel requested: state=running,
-  // started_at=now, attempts+1, progress and periods_done reset to 0, and any arrays or snapshots
-  // left from an earlier attempt deleted. Returns nullopt when none.
-  std::optional<Job> claim_next(std::int64_t now_ms);
-  // No effect unless the job is running.
-  void update_progress(const std::string& id, double progress, std::int64_t periods_done,
-                       std::int64_t periods_total);
+  // started_at=now, attempts+1, attempt+1, worker_id, lease_until=now+lease_ms, progress and
+  // periods_done reset to 0, and any arrays or snapshots left from an earlier attempt deleted
+  // (snapshots are kept when there is a checkpoint to resume from). nullopt when none.
+  std::optional<Job> claim_next(std::int64_t now_ms, std::string_view worker_id = "local",
+                                std::int64_t lease_ms = kDefaultLeaseMs);
+  // Extends the lease to now + lease_ms while the lease still holds the job.
+  Renewal renew_lease(const Lease& lease, std::int64_t now_ms, std::int64_t lease_ms);
+  // Records progress and renews the lease, as renew_lease.
+  Renewal update_progress(const Lease& lease, double progress, std::int64_t periods_done,
+                          std::int64_t periods_total, std::int64_t now_ms, std::int64_t lease_ms);
   // Best effort cancel: queued -> cancelled immediately (finished_at=now); running ->
   // cancel_requested=1 (the worker notices via is_cancel_requested and finishes it as cancelled).
   // Terminal: unchanged. Returns the job after the change, nullopt if the id is unknown.
   std::optional<Job> request_cancel(const std::string& id, std::int64_t now_ms);
   // Also true when the job no longer exists (deleted while running), so its worker stops.
   bool is_cancel_requested(const std::string& id);
-  // Throws Error if the job does not exist or already has a snapshot with this index.
-  void add_snapshot(const std::string& id, const Snapshot& snapshot);
+  // False, writing nothing, unless the lease holds the job. Throws Error if the job already has
+  // a snapshot with this index.
+  bool add_snapshot(const Lease& lease, const Snapshot& snapshot);
   // Terminal transition of a running job in one transaction. succeeded: stores result_json and
   // the named arrays (e.g. {"flow", ...}, {"row_flow", ...}) and sets progress=1; failed: stores
   // error; cancelled: stores nothing extra. Arguments that do not belong to final_state are
-  // ignored. Returns false, changing nothing, if the job is unknown or not running.
-  bool finish_job(const std::string& id, JobState final_state, std::int64_t now_ms,
+  // ignored. Returns false, changing nothing, unless the lease holds the job.
+  bool finish_job(const Lease& lease, JobState final_state, std::int64_t now_ms,
                   const std::optional<std::string>& result_json,
                   const std::optional<std::string>& error,
                   const std::vector<std::pair<std::string, DoubleArray>>& arrays);
@@ -161,15 +202,15 @@ class JobStore {
   std::optional<Snapshot> get_snapshot(const std::string& id, std::int64_t index);
   // Removes a job with all its arrays and snapshots. Returns false if the id is unknown.
   bool delete_job(const std::string& id);
-  // For start-up of a single-process service, where every running job is an orphan of the
-  // previous process. Running jobs go back to queued (keeping attempts), except: those that had
-  // cancel requested become cancelled, and those with attempts >= max_attempts become failed with
-  // error "abandoned after N attempts (the service stopped while it ran)". Returns how many were
-  // requeued.
-  // A graceful stop of the service hands a running job back to the queue: running -> queued,
-  // the attempt not counted. Returns false, changing nothing, unless the job is running.
-  bool release_job(const std::string& id);
-  std::int64_t recover_orphans(std::int64_t max_attempts, std::int64_t now_ms);
+  // A graceful stop hands a running job back to the queue: running -> queued, the attempt not
+  // counted in attempts (attempt, the fence, stays). False, changing nothing, unless the lease
+  // holds the job.
+  bool release_job(const Lease& lease);
+  // Running jobs whose lease ended before now_ms (or that have none, as after an upgrade): those
+  // with cancel requested become cancelled, those with attempts >= max_attempts become failed
+  // with error "abandoned after N attempts (its worker stopped renewing its lease)", the others
+  // go back to the queue keeping their checkpoint and attempts.
+  Rescued rescue_expired(std::int64_t now_ms, std::int64_t max_attempts);
   // A sweep and all its child jobs (queued, sweep_id set, no idempotency key of their own), in one
   // transaction. Idempotency as for create_job, on the sweep.
   CreateSweepOutcome create_sweep(const Sweep& sweep, const std::vector<Job>& children);
@@ -180,24 +221,32 @@ class JobStore {
   // Cancels the queued children at once and flags the running ones; returns the running ones' ids.
   std::vector<std::string> request_sweep_cancel(const std::string& sweep_id, std::int64_t now_ms);
 
-  // Replaces the job's checkpoint; ignored unless the job is running. finish_job removes it.
-  // claim_next keeps the snapshots of a job that has one, so that its run can resume.
-  void save_checkpoint(const std::string& id, std::int64_t period, std::span<const std::byte> data);
+  // Replaces the job's checkpoint; false, writing nothing, unless the lease holds the job.
+  // finish_job removes it. claim_next keeps the snapshots of a job that has one, so that its run
+  // can resume.
+  bool save_checkpoint(const Lease& lease, std::int64_t period, std::span<const std::byte> data);
   std::optional<Checkpoint> load_checkpoint(const std::string& id);
-  void delete_snapshots_from(const std::string& id, std::int64_t first_index);
+  bool delete_snapshots_from(const Lease& lease, std::int64_t first_index);
 
   std::map<JobState, std::int64_t> count_by_state();  // every state, zero included
   std::int64_t queue_depth();                          // queued jobs
 
- private:
-  template <class Read>
-  auto read(Read&& read);
+ // Waits up to `timeout` for a job to be queued by any process (PostgreSQL LISTEN/NOTIFY);
+  // false on timeout, and always after the timeout on SQLite, which has no such channel.
+  bool wait_for_queued(std::chrono::milliseconds timeout);
+  std::chrono::milliseconds idle_poll() const;  // how often idle workers look unprompted
 
-  std::string path_;
-  std::mutex write_mutex_;
-  Connection writer_;
-  std::mutex readers_mutex_;
-  std::vector<std::unique_ptr<Connection>> idle_readers_;
+ private:
+  template <class Fn>
+  auto write(Fn&& fn);
+  template <class Fn>
+  auto read(Fn&& fn);
+  // A write of the lease's worker: fn runs only if the lease still holds the job (locked
+  // against a concurrent rescue until the commit). False when it does not.
+  template <class Fn>
+  bool fenced(const Lease& lease, Fn&& fn);
+
+  std::unique_ptr<Database> db_;
 };
 
 }  // namespace grainflow::store

@@ -2,7 +2,8 @@
 
 #include <sqlite3.h>
 
-#include <bit>
+#include <filesystem>
+#include <thread>
 
 namespace grainflow::store {
 
@@ -15,8 +16,6 @@ std::string with_sql(sqlite3* db, std::string_view sql) {
 }
 
 }  // namespace
-
-Error::Error(int code, const std::string& message) : std::runtime_error(message), code_(code) {}
 
 // ---- Statement ---------------------------------------------------------------------------
 
@@ -50,13 +49,7 @@ void Statement::bind(int index, std::span<const std::byte> bytes) {
 }
 
 void Statement::bind(int index, std::span<const double> values) {
-  // Byte by byte rather than memcpy so the file reads the same on any host byte order.
-  std::vector<std::byte> bytes(values.size() * 8);
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    auto bits = std::bit_cast<std::uint64_t>(values[i]);
-    for (std::size_t b = 0; b < 8; ++b) bytes[i * 8 + b] = static_cast<std::byte>(bits >> (8 * b));
-  }
-  bind(index, std::span<const std::byte>(bytes));
+  bind(index, std::span<const std::byte>(encode_doubles(values)));
 }
 
 void Statement::bind(int index, std::nullopt_t) {
@@ -103,21 +96,11 @@ std::span<const std::byte> Statement::column_blob(int column) const {
 }
 
 std::vector<double> Statement::column_doubles(int column) const {
-  std::span<const std::byte> bytes = column_blob(column);
-  if (bytes.size() % 8 != 0) {
-    throw Error(SQLITE_MISMATCH, "BLOB of " + std::to_string(bytes.size()) +
-                                     " bytes is not an array of doubles (SQL: " +
-                                     sqlite3_sql(stmt_.get()) + ")");
+  try {
+    return decode_doubles(column_blob(column));
+  } catch (const Error& e) {
+    throw Error(SQLITE_MISMATCH, std::string(e.what()) + " (SQL: " + sqlite3_sql(stmt_.get()) + ")");
   }
-  std::vector<double> values(bytes.size() / 8);
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    std::uint64_t bits = 0;
-    for (std::size_t b = 0; b < 8; ++b) {
-      bits |= static_cast<std::uint64_t>(bytes[i * 8 + b]) << (8 * b);
-    }
-    values[i] = std::bit_cast<double>(bits);
-  }
-  return values;
 }
 
 std::optional<std::int64_t> Statement::column_optional_int64(int column) const {
@@ -186,6 +169,135 @@ Transaction::~Transaction() {
 void Transaction::commit() {
   connection_.exec("COMMIT");
   committed_ = true;
+}
+
+// ---- SqliteDatabase ----------------------------------------------------------------------
+
+namespace {
+
+class SqliteSession final : public Session {
+ public:
+  explicit SqliteSession(Connection& db) : db_(db) {}
+  Result execute(std::string_view sql, std::vector<Value> params) override {
+    Statement st = db_.prepare(sql);
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      const int index = static_cast<int>(i) + 1;
+      std::visit(
+          [&](const auto& v) {
+            using T = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<T, std::nullptr_t>) st.bind(index, std::nullopt);
+            else if constexpr (std::is_same_v<T, Bytes>) st.bind(index, std::span<const std::byte>(v));
+            else if constexpr (std::is_same_v<T, std::string>) st.bind(index, std::string_view(v));
+            else st.bind(index, v);
+          },
+          params[i]);
+    }
+    Result result;
+    while (st.step()) result.rows.emplace_back(st.row());
+    result.changes = db_.changes();
+    return result;
+  }
+
+ private:
+  Connection& db_;
+};
+
+Connection open_writer(const std::string& path) {
+  Connection db(path);
+  try {
+    if (db.read_only()) throw Error(SQLITE_READONLY, "the file is read-only");
+    // WAL lets readers run while the writer writes; the mode is stored in the file.
+    Statement st = db.prepare("PRAGMA journal_mode = WAL");
+    st.step();
+    std::string mode = st.column_text(0);
+    if (mode != "wal") throw Error(SQLITE_ERROR, "cannot switch it to WAL journal mode (it stays '" + mode + "')");
+  } catch (const Error& e) {
+    throw Error(e.code(), "cannot open job store '" + path + "': " + e.what());
+  }
+  return db;
+}
+
+}  // namespace
+
+std::vector<Value> Statement::row() const {
+  const int n = sqlite3_column_count(stmt_.get());
+  std::vector<Value> cells;
+  cells.reserve(static_cast<std::size_t>(n));
+  for (int c = 0; c < n; ++c) {
+    switch (sqlite3_column_type(stmt_.get(), c)) {
+      case SQLITE_INTEGER: cells.emplace_back(column_int64(c)); break;
+      case SQLITE_FLOAT: cells.emplace_back(column_double(c)); break;
+      case SQLITE_TEXT: cells.emplace_back(column_text(c)); break;
+      case SQLITE_BLOB: {
+        const std::span<const std::byte> blob = column_blob(c);
+        cells.emplace_back(Bytes(blob.begin(), blob.end()));
+        break;
+      }
+      default: cells.emplace_back(nullptr);
+    }
+  }
+  return cells;
+}
+
+SqliteDatabase::SqliteDatabase(const std::string& path)
+    : path_(std::filesystem::absolute(path).string()), writer_(open_writer(path_)) {}
+
+void SqliteDatabase::transaction(const std::function<void(Session&)>& fn) {
+  std::lock_guard lock(write_mutex_);
+  Transaction tx(writer_);
+  SqliteSession session(writer_);
+  fn(session);
+  tx.commit();
+}
+
+void SqliteDatabase::read(const std::function<void(Session&)>& fn) {
+  std::unique_ptr<Connection> db;
+  {
+    std::lock_guard lock(readers_mutex_);
+    if (!idle_readers_.empty()) {
+      db = std::move(idle_readers_.back());
+      idle_readers_.pop_back();
+    }
+  }
+  if (!db) db = std::make_unique<Connection>(path_);
+  // If fn throws, this connection is closed rather than returned; the pool refills on demand.
+  SqliteSession session(*db);
+  fn(session);
+  std::lock_guard lock(readers_mutex_);
+  idle_readers_.push_back(std::move(db));
+}
+
+void SqliteDatabase::migrate(std::span<const std::string_view> steps) {
+  try {
+    std::lock_guard lock(write_mutex_);
+    Transaction tx(writer_);
+    std::int64_t version = 0;
+    {
+      Statement st = writer_.prepare("PRAGMA user_version");
+      st.step();
+      version = st.column_int64(0);
+    }
+    const auto latest = static_cast<std::int64_t>(steps.size());
+    if (version > latest) {
+      throw Error(SQLITE_ERROR, "its schema version " + std::to_string(version) +
+                                    " is newer than this program supports (" + std::to_string(latest) +
+                                    "); use a newer grainflow");
+    }
+    for (std::int64_t v = version; v < latest; ++v) {
+      writer_.exec(std::string(steps[static_cast<std::size_t>(v)]));
+      // PRAGMA takes no parameters; the number comes from this code, not from input.
+      writer_.exec("PRAGMA user_version = " + std::to_string(v + 1));
+    }
+    tx.commit();
+  } catch (const Error& e) {
+    throw Error(e.code(), "cannot open job store '" + path_ + "': " + e.what());
+  }
+}
+
+bool SqliteDatabase::wait_for_queued(std::chrono::milliseconds timeout) {
+  // No channel between processes: the in-process wake-up and the idle poll do the work.
+  std::this_thread::sleep_for(timeout);
+  return false;
 }
 
 }  // namespace grainflow::store

@@ -1,4 +1,5 @@
-// Thin RAII wrappers over the SQLite C API. Every failure throws store::Error.
+// Thin RAII wrappers over the SQLite C API, and the SQLite driver of the job store.
+// Every failure throws store::Error.
 #pragma once
 
 #include <cstddef>
@@ -11,20 +12,14 @@
 #include <string_view>
 #include <vector>
 
+#include "store/database.hpp"
+
+#include <mutex>
+
 struct sqlite3;
 struct sqlite3_stmt;
 
 namespace grainflow::store {
-
-// A failed SQLite call. The message holds SQLite's explanation and the SQL (or file) involved.
-class Error : public std::runtime_error {
- public:
-  Error(int code, const std::string& message);
-  int code() const noexcept { return code_; }  // SQLite primary result code, e.g. SQLITE_BUSY
-
- private:
-  int code_;
-};
 
 // A prepared statement, created by Connection::prepare. Parameter indexes start at 1 and
 // column indexes at 0, as in the C API.
@@ -61,6 +56,7 @@ class Statement {
   std::vector<double> column_doubles(int column) const;
   std::optional<std::int64_t> column_optional_int64(int column) const;
   std::optional<std::string> column_optional_text(int column) const;
+  std::vector<Value> row() const;  // every column of the current row
 
  private:
   friend class Connection;
@@ -110,6 +106,30 @@ class Transaction {
  private:
   Connection& connection_;
   bool committed_ = false;
+};
+
+// The SQLite driver: one writer connection behind a mutex, each transaction BEGIN IMMEDIATE;
+// reads on a pool of connections that grows to the number of threads reading at once, so in
+// WAL mode they never wait for the writer. Other processes on the same file take turns through
+// SQLite's file locks (under the busy timeout).
+class SqliteDatabase final : public Database {
+ public:
+  // Opens or creates the file and switches it to WAL. Throws Error naming the path when it is not
+  // a database, is read-only or is locked.
+  explicit SqliteDatabase(const std::string& path);
+  Dialect dialect() const override { return Dialect::sqlite; }
+  void transaction(const std::function<void(Session&)>& fn) override;
+  void read(const std::function<void(Session&)>& fn) override;
+  void migrate(std::span<const std::string_view> steps) override;
+  bool wait_for_queued(std::chrono::milliseconds timeout) override;
+  std::chrono::milliseconds idle_poll() const override { return std::chrono::seconds(1); }
+
+ private:
+  std::string path_;
+  std::mutex write_mutex_;
+  Connection writer_;
+  std::mutex readers_mutex_;
+  std::vector<std::unique_ptr<Connection>> idle_readers_;
 };
 
 }  // namespace grainflow::store

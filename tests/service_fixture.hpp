@@ -61,7 +61,6 @@ class Service {
         sweeps_(store_, config.limits, {}, [this] { queue_.notify(); },
                 [this](const std::string& id) { queue_.cancel(id); }),
         http_(jobs_, sweeps_, store_, metrics_, with_test_defaults(config.http)) {
-    store_.recover_orphans(3, api::now_ms());
     port_ = http_.bind();
     queue_.start();
     listener_ = std::thread([this] { http_.listen(); });

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "store/job_store.hpp"
+#include "store/sqlite.hpp"
 
 using namespace grainflow::store;
 namespace fs = std::filesystem;
@@ -42,6 +43,17 @@ class TempDir {
   fs::path path_;
 };
 
+// The database a test case runs on: a fresh SQLite file, or with GRAINFLOW_TEST_POSTGRES set
+// (tools/with_postgres.sh), a fresh database on that PostgreSQL server. The same cases run on
+// both; those of the "sqlite" suite look at SQLite's own files and run on it alone.
+class TestDb {
+ public:
+  std::string uri() const { return dir_.file("jobs.db"); }
+
+ private:
+  TempDir dir_;
+};
+
 Job new_job(const std::string& id, std::optional<std::string> key = std::nullopt,
             std::string fingerprint = "fp") {
   Job job;
@@ -52,6 +64,13 @@ Job new_job(const std::string& id, std::optional<std::string> key = std::nullopt
   job.periods_total = 40;
   job.created_at_ms = 1'700'000'000'000;
   return job;
+}
+
+// A claim that must succeed, as the lease its writes name.
+Lease claim(JobStore& store, std::int64_t now_ms, std::int64_t lease_ms = kDefaultLeaseMs) {
+  std::optional<Job> job = store.claim_next(now_ms, "test", lease_ms);
+  REQUIRE(job);
+  return lease_of(*job);
 }
 
 std::int64_t query_int(const std::string& path, const std::string& sql) {
@@ -90,15 +109,15 @@ std::vector<double> awkward_doubles(std::size_t n) {
 
 }  // namespace
 
-TEST_CASE("migrations from an empty file set user_version 2 and reopening is a no-op") {
-  TempDir dir;
-  const std::string path = dir.file("jobs.db");
+TEST_CASE("migrations from an empty file set user_version 3 and reopening is a no-op" * doctest::test_suite("sqlite")) {
+  TestDb db;
+  const std::string path = db.uri();
   std::string schema_before;
   {
     JobStore store(path);
     store.create_job(new_job("a"));
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 2);
+  CHECK(query_int(path, "PRAGMA user_version") == 3);
   {
     Connection db(path);
     Statement st = db.prepare("PRAGMA journal_mode");
@@ -117,15 +136,15 @@ TEST_CASE("migrations from an empty file set user_version 2 and reopening is a n
     JobStore store(path);
     CHECK(store.get_job("a").has_value());
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 2);
+  CHECK(query_int(path, "PRAGMA user_version") == 3);
   CHECK(schema() == schema_before);
   CHECK(query_int(path, "SELECT count(*) FROM jobs") == 1);
 }
 
-TEST_CASE("a database with a newer user_version than the code knows is refused") {
+TEST_CASE("a database with a newer user_version than the code knows is refused" * doctest::test_suite("sqlite")) {
   TempDir dir;
   const std::string path = dir.file("future.db");
-  Connection(path).exec("PRAGMA user_version = 3");
+  Connection(path).exec("PRAGMA user_version = 4");
   try {
     JobStore store(path);
     FAIL("opening a newer schema succeeded");
@@ -133,12 +152,12 @@ TEST_CASE("a database with a newer user_version than the code knows is refused")
     CHECK(std::string(e.what()).find("newer") != std::string::npos);
     CHECK(std::string(e.what()).find(path) != std::string::npos);
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 3);
+  CHECK(query_int(path, "PRAGMA user_version") == 4);
 }
 
 TEST_CASE("create_job and get_job round-trip every field") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
 
   Job input = new_job("job-ü-1", "key-1", "sha256:abc");
   input.params_json = "{\"text\": \"quotes ' \\\" and\\nnewline\", \"n\": 3}";
@@ -192,8 +211,8 @@ TEST_CASE("create_job and get_job round-trip every field") {
 }
 
 TEST_CASE("a duplicate job id throws store::Error") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("same"));
   try {
     store.create_job(new_job("same"));
@@ -204,8 +223,8 @@ TEST_CASE("a duplicate job id throws store::Error") {
 }
 
 TEST_CASE("the same idempotency key and fingerprint return the existing job") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   CreateOutcome first = store.create_job(new_job("a", "key", "fp-1"));
   CreateOutcome again = store.create_job(new_job("b", "key", "fp-1"));
   CHECK(first.created);
@@ -216,8 +235,8 @@ TEST_CASE("the same idempotency key and fingerprint return the existing job") {
 }
 
 TEST_CASE("get_job_by_key finds a job by its idempotency key") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("a", "key-a"));
   store.create_job(new_job("b"));
   CHECK(store.get_job_by_key("key-a")->id == "a");
@@ -225,8 +244,8 @@ TEST_CASE("get_job_by_key finds a job by its idempotency key") {
 }
 
 TEST_CASE("the same idempotency key with a different fingerprint throws IdempotencyConflict") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("a", "key", "fp-1"));
   CHECK_THROWS_AS(store.create_job(new_job("b", "key", "fp-2")), IdempotencyConflict);
   CHECK(store.get_job("b") == std::nullopt);
@@ -236,8 +255,8 @@ TEST_CASE("the same idempotency key with a different fingerprint throws Idempote
 }
 
 TEST_CASE("list_jobs returns newest first and filters by state") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   for (const char* id : {"a", "b", "c", "d"}) store.create_job(new_job(id));
   store.claim_next(10);  // a
   store.claim_next(10);  // b
@@ -255,8 +274,8 @@ TEST_CASE("list_jobs returns newest first and filters by state") {
 }
 
 TEST_CASE("list_jobs pages via next_before_seq cover every row exactly once") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   constexpr int kJobs = 23;
   for (int i = 0; i < kJobs; ++i) store.create_job(new_job("job-" + std::to_string(i)));
   for (int i = 0; i < 8; ++i) store.claim_next(10);  // job-0 .. job-7 running
@@ -296,8 +315,8 @@ TEST_CASE("list_jobs pages via next_before_seq cover every row exactly once") {
 }
 
 TEST_CASE("claim_next takes the oldest queued job and marks it running") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("first"));
   store.create_job(new_job("second"));
 
@@ -314,15 +333,15 @@ TEST_CASE("claim_next takes the oldest queued job and marks it running") {
 }
 
 TEST_CASE("claim_next returns nullopt when no job is queued") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   CHECK(store.claim_next(1) == std::nullopt);
   store.create_job(new_job("only"));
   CHECK(store.claim_next(1).has_value());
   CHECK(store.claim_next(2) == std::nullopt);
 }
 
-TEST_CASE("claim_next skips jobs with cancel requested") {
+TEST_CASE("claim_next skips jobs with cancel requested" * doctest::test_suite("sqlite")) {
   TempDir dir;
   const std::string path = dir.file("jobs.db");
   JobStore store(path);
@@ -338,26 +357,27 @@ TEST_CASE("claim_next skips jobs with cancel requested") {
 }
 
 TEST_CASE("update_progress records the progress of a running job only") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("run"));
   store.create_job(new_job("wait"));
-  store.claim_next(1);
+  const Lease run = claim(store, 1);
 
-  store.update_progress("run", 0.25, 10, 40);
+  CHECK(store.update_progress(run, 0.25, 10, 40, 2, 1000) == Renewal::held);
   Job job = *store.get_job("run");
   CHECK(job.progress == 0.25);
   CHECK(job.periods_done == 10);
   CHECK(job.periods_total == 40);
+  CHECK(job.lease_until_ms == 1002);  // renewed: now + lease
 
-  store.update_progress("wait", 0.5, 20, 40);
+  CHECK(store.update_progress({"wait", 0}, 0.5, 20, 40, 2, 1000) == Renewal::lost);
   CHECK(store.get_job("wait")->progress == 0);
-  CHECK_THROWS_AS(store.update_progress("run", 1.5, 60, 40), Error);
+  CHECK_THROWS_AS(store.update_progress(run, 1.5, 60, 40, 3, 1000), Error);
 }
 
 TEST_CASE("request_cancel of a queued job cancels it at once") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("q"));
   std::optional<Job> job = store.request_cancel("q", 777);
   REQUIRE(job);
@@ -369,11 +389,12 @@ TEST_CASE("request_cancel of a queued job cancels it at once") {
 }
 
 TEST_CASE("request_cancel of a running job flags it for its worker") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("r"));
-  store.claim_next(1);
+  const Lease r = claim(store, 1);
   CHECK_FALSE(store.is_cancel_requested("r"));
+  CHECK(store.renew_lease(r, 2, 1000) == Renewal::held);
 
   std::optional<Job> job = store.request_cancel("r", 50);
   REQUIRE(job);
@@ -381,8 +402,9 @@ TEST_CASE("request_cancel of a running job flags it for its worker") {
   CHECK(job->cancel_requested);
   CHECK(job->finished_at_ms == std::nullopt);
   CHECK(store.is_cancel_requested("r"));
+  CHECK(store.renew_lease(r, 51, 1000) == Renewal::cancel_requested);
 
-  CHECK(store.finish_job("r", JobState::cancelled, 60, std::nullopt, std::nullopt, {}));
+  CHECK(store.finish_job(r, JobState::cancelled, 60, std::nullopt, std::nullopt, {}));
   Job done = *store.get_job("r");
   CHECK(done.state == JobState::cancelled);
   CHECK(done.finished_at_ms == 60);
@@ -391,11 +413,10 @@ TEST_CASE("request_cancel of a running job flags it for its worker") {
 }
 
 TEST_CASE("request_cancel leaves a terminal job unchanged and ignores unknown ids") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("done"));
-  store.claim_next(1);
-  store.finish_job("done", JobState::succeeded, 2, "{\"ok\":true}", std::nullopt, {});
+  store.finish_job(claim(store, 1), JobState::succeeded, 2, "{\"ok\":true}", std::nullopt, {});
   Job before = *store.get_job("done");
 
   CHECK(store.request_cancel("done", 3) == before);
@@ -405,18 +426,18 @@ TEST_CASE("request_cancel leaves a terminal job unchanged and ignores unknown id
 }
 
 TEST_CASE("finish_job success stores the result and arrays bit-exactly with their shape") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("s"));
-  store.claim_next(100);
-  store.update_progress("s", 0.9, 36, 40);
+  const Lease s = claim(store, 100);
+  store.update_progress(s, 0.9, 36, 40, 101, 1000);
 
   const DoubleArray flow{{3, 4}, awkward_doubles(12)};
   const DoubleArray row_flow{{5}, awkward_doubles(5)};
   const DoubleArray empty{{0, 4}, {}};
   const std::vector<std::pair<std::string, DoubleArray>> arrays = {
       {"flow", flow}, {"row_flow", row_flow}, {"empty", empty}};
-  CHECK(store.finish_job("s", JobState::succeeded, 200, "{\"mass\": 1.5}", "ignored", arrays));
+  CHECK(store.finish_job(s, JobState::succeeded, 200, "{\"mass\": 1.5}", "ignored", arrays));
 
   Job job = *store.get_job("s");
   CHECK(job.state == JobState::succeeded);
@@ -437,12 +458,12 @@ TEST_CASE("finish_job success stores the result and arrays bit-exactly with thei
 }
 
 TEST_CASE("finish_job failure stores the error and nothing else") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("f"));
-  store.claim_next(100);
-  store.update_progress("f", 0.5, 20, 40);
-  CHECK(store.finish_job("f", JobState::failed, 300, "{}", "particles escaped the vessel",
+  const Lease f = claim(store, 100);
+  store.update_progress(f, 0.5, 20, 40, 101, 1000);
+  CHECK(store.finish_job(f, JobState::failed, 300, "{}", "particles escaped the vessel",
                          {{"flow", DoubleArray{{1}, {1.0}}}}));
 
   Job job = *store.get_job("f");
@@ -455,33 +476,32 @@ TEST_CASE("finish_job failure stores the error and nothing else") {
 }
 
 TEST_CASE("finish_job changes nothing unless the job is running") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("queued"));
-  CHECK_FALSE(store.finish_job("queued", JobState::succeeded, 1, "{}", std::nullopt, {}));
+  CHECK_FALSE(store.finish_job({"queued", 0}, JobState::succeeded, 1, "{}", std::nullopt, {}));
   CHECK(store.get_job("queued")->state == JobState::queued);
-  CHECK_FALSE(store.finish_job("unknown", JobState::failed, 1, std::nullopt, "x", {}));
-  store.claim_next(1);
-  CHECK_THROWS_AS(store.finish_job("queued", JobState::running, 1, std::nullopt, std::nullopt, {}),
+  CHECK_FALSE(store.finish_job({"unknown", 1}, JobState::failed, 1, std::nullopt, "x", {}));
+  const Lease queued = claim(store, 1);
+  CHECK_THROWS_AS(store.finish_job(queued, JobState::running, 1, std::nullopt, std::nullopt, {}),
                   std::invalid_argument);
 }
 
 TEST_CASE("finish_job rejects an array whose shape does not match its data") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("s"));
-  store.claim_next(1);
-  CHECK_THROWS_AS(store.finish_job("s", JobState::succeeded, 2, "{}", std::nullopt,
+  CHECK_THROWS_AS(store.finish_job(claim(store, 1), JobState::succeeded, 2, "{}", std::nullopt,
                                    {{"flow", DoubleArray{{2, 2}, {1, 2, 3}}}}),
                   std::invalid_argument);
   CHECK(store.get_job("s")->state == JobState::running);
 }
 
 TEST_CASE("snapshots round-trip through add, list and get") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("s"));
-  store.claim_next(1);
+  const Lease s = claim(store, 1);
 
   std::vector<Snapshot> added;
   for (std::int64_t i = 0; i < 3; ++i) {
@@ -489,7 +509,7 @@ TEST_CASE("snapshots round-trip through add, list and get") {
     Snapshot snapshot{{i, i * 5, 0.125 * static_cast<double>(i), -0.3 - static_cast<double>(i),
                        particles, i == 2 ? "final" : "periodic"},
                       {{particles, 4}, awkward_doubles(static_cast<std::size_t>(particles * 4))}};
-    store.add_snapshot("s", snapshot);
+    CHECK(store.add_snapshot(s, snapshot));
     added.push_back(snapshot);
   }
 
@@ -505,115 +525,186 @@ TEST_CASE("snapshots round-trip through add, list and get") {
 
   CHECK(store.get_snapshot("s", 7) == std::nullopt);
   CHECK(store.list_snapshots("other").empty());
-  CHECK_THROWS_AS(store.add_snapshot("s", added[0]), Error);        // index already taken
-  CHECK_THROWS_AS(store.add_snapshot("unknown", added[0]), Error);  // no such job
+  CHECK_THROWS_AS(store.add_snapshot(s, added[0]), Error);   // index already taken
+  CHECK_FALSE(store.add_snapshot({"unknown", 1}, added[0]));  // no such job
 }
 
 TEST_CASE("delete_job removes the job with its arrays and snapshots") {
-  TempDir dir;
-  const std::string path = dir.file("jobs.db");
+  TestDb db;
+  const std::string path = db.uri();
   JobStore store(path);
   store.create_job(new_job("gone"));
   store.create_job(new_job("kept"));
-  for (const char* id : {"gone", "kept"}) {
-    store.claim_next(1);
-    store.add_snapshot(id, {{0, 0, 0, 0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
-    store.finish_job(id, JobState::succeeded, 2, "{}", std::nullopt,
-                     {{"flow", DoubleArray{{1}, {1}}}});
+  for (int i = 0; i < 2; ++i) {
+    const Lease lease = claim(store, 1);
+    store.add_snapshot(lease, {{0, 0, 0, 0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
+    store.finish_job(lease, JobState::succeeded, 2, "{}", std::nullopt, {{"flow", DoubleArray{{1}, {1}}}});
   }
 
   CHECK(store.delete_job("gone"));
   CHECK(store.get_job("gone") == std::nullopt);
   CHECK(store.get_array("gone", "flow") == std::nullopt);
   CHECK(store.list_snapshots("gone").empty());
-  CHECK(query_int(path, "SELECT count(*) FROM job_arrays WHERE job_id = 'gone'") == 0);
-  CHECK(query_int(path, "SELECT count(*) FROM job_snapshots WHERE job_id = 'gone'") == 0);
 
   CHECK(store.get_array("kept", "flow").has_value());
   CHECK(store.list_snapshots("kept").size() == 1);
   CHECK_FALSE(store.delete_job("gone"));
 }
 
-TEST_CASE("recover_orphans after a restart requeues running jobs and fails those at max_attempts") {
-  TempDir dir;
-  const std::string path = dir.file("jobs.db");
-  constexpr std::int64_t kMaxAttempts = 2;
-  {
-    JobStore store(path);
-    for (const char* id : {"a", "b", "c", "d"}) store.create_job(new_job(id));
-    store.claim_next(10);  // a
-    store.claim_next(10);  // b
-    store.add_snapshot("a", {{0, 0, 0, 0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
-  }  // the service stops with a and b running
-  {
-    JobStore store(path);
-    CHECK(store.recover_orphans(kMaxAttempts, 20) == 2);
-    Job a = *store.get_job("a");
-    CHECK(a.state == JobState::queued);
-    CHECK(a.attempts == 1);
-    CHECK(a.started_at_ms == std::nullopt);
-    CHECK(store.queue_depth() == 4);
+TEST_CASE("claim_next marks the job with the worker, the attempt and the lease's end") {
+  TestDb db;
+  JobStore store(db.uri());
+  store.create_job(new_job("a"));
+  const Job job = *store.claim_next(1000, "host-1:42/0", 30'000);
+  CHECK(job.worker_id == "host-1:42/0");
+  CHECK(job.attempt == 1);
+  CHECK(job.attempts == 1);
+  CHECK(job.lease_until_ms == 31'000);
+  CHECK(store.get_job("a") == job);
+}
 
-    std::optional<Job> again = store.claim_next(30);
-    REQUIRE(again);
-    CHECK(again->id == "a");
-    CHECK(again->attempts == 2);
-    CHECK(store.list_snapshots("a").empty());  // left from the first attempt
-    store.claim_next(30);  // b, attempt 2
-    store.claim_next(30);  // c, attempt 1
-  }  // stops again with a, b, c running
-  {
-    JobStore store(path);
-    CHECK(store.recover_orphans(kMaxAttempts, 40) == 1);
-    for (const char* id : {"a", "b"}) {
-      Job job = *store.get_job(id);
-      CHECK(job.state == JobState::failed);
-      CHECK(job.error == "abandoned after 2 attempts (the service stopped while it ran)");
-      CHECK(job.finished_at_ms == 40);
-    }
-    CHECK(store.get_job("c")->state == JobState::queued);
-    CHECK(store.get_job("c")->attempts == 1);
-    CHECK(store.get_job("d")->state == JobState::queued);
-    CHECK(store.recover_orphans(kMaxAttempts, 50) == 0);
+TEST_CASE("rescue_expired requeues expired leases only and fails jobs at max_attempts") {
+  TestDb db;
+  JobStore store(db.uri());
+  constexpr std::int64_t kMaxAttempts = 2, kLease = 100;
+  for (const char* id : {"a", "b", "c"}) store.create_job(new_job(id));
+  const Lease a = lease_of(*store.claim_next(10, "w1", kLease));  // lease ends at 110
+  store.claim_next(50, "w2", kLease);                             // b, lease ends at 150
+  store.add_snapshot(a, {{0, 0, 0, 0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
+
+  CHECK(store.rescue_expired(110, kMaxAttempts).total() == 0);  // a's lease holds up to its end
+  const Rescued first = store.rescue_expired(120, kMaxAttempts);
+  CHECK(first.requeued == 1);
+  CHECK(first.total() == 1);
+  Job rescued = *store.get_job("a");
+  CHECK(rescued.state == JobState::queued);
+  CHECK(rescued.attempts == 1);
+  CHECK(rescued.started_at_ms == std::nullopt);
+  CHECK(rescued.lease_until_ms == std::nullopt);
+  CHECK(store.get_job("b")->state == JobState::running);
+
+  const Job again = *store.claim_next(130, "w3", kLease);
+  CHECK(again.id == "a");
+  CHECK(again.attempt == 2);
+  CHECK(again.worker_id == "w3");
+  CHECK(store.list_snapshots("a").empty());  // left from the first attempt, which had no checkpoint
+
+  // Nobody renews: a at its second attempt fails, b at its first goes back to the queue.
+  const Rescued second = store.rescue_expired(1000, kMaxAttempts);
+  CHECK(second.failed == 1);
+  CHECK(second.requeued == 1);
+  const Job failed = *store.get_job("a");
+  CHECK(failed.state == JobState::failed);
+  CHECK(failed.error == "abandoned after 2 attempts (its worker stopped renewing its lease)");
+  CHECK(failed.finished_at_ms == 1000);
+  CHECK(store.get_job("b")->state == JobState::queued);
+  CHECK(store.get_job("c")->state == JobState::queued);
+  CHECK(store.rescue_expired(2000, kMaxAttempts).total() == 0);
+}
+
+TEST_CASE("a renewed lease is not rescued") {
+  TestDb db;
+  JobStore store(db.uri());
+  store.create_job(new_job("a"));
+  const Lease a = claim(store, 0, 100);
+  for (std::int64_t now = 50; now <= 500; now += 50) {
+    CHECK(store.update_progress(a, 0.1, 1, 40, now, 100) == Renewal::held);
+    CHECK(store.rescue_expired(now + 60, 3).total() == 0);
   }
+  CHECK(store.get_job("a")->state == JobState::running);
+}
+
+TEST_CASE("every write of an attempt whose lease was rescued is refused and changes nothing") {
+  TestDb db;
+  JobStore store(db.uri());
+  store.create_job(new_job("a"));
+  const std::vector<std::byte> state = {std::byte{7}};
+  const Lease stale = claim(store, 0, 100);
+  CHECK(store.save_checkpoint(stale, 4, state));
+  store.rescue_expired(200, 3);
+  const Lease fresh = claim(store, 210, 100);
+  CHECK(fresh.attempt == stale.attempt + 1);
+  CHECK(store.update_progress(fresh, 0.5, 20, 40, 220, 100) == Renewal::held);
+
+  // The first attempt wakes up (a paused process) and goes on writing.
+  CHECK(store.update_progress(stale, 0.9, 36, 40, 230, 100) == Renewal::lost);
+  CHECK(store.renew_lease(stale, 230, 100) == Renewal::lost);
+  CHECK_FALSE(store.add_snapshot(stale, {{0, 0, 0, 0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}}));
+  CHECK_FALSE(store.save_checkpoint(stale, 36, state));
+  CHECK_FALSE(store.delete_snapshots_from(stale, 0));
+  CHECK_FALSE(store.finish_job(stale, JobState::succeeded, 240, R"({"stale":true})", std::nullopt,
+                               {{"flow", DoubleArray{{1}, {1}}}}));
+  CHECK_FALSE(store.release_job(stale));
+
+  const Job job = *store.get_job("a");
+  CHECK(job.state == JobState::running);
+  CHECK(job.attempt == fresh.attempt);
+  CHECK(job.progress == 0.5);
+  CHECK(store.list_snapshots("a").empty());
+  CHECK(store.load_checkpoint("a")->period == 4);
+  CHECK_FALSE(store.get_array("a", "flow"));
+
+  CHECK(store.finish_job(fresh, JobState::succeeded, 300, "{}", std::nullopt, {}));
+  CHECK(store.get_job("a")->state == JobState::succeeded);
+  CHECK(store.get_job("a")->attempt == 2);
+}
+
+TEST_CASE("two stores on one database claim each job once and cannot finish each other's") {
+  TestDb db;
+  JobStore first(db.uri());
+  JobStore second(db.uri());
+  for (int i = 0; i < 6; ++i) first.create_job(new_job("j" + std::to_string(i)));
+  std::set<std::string> claimed;
+  for (int i = 0; i < 3; ++i) {
+    claimed.insert(first.claim_next(1, "node-1", 100)->id);
+    claimed.insert(second.claim_next(1, "node-2", 100)->id);
+  }
+  CHECK(claimed.size() == 6);
+  CHECK_FALSE(first.claim_next(2, "node-1", 100));
+  // node-1's j0 cannot be finished through node-2's attempt number of another job, nor rescued early.
+  const Job j0 = *first.get_job("j0");
+  CHECK(j0.worker_id == "node-1");
+  CHECK(second.rescue_expired(50, 3).total() == 0);
+  CHECK_FALSE(second.finish_job({"j0", j0.attempt + 1}, JobState::succeeded, 3, "{}", std::nullopt, {}));
+  CHECK(first.finish_job(lease_of(j0), JobState::succeeded, 3, "{}", std::nullopt, {}));
 }
 
 TEST_CASE("release_job hands a running job back to the queue without counting the attempt") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("a"));
-  store.claim_next(10);
-  store.update_progress("a", 0.5, 20, 40);
-  CHECK(store.release_job("a"));
-  Job a = *store.get_job("a");
-  CHECK(a.state == JobState::queued);
-  CHECK(a.attempts == 0);
-  CHECK(a.progress == 0);
-  CHECK(a.started_at_ms == std::nullopt);
-  CHECK_FALSE(store.release_job("a"));        // no longer running
-  CHECK_FALSE(store.release_job("unknown"));
-  CHECK(store.claim_next(20)->attempts == 1);
+  const Lease a = claim(store, 10);
+  store.update_progress(a, 0.5, 20, 40, 11, 1000);
+  CHECK(store.release_job(a));
+  Job released = *store.get_job("a");
+  CHECK(released.state == JobState::queued);
+  CHECK(released.attempts == 0);
+  CHECK(released.progress == 0);
+  CHECK(released.started_at_ms == std::nullopt);
+  CHECK_FALSE(store.release_job(a));        // no longer running
+  CHECK_FALSE(store.release_job({"unknown", 1}));
+  const Job again = *store.claim_next(20);
+  CHECK(again.attempts == 1);
+  CHECK(again.attempt == 2);  // the fence still moves on: the released attempt cannot write
 }
 
-TEST_CASE("recover_orphans finishes a cancel-requested orphan as cancelled") {
-  TempDir dir;
-  const std::string path = dir.file("jobs.db");
-  {
-    JobStore store(path);
-    store.create_job(new_job("x"));
-    store.claim_next(1);
-    store.request_cancel("x", 2);
-  }
-  JobStore store(path);
-  CHECK(store.recover_orphans(3, 5) == 0);
+TEST_CASE("rescue_expired finishes a cancel-requested job as cancelled") {
+  TestDb db;
+  JobStore store(db.uri());
+  store.create_job(new_job("x"));
+  claim(store, 1, 100);
+  store.request_cancel("x", 2);
+  const Rescued r = store.rescue_expired(500, 3);
+  CHECK(r.cancelled == 1);
+  CHECK(r.requeued == 0);
   Job job = *store.get_job("x");
   CHECK(job.state == JobState::cancelled);
-  CHECK(job.finished_at_ms == 5);
+  CHECK(job.finished_at_ms == 500);
 }
 
 TEST_CASE("count_by_state and queue_depth count jobs by state") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   std::map<JobState, std::int64_t> empty = store.count_by_state();
   CHECK(empty.size() == 5);
   for (const auto& [state, count] : empty) CHECK(count == 0);
@@ -643,7 +734,7 @@ TEST_CASE("job states convert to and from text") {
   CHECK(is_terminal(JobState::cancelled));
 }
 
-TEST_CASE("opening a file that is not a database throws store::Error with a message") {
+TEST_CASE("opening a file that is not a database throws store::Error with a message" * doctest::test_suite("sqlite")) {
   TempDir dir;
   const std::string path = dir.file("garbage.db");
   {
@@ -662,7 +753,7 @@ TEST_CASE("opening a file that is not a database throws store::Error with a mess
   }
 }
 
-TEST_CASE("opening a database in a missing directory throws store::Error with a message") {
+TEST_CASE("opening a database in a missing directory throws store::Error with a message" * doctest::test_suite("sqlite")) {
   TempDir dir;
   const std::string path = dir.file("no/such/dir/jobs.db");
   try {
@@ -674,7 +765,7 @@ TEST_CASE("opening a database in a missing directory throws store::Error with a 
   }
 }
 
-TEST_CASE("Transaction rolls back unless committed") {
+TEST_CASE("Transaction rolls back unless committed" * doctest::test_suite("sqlite")) {
   TempDir dir;
   const std::string path = dir.file("plain.db");
   Connection db(path);
@@ -693,7 +784,7 @@ TEST_CASE("Transaction rolls back unless committed") {
   CHECK(st.column_text(0) == "2");
 }
 
-TEST_CASE("SQLite failures throw store::Error with the result code and the SQL") {
+TEST_CASE("SQLite failures throw store::Error with the result code and the SQL" * doctest::test_suite("sqlite")) {
   TempDir dir;
   Connection db(dir.file("plain.db"));
   try {
@@ -710,8 +801,8 @@ TEST_CASE("SQLite failures throw store::Error with the result code and the SQL")
 }
 
 TEST_CASE("concurrent creators and workers lose no job and claim none twice") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   constexpr int kCreators = 4;
   constexpr int kJobsEach = 50;
   constexpr int kWorkers = 2;
@@ -753,10 +844,11 @@ TEST_CASE("concurrent creators and workers lose no job and claim none twice") {
             std::this_thread::yield();
             continue;
           }
-          store.update_progress(job->id, 0.5, 20, 40);
-          store.add_snapshot(job->id, {{0, 20, 1.0, 0.0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
+          const Lease lease = lease_of(*job);
+          store.update_progress(lease, 0.5, 20, 40, 2001, 30'000);
+          store.add_snapshot(lease, {{0, 20, 1.0, 0.0, 1, "periodic"}, {{1, 4}, {1, 2, 3, 4}}});
           const double seq = static_cast<double>(job->seq);
-          if (!store.finish_job(job->id, JobState::succeeded, 3000, "{}", std::nullopt,
+          if (!store.finish_job(lease, JobState::succeeded, 3000, "{}", std::nullopt,
                                 {{"flow", DoubleArray{{1}, {seq}}}})) {
             throw std::runtime_error("could not finish " + job->id);
           }
@@ -786,8 +878,8 @@ TEST_CASE("concurrent creators and workers lose no job and claim none twice") {
 }
 
 TEST_CASE("a sweep is created with all its children in one transaction and lists newest first") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   Sweep sweep{0, "s1", R"({"gamma":[1,2]})", "sweep-key", "fp", 5, false};
   const std::vector<Job> children = {new_job("c1", "ignored-key"), new_job("c2")};
   CreateSweepOutcome out = store.create_sweep(sweep, children);
@@ -816,8 +908,8 @@ TEST_CASE("a sweep is created with all its children in one transaction and lists
 }
 
 TEST_CASE("a failing child rolls the whole sweep back") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_job(new_job("taken"));
   CHECK_THROWS_AS(store.create_sweep({0, "s1", "{}", std::nullopt, "fp", 5, false}, {new_job("c1"), new_job("taken")}),
                   Error);
@@ -826,8 +918,8 @@ TEST_CASE("a failing child rolls the whole sweep back") {
 }
 
 TEST_CASE("cancelling a sweep cancels queued children and flags running ones") {
-  TempDir dir;
-  JobStore store(dir.file("jobs.db"));
+  TestDb db;
+  JobStore store(db.uri());
   store.create_sweep({0, "s1", "{}", std::nullopt, "fp", 5, false}, {new_job("c1"), new_job("c2")});
   store.claim_next(10);  // c1 runs
   CHECK(store.request_sweep_cancel("s1", 20) == std::vector<std::string>{"c1"});
@@ -838,30 +930,30 @@ TEST_CASE("cancelling a sweep cancels queued children and flags running ones") {
 }
 
 TEST_CASE("a checkpoint is kept for a running job, survives a restart and goes with its end") {
-  TempDir dir;
-  const std::string path = dir.file("jobs.db");
+  TestDb db;
+  const std::string path = db.uri();
   const std::vector<std::byte> state = {std::byte{1}, std::byte{0}, std::byte{255}};
   {
     JobStore store(path);
     store.create_job(new_job("a"));
-    store.save_checkpoint("a", 5, state);  // queued: ignored
+    CHECK_FALSE(store.save_checkpoint({"a", 0}, 5, state));  // queued: refused
     CHECK_FALSE(store.load_checkpoint("a"));
-    store.claim_next(10);
-    store.add_snapshot("a", {{0, -1, 0, 1, 1, "settled"}, {{1, 4}, {1, 2, 3, 4}}});
-    store.add_snapshot("a", {{1, 0, 1, 0, 1, "sample"}, {{1, 4}, {1, 2, 3, 4}}});
-    store.save_checkpoint("a", 5, state);
-    store.save_checkpoint("a", 10, state);
-  }
+    const Lease a = claim(store, 10, 5);
+    store.add_snapshot(a, {{0, -1, 0, 1, 1, "settled"}, {{1, 4}, {1, 2, 3, 4}}});
+    store.add_snapshot(a, {{1, 0, 1, 0, 1, "sample"}, {{1, 4}, {1, 2, 3, 4}}});
+    store.save_checkpoint(a, 5, state);
+    store.save_checkpoint(a, 10, state);
+  }  // the process dies holding the job
   JobStore store(path);
-  store.recover_orphans(3, 20);
+  CHECK(store.rescue_expired(20, 3).requeued == 1);
   const std::optional<Checkpoint> cp = store.load_checkpoint("a");
   REQUIRE(cp);
   CHECK(cp->period == 10);
   CHECK(cp->data == state);
-  store.claim_next(30);
+  const Lease a = claim(store, 30);
   CHECK(store.list_snapshots("a").size() == 2);  // kept for the resumed run
-  store.delete_snapshots_from("a", 1);
+  store.delete_snapshots_from(a, 1);
   CHECK(store.list_snapshots("a").size() == 1);
-  store.finish_job("a", JobState::succeeded, 40, "{}", std::nullopt, {});
+  store.finish_job(a, JobState::succeeded, 40, "{}", std::nullopt, {});
   CHECK_FALSE(store.load_checkpoint("a"));
 }
