@@ -59,6 +59,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(PostgreSQL REQUIRED)  # libpq (Debian libpq-dev)
 find_package(doctest REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -86,9 +87,10 @@ target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 add_library(grainflow_store
   store/database.cpp
   store/sqlite.cpp
+  store/postgres.cpp
   store/job_store.cpp)
 target_include_directories(grainflow_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(grainflow_store PUBLIC SQLite::SQLite3)
+target_link_libraries(grainflow_store PUBLIC SQLite::SQLite3 PostgreSQL::PostgreSQL)
 
 # api: JSON codecs, the job routes free of HTTP, and the job runner.
 add_library(grainflow_api
@@ -140,6 +142,11 @@ add_test(NAME sim COMMAND test_sim)
 add_executable(test_store tests/main.cpp tests/test_store.cpp)
 target_link_libraries(test_store PRIVATE grainflow_store doctest::doctest)
 add_test(NAME store COMMAND test_store)
+# The same contract cases on a throw-away PostgreSQL server (tools/with_postgres.sh); the
+# "sqlite" suite looks at SQLite's files and runs above only.
+add_test(NAME store_postgres COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
+         $<TARGET_FILE:test_store> -tse=sqlite)
+set_tests_properties(store_postgres PROPERTIES TIMEOUT 300)
 
 add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp)
 target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)

@@ -1,5 +1,6 @@
 #include "store/database.hpp"
 
+#include "store/postgres.hpp"
 #include "store/sqlite.hpp"
 
 #include <sqlite3.h>
@@ -91,6 +92,7 @@ bool is_postgres_uri(std::string_view db) {
 }
 
 std::unique_ptr<Database> open_database(const std::string& db) {
+  if (is_postgres_uri(db)) return std::make_unique<PgDatabase>(db);
   return std::make_unique<SqliteDatabase>(db);
 }
 

@@ -1,9 +1,12 @@
 #include <doctest/doctest.h>
+#include <libpq-fe.h>
 #include <sqlite3.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <bit>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -48,10 +51,35 @@ class TempDir {
 // both; those of the "sqlite" suite look at SQLite's own files and run on it alone.
 class TestDb {
  public:
-  std::string uri() const { return dir_.file("jobs.db"); }
+  TestDb() {
+    if (!std::getenv("GRAINFLOW_TEST_POSTGRES")) return;
+    static std::atomic<int> counter{0};
+    name_ = "grainflow_test_" + std::to_string(getpid()) + "_" + std::to_string(counter++);
+    admin("CREATE DATABASE " + name_);
+  }
+  ~TestDb() {
+    if (!name_.empty()) admin("DROP DATABASE IF EXISTS " + name_ + " WITH (FORCE)");
+  }
+  TestDb(const TestDb&) = delete;
+  TestDb& operator=(const TestDb&) = delete;
+  // PGHOST, PGPORT, PGUSER and PGPASSWORD (set by pg_virtualenv) fill in what the URI leaves out.
+  std::string uri() const { return name_.empty() ? dir_.file("jobs.db") : "postgresql:///" + name_; }
 
  private:
+  // On the server's default database, as the environment names it.
+  static void admin(const std::string& sql) {
+    PGconn* c = PQconnectdb("");
+    REQUIRE_MESSAGE(PQstatus(c) == CONNECTION_OK, PQerrorMessage(c));
+    PGresult* r = PQexec(c, sql.c_str());
+    const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+    const std::string error = PQerrorMessage(c);
+    PQclear(r);
+    PQfinish(c);
+    REQUIRE_MESSAGE(ok, error);
+  }
+
   TempDir dir_;
+  std::string name_;
 };
 
 Job new_job(const std::string& id, std::optional<std::string> key = std::nullopt,
@@ -653,7 +681,7 @@ TEST_CASE("two stores on one database claim each job once and cannot finish each
   TestDb db;
   JobStore first(db.uri());
   JobStore second(db.uri());
-  for (int i = 0; i < 6; ++i) first.create_job(new_job("j" + std::to_string(i)));
+  for (const char* id : {"j0", "j1", "j2", "j3", "j4", "j5"}) first.create_job(new_job(id));
   std::set<std::string> claimed;
   for (int i = 0; i < 3; ++i) {
     claimed.insert(first.claim_next(1, "node-1", 100)->id);
