@@ -146,7 +146,12 @@ add_test(NAME store COMMAND test_store)
 # "sqlite" suite looks at SQLite's files and runs above only.
 add_test(NAME store_postgres COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
          $<TARGET_FILE:test_store> -tse=sqlite)
-set_tests_properties(store_postgres PROPERTIES TIMEOUT 300)
+set_tests_properties(store_postgres PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
+# Separate processes on one PostgreSQL: an API-only node and three workers through kill -9,
+# SIGSTOP past the lease, and the database stopped for 10 s (tests/multi_node.py).
+add_test(NAME multi_node COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
+         python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/multi_node.py $<TARGET_FILE:grainflow>)
+set_tests_properties(multi_node PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
 
 add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp)
 target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)

@@ -126,12 +126,24 @@ void JobQueue::work(int index) {
   // Below the connection threads: with every core simulating, status polls
   // still get a core at once. On Linux a thread has its own nice value.
   setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), worker_nice);
+  int failures = 0;  // claims failed in a row: the database is away
   while (!shutting_down_) {
     std::optional<store::Job> job;
     try {
       job = store_.claim_next(api::now_ms(), worker_id, options_.lease_ms);
+      if (failures > 0) log("worker %s: the database answers again", worker_id.c_str());
+      failures = 0;
     } catch (const std::exception& e) {
-      log("worker: cannot claim a job: %s", e.what());
+      ++failures;
+      log("worker %s: cannot claim a job (try %d): %s", worker_id.c_str(), failures, e.what());
+    }
+    if (failures > 0) {
+      // Back off 0.2, 0.4, 0.8 ... up to 5 s, so an outage is not met with a storm of reconnects.
+      const auto pause = std::min<std::chrono::milliseconds>(std::chrono::milliseconds(100 << std::min(failures, 6)),
+                                                             std::chrono::seconds(5));
+      std::unique_lock lock(mutex_);
+      wake_.wait_for(lock, pause, [&] { return bool(shutting_down_); });
+      continue;
     }
     if (!job) {
       std::unique_lock lock(mutex_);

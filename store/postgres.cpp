@@ -229,19 +229,32 @@ void PgDatabase::give_back(std::unique_ptr<PgConnection> c) {
 
 template <class Fn>
 void PgDatabase::with_connection(Fn&& fn) {
-  std::unique_ptr<PgConnection> c = take();
-  try {
-    fn(*c);
-  } catch (...) {
-    give_back(std::move(c));
-    throw;
+  // An idle connection of the pool may have outlived its server (a restart); its first
+  // statement then fails on a dead socket. fn says, by its exception and the connection's health,
+  // whether nothing was done yet: then one more try on a fresh connection.
+  for (bool first = true;; first = false) {
+    std::unique_ptr<PgConnection> c = take();
+    try {
+      fn(*c);
+      give_back(std::move(c));
+      return;
+    } catch (const Stale&) {
+      if (!first) throw Error(SQLITE_CANTOPEN, "the PostgreSQL server closed the connection");
+    } catch (...) {
+      give_back(std::move(c));
+      throw;
+    }
   }
-  give_back(std::move(c));
 }
 
 void PgDatabase::transaction(const std::function<void(Session&)>& fn) {
   with_connection([&](PgConnection& c) {
-    c.execute("BEGIN", {});
+    try {
+      c.execute("BEGIN", {});
+    } catch (const Error&) {
+      if (!c.healthy()) throw Stale{};
+      throw;
+    }
     try {
       PgSession session(c);
       fn(session);
@@ -261,7 +274,12 @@ void PgDatabase::transaction(const std::function<void(Session&)>& fn) {
 void PgDatabase::read(const std::function<void(Session&)>& fn) {
   with_connection([&](PgConnection& c) {
     PgSession session(c);
-    fn(session);
+    try {
+      fn(session);
+    } catch (const Error&) {
+      if (!c.healthy()) throw Stale{};  // a read may run again
+      throw;
+    }
   });
 }
 

@@ -52,6 +52,7 @@ class PgDatabase final : public Database {
 
  private:
   std::unique_ptr<PgConnection> take();
+  struct Stale {};  // thrown inside with_connection: the connection was dead before any effect
   void give_back(std::unique_ptr<PgConnection> c);
   template <class Fn>
   void with_connection(Fn&& fn);
