@@ -169,6 +169,9 @@ target_link_libraries(grainflow_sim PUBLIC Threads::Threads)
 target_compile_options(grainflow_sim PRIVATE -fno-math-errno)
 add_executable(grainflow_bench bench/grainflow_bench.cpp)
 target_link_libraries(grainflow_bench PRIVATE grainflow_sim)
+# The job store's claims + finishes per second on SQLite and PostgreSQL (bench/queue_throughput.sh).
+add_executable(queue_throughput bench/queue_throughput.cpp)
+target_link_libraries(queue_throughput PRIVATE grainflow_store Threads::Threads)
 target_sources(test_sim PRIVATE tests/test_forces.cpp)
 
 add_executable(test_pictures tests/main.cpp tests/test_onset.cpp tests/test_svg.cpp)
