@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Builds grainflow and runs the whole test suite: the release build, then the
-# same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+# same tests under AddressSanitizer + UndefinedBehaviorSanitizer. The
+# PostgreSQL cases (ctest store_postgres, multi_node) start a throw-away
+# server of their own with pg_virtualenv and drop it when they end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
@@ -20,6 +22,8 @@ cmake --build build-tsan -j2 --target test_store test_api
 # can exceed on 2 cores; the release and ASan builds run it.
 export TSAN_OPTIONS="suppressions=$PWD/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1"
 build-tsan/test_store
+# The same store cases on PostgreSQL (a throw-away server, tools/with_postgres.sh).
+bash tools/with_postgres.sh build-tsan/test_store -tse=sqlite
 build-tsan/test_api -tce='*runs again after a restart*'
 unset TSAN_OPTIONS
 # libFuzzer (clang): each target 20 s on its committed seed corpus (fuzz/README.md).
