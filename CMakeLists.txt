@@ -59,6 +59,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(PostgreSQL REQUIRED)  # libpq (Debian libpq-dev)
 find_package(doctest REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -81,12 +82,15 @@ add_library(grainflow_sim
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 
-# store: SQLite persistence of jobs, results, flow fields and snapshots.
+# store: persistence of jobs, results, flow fields and snapshots, and the queue's leases, on
+# SQLite (a file) or PostgreSQL (a server, through libpq).
 add_library(grainflow_store
+  store/database.cpp
   store/sqlite.cpp
+  store/postgres.cpp
   store/job_store.cpp)
 target_include_directories(grainflow_store PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(grainflow_store PUBLIC SQLite::SQLite3)
+target_link_libraries(grainflow_store PUBLIC SQLite::SQLite3 PostgreSQL::PostgreSQL)
 
 # api: JSON codecs, the job routes free of HTTP, and the job runner.
 add_library(grainflow_api
@@ -141,6 +145,16 @@ add_test(NAME sim COMMAND test_sim)
 add_executable(test_store tests/main.cpp tests/test_store.cpp)
 target_link_libraries(test_store PRIVATE grainflow_store doctest::doctest)
 add_test(NAME store COMMAND test_store)
+# The same contract cases on a throw-away PostgreSQL server (tools/with_postgres.sh); the
+# "sqlite" suite looks at SQLite's files and runs above only.
+add_test(NAME store_postgres COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
+         $<TARGET_FILE:test_store> -tse=sqlite)
+set_tests_properties(store_postgres PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
+# Separate processes on one PostgreSQL: an API-only node and three workers through kill -9,
+# SIGSTOP past the lease, and the database stopped for 10 s (tests/multi_node.py).
+add_test(NAME multi_node COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
+         python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/multi_node.py $<TARGET_FILE:grainflow>)
+set_tests_properties(multi_node PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
 
 add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp)
 target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)
@@ -153,6 +167,8 @@ add_test(NAME readme COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/readme_ru
 set_tests_properties(readme PROPERTIES TIMEOUT 300)
 add_test(NAME resume COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/resume_after_kill.py $<TARGET_FILE:grainflow>)
 set_tests_properties(resume PROPERTIES TIMEOUT 300)
+add_test(NAME two_serves COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/two_serves_sqlite.py $<TARGET_FILE:grainflow>)
+set_tests_properties(two_serves PROPERTIES TIMEOUT 120)
 
 # performance (docs/performance.md): the threads of the DEM core, sqrt() as
 # one instruction (errno is never read), the benchmark, the force tests.
@@ -163,6 +179,9 @@ target_link_libraries(grainflow_bench PRIVATE grainflow_sim)
 # The figures docs/model.md and the README quote, printed as their tables.
 add_executable(doc_figures bench/doc_figures.cpp)
 target_link_libraries(doc_figures PRIVATE grainflow_sim)
+# The job store's claims + finishes per second on SQLite and PostgreSQL (bench/queue_throughput.sh).
+add_executable(queue_throughput bench/queue_throughput.cpp)
+target_link_libraries(queue_throughput PRIVATE grainflow_store Threads::Threads)
 target_sources(test_sim PRIVATE tests/test_forces.cpp)
 
 add_executable(test_pictures tests/main.cpp tests/test_onset.cpp tests/test_svg.cpp)
