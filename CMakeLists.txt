@@ -77,7 +77,8 @@ add_library(grainflow_sim
   sim/run.cpp
   sim/onset.cpp
   sim/thread_pool.cpp
-  sim/checkpoint.cpp)
+  sim/checkpoint.cpp
+  sim/statistics.cpp)
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 
@@ -131,7 +132,8 @@ add_executable(test_sim
   tests/test_energy.cpp
   tests/test_flow.cpp
   tests/test_run.cpp
-  tests/test_checkpoint.cpp)
+  tests/test_checkpoint.cpp
+  tests/test_statistics.cpp)
 target_link_libraries(test_sim PRIVATE grainflow_sim doctest::doctest)
 add_test(NAME sim COMMAND test_sim)
 

@@ -9,7 +9,7 @@ namespace {
 
 static_assert(std::endian::native == std::endian::little, "the checkpoint format is little-endian");
 
-constexpr std::uint64_t magic = 0x31'50'4b'43'57'4f'4c'46;  // "FLOWCKP1"
+constexpr std::uint64_t magic = 0x32'50'4b'43'57'4f'4c'46;  // "FLOWCKP2"
 
 class Writer {
  public:
@@ -19,6 +19,12 @@ class Writer {
   void doubles(const std::vector<double>& v) {
     u64(v.size());
     raw(v.data(), v.size() * sizeof(double));
+  }
+  void field(const FlowField& f) {
+    i64(f.columns);
+    i64(f.rows);
+    doubles(f.jx);
+    doubles(f.jy);
   }
   std::vector<std::byte> out;
 
@@ -47,6 +53,11 @@ class Reader {
     if (!u64(n) || n > max || n > (in_.size() - pos_) / sizeof(double)) return false;
     v.resize(n);
     return raw(v.data(), n * sizeof(double));
+  }
+  // A field whose arrays hold columns x rows values.
+  bool field(FlowField& f, std::uint64_t max) {
+    return i32(f.columns) && i32(f.rows) && doubles(f.jx, max) && doubles(f.jy, max) && f.columns >= 0 &&
+           f.rows >= 0 && f.jx.size() == std::size_t(f.columns) * std::size_t(f.rows) && f.jy.size() == f.jx.size();
   }
   bool done() const { return pos_ == in_.size(); }
 
@@ -80,11 +91,12 @@ std::vector<std::byte> encode(const Checkpoint& c) {
   w.i64(c.Ybar);
   w.i64(c.snapshots);
   for (const auto* v : {&c.x, &c.y, &c.vx, &c.vy, &c.ax, &c.ay}) w.doubles(*v);
-  w.i64(c.flow_sum.columns);
-  w.i64(c.flow_sum.rows);
-  w.doubles(c.flow_sum.jx);
-  w.doubles(c.flow_sum.jy);
+  w.field(c.flow_sum);
   w.i64(c.flow_intervals);
+  w.u64(c.flow_blocks.size());
+  for (const FlowField& b : c.flow_blocks) w.field(b);
+  w.field(c.flow_open_block);
+  w.i64(c.flow_block_periods);
   w.u64(c.last_cells.size());
   for (const Cell& cell : c.last_cells) {
     w.i64(cell.X);
@@ -104,8 +116,14 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
             r.f64(c.settling_energy) && r.i64(converged) && r.i64(c.settling_steps) && r.f64(c.surface_height) &&
             r.i32(c.Ybar) && r.i32(c.snapshots);
   for (auto* v : {&c.x, &c.y, &c.vx, &c.vy, &c.ax, &c.ay}) ok = ok && r.doubles(*v, max_values);
-  ok = ok && r.i32(c.flow_sum.columns) && r.i32(c.flow_sum.rows) && r.doubles(c.flow_sum.jx, max_values) &&
-       r.doubles(c.flow_sum.jy, max_values) && r.i32(c.flow_intervals) && r.u64(cells) && cells == c.x.size();
+  std::uint64_t blocks = 0;
+  ok = ok && r.field(c.flow_sum, max_values) && r.i32(c.flow_intervals) && r.u64(blocks) &&
+       blocks <= std::uint64_t(max_flow_blocks);
+  if (!ok) return std::nullopt;
+  c.flow_blocks.resize(blocks);
+  for (FlowField& b : c.flow_blocks) ok = ok && r.field(b, max_values) && b.columns == c.flow_sum.columns;
+  ok = ok && r.field(c.flow_open_block, max_values) && c.flow_open_block.columns == c.flow_sum.columns &&
+       r.i32(c.flow_block_periods) && c.flow_block_periods >= 1 && r.u64(cells) && cells == c.x.size();
   if (!ok) return std::nullopt;
   c.settling_converged = converged != 0;
   c.last_cells.resize(cells);
@@ -113,9 +131,7 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
     if (!r.i32(cell.X) || !r.i32(cell.Y)) return std::nullopt;
   const std::size_t n = c.x.size();
   const bool consistent = r.done() && c.y.size() == n && c.vx.size() == n && c.vy.size() == n && c.ax.size() == n &&
-                          c.ay.size() == n && c.flow_sum.columns >= 0 && c.flow_sum.rows >= 0 &&
-                          c.flow_sum.jx.size() == std::size_t(c.flow_sum.columns) * std::size_t(c.flow_sum.rows) &&
-                          c.flow_sum.jy.size() == c.flow_sum.jx.size();
+                          c.ay.size() == n;
   if (!consistent) return std::nullopt;
   return c;
 }

@@ -2,7 +2,9 @@
 // A run's state at a checkpoint (sim::Params::checkpoint_every): enough to
 // go on exactly as the run would have. The random generator is used only
 // for the start, so it needs no state here. encode/decode give a portable
-// byte form (little-endian, versioned) for storage.
+// byte form (little-endian, versioned) for storage. Version 2 added the
+// flow's block sums; a version-1 checkpoint does not decode, so its run
+// starts again from the beginning.
 
 #include "sim/flow.hpp"
 
@@ -30,6 +32,10 @@ struct Checkpoint {
   std::vector<double> x, y, vx, vy, ax, ay;
   FlowField flow_sum;
   int flow_intervals = 0;
+  // FlowAccumulator's block sums, for the error bars.
+  std::vector<FlowField> flow_blocks;
+  FlowField flow_open_block;
+  int flow_block_periods = 1;
   CellSample last_cells;  // the cells at t_period, by id
 
   friend bool operator==(const Checkpoint&, const Checkpoint&) = default;

@@ -11,33 +11,64 @@ Cell cell_of(double x, double y_in_vessel, double d, int columns) {
   return {int(std::clamp(X, 0.0, double(columns - 1))), int(std::clamp(Y, 0.0, double(max_rows - 1)))};
 }
 
-FlowAccumulator::FlowAccumulator(int columns) { sum_.columns = columns; }
+namespace {
 
-void FlowAccumulator::add(const Cell& c, int dX, int dY) {
-  if (c.Y >= sum_.rows) {
-    sum_.rows = c.Y + 1;
-    sum_.jx.resize(std::size_t(sum_.rows * sum_.columns), 0.0);
-    sum_.jy.resize(std::size_t(sum_.rows * sum_.columns), 0.0);
-  }
-  const std::size_t k = std::size_t(c.Y * sum_.columns + c.X);
-  sum_.jx[k] += dX;
-  sum_.jy[k] += dY;
+void grow(FlowField& f, int rows) {
+  if (rows <= f.rows) return;
+  f.rows = rows;
+  f.jx.resize(std::size_t(f.rows * f.columns), 0.0);
+  f.jy.resize(std::size_t(f.rows * f.columns), 0.0);
 }
+
+void add(FlowField& f, const Cell& c, int dX, int dY) {
+  grow(f, c.Y + 1);
+  const std::size_t k = std::size_t(c.Y * f.columns + c.X);
+  f.jx[k] += dX;
+  f.jy[k] += dY;
+}
+
+void add(FlowField& to, const FlowField& from) {
+  grow(to, from.rows);
+  for (std::size_t k = 0; k < from.jx.size(); ++k) {
+    to.jx[k] += from.jx[k];
+    to.jy[k] += from.jy[k];
+  }
+}
+
+}  // namespace
+
+FlowAccumulator::FlowAccumulator(int columns) { sum_.columns = open_.columns = columns; }
 
 void FlowAccumulator::add_interval(const CellSample& before, const CellSample& after) {
   for (std::size_t i = 0; i < before.size(); ++i) {
     const Cell a = before[i], b = after[i];
     if (a == b) continue;  // |n_i(t_n) - n_i(t_{n-1})| = 0 in every cell
     const int dX = b.X - a.X, dY = b.Y - a.Y;
-    add(a, dX, dY);
-    add(b, dX, dY);
+    for (FlowField* f : {&sum_, &open_}) {
+      add(*f, a, dX, dY);
+      add(*f, b, dX, dY);
+    }
   }
   ++intervals_;
+  if (intervals_ - int(blocks_.size()) * block_periods_ < block_periods_) return;
+  blocks_.push_back(std::move(open_));
+  open_ = FlowField{sum_.columns, 0, {}, {}};
+  if (int(blocks_.size()) < max_flow_blocks) return;
+  for (std::size_t i = 0; i < blocks_.size() / 2; ++i) {
+    if (i > 0) blocks_[i] = std::move(blocks_[2 * i]);  // no self-move at i = 0
+    add(blocks_[i], blocks_[2 * i + 1]);
+  }
+  blocks_.resize(blocks_.size() / 2);
+  block_periods_ *= 2;
 }
 
-void FlowAccumulator::restore(FlowField sum, int intervals) {
+void FlowAccumulator::restore(FlowField sum, int intervals, std::vector<FlowField> blocks, FlowField open_block,
+                              int block_periods) {
   sum_ = std::move(sum);
   intervals_ = intervals;
+  blocks_ = std::move(blocks);
+  open_ = std::move(open_block);
+  block_periods_ = block_periods;
 }
 
 FlowField FlowAccumulator::field() const {

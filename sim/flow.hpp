@@ -40,6 +40,16 @@ struct FlowField {
 //
 //   J(X,Y) = (1/M) sum_n sum_i |n_i(X,Y;t_n) - n_i(X,Y;t_{n-1})|
 //                  * (X_i(t_n) - X_i(t_{n-1}), Y_i(t_n) - Y_i(t_{n-1}))
+//
+// It also keeps the sums over consecutive blocks of intervals, for error
+// bars (sim/statistics.hpp). Blocks start one period long; when
+// max_flow_blocks of them are complete, neighbours are merged pairwise and
+// the block length doubles [choice]. A run of M periods thus keeps between
+// max_flow_blocks / 2 and max_flow_blocks complete blocks once M >= 32
+// (blocks of 8 periods at M = 400, 64 at M = 3200), and memory stays
+// bounded by 65 fields whatever M is.
+inline constexpr int max_flow_blocks = 64;
+
 class FlowAccumulator {
  public:
   explicit FlowAccumulator(int columns);
@@ -48,14 +58,18 @@ class FlowAccumulator {
   // The sums so far, and a start from such sums: a run resumed from a
   // checkpoint goes on adding where it stopped.
   const FlowField& sum() const { return sum_; }
-  void restore(FlowField sum, int intervals);
+  const std::vector<FlowField>& blocks() const { return blocks_; }  // complete blocks' sums
+  const FlowField& open_block() const { return open_; }             // the block being filled
+  int block_periods() const { return block_periods_; }
+  void restore(FlowField sum, int intervals, std::vector<FlowField> blocks, FlowField open_block,
+               int block_periods);
   // The sum divided by the number of intervals M (zero when M = 0).
   FlowField field() const;
 
  private:
-  void add(const Cell& c, int dX, int dY);
-  FlowField sum_;
-  int intervals_ = 0;
+  FlowField sum_, open_;
+  std::vector<FlowField> blocks_;
+  int intervals_ = 0, block_periods_ = 1;
 };
 
 // J(X,Y) of consecutive samples: M = samples.size() - 1 intervals.

@@ -1,6 +1,7 @@
 #include "sim/run.hpp"
 
 #include "sim/integrator.hpp"
+#include "sim/statistics.hpp"
 #include "sim/surface.hpp"
 
 #include <chrono>
@@ -90,6 +91,9 @@ Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, cons
   c.ay = vec(s.p.ay);
   c.flow_sum = flow.sum();
   c.flow_intervals = flow.intervals();
+  c.flow_blocks = flow.blocks();
+  c.flow_open_block = flow.open_block();
+  c.flow_block_periods = flow.block_periods();
   c.last_cells = last_cells;
   return c;
 }
@@ -203,7 +207,7 @@ RunResult run(const Params& prm, const RunControl& control) {
     res.surface_height = cp->surface_height;
     res.Ybar = cp->Ybar;
     res.snapshots = cp->snapshots;
-    flow.restore(cp->flow_sum, cp->flow_intervals);
+    flow.restore(cp->flow_sum, cp->flow_intervals, cp->flow_blocks, cp->flow_open_block, cp->flow_block_periods);
     before = cp->last_cells;
     builds_before = cp->neighbor_builds;
     first = cp->period + 1;
@@ -249,6 +253,7 @@ RunResult run(const Params& prm, const RunControl& control) {
   res.row_flow = row_flow(res.flow);
   res.J = total_flow(res.flow);
   res.R = convection_radius(res.row_flow, res.Ybar);
+  res.stats = flow_statistics(res.flow, flow.blocks(), flow.block_periods(), res.Ybar);
   return finish(RunStatus::completed, s);
 }
 

@@ -6,6 +6,7 @@
 #include "sim/checkpoint.hpp"
 #include "sim/flow.hpp"
 #include "sim/params.hpp"
+#include "sim/statistics.hpp"
 #include "sim/system.hpp"
 
 #include <atomic>
@@ -63,6 +64,7 @@ struct RunResult {
   FlowField flow;             // J(X,Y)
   std::vector<double> row_flow;  // J(Y)
   double J = 0, R = 0;
+  FlowStatistics stats;           // error bars and the noise-corrected J, J(Y), R
   std::int64_t steps = 0;         // all steps, settling included
   std::int64_t speed_limited_steps = 0;  // steps where alpha / max|v| < dt_max
   std::int64_t neighbor_builds = 0;

@@ -56,6 +56,9 @@ void check_resume_is_identical(const Params& prm) {
     CHECK(same_bits(resumed.result.R, whole.result.R));
     CHECK(same_bits(resumed.result.flow.jx, whole.result.flow.jx));
     CHECK(same_bits(resumed.result.flow.jy, whole.result.flow.jy));
+    CHECK(same_bits(resumed.result.stats.J_stderr, whole.result.stats.J_stderr));
+    CHECK(same_bits(resumed.result.stats.J2_corrected, whole.result.stats.J2_corrected));
+    CHECK(same_bits(resumed.result.stats.jx_stderr, whole.result.stats.jx_stderr));
     CHECK(resumed.result.steps == whole.result.steps);
     CHECK(resumed.result.neighbor_builds == whole.result.neighbor_builds);
     CHECK(same_bits(resumed.result.sim_time, whole.result.sim_time));
