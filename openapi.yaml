@@ -1125,7 +1125,21 @@ components:
       properties:
         id: {type: string}
         J: {type: number, description: "strength of the convection: sqrt of the sum of |J(X,Y)|^2"}
+        J_stderr:
+          type: [number, "null"]
+          description: standard error of J by blocking over the measured periods (docs/statistics.md); null with fewer than 16 blocks
+        J_corrected:
+          type: [number, "null"]
+          description: sqrt(max(J2_corrected, 0)), J with the noise of the finite run taken out
+        J_corrected_stderr: {type: [number, "null"], description: "sqrt(max(J2_corrected, 0) + J2_corrected_stderr) - J_corrected"}
+        J2_corrected:
+          type: [number, "null"]
+          description: J^2 minus the sum over cells of the estimated variance of the cell's mean flow; signed, so that averages over seeds stay unbiased
+        J2_corrected_stderr: {type: [number, "null"]}
         R: {type: number, description: "radius of the convection rolls: the spread of J(Y) above Ybar"}
+        R_stderr: {type: [number, "null"], description: "standard error of R by blocking"}
+        R_corrected: {type: [number, "null"], description: "R with the weights J(Y)_corrected"}
+        statistics: {$ref: "#/components/schemas/RunStatistics"}
         Ybar: {type: integer, description: "the row of the static surface"}
         surface_height: {type: number, description: "the static surface height h_s above the bottom"}
         derived: {$ref: "#/components/schemas/Derived"}
@@ -1136,6 +1150,21 @@ components:
         sim_time: {type: number, description: "vibration time simulated"}
         snapshots: {type: integer, minimum: 0}
         wall_seconds: {type: number, description: "not part of the deterministic result"}
+
+    RunStatistics:
+      type: object
+      description: How the error bars were obtained (docs/statistics.md).
+      required: [valid, block_periods, blocks, J_plateau, R_plateau, noise, noise_blocks, noise_block_periods]
+      additionalProperties: false
+      properties:
+        valid: {type: boolean, description: "at least 16 complete blocks: the error bars and corrected values are given"}
+        block_periods: {type: integer, minimum: 1, description: "periods per block (the blocks start at 1 and double to keep 32-64)"}
+        blocks: {type: integer, minimum: 0, description: "complete blocks"}
+        J_plateau: {type: boolean, description: "the blocking plateau rule was met for J; false: the largest error of the levels with >= 16 blocks"}
+        R_plateau: {type: boolean}
+        noise: {type: [number, "null"], description: "the sum of per-cell variances subtracted from J^2"}
+        noise_blocks: {type: integer, minimum: 0}
+        noise_block_periods: {type: integer, minimum: 0}
 
     Derived:
       type: object
@@ -1190,9 +1219,16 @@ components:
               "Y": {type: integer, minimum: 0}
               jx: {type: number}
               jy: {type: number}
+              jx_stderr: {type: number, description: "standard error of jx (absent for jobs run before error bars existed)"}
+              jy_stderr: {type: number}
+              significant: {type: boolean, description: "|J(X,Y)|^2 > 4 (jx_stderr^2 + jy_stderr^2)"}
         row_flow:
           type: array
           description: J(Y), one value per row
+          items: {type: number}
+        row_flow_corrected:
+          type: array
+          description: J(Y) with the noise taken out, sqrt(max(0, J(Y)^2 - sum of the row's cell variances))
           items: {type: number}
         Ybar: {type: integer}
         J: {type: number}

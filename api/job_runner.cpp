@@ -93,7 +93,10 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
     store.finish_job(job.id, store::JobState::succeeded, now, result_to_json(r).dump(), std::nullopt,
                      {{"flow_jx", {{rows, columns}, r.flow.jx}},
                       {"flow_jy", {{rows, columns}, r.flow.jy}},
-                      {"row_flow", {{rows}, r.row_flow}}});
+                      {"row_flow", {{rows}, r.row_flow}},
+                      {"flow_jx_stderr", {{rows, columns}, r.stats.jx_stderr}},
+                      {"flow_jy_stderr", {{rows, columns}, r.stats.jy_stderr}},
+                      {"row_flow_corrected", {{rows}, r.stats.row_flow_corrected}}});
     return {JobOutcome::succeeded, "", particle_steps, seconds(), resumed_from};
   } catch (const std::exception& e) {
     // The job fails with its message; if even that cannot be written (the

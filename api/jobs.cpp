@@ -302,8 +302,13 @@ Reply JobService::flow(const std::string& id) {
   f.columns = int(jx->shape[1]);
   f.jx = jx->data;
   f.jy = jy->data;
+  // Jobs finished before the error bars existed have no such arrays.
+  FlowErrors errors;
+  const auto sx = store_.get_array(id, "flow_jx_stderr"), sy = store_.get_array(id, "flow_jy_stderr"),
+             rc = store_.get_array(id, "row_flow_corrected");
+  if (sx && sy && rc) errors = {sx->data, sy->data, rc->data};
   const json params = json::parse(job->params_json);
-  json body = flow_to_json(f, rows->data, params.value("diameter", 2.0));
+  json body = flow_to_json(f, rows->data, params.value("diameter", 2.0), sx && sy && rc ? &errors : nullptr);
   const json result = json::parse(job->result_json.value_or("{}"));
   body["id"] = id;
   body["Ybar"] = result.value("Ybar", 0);
@@ -384,7 +389,7 @@ Reply JobService::flow_svg(const std::string& id) {
   pic.width = params.value("width", 26.0);
   for (const json& cell : f["cells"]) {
     const double jx = cell["jx"], jy = cell["jy"];
-    if (jx != 0 || jy != 0) pic.cells.push_back({cell["X"], cell["Y"], jx, jy});
+    if (jx != 0 || jy != 0) pic.cells.push_back({cell["X"], cell["Y"], jx, jy, cell.value("significant", true)});
   }
   pic.title = "Flow field J(X,Y), job " + id + ", Gamma = " + json(params.value("gamma", 0.0)).dump();
   return {200, nullptr, {}, "image/svg+xml", api::flow_svg(pic)};

@@ -5,6 +5,22 @@
 
 namespace grainflow::api {
 
+namespace {
+
+json statistics_to_json(const sim::FlowStatistics& s) {
+  const auto known = [&](double v) { return s.valid ? json(v) : json(nullptr); };
+  return {{"valid", s.valid},
+          {"block_periods", s.block_periods},
+          {"blocks", s.blocks},
+          {"J_plateau", s.J_plateau},
+          {"R_plateau", s.R_plateau},
+          {"noise", known(s.noise)},
+          {"noise_blocks", s.noise_blocks},
+          {"noise_block_periods", s.noise_block_periods}};
+}
+
+}  // namespace
+
 ParsedParams params_from_json(const json& body) {
   ParsedParams out;
   if (!body.is_object()) {
@@ -66,8 +82,18 @@ json derived_to_json(const sim::Derived& d) {
 }
 
 json result_to_json(const sim::RunResult& r) {
+  const sim::FlowStatistics& s = r.stats;
+  const auto known = [&](double v) { return s.valid ? json(v) : json(nullptr); };
   return {{"J", r.J},
+          {"J_stderr", known(s.J_stderr)},
+          {"J_corrected", known(s.J_corrected)},
+          {"J_corrected_stderr", known(s.J_corrected_stderr)},
+          {"J2_corrected", known(s.J2_corrected)},
+          {"J2_corrected_stderr", known(s.J2_corrected_stderr)},
           {"R", r.R},
+          {"R_stderr", known(s.R_stderr)},
+          {"R_corrected", known(s.R_corrected)},
+          {"statistics", statistics_to_json(s)},
           {"Ybar", r.Ybar},
           {"surface_height", r.surface_height},
           {"derived", derived_to_json(r.derived)},
@@ -84,16 +110,29 @@ json result_to_json(const sim::RunResult& r) {
           {"wall_seconds", r.wall_seconds}};
 }
 
-json flow_to_json(const sim::FlowField& f, const std::vector<double>& row_flow, double cell_size) {
+json flow_to_json(const sim::FlowField& f, const std::vector<double>& row_flow, double cell_size,
+                  const FlowErrors* errors) {
+  const bool with_errors = errors && errors->jx_stderr.size() == f.jx.size() && errors->jy_stderr.size() == f.jy.size();
   json cells = json::array();
   for (int Y = 0; Y < f.rows; ++Y)
-    for (int X = 0; X < f.columns; ++X)
-      cells.push_back({{"X", X}, {"Y", Y}, {"jx", f.Jx(X, Y)}, {"jy", f.Jy(X, Y)}});
-  return {{"cell_size", cell_size},
-          {"columns", f.columns},
-          {"rows", f.rows},
-          {"cells", std::move(cells)},
-          {"row_flow", row_flow}};
+    for (int X = 0; X < f.columns; ++X) {
+      json cell = {{"X", X}, {"Y", Y}, {"jx", f.Jx(X, Y)}, {"jy", f.Jy(X, Y)}};
+      if (with_errors) {
+        const std::size_t k = std::size_t(Y * f.columns + X);
+        const double sx = errors->jx_stderr[k], sy = errors->jy_stderr[k];
+        cell["jx_stderr"] = sx;
+        cell["jy_stderr"] = sy;
+        cell["significant"] = sim::significant(f.jx[k], f.jy[k], sx, sy);
+      }
+      cells.push_back(std::move(cell));
+    }
+  json out = {{"cell_size", cell_size},
+              {"columns", f.columns},
+              {"rows", f.rows},
+              {"cells", std::move(cells)},
+              {"row_flow", row_flow}};
+  if (errors && errors->row_flow_corrected.size() == row_flow.size()) out["row_flow_corrected"] = errors->row_flow_corrected;
+  return out;
 }
 
 json snapshot_to_json(const sim::Snapshot& s) {

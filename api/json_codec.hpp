@@ -26,11 +26,22 @@ json params_to_json(const sim::Params&);
 
 json derived_to_json(const sim::Derived&);
 
-// J, R, Ybar, surface_height, derived quantities, settling and counts.
+// J, R, Ybar, surface_height, derived quantities, settling and counts, and
+// the error bars and noise-corrected values of sim::FlowStatistics (null
+// where the run had too few blocks for them).
 json result_to_json(const sim::RunResult&);
 
-// The flow field: cell size, grid size, per cell X, Y, jx, jy, and J(Y).
-json flow_to_json(const sim::FlowField&, const std::vector<double>& row_flow, double cell_size);
+// The per-cell standard errors of J(X,Y) and the corrected J(Y), when known.
+struct FlowErrors {
+  std::vector<double> jx_stderr, jy_stderr;  // row-major as the field
+  std::vector<double> row_flow_corrected;
+};
+
+// The flow field: cell size, grid size, per cell X, Y, jx, jy, and J(Y);
+// with errors, per cell jx_stderr, jy_stderr and significant
+// (sim::significant), and row_flow_corrected.
+json flow_to_json(const sim::FlowField&, const std::vector<double>& row_flow, double cell_size,
+                  const FlowErrors* errors = nullptr);
 
 json snapshot_to_json(const sim::Snapshot&);
 

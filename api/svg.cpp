@@ -117,7 +117,7 @@ class Svg {
         "<style>"
         ".background{fill:#fff}.axis{stroke:#000;fill:none}.tick{stroke:#000}.grid{stroke:#e4e4e4;fill:none}"
         ".cell{stroke:#dde4ee;fill:none}.wall,.bottom{fill:#9a9a9a;stroke:#444}.wall-line{stroke:#444;stroke-width:3}"
-        ".particle{fill:#e8e8e8;stroke:#222;stroke-width:0.8}.arrow,.legend-arrow{stroke:#000;stroke-width:1.4}"
+        ".particle{fill:#e8e8e8;stroke:#222;stroke-width:0.8}.arrow,.legend-arrow{stroke:#000;stroke-width:1.4}.faint{opacity:0.3}"
         ".surface{stroke:#c0392b;stroke-dasharray:6 4;stroke-width:1.4}.point{fill:#000}.errorbar{stroke:#000;fill:none}"
         ".fit{stroke:#2c6fbb;fill:none;stroke-width:1.2}.gamma-c{stroke:#c0392b;stroke-width:1.4}"
         ".gamma-c-band{fill:#c0392b;fill-opacity:0.15}.title{font-size:15px;font-weight:bold}"
@@ -264,7 +264,7 @@ std::string flow_svg(const FlowPicture& p) {
   const double cell_px = std::clamp(std::min(520 / xr.hi, 560 / yr.hi), 6.0, 60.0);
   const Frame f{70, 40, cell_px * xr.hi, cell_px * yr.hi, xr, yr};
   const double width = f.right() + 130;  // the surface's label on the right
-  Svg svg(width, f.bottom() + 95);
+  Svg svg(width, f.bottom() + 105);
   svg.title(width, p.title);
 
   PathData grid;
@@ -282,11 +282,14 @@ std::string flow_svg(const FlowPicture& p) {
   // The largest |J(X,Y)| spans 0.9 of a cell, so arrows never reach into a
   // neighbour; each is centred on its cell.
   const double per_J = J_max > 0 ? 0.9 / J_max : 0;
+  int faint = 0;
   for (const FlowCell& c : p.cells) {
     if (c.jx == 0 && c.jy == 0) continue;
     const double cx = c.X + 0.5, cy = c.Y + 0.5, hx = c.jx * per_J / 2, hy = c.jy * per_J / 2;
     svg.line(f.px(cx - hx), f.py(cy - hy), f.px(cx + hx), f.py(cy + hy),
-             "class=\"arrow\" marker-end=\"url(#head)\"");
+             c.significant ? "class=\"arrow\" marker-end=\"url(#head)\""
+                           : "class=\"arrow faint\" marker-end=\"url(#head)\"");
+    faint += !c.significant;
   }
 
   svg.line(f.left, f.py(p.Ybar), f.right(), f.py(p.Ybar), "class=\"surface\"");
@@ -306,6 +309,9 @@ std::string flow_svg(const FlowPicture& p) {
     svg.line(f.left, ly, f.left + 0.9 * cell_px, ly, "class=\"legend-arrow\" marker-end=\"url(#head)\"");
     svg.text(f.left + 0.9 * cell_px + 8, ly + 4,
              "|J(X,Y)| = " + sig(J_max) + " cells per period (the largest)", "class=\"note\"");
+    if (faint > 0)
+      svg.text(f.left, ly + 20, "faint: " + std::to_string(faint) + " cells whose flow is within 2 standard errors of 0",
+               "class=\"note\"");
   } else {
     svg.text(f.left, ly + 4, "no flow: J(X,Y) = 0 in every cell", "class=\"note\"");
   }

@@ -47,6 +47,7 @@ std::string snapshot_svg(const SnapshotPicture&);
 struct FlowCell {
   int X = 0, Y = 0;
   double jx = 0, jy = 0;
+  bool significant = true;  // |J(X,Y)| above 2 standard errors (sim::significant)
 };
 
 // Fig. 3: the flow field on the cell grid (vessel frame).
@@ -59,7 +60,8 @@ struct FlowPicture {
   std::string title{};
 };
 
-// One <line class="arrow"> per cell with non-zero flow, centred on the cell
+// One <line class="arrow"> per cell with non-zero flow (class "arrow faint",
+// drawn at 30% opacity, where the flow is not significant), centred on the cell
 // and scaled so that the largest |J(X,Y)| spans 0.9 of a cell; the legend
 // states that largest |J(X,Y)|. A dashed line marks Y = Ybar; axes X and Y
 // count cells. Throws std::invalid_argument unless columns, cell_size and

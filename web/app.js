@@ -834,7 +834,9 @@
 
   const RESULT_ROWS = [
     ['J', 'J', 'convection intensity √Σ|J(X,Y)|², cells per period'],
+    ['J_corrected', 'J corrected', 'J with the noise of the finite run taken out: √max(0, J² − Σ variance of each cell\'s mean flow)'],
     ['R', 'R', 'vertical radius of the flow: spread of J(Y) over the rows above the surface, in rows'],
+    ['R_corrected', 'R corrected', 'R weighted by the noise-corrected J(Y)'],
     ['Ybar', 'Ȳ', 'row of the static surface, floor(h_s / d)'],
     ['surface_height', 'h_s', 'height of the settled bed\'s surface'],
     ['steps', 'steps', 'time steps taken'],
@@ -857,7 +859,12 @@
   }
 
   function resultTables(result) {
-    const main = RESULT_ROWS.filter(([k]) => result[k] !== undefined).map(([k, label, note]) => [label, num(result[k]), note]);
+    // ± one standard error by blocking (docs/statistics.md), where the run had enough blocks.
+    const withError = (k) => {
+      const e = result[`${k}_stderr`];
+      return e === undefined || e === null ? num(result[k]) : `${num(result[k])} ± ${num(e, 2)}`;
+    };
+    const main = RESULT_ROWS.filter(([k]) => result[k] !== undefined && result[k] !== null).map(([k, label, note]) => [label, withError(k), note]);
     const d = result.derived || {};
     const order = Object.keys(DERIVED_LABELS);
     const rank = (k) => (order.includes(k) ? order.indexOf(k) : order.length);
@@ -1019,7 +1026,7 @@
       const flowBox = h('section', { class: 'panel', 'aria-labelledby': 'flow-title' },
         h('h2', { id: 'flow-title' }, 'Flow field'),
         h('figure', null, h('div', { class: 'picture' }, flowImg),
-          h('figcaption', null, 'J(X,Y): the mean displacement of particles between cells per period, one arrow per cell; the dashed line is the static surface Ȳ. ',
+          h('figcaption', null, 'J(X,Y): the mean displacement of particles between cells per period, one arrow per cell; faint arrows are within 2 standard errors of 0; the dashed line is the static surface Ȳ. ',
             h('a', { href: `/v1/jobs/${enc}/flow.svg`, download: `flow-${id}.svg` }, 'SVG'), ' · ',
             h('a', { href: `/v1/jobs/${enc}/flow`, target: '_blank', rel: 'noopener' }, 'JSON'))),
         flowStatus);
