@@ -1321,6 +1321,11 @@ components:
           description: A count N (seeds 1 to N) or a list of seeds.
           minimum: 1
           items: {type: integer, minimum: 0}
+        onset_method:
+          type: string
+          enum: [hinge_J2_corrected, hinge_J]
+          default: hinge_J2_corrected
+          description: Which method's estimate `gamma_c` is (both are in `gamma_c_methods`; docs/statistics.md).
 
     Sweep:
       type: object
@@ -1347,6 +1352,7 @@ components:
             seeds: {type: array, items: {type: integer}}
             restitution: {type: array, items: {type: number}}
             collision_time: {type: array, items: {type: number}}
+            onset_method: {type: string, enum: [hinge_J2_corrected, hinge_J]}
         progress:
           type: object
           required: [fraction, jobs_total, jobs_finished, jobs_by_state]
@@ -1391,32 +1397,67 @@ components:
           type: array
           items:
             type: object
-            required: [gamma, J, R, jobs]
+            required: [gamma, J, J_corrected, J2_corrected, R, R_corrected, jobs]
             additionalProperties: false
             properties:
               gamma: {type: number}
               J: {$ref: "#/components/schemas/SeedStats"}
+              J_corrected:
+                type: object
+                description: sqrt(max(0, the seed mean of J2_corrected)), its error the band's upper half-width
+                required: [mean, stderr, count]
+                additionalProperties: false
+                properties:
+                  mean: {type: number}
+                  stderr: {type: number}
+                  count: {type: integer, minimum: 0}
+              J2_corrected: {$ref: "#/components/schemas/SeedStats"}
               R: {$ref: "#/components/schemas/SeedStats"}
+              R_corrected: {$ref: "#/components/schemas/SeedStats"}
               jobs: {type: array, items: {type: string}, description: "the ids of the point's jobs"}
         gamma_c:
-          type: [object, "null"]
+          $ref: "#/components/schemas/GammaC"
           description: |
-            The onset of convection: a hinge fit J = J0 + A max(0, Gamma - Gamma_c)
-            to the seed means, its spread by bootstrap over seeds. null until the
-            sweep has succeeded, or with one gamma only; `value`, `std`, `p16`,
-            `p84`, `J0` and `slope` only when `found`.
-          required: [found, method, reason]
+            The onset of convection by the sweep's onset_method (default
+            hinge_J2_corrected). null until the sweep has succeeded, or with one
+            gamma only.
+        gamma_c_methods:
+          type: [object, "null"]
+          description: The estimate of every method, by name; null when gamma_c is.
+          required: [hinge_J2_corrected, hinge_J]
           additionalProperties: false
           properties:
-            found: {type: boolean}
-            method: {type: string}
-            reason: {type: string, description: "why no onset was found; empty when found"}
-            value: {type: number}
-            std: {type: number}
-            p16: {type: number}
-            p84: {type: number}
-            J0: {type: number}
-            slope: {type: number}
+            hinge_J2_corrected: {$ref: "#/components/schemas/GammaC"}
+            hinge_J: {$ref: "#/components/schemas/GammaC"}
+
+    GammaC:
+      type: [object, "null"]
+      description: |
+        An estimate of Gamma_c. hinge_J2_corrected: J2_corrected = J0 + A max(0,
+        Gamma - Gamma_c) fitted to the seed means of the noise-corrected J^2,
+        weighted by 1/stderr^2, its band the 16th-84th percentiles of a
+        parametric bootstrap of the point means from their standard errors; it
+        does not move with the run length. hinge_J: the same hinge on the seed
+        means of J, unweighted, bootstrap over seeds (the method before issue
+        10; J's finite-run noise moves it with the run length). `value`, `std`,
+        `p16`, `p84`, `J0` and `slope` only when `found`. null where the sweep
+        has not succeeded or has one gamma only.
+      required: [found, method, description, reason]
+      additionalProperties: false
+      properties:
+        found: {type: boolean}
+        method: {type: string, enum: [hinge_J2_corrected, hinge_J]}
+        description: {type: string}
+        reason: {type: string, description: "why no onset was found; empty when found"}
+        value: {type: number}
+        std: {type: number}
+        p16: {type: number, description: "the band's low end"}
+        p84: {type: number, description: "the band's high end"}
+        J0: {type: number}
+        slope: {type: number}
+        first_significant_gamma:
+          type: [number, "null"]
+          description: hinge_J2_corrected only; the lowest Gamma from which every point's mean J2_corrected exceeds 2 standard errors
 
     SeedStats:
       type: object
@@ -1427,6 +1468,14 @@ components:
         mean: {type: number}
         std: {type: number, description: the sample standard deviation; 0 for one value}
         count: {type: integer, minimum: 0}
+        stderr:
+          type: number
+          description: |
+            The standard error of the mean: the larger of the between-seed
+            std / sqrt(count) and the within-run sqrt(sum of the runs' stderr^2) / count
+            (for quantities the runs report with errors; docs/statistics.md)
+        stderr_between: {type: number}
+        stderr_within: {type: number}
 
     SweepList:
       type: object

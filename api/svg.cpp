@@ -118,7 +118,7 @@ class Svg {
         ".background{fill:#fff}.axis{stroke:#000;fill:none}.tick{stroke:#000}.grid{stroke:#e4e4e4;fill:none}"
         ".cell{stroke:#dde4ee;fill:none}.wall,.bottom{fill:#9a9a9a;stroke:#444}.wall-line{stroke:#444;stroke-width:3}"
         ".particle{fill:#e8e8e8;stroke:#222;stroke-width:0.8}.arrow,.legend-arrow{stroke:#000;stroke-width:1.4}.faint{opacity:0.3}"
-        ".surface{stroke:#c0392b;stroke-dasharray:6 4;stroke-width:1.4}.point{fill:#000}.errorbar{stroke:#000;fill:none}"
+        ".surface{stroke:#c0392b;stroke-dasharray:6 4;stroke-width:1.4}.point{fill:#000}.point.second{fill:#fff;stroke:#1f5fa8;stroke-width:1.4}.errorbar{stroke:#000;fill:none}"
         ".fit{stroke:#2c6fbb;fill:none;stroke-width:1.2}.gamma-c{stroke:#c0392b;stroke-width:1.4}"
         ".gamma-c-band{fill:#c0392b;fill-opacity:0.15}.title{font-size:15px;font-weight:bold}"
         ".note{font-size:11px;fill:#444}"
@@ -319,15 +319,18 @@ std::string flow_svg(const FlowPicture& p) {
 }
 
 std::string curve_svg(const CurvePicture& p) {
-  std::vector<CurvePoint> pts;
+  std::vector<CurvePoint> pts, second;
   for (const CurvePoint& c : p.points)
     if (c.count > 0) pts.push_back(c);
+  for (const CurvePoint& c : p.second)
+    if (c.count > 0) second.push_back(c);
 
   // The range holds every point with its error bar, the band and the fit.
   Range xr{INFINITY, -INFINITY}, yr{0, -INFINITY};
   auto take_x = [&](double x) { xr = {std::min(xr.lo, x), std::max(xr.hi, x)}; };
   auto take_y = [&](double y) { yr = {std::min(yr.lo, y), std::max(yr.hi, y)}; };
-  for (const CurvePoint& c : pts) take_x(c.x), take_y(c.mean - c.std), take_y(c.mean + c.std);
+  for (const auto* series : {&pts, &second})
+    for (const CurvePoint& c : *series) take_x(c.x), take_y(c.mean - c.std), take_y(c.mean + c.std);
   for (const XY& q : p.fit) take_x(q.x), take_y(q.y);
   if (p.gamma_c) take_x(p.gamma_c->low), take_x(p.gamma_c->high), take_x(p.gamma_c->value);
   if (!(xr.hi > xr.lo)) xr = std::isfinite(xr.lo) ? Range{xr.lo - 0.5, xr.lo + 0.5} : Range{0, 1};
@@ -358,30 +361,38 @@ std::string curve_svg(const CurvePicture& p) {
     svg.raw("<polyline class=\"fit\" points=\"" + points + "\"/>\n");
   }
   if (p.gamma_c) svg.line(f.px(p.gamma_c->value), f.top, f.px(p.gamma_c->value), f.bottom(), "class=\"gamma-c\"");
-  for (const CurvePoint& c : pts) {
-    const double x = f.px(c.x);
-    if (c.count >= 2) {
-      const double lo = f.py(c.mean - c.std), hi = f.py(c.mean + c.std);
-      svg.path(PathData().M(x, lo).V(hi).M(x - 3, lo).H(x + 3).M(x - 3, hi).H(x + 3), "errorbar");
+  for (const auto* series : {&pts, &second}) {
+    const bool first = series == &pts;
+    // The second series sits a little to the right, so both bars show.
+    const double shift = first ? 0 : 4;
+    for (const CurvePoint& c : *series) {
+      const double x = f.px(c.x) + shift;
+      if (p.stderr_bars ? c.std > 0 : c.count >= 2) {
+        const double lo = f.py(c.mean - c.std), hi = f.py(c.mean + c.std);
+        svg.path(PathData().M(x, lo).V(hi).M(x - 3, lo).H(x + 3).M(x - 3, hi).H(x + 3), "errorbar");
+      }
+      // The <title> shows the numbers when the pointer rests on the point.
+      svg.raw(std::string("<circle class=\"") + (first ? "point" : "point second") + "\" cx=\"" + num(x) + "\" cy=\"" +
+              num(f.py(c.mean)) + "\" r=\"3.5\"><title>" +
+              xml_escape((first ? "" : p.second_label + " ") + num(c.x, 4) + ": " + sig(c.mean) + " ± " + sig(c.std) +
+                         " (" + std::to_string(c.count) + (c.count == 1 ? " seed)" : " seeds)")) +
+              "</title></circle>\n");
     }
-    // The <title> shows the numbers when the pointer rests on the point.
-    svg.raw("<circle class=\"point\" cx=\"" + num(x) + "\" cy=\"" + num(f.py(c.mean)) + "\" r=\"3.5\"><title>" +
-            xml_escape(num(c.x, 4) + ": " + sig(c.mean) + " ± " + sig(c.std) + " (" + std::to_string(c.count) +
-                       (c.count == 1 ? " seed)" : " seeds)")) +
-            "</title></circle>\n");
   }
   svg.end_clip();
 
   if (p.gamma_c) {
     const Critical& g = *p.gamma_c;
     svg.text(f.px(g.value) + 5, f.top + 14,
-             "Γc = " + num(g.value, 3) + " (" + num(g.low, 3) + "–" + num(g.high, 3) + ")", "class=\"note\"");
+             "Γc = " + num(g.value, 3) + " (" + num(g.low, 3) + "–" + num(g.high, 3) + ")" +
+                 (p.gamma_c_label.empty() ? "" : ", " + p.gamma_c_label),
+             "class=\"note\"");
   }
   x_axis(svg, f, xt, p.x_label);
   y_axis(svg, f, yt, p.y_label);
   svg.text(f.right(), f.bottom() + 62,
-           std::string("error bars: ±1 standard deviation over seeds") +
-               (p.gamma_c ? "; band: uncertainty of Γc" : ""),
+           std::string(p.stderr_bars ? "error bars: ±1 standard error of the seed mean" : "error bars: ±1 standard deviation over seeds") +
+               (second.empty() ? "" : "; open: " + p.second_label) + (p.gamma_c ? "; band: 16–84% of Γc" : ""),
            "class=\"note\" text-anchor=\"end\"");
   return svg.finish();
 }

@@ -89,13 +89,21 @@ struct CurvePicture {
   std::string x_label{};  // e.g. "Γ = bω₀²/g"
   std::string y_label{};  // e.g. "J (cells per period)"
   std::vector<CurvePoint> points{};
+  // true: a point's std is the standard error of its mean, drawn for every
+  // point (one seed included) and so labelled.
+  bool stderr_bars = false;
+  // A second quantity on the same axes (e.g. J_corrected), open circles.
+  std::vector<CurvePoint> second{};
+  std::string second_label{};
   std::optional<Critical> gamma_c{};
+  std::string gamma_c_label{};  // the method, shown beside the value
   std::vector<XY> fit{};  // an optional model curve, e.g. the hinge fit
   std::string title{};
 };
 
-// One <circle class="point"> per drawn point, one <path class="errorbar">
-// per point with at least 2 seeds, a <line class="gamma-c"> with its value
+// One <circle class="point"> per drawn point (class "point second" for the
+// second series), one <path class="errorbar"> per point with at least 2
+// seeds (with stderr_bars, per point with a non-zero error), a <line class="gamma-c"> with its value
 // in text and a <rect class="gamma-c-band"> when gamma_c is given, a
 // <polyline class="fit"> when fit is, ticked axes. The y axis starts at 0
 // unless a value is negative.

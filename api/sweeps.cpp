@@ -69,9 +69,55 @@ std::vector<json> axis_values(const json& v, const std::string& name, bool integ
   return out;
 }
 
-json stats_json(const std::vector<double>& values) {
+// The seed mean with its sample standard deviation, and with errors its
+// standard error (sim::seed_mean).
+json stats_json(const std::vector<double>& values, const std::vector<double>* errors = nullptr) {
   const sim::PointStats s = sim::aggregate(sim::SweepPoint{0, values});
-  return {{"mean", s.mean}, {"std", s.std}, {"count", s.count}};
+  json j = {{"mean", s.mean}, {"std", s.std}, {"count", s.count}};
+  if (errors) {
+    const sim::SeedMean m = sim::seed_mean(values, *errors);
+    j["stderr"] = m.stderr_of_mean;
+    j["stderr_between"] = m.between;
+    j["stderr_within"] = m.within;
+  }
+  return j;
+}
+
+// J_corrected of a point: sqrt of the seed mean of J2_corrected (the signed
+// values, so the mean is unbiased), with the band's upper half-width as its
+// error, as for one run (docs/statistics.md).
+json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2_stderr) {
+  const sim::SeedMean m = sim::seed_mean(J2, J2_stderr);
+  const double Jc = std::sqrt(std::max(m.mean, 0.0));
+  return {{"mean", Jc}, {"stderr", std::sqrt(std::max(m.mean, 0.0) + m.stderr_of_mean) - Jc}, {"count", m.count}};
+}
+
+constexpr const char* onset_methods[] = {"hinge_J2_corrected", "hinge_J"};
+
+json onset_json(const sim::OnsetEstimate& est, const std::string& method) {
+  json g = {{"found", est.found}, {"method", method}, {"reason", est.reason}};
+  if (method == "hinge_J")
+    g["description"] = "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means of J, unweighted; bootstrap over seeds. "
+                       "J carries the finite-run noise, so this Gamma_c moves with the run length";
+  else
+    g["description"] = "hinge fit J2_corrected = J0 + A max(0, Gamma - Gamma_c) to the seed means of the noise-corrected J^2, "
+                       "weighted by 1/stderr^2; band: 16th-84th percentiles of a parametric bootstrap of the point means "
+                       "from their standard errors (docs/statistics.md)";
+  if (est.found) {
+    g["value"] = est.fit.gamma_c;
+    g["std"] = est.gamma_c_std;
+    g["p16"] = est.gamma_c_p16;
+    g["p84"] = est.gamma_c_p84;
+    g["J0"] = est.fit.j0;
+    g["slope"] = est.fit.slope;
+  }
+  return g;
+}
+
+// The method a sweep's gamma_c follows; sweeps from before the choice
+// existed take the default.
+std::string spec_method(const store::Sweep& sweep) {
+  return json::parse(sweep.spec_json).value("onset_method", std::string(onset_methods[0]));
 }
 
 // The sweep's state from its children's.
@@ -108,10 +154,15 @@ std::vector<Curve> curves_of(const std::vector<Job>& children) {
   return curves;
 }
 
+// One value per succeeded child; a null or absent value (a run too short
+// for error bars, or one from before they existed) reads as 0.
 std::vector<double> results(const std::vector<const Job*>& jobs, const char* key) {
   std::vector<double> v;
   for (const Job* j : jobs)
-    if (j->state == JobState::succeeded && j->result_json) v.push_back(json::parse(*j->result_json).value(key, 0.0));
+    if (j->state == JobState::succeeded && j->result_json) {
+      const json r = json::parse(*j->result_json);
+      v.push_back(r.contains(key) && r[key].is_number() ? r[key].get<double>() : 0.0);
+    }
   return v;
 }
 
@@ -128,8 +179,11 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   std::vector<sim::FieldError> errors;
   if (!doc.is_object()) return Reply::of(validation_failed({{"", "the body must be a JSON object: {\"base\": {...}, \"gamma\": [...], \"seeds\": N}"}}));
   for (const auto& [key, value] : doc.items())
-    if (key != "base" && std::find(std::begin(axis_names), std::end(axis_names), key) == std::end(axis_names))
-      errors.push_back({key, "unknown member; a sweep has base, gamma, seeds, restitution, collision_time"});
+    if (key != "base" && key != "onset_method" && std::find(std::begin(axis_names), std::end(axis_names), key) == std::end(axis_names))
+      errors.push_back({key, "unknown member; a sweep has base, gamma, seeds, restitution, collision_time, onset_method"});
+  const json method = doc.value("onset_method", json(onset_methods[0]));
+  if (!method.is_string() || std::find(std::begin(onset_methods), std::end(onset_methods), method.get<std::string>()) == std::end(onset_methods))
+    errors.push_back({"onset_method", "must be \"hinge_J2_corrected\" (the default) or \"hinge_J\""});
   const json base = doc.value("base", json::object());
   if (!base.is_object()) errors.push_back({"base", "must be an object of run parameters"});
 
@@ -210,6 +264,7 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
       if (p.contains(name)) values[name].insert(p[name]);
   }
   for (const auto& [name, set] : values) spec[name == "seed" ? "seeds" : name] = json(set);
+  spec["onset_method"] = method;
   sweep.spec_json = spec.dump();
   sweep.idempotency_key = idempotency_key;
   sweep.request_fingerprint = sweep.spec_json;
@@ -260,30 +315,34 @@ json SweepService::sweep_to_json(const store::Sweep& sweep, bool with_curves) {
   for (const Curve& c : curves_of(children)) {
     json points = json::array();
     std::vector<sim::SweepPoint> onset_points;
+    std::vector<sim::CorrectedPoint> corrected_points;
     for (const auto& [gamma, jobs] : c.by_gamma) {
       json ids = json::array();
       for (const Job* job : jobs) ids.push_back(job->id);
-      const std::vector<double> J = results(jobs, "J"), R = results(jobs, "R");
-      points.push_back({{"gamma", gamma}, {"J", stats_json(J)}, {"R", stats_json(R)}, {"jobs", ids}});
+      const std::vector<double> J = results(jobs, "J"), J_se = results(jobs, "J_stderr"), R = results(jobs, "R"),
+                                R_se = results(jobs, "R_stderr"), J2c = results(jobs, "J2_corrected"),
+                                J2c_se = results(jobs, "J2_corrected_stderr"), Rc = results(jobs, "R_corrected");
+      points.push_back({{"gamma", gamma},
+                        {"J", stats_json(J, &J_se)},
+                        {"J_corrected", corrected_json(J2c, J2c_se)},
+                        {"J2_corrected", stats_json(J2c, &J2c_se)},
+                        {"R", stats_json(R, &R_se)},
+                        {"R_corrected", stats_json(Rc)},
+                        {"jobs", ids}});
       onset_points.push_back({gamma, J});
+      corrected_points.push_back({gamma, J2c, J2c_se});
     }
-    json gamma_c = nullptr;
+    json gamma_c = nullptr, methods = nullptr;
     if (state == "succeeded" && c.by_gamma.size() > 1) {
-      const sim::OnsetEstimate est = sim::estimate_onset(onset_points);
-      gamma_c = {{"found", est.found},
-                 {"method", "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means; bootstrap over seeds"},
-                 {"reason", est.reason}};
-      if (est.found) {
-        gamma_c["value"] = est.fit.gamma_c;
-        gamma_c["std"] = est.gamma_c_std;
-        gamma_c["p16"] = est.gamma_c_p16;
-        gamma_c["p84"] = est.gamma_c_p84;
-        gamma_c["J0"] = est.fit.j0;
-        gamma_c["slope"] = est.fit.slope;
-      }
+      const sim::CorrectedOnsetEstimate corrected = sim::estimate_onset_corrected(corrected_points);
+      methods = {{"hinge_J2_corrected", onset_json(corrected, "hinge_J2_corrected")},
+                 {"hinge_J", onset_json(sim::estimate_onset(onset_points), "hinge_J")}};
+      methods["hinge_J2_corrected"]["first_significant_gamma"] =
+          corrected.has_first_significant ? json(corrected.first_significant) : json(nullptr);
+      gamma_c = methods[spec_method(sweep)];
     }
     curves.push_back({{"restitution", c.restitution}, {"collision_time", c.collision_time}, {"points", points},
-                      {"gamma_c", gamma_c}});
+                      {"gamma_c", gamma_c}, {"gamma_c_methods", methods}});
   }
   j["curves"] = std::move(curves);
   return j;
@@ -332,12 +391,20 @@ Reply SweepService::curve_svg(const std::string& id, const std::string& quantity
   CurvePicture pic;
   pic.x_label = "Γ = bω₀²/g";
   pic.y_label = quantity == "J" ? "J (cells per period)" : "R (cells)";
+  pic.stderr_bars = true;
+  pic.second_label = "J_corrected";
+  // Error bars: the standard error of the seed mean (within-run and
+  // between-seed, sim::seed_mean).
   for (const json& p : curve["points"])
-    pic.points.push_back({p["gamma"], p[quantity]["mean"], p[quantity]["std"], p[quantity]["count"]});
+    pic.points.push_back({p["gamma"], p[quantity]["mean"], p[quantity]["stderr"], p[quantity]["count"]});
+  if (quantity == "J")
+    for (const json& p : curve["points"])
+      pic.second.push_back({p["gamma"], p["J_corrected"]["mean"], p["J_corrected"]["stderr"], p["J_corrected"]["count"]});
   const json& gc = curve["gamma_c"];
   if (gc.is_object() && gc.value("found", false)) {
     pic.gamma_c = Critical{gc["value"], gc["p16"], gc["p84"]};
-    if (quantity == "J") {
+    pic.gamma_c_label = gc["method"];
+    if (quantity == "J" && gc["method"] == "hinge_J") {
       const double g0 = pic.points.front().x, g1 = pic.points.back().x, gcv = gc["value"];
       const double j0 = gc["J0"], a = gc["slope"];
       pic.fit = {{g0, j0}, {gcv, j0}, {g1, j0 + a * (g1 - gcv)}};

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 #include <set>
@@ -23,6 +24,20 @@ PointStats aggregate(const SweepPoint& p) {
   return s;
 }
 
+SeedMean seed_mean(const std::vector<double>& values, const std::vector<double>& errors) {
+  SeedMean m;
+  m.count = int(values.size());
+  if (values.empty()) return m;
+  const PointStats s = aggregate(SweepPoint{0, values});
+  m.mean = s.mean;
+  m.between = s.std / std::sqrt(double(s.count));
+  double e2 = 0;
+  for (double e : errors) e2 += e * e;
+  m.within = std::sqrt(e2) / double(m.count);
+  m.stderr_of_mean = std::max(m.between, m.within);
+  return m;
+}
+
 std::vector<PointStats> aggregate(const std::vector<SweepPoint>& points) {
   std::vector<PointStats> out;
   out.reserve(points.size());
@@ -39,28 +54,41 @@ struct HingeColumn {
   double Shh = 0;  // sum (h_i - h_mean)^2
 };
 
-HingeColumn hinge_column(const std::vector<double>& gamma, double gamma_c) {
-  const double n = double(gamma.size());
+// Weights w_i (1 each when w is empty; multiplying by 1 is exact, so the
+// unweighted fit is the same to the bit as before weights existed).
+double weight(const std::vector<double>& w, std::size_t i) { return w.empty() ? 1.0 : w[i]; }
+
+HingeColumn hinge_column(const std::vector<double>& gamma, double gamma_c, const std::vector<double>& w) {
+  double W = 0;
   HingeColumn c;
-  for (double g : gamma) c.h_mean += std::max(0.0, g - gamma_c);
-  c.h_mean /= n;
-  for (double g : gamma) {
-    const double dh = std::max(0.0, g - gamma_c) - c.h_mean;
-    c.Shh += dh * dh;
+  for (std::size_t i = 0; i < gamma.size(); ++i) {
+    c.h_mean += weight(w, i) * std::max(0.0, gamma[i] - gamma_c);
+    W += weight(w, i);
+  }
+  c.h_mean /= W;
+  for (std::size_t i = 0; i < gamma.size(); ++i) {
+    const double dh = std::max(0.0, gamma[i] - gamma_c) - c.h_mean;
+    c.Shh += weight(w, i) * dh * dh;
   }
   return c;
 }
 
-// The closed-form least squares for (J0, A) at a fixed gamma_c, with A >= 0.
-HingeFit fit_at(const std::vector<double>& gamma, const std::vector<double>& J, double gamma_c) {
+// The closed-form (weighted) least squares for (J0, A) at a fixed gamma_c,
+// with A >= 0.
+HingeFit fit_at(const std::vector<double>& gamma, const std::vector<double>& J, double gamma_c,
+                const std::vector<double>& w) {
   const std::size_t n = gamma.size();
-  double J_mean = 0;
-  for (double v : J) J_mean += v;
-  J_mean /= double(n);
+  double J_mean = 0, W = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    J_mean += weight(w, i) * J[i];
+    W += weight(w, i);
+  }
+  J_mean /= W;
 
-  const HingeColumn c = hinge_column(gamma, gamma_c);
+  const HingeColumn c = hinge_column(gamma, gamma_c, w);
   double ShJ = 0;
-  for (std::size_t i = 0; i < n; ++i) ShJ += (std::max(0.0, gamma[i] - gamma_c) - c.h_mean) * (J[i] - J_mean);
+  for (std::size_t i = 0; i < n; ++i)
+    ShJ += weight(w, i) * (std::max(0.0, gamma[i] - gamma_c) - c.h_mean) * (J[i] - J_mean);
 
   HingeFit f{gamma_c, J_mean, 0, 0};
   // Shh = 0 when gamma_c is at or above every gamma: the hinge is flat there.
@@ -74,27 +102,28 @@ HingeFit fit_at(const std::vector<double>& gamma, const std::vector<double>& J, 
   // perfect fit.
   for (std::size_t i = 0; i < n; ++i) {
     const double r = J[i] - f.j0 - f.slope * std::max(0.0, gamma[i] - gamma_c);
-    f.rss += r * r;
+    f.rss += weight(w, i) * r * r;
   }
   return f;
 }
 
 // Golden-section search for the smallest rss in [lo, hi].
-HingeFit golden(const std::vector<double>& gamma, const std::vector<double>& J, double lo, double hi) {
+HingeFit golden(const std::vector<double>& gamma, const std::vector<double>& J, double lo, double hi,
+                const std::vector<double>& w) {
   const double inv_phi = (std::sqrt(5.0) - 1) / 2;
   double a = lo, b = hi;
   double c = b - inv_phi * (b - a), d = a + inv_phi * (b - a);
-  HingeFit fc = fit_at(gamma, J, c), fd = fit_at(gamma, J, d);
+  HingeFit fc = fit_at(gamma, J, c, w), fd = fit_at(gamma, J, d, w);
   // 0.618^60 ~ 3e-13 of the bracket: far below any Gamma resolution.
   for (int it = 0; it < 60; ++it) {
     if (fc.rss <= fd.rss) {
       b = d, d = c, fd = fc;
       c = b - inv_phi * (b - a);
-      fc = fit_at(gamma, J, c);
+      fc = fit_at(gamma, J, c, w);
     } else {
       a = c, c = d, fc = fd;
       d = a + inv_phi * (b - a);
-      fd = fit_at(gamma, J, d);
+      fd = fit_at(gamma, J, d, w);
     }
   }
   return fc.rss <= fd.rss ? fc : fd;
@@ -133,42 +162,38 @@ double percentile(const std::vector<double>& sorted, double p) {
 
 }  // namespace
 
-HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J, int grid_points) {
-  if (gamma.empty() || gamma.size() != J.size()) throw std::invalid_argument("fit_hinge: need as many J as Gamma, at least one");
+HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J, int grid_points,
+                   const std::vector<double>& w) {
+  if (gamma.empty() || gamma.size() != J.size() || (!w.empty() && w.size() != J.size()))
+    throw std::invalid_argument("fit_hinge: need as many J (and weights) as Gamma, at least one");
   const auto [min_it, max_it] = std::minmax_element(gamma.begin(), gamma.end());
   const double lo = *min_it, hi = *max_it;
   const int grid = std::max(grid_points, 2);
   const double step = (hi - lo) / (grid - 1);
-  if (step == 0) return fit_at(gamma, J, lo);
+  if (step == 0) return fit_at(gamma, J, lo, w);
 
   int best_k = 0;
-  HingeFit best = fit_at(gamma, J, lo);
+  HingeFit best = fit_at(gamma, J, lo, w);
   for (int k = 1; k < grid; ++k) {
-    const HingeFit f = fit_at(gamma, J, lo + k * step);
+    const HingeFit f = fit_at(gamma, J, lo + k * step, w);
     if (f.rss < best.rss) best = f, best_k = k;  // strict: ties keep the smaller Gamma_c
   }
   // The minimum lies within one grid step of the best candidate.
   const HingeFit refined = golden(gamma, J, lo + std::max(best_k - 1, 0) * step,
-                                  lo + std::min(best_k + 1, grid - 1) * step);
+                                  lo + std::min(best_k + 1, grid - 1) * step, w);
   return refined.rss < best.rss ? refined : best;
 }
 
-OnsetEstimate estimate_onset(const std::vector<SweepPoint>& points, const OnsetOptions& opt) {
-  std::vector<const SweepPoint*> used;
-  std::vector<double> gamma, means;
-  for (const auto& p : points) {
-    if (p.values.empty()) continue;
-    used.push_back(&p);
-    gamma.push_back(p.gamma);
-    means.push_back(aggregate(p).mean);
-  }
+namespace {
 
-  OnsetEstimate est;
-  if (std::set<double>(gamma.begin(), gamma.end()).size() < 3) {
-    est.reason = "fewer than 3 Gamma values with data";
-    return est;
-  }
-
+// Steps 1-3 of the hinge method (the top of onset.hpp) on the points' means,
+// with weights w (empty: unweighted) and resample(rng, out) drawing one
+// bootstrap resample of the means. known_errors: the weights are 1 / sigma^2,
+// so the fit's standard error of A needs no residual variance unless the
+// residuals exceed those sigmas (reduced chi^2 > 1).
+void fit_and_bootstrap(OnsetEstimate& est, const std::vector<double>& gamma, const std::vector<double>& means,
+                       const std::vector<double>& w, const OnsetOptions& opt, bool known_errors,
+                       const std::function<void(std::mt19937_64&, std::vector<double>&)>& resample) {
   const double span = *std::max_element(gamma.begin(), gamma.end()) - *std::min_element(gamma.begin(), gamma.end());
   double scale = 0;
   for (double m : means) scale = std::max(scale, std::abs(m));
@@ -176,18 +201,13 @@ OnsetEstimate estimate_onset(const std::vector<SweepPoint>& points, const OnsetO
   // least squares over tens of points loses ~1e-14 relative.
   auto rises = [&](const HingeFit& f) { return f.slope * span > 1e-9 * scale; };
 
-  est.fit = fit_hinge(gamma, means, opt.grid_points);
+  est.fit = fit_hinge(gamma, means, opt.grid_points, w);
 
   std::mt19937_64 rng(opt.seed);
   std::vector<double> slopes, gamma_cs, resampled(means.size());
   for (int r = 0; r < opt.resamples; ++r) {
-    for (std::size_t i = 0; i < used.size(); ++i) {
-      const auto& v = used[i]->values;
-      double sum = 0;
-      for (std::size_t s = 0; s < v.size(); ++s) sum += v[draw_index(rng, v.size())];
-      resampled[i] = sum / double(v.size());
-    }
-    const HingeFit f = fit_hinge(gamma, resampled, opt.grid_points);
+    resample(rng, resampled);
+    const HingeFit f = fit_hinge(gamma, resampled, opt.grid_points, w);
     slopes.push_back(rises(f) ? f.slope : 0);
     if (rises(f)) gamma_cs.push_back(f.gamma_c);
   }
@@ -206,8 +226,11 @@ OnsetEstimate estimate_onset(const std::vector<SweepPoint>& points, const OnsetO
   // fitted parameters (J0, A, Gamma_c).
   double se_fit = 0;
   const std::size_t n = means.size();
-  const HingeColumn c = hinge_column(gamma, est.fit.gamma_c);
-  if (n > 3 && c.Shh > 0) se_fit = std::sqrt(est.fit.rss / double(n - 3) / c.Shh);
+  const HingeColumn c = hinge_column(gamma, est.fit.gamma_c, w);
+  if (n > 3 && c.Shh > 0) {
+    const double residual = est.fit.rss / double(n - 3);
+    se_fit = known_errors ? std::sqrt(std::max(1.0, residual) / c.Shh) : std::sqrt(residual / c.Shh);
+  }
   est.slope_sigma = std::max(sample_std(slopes), se_fit);
 
   if (!rises(est.fit)) {
@@ -217,6 +240,72 @@ OnsetEstimate estimate_onset(const std::vector<SweepPoint>& points, const OnsetO
   } else {
     est.found = true;
   }
+}
+
+bool too_few_gammas(const std::vector<double>& gamma, OnsetEstimate& est) {
+  if (std::set<double>(gamma.begin(), gamma.end()).size() >= 3) return false;
+  est.reason = "fewer than 3 Gamma values with data";
+  return true;
+}
+
+// A standard normal draw by Box-Muller from 53-bit uniforms, the same on
+// every platform (std::normal_distribution is not).
+double normal(std::mt19937_64& rng) {
+  const double u1 = (double(rng() >> 11) + 1) * 0x1.0p-53, u2 = double(rng() >> 11) * 0x1.0p-53;
+  return std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
+}
+
+}  // namespace
+
+OnsetEstimate estimate_onset(const std::vector<SweepPoint>& points, const OnsetOptions& opt) {
+  std::vector<const SweepPoint*> used;
+  std::vector<double> gamma, means;
+  for (const auto& p : points) {
+    if (p.values.empty()) continue;
+    used.push_back(&p);
+    gamma.push_back(p.gamma);
+    means.push_back(aggregate(p).mean);
+  }
+  OnsetEstimate est;
+  if (too_few_gammas(gamma, est)) return est;
+  fit_and_bootstrap(est, gamma, means, {}, opt, false, [&](std::mt19937_64& rng, std::vector<double>& out) {
+    for (std::size_t i = 0; i < used.size(); ++i) {
+      const auto& v = used[i]->values;
+      double sum = 0;
+      for (std::size_t s = 0; s < v.size(); ++s) sum += v[draw_index(rng, v.size())];
+      out[i] = sum / double(v.size());
+    }
+  });
+  return est;
+}
+
+CorrectedOnsetEstimate estimate_onset_corrected(const std::vector<CorrectedPoint>& points, const OnsetOptions& opt) {
+  std::vector<double> gamma, means, errors;
+  for (const auto& p : points) {
+    if (p.J2.empty()) continue;
+    const SeedMean m = seed_mean(p.J2, p.J2_stderr);
+    gamma.push_back(p.gamma);
+    means.push_back(m.mean);
+    errors.push_back(m.stderr_of_mean);
+  }
+  CorrectedOnsetEstimate est;
+  if (too_few_gammas(gamma, est)) return est;
+  const std::size_t n = means.size();
+  for (std::size_t i = n; i-- > 0;) {
+    if (!(means[i] > 2 * errors[i])) break;
+    est.has_first_significant = true;
+    est.first_significant = gamma[i];
+  }
+
+  double floor = 0;
+  for (double e : errors)
+    if (e > 0 && (floor == 0 || e < floor)) floor = e;
+  if (floor == 0) floor = 1;
+  std::vector<double> w(n);
+  for (std::size_t i = 0; i < n; ++i) w[i] = 1 / std::pow(std::max(errors[i], floor), 2);
+  fit_and_bootstrap(est, gamma, means, w, opt, true, [&](std::mt19937_64& rng, std::vector<double>& out) {
+    for (std::size_t i = 0; i < n; ++i) out[i] = means[i] + errors[i] * normal(rng);
+  });
   return est;
 }
 

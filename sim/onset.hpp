@@ -31,6 +31,19 @@
 //
 // The hinge assumes a linear rise; a curved one biases Gamma_c (early for a
 // square-root rise, late for a quadratic one; numbers in docs/pictures.md).
+// And J itself carries the noise of a finite run (docs/statistics.md), so
+// this hinge's Gamma_c moves with the run length: it is kept as the method
+// "hinge_J" so that results stay comparable.
+//
+// The method "hinge_J2_corrected" (estimate_onset_corrected, docs/statistics.md)
+// fits the same hinge to the seed means of J2_corrected, the noise-corrected
+// J^2, weighted by 1 / stderr^2 of each point (seed_mean). J2_corrected is an
+// unbiased estimate of the squared flow, whatever the run length, and near a
+// supercritical onset the squared amplitude rises linearly (J^2 ~
+// Gamma - Gamma_c), which is the hinge's shape. Longer runs shrink the band,
+// not move the answer. The band: a parametric bootstrap, each resample
+// drawing every point's mean from N(mean, stderr^2) and fitting again;
+// 16th-84th percentiles over the resamples that rise.
 
 #include <cstdint>
 #include <string>
@@ -57,6 +70,24 @@ struct PointStats {
 PointStats aggregate(const SweepPoint&);
 std::vector<PointStats> aggregate(const std::vector<SweepPoint>&);
 
+// The mean over seeds of a quantity each run reports with a standard error.
+// stderr is the larger of the between-seed estimate s / sqrt(n) and the
+// within-run one sqrt(sum stderr_i^2) / n [choice]: the seeds' scatter
+// already holds each run's noise and the physics' seed-to-seed variation,
+// so s^2 / n is the right variance of the mean, but from 3 seeds (2 degrees
+// of freedom) it is itself uncertain by a factor of ~2 and can come out
+// near 0 by chance; the within-run part, known from blocking, is a floor
+// the mean's error cannot fall below. With one seed, within alone.
+struct SeedMean {
+  double mean = 0;
+  double stderr_of_mean = 0;
+  double between = 0;  // s / sqrt(n), 0 for n < 2
+  double within = 0;   // sqrt(sum stderr_i^2) / n
+  int count = 0;
+};
+// errors[i] is the standard error of values[i]; both the same length.
+SeedMean seed_mean(const std::vector<double>& values, const std::vector<double>& errors);
+
 // J = j0 + slope * max(0, Gamma - gamma_c), with its residual sum of squares.
 struct HingeFit {
   double gamma_c = 0;
@@ -67,8 +98,10 @@ struct HingeFit {
 
 // The least-squares hinge through (gamma[i], J[i]), step 1 above. Needs at
 // least one point; gamma and J have the same length.
+// With weights w (empty: all 1), the weighted least squares
+// sum w_i (J_i - model_i)^2, rss being that weighted sum.
 HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J,
-                   int grid_points = 400);
+                   int grid_points = 400, const std::vector<double>& w = {});
 
 struct OnsetOptions {
   int resamples = 200;           // bootstrap resamples
@@ -93,5 +126,27 @@ struct OnsetEstimate {
 // Points without values are ignored. Deterministic: the same points and
 // options give the same estimate.
 OnsetEstimate estimate_onset(const std::vector<SweepPoint>&, const OnsetOptions& = {});
+
+// A sweep point for hinge_J2_corrected: each seed's J2_corrected and its
+// standard error.
+struct CorrectedPoint {
+  double gamma = 0;
+  std::vector<double> J2, J2_stderr;
+};
+
+struct CorrectedOnsetEstimate : OnsetEstimate {
+  // The lowest Gamma from which every point's mean J2_corrected exceeds
+  // 2 of its standard errors; absent when the highest point does not.
+  bool has_first_significant = false;
+  double first_significant = 0;
+};
+
+// hinge_J2_corrected (see the top of this file). The weights are
+// 1 / stderr^2, a stderr of 0 (every seed without a crossing, J = 0
+// exactly) counting as the smallest positive stderr of the sweep. Onset
+// found as in estimate_onset step 3, with sigma_A the larger of the
+// bootstrap's and the weighted least squares' (scaled by the reduced
+// chi^2 when it exceeds 1).
+CorrectedOnsetEstimate estimate_onset_corrected(const std::vector<CorrectedPoint>&, const OnsetOptions& = {});
 
 }  // namespace grainflow::sim

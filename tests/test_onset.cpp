@@ -174,3 +174,104 @@ TEST_CASE("a curved rise biases Gamma_c as docs/pictures.md states") {
   CHECK(gamma_c_of(1.0) == doctest::Approx(1.10).epsilon(1e-9));
   CHECK(gamma_c_of(2.0) == doctest::Approx(1.68).epsilon(0.005));
 }
+
+TEST_CASE("a seed mean's standard error is the larger of the between-seed and the within-run estimate") {
+  // Seeds 1, 2, 3: s = 1, between = 1/sqrt(3) = 0.577.
+  const SeedMean scattered = seed_mean({1, 2, 3}, {0.1, 0.1, 0.1});
+  CHECK(scattered.mean == doctest::Approx(2));
+  CHECK(scattered.between == doctest::Approx(1 / std::sqrt(3.0)));
+  CHECK(scattered.within == doctest::Approx(std::sqrt(0.03) / 3));
+  CHECK(scattered.stderr_of_mean == doctest::Approx(scattered.between));
+  // Seeds that agree by chance: the runs' own errors are the floor.
+  const SeedMean agreeing = seed_mean({2, 2, 2}, {0.3, 0.4, 1.2});
+  CHECK(agreeing.between == 0);
+  CHECK(agreeing.stderr_of_mean == doctest::Approx(1.3 / 3));
+  // One seed: its own error.
+  CHECK(seed_mean({5}, {0.2}).stderr_of_mean == doctest::Approx(0.2));
+}
+
+TEST_CASE("the hinge with unit weights is the unweighted hinge, to the bit") {
+  const std::vector<double> gamma{1.0, 1.1, 1.2, 1.3, 1.4, 1.5}, J{0.01, 0.02, 0.015, 0.2, 0.41, 0.58};
+  const HingeFit a = fit_hinge(gamma, J), b = fit_hinge(gamma, J, 400, std::vector<double>(6, 1.0));
+  CHECK(a.gamma_c == b.gamma_c);
+  CHECK(a.slope == b.slope);
+  CHECK(a.rss == b.rss);
+}
+
+namespace {
+
+// The squared flow of a supercritical onset, J^2 = 2 max(0, Gamma - 1.25),
+// as runs of M periods would report it at Gamma = 1.0, 1.1, ..., 1.6 with 3
+// seeds: J2_corrected scatters about the truth by sigma = 0.08 sqrt(400 / M)
+// per seed (the error it states), and the raw J has the noise sum
+// 0.6 * 400 / M added to its square.
+struct Lengths {
+  std::vector<CorrectedPoint> corrected;
+  std::vector<SweepPoint> raw;
+};
+
+Lengths onset_at_length(int M, std::uint64_t noise_seed) {
+  std::mt19937_64 rng(noise_seed);
+  const double sigma = 0.08 * std::sqrt(400.0 / M), noise_sum = 0.6 * 400.0 / M;
+  std::normal_distribution<double> noise(0, sigma);
+  Lengths out;
+  for (int k = 0; k <= 6; ++k) {
+    const double gamma = 1.0 + 0.1 * k, truth = 2 * std::max(0.0, gamma - 1.25);
+    CorrectedPoint c{gamma, {}, {}};
+    SweepPoint r{gamma, {}};
+    for (int s = 0; s < 3; ++s) {
+      const double J2c = truth + noise(rng);
+      c.J2.push_back(J2c);
+      c.J2_stderr.push_back(sigma);
+      r.values.push_back(std::sqrt(std::max(0.0, J2c + noise_sum)));
+    }
+    out.corrected.push_back(c);
+    out.raw.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("hinge_J2_corrected finds the same Gamma_c at 400 and 3200 periods; the raw J's floor falls with the length") {
+  const Lengths short_runs = onset_at_length(400, 1), long_runs = onset_at_length(3200, 2);
+  const CorrectedOnsetEstimate s = estimate_onset_corrected(short_runs.corrected),
+                               l = estimate_onset_corrected(long_runs.corrected);
+  REQUIRE(s.found);
+  REQUIRE(l.found);
+  // Both within 3 bootstrap standard deviations of the truth, and of each other.
+  CHECK(std::abs(s.fit.gamma_c - 1.25) < 3 * s.gamma_c_std);
+  CHECK(std::abs(l.fit.gamma_c - 1.25) < 3 * l.gamma_c_std);
+  CHECK(std::abs(s.fit.gamma_c - l.fit.gamma_c) < 3 * std::hypot(s.gamma_c_std, l.gamma_c_std));
+  // Eight times the periods: the band narrows by about sqrt(8).
+  CHECK(l.gamma_c_p84 - l.gamma_c_p16 < 0.6 * (s.gamma_c_p84 - s.gamma_c_p16));
+  // The raw J has the floor sqrt(noise sum) below the onset: sqrt(0.6) =
+  // 0.77 at 400 periods, sqrt(0.075) = 0.27 at 3200; the hinge on J fits it
+  // as J0, a property of the run length, not of the flow.
+  const OnsetEstimate hs = estimate_onset(short_runs.raw), hl = estimate_onset(long_runs.raw);
+  CHECK(hs.fit.j0 == doctest::Approx(std::sqrt(0.6)).epsilon(0.1));
+  CHECK(hl.fit.j0 == doctest::Approx(std::sqrt(0.075)).epsilon(0.15));
+}
+
+TEST_CASE("the first significant Gamma is the lowest from which every point is above 2 standard errors") {
+  std::vector<CorrectedPoint> points;
+  const double means[] = {0.0, 0.05, -0.02, 0.3, 0.5, 0.9};
+  for (int k = 0; k < 6; ++k) points.push_back({1.0 + 0.1 * k, {means[k]}, {0.1}});
+  const CorrectedOnsetEstimate e = estimate_onset_corrected(points);
+  REQUIRE(e.has_first_significant);
+  CHECK(e.first_significant == doctest::Approx(1.3));
+  points.back().J2 = {0.1};  // the top point falls within 2 errors of 0
+  CHECK_FALSE(estimate_onset_corrected(points).has_first_significant);
+}
+
+TEST_CASE("hinge_J2_corrected of pure noise finds no onset") {
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> noise(0, 0.05);
+  std::vector<CorrectedPoint> points;
+  for (int k = 0; k <= 6; ++k) {
+    CorrectedPoint p{1.0 + 0.1 * k, {}, {}};
+    for (int s = 0; s < 3; ++s) p.J2.push_back(noise(rng)), p.J2_stderr.push_back(0.05);
+    points.push_back(p);
+  }
+  CHECK_FALSE(estimate_onset_corrected(points).found);
+}

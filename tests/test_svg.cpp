@@ -181,6 +181,16 @@ TEST_CASE("a flow picture has exactly one arrow per non-zero cell, the surface a
   CHECK(svg.find("Ybar = 5") != std::string::npos);
 }
 
+TEST_CASE("a flow picture draws the arrows that are not significant faint, and counts them") {
+  const std::string svg = flow_svg({.columns = 3, .rows = 1, .cell_size = 2,
+                                    .cells = {{0, 0, 0.5, 0, true}, {1, 0, 0.01, 0, false}, {2, 0, 0, 0.02, false}},
+                                    .Ybar = 0, .width = 6, .title = ""});
+  const auto el = parse_xml(svg);
+  CHECK(count(el, "line", "arrow") == 1);
+  CHECK(count(el, "line", "arrow faint") == 2);
+  CHECK(svg.find("faint: 2 cells whose flow is within 2 standard errors of 0") != std::string::npos);
+}
+
 TEST_CASE("a flow picture without flow has no arrows and says so") {
   const std::string svg = flow_svg({.columns = 13, .rows = 6, .cell_size = 2, .cells = {{0, 0, 0, 0}}, .Ybar = 4,
                                     .width = 26, .title = ""});

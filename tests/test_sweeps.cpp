@@ -162,3 +162,47 @@ TEST_CASE("a job serves its flow field and snapshots as SVG pictures") {
   CHECK(params["params"][0]["default"] == 100);
   CHECK(c.Get("/")->get_header_value("Content-Type").starts_with("text/html"));
 }
+
+TEST_CASE("a sweep point carries J, J_corrected, J2_corrected and R with standard errors, and gamma_c by each method") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  // 20 measured periods: 20 blocks of one period, enough for error bars.
+  const std::string base = R"({"periods_transient": 2, "periods_measure": 20, "snapshot_every": 0})";
+  const auto r = post_json(c, "/v1/sweeps", R"({"base": )" + base + R"(, "gamma": [1.5, 2.0, 2.5], "seeds": 2, "onset_method": "hinge_J"})");
+  REQUIRE(r);
+  REQUIRE(r->status == 201);
+  const std::string id = body_of(r)["id"];
+  CHECK(body_of(r)["spec"]["onset_method"] == "hinge_J");
+  const json done = wait_sweep(c, id, {"succeeded", "failed"});
+  REQUIRE(done["state"] == "succeeded");
+  const json& curve = done["curves"][0];
+  for (const json& p : curve["points"]) {
+    std::vector<double> J2c, J2c_se;
+    for (const json& child : p["jobs"]) {
+      const json result = body_of(c.Get(("/v1/jobs/" + child.get<std::string>() + "/result").c_str()));
+      REQUIRE(result["J2_corrected"].is_number());
+      J2c.push_back(result["J2_corrected"]);
+      J2c_se.push_back(result["J2_corrected_stderr"]);
+    }
+    const double mean = (J2c[0] + J2c[1]) / 2;
+    CHECK(p["J2_corrected"]["mean"].get<double>() == doctest::Approx(mean).epsilon(1e-12));
+    // The larger of the between-seed and within-run errors of the mean.
+    const double between = std::abs(J2c[0] - J2c[1]) / 2, within = std::hypot(J2c_se[0], J2c_se[1]) / 2;
+    CHECK(p["J2_corrected"]["stderr"].get<double>() == doctest::Approx(std::max(between, within)).epsilon(1e-9));
+    CHECK(p["J_corrected"]["mean"].get<double>() == doctest::Approx(std::sqrt(std::max(mean, 0.0))).epsilon(1e-12));
+    CHECK(p["J"]["stderr"].get<double>() > 0);
+    CHECK(p["R"].contains("stderr"));
+  }
+  // gamma_c follows the chosen method; both are reported.
+  CHECK(curve["gamma_c"]["method"] == "hinge_J");
+  CHECK(curve["gamma_c_methods"]["hinge_J"] == curve["gamma_c"]);
+  CHECK(curve["gamma_c_methods"]["hinge_J2_corrected"]["method"] == "hinge_J2_corrected");
+  const std::string svg = c.Get(("/v1/sweeps/" + id + "/J.svg").c_str())->body;
+  CHECK(svg.find("class=\"point second\"") != std::string::npos);
+  CHECK(svg.find("standard error of the seed mean") != std::string::npos);
+
+  const auto bad = post_json(c, "/v1/sweeps", R"({"gamma": [1, 2], "onset_method": "guess"})");
+  CHECK(bad->status == 400);
+  CHECK(error_fields(bad) == std::set<std::string>{"onset_method"});
+}

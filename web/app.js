@@ -1110,10 +1110,22 @@
 
   // ---------------------------------------------------------------- sweep page
 
+  // The seed mean ± its standard error (within-run and between-seed,
+  // docs/statistics.md); ± the standard deviation for sweeps read from an
+  // older server.
   function meanStd(v) {
     if (!v || v.count === 0 || v.mean === null || v.mean === undefined) return '—';
+    if (v.stderr !== undefined && v.stderr !== null) return `${num(v.mean)} ± ${num(v.stderr, 2)}`;
     const std = v.count > 1 && v.std !== null && v.std !== undefined ? ` ± ${num(v.std, 2)}` : '';
     return `${num(v.mean)}${std}`;
+  }
+
+  function gammaCText(gc) {
+    if (gc.found === false) return `No onset found${gc.reason ? `: ${gc.reason}` : '.'}`;
+    let text = `Γc = ${num(gc.value, 3)}`;
+    if (gc.std !== undefined && gc.std !== null) text += ` ± ${num(gc.std, 2)}`;
+    if (gc.p16 !== undefined && gc.p84 !== undefined && gc.p16 !== null && gc.p84 !== null) text += ` (16th to 84th percentile ${num(gc.p16, 3)} to ${num(gc.p84, 3)})`;
+    return text;
   }
 
   function curveTitle(c) {
@@ -1127,11 +1139,11 @@
     const gc = c.gamma_c;
     let gcText;
     if (!gc) gcText = 'Γc is estimated when all runs of this curve have finished.';
-    else if (gc.found === false) gcText = `No onset found${gc.reason ? `: ${gc.reason}` : '.'}`;
     else {
-      gcText = `Γc = ${num(gc.value, 3)}`;
-      if (gc.std !== undefined && gc.std !== null) gcText += ` ± ${num(gc.std, 2)}`;
-      if (gc.p16 !== undefined && gc.p84 !== undefined && gc.p16 !== null && gc.p84 !== null) gcText += ` (16th to 84th percentile ${num(gc.p16, 3)} to ${num(gc.p84, 3)})`;
+      gcText = gammaCText(gc);
+      if (gc.method) gcText += ` by ${gc.method}`;
+      const others = Object.entries(c.gamma_c_methods || {}).filter(([name]) => name !== gc.method);
+      for (const [name, other] of others) gcText += `; by ${name}: ${gammaCText(other)}`;
     }
     const titleId = `curve-${i}-title`;
     const points = Array.isArray(c.points) ? c.points : [];
@@ -1139,11 +1151,12 @@
       h('h3', { id: titleId }, curveTitle(c)),
       h('p', { class: 'gamma-c' }, gcText),
       h('div', { class: 'table-wrap' }, h('table', { class: 'list numbers' },
-        h('caption', { class: 'visually-hidden' }, `J and R against Γ, ${curveTitle(c)}: mean ± standard deviation over seeds`),
-        h('thead', null, h('tr', null, ['Γ', 'J (mean ± sd)', 'R (mean ± sd)', 'seeds done', 'runs'].map((t) => h('th', { scope: 'col' }, t)))),
+        h('caption', { class: 'visually-hidden' }, `J, corrected J and R against Γ, ${curveTitle(c)}: mean over seeds ± standard error`),
+        h('thead', null, h('tr', null, ['Γ', 'J', 'J corrected', 'R', 'seeds done', 'runs'].map((t) => h('th', { scope: 'col' }, t)))),
         h('tbody', null, points.map((p) => h('tr', null,
           h('td', null, num(p.gamma)),
           h('td', null, meanStd(p.J)),
+          h('td', null, meanStd(p.J_corrected)),
           h('td', null, meanStd(p.R)),
           h('td', null, `${(p.J && p.J.count) ?? 0} / ${(p.jobs || []).length}`),
           h('td', { class: 'job-links' }, (p.jobs || []).map((jid, k) => [k ? ' ' : '',
@@ -1159,8 +1172,8 @@
     const byState = h('p', { class: 'by-state' });
     const actionStatus = h('p', { class: 'hint', 'aria-live': 'polite' });
     const cancel = h('button', { type: 'button', id: 'sweep-cancel', class: 'secondary' }, 'Cancel sweep');
-    const jImg = h('img', { id: 'sweep-J', alt: 'J against Γ with ±1 standard deviation error bars and Γc marked' });
-    const rImg = h('img', { id: 'sweep-R', alt: 'R against Γ with ±1 standard deviation error bars and Γc marked' });
+    const jImg = h('img', { id: 'sweep-J', alt: 'J and corrected J against Γ with ±1 standard error bars and Γc marked' });
+    const rImg = h('img', { id: 'sweep-R', alt: 'R against Γ with ±1 standard error bars and Γc marked' });
     const figStatus = h('p', { class: 'hint' });
     const curves = h('div', { class: 'curves' });
     const base = h('details', { class: 'panel' }, h('summary', null, h('h2', { class: 'inline' }, 'Specification')));
