@@ -1352,7 +1352,7 @@ components:
             seeds: {type: array, items: {type: integer}}
             restitution: {type: array, items: {type: number}}
             collision_time: {type: array, items: {type: number}}
-            onset_method: {type: string, enum: [hinge_J2_corrected, hinge_J]}
+            onset_method: {type: string, enum: [hinge_J2_corrected, hinge_J], description: "present when the request gave it"}
         progress:
           type: object
           required: [fraction, jobs_total, jobs_finished, jobs_by_state]

@@ -264,7 +264,9 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
       if (p.contains(name)) values[name].insert(p[name]);
   }
   for (const auto& [name, set] : values) spec[name == "seed" ? "seeds" : name] = json(set);
-  spec["onset_method"] = method;
+  // Only when asked for: a request without it keeps the spec (and the
+  // idempotency fingerprint) it had before the choice existed.
+  if (doc.contains("onset_method")) spec["onset_method"] = method;
   sweep.spec_json = spec.dump();
   sweep.idempotency_key = idempotency_key;
   sweep.request_fingerprint = sweep.spec_json;

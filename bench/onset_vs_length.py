@@ -70,7 +70,11 @@ def gamma_c_text(gc):
         return "not estimated"
     if not gc.get("found"):
         return "none found (" + gc.get("reason", "") + ")"
-    return f"{gc['value']:.3f}, band {gc['p16']:.3f}-{gc['p84']:.3f} (bootstrap sd {gc['std']:.3f})"
+    text = f"{gc['value']:.3f}, band {gc['p16']:.3f}-{gc['p84']:.3f} (bootstrap sd {gc['std']:.3f})"
+    if "first_significant_gamma" in gc:
+        first = gc["first_significant_gamma"]
+        text += "; J2_corrected > 2 stderr from Γ = " + (f"{first:.2f}" if first is not None else "nowhere")
+    return text
 
 
 def report(title, sweep):
