@@ -58,11 +58,11 @@ def wait(url, sid, token):
         time.sleep(15)
 
 
-def est(v, digits=3):
+def est(v, digits=3, fmt="f"):
     if not v or v.get("mean") is None:
         return "—"
     se = v.get("stderr")
-    return f"{v['mean']:.{digits}f} ± {se:.{digits}f}" if se is not None else f"{v['mean']:.{digits}f}"
+    return f"{v['mean']:.{digits}{fmt}} ± {se:.{digits}{fmt}}" if se is not None else f"{v['mean']:.{digits}{fmt}}"
 
 
 def gamma_c_text(gc):
@@ -83,7 +83,7 @@ def report(title, sweep):
     print("| Γ | J | J_corrected | J2_corrected | R | R_corrected | seeds |")
     print("|---|---|---|---|---|---|---|")
     for p in c["points"]:
-        print(f"| {p['gamma']:.2f} | {est(p['J'])} | {est(p.get('J_corrected'))} | {est(p.get('J2_corrected'), 4)} "
+        print(f"| {p['gamma']:.2f} | {est(p['J'])} | {est(p.get('J_corrected'))} | {est(p.get('J2_corrected'), 1, 'e')} "
               f"| {est(p['R'])} | {est(p.get('R_corrected'))} | {p['J']['count']} |")
     print()
     methods = c.get("gamma_c_methods") or {"hinge_J": c["gamma_c"]}
