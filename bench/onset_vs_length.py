@@ -9,7 +9,8 @@ otherwise), waits for both, and prints per point the seed means of J,
 J_corrected and R with their standard errors (docs/statistics.md), and
 Gamma_c by each method the sweep document reports, for both lengths. With
 --other it also runs the e = 0.7, t_col = 0.05 sweep of docs/reproduction.md
-(Gamma 0.3-3.0, default periods) and prints the same.
+near its onset (Gamma 1.4-2.6 in steps of 0.2, default periods) and prints
+the same.
 
 Sweeps are submitted with an Idempotency-Key made from their spec, so a
 second call against the same server (and database) reads the finished
@@ -23,24 +24,17 @@ import json
 import os
 import sys
 import time
-import urllib.request
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import reproduce  # noqa: E402  (its call())
 
 LENGTHS = [(200, 400), (100, 3200)]
 GAMMAS = [1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6]
-OTHER_GAMMAS = [0.3, 0.5, 0.7, 0.9, 1.0, 1.1, 1.2, 1.3, 1.44, 1.6, 1.8, 2.0, 2.2, 2.4, 2.71, 3.0]
+OTHER_GAMMAS = [1.4, 1.6, 1.8, 2.0, 2.2, 2.4, 2.6]
 
 
 def call(url, method="GET", body=None, token=None, key=None):
-    data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(url, data=data, method=method)
-    if data is not None:
-        req.add_header("Content-Type", "application/json")
-    if token:
-        req.add_header("Authorization", "Bearer " + token)
-    if key:
-        req.add_header("Idempotency-Key", key)
-    with urllib.request.urlopen(req, timeout=60) as r:
-        return json.loads(r.read())
+    return json.loads(reproduce.call(url, method, body, token, key))
 
 
 def submit(url, spec, token):

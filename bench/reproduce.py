@@ -21,13 +21,15 @@ import urllib.request
 GAMMAS = [0.3, 0.5, 0.7, 0.9, 1.0, 1.1, 1.2, 1.3, 1.44, 1.6, 1.8, 2.0, 2.2, 2.4, 2.71, 3.0]
 
 
-def call(url, method="GET", body=None, token=None):
+def call(url, method="GET", body=None, token=None, key=None):
     data = None if body is None else json.dumps(body).encode()
     req = urllib.request.Request(url, data=data, method=method)
     if data is not None:
         req.add_header("Content-Type", "application/json")
     if token:
         req.add_header("Authorization", "Bearer " + token)
+    if key:
+        req.add_header("Idempotency-Key", key)
     with urllib.request.urlopen(req, timeout=60) as r:
         return r.read()
 
