@@ -39,7 +39,9 @@ void print_main_help() {
 void print_run_help() {
   std::cout << "Usage: grainflow run [options]\n\n"
                "Runs one simulation and prints one JSON object: the parameters as used, the derived\n"
-               "quantities, J, R, Ybar, surface_height, the flow field, steps, sim_time, wall_seconds.\n"
+               "quantities, J, R, Ybar, surface_height, the flow field, steps, sim_time, wall_seconds,\n"
+               "and the error bars and noise-corrected values (J_stderr, J_corrected, J2_corrected,\n"
+               "R_stderr, R_corrected, per-cell jx_stderr, jy_stderr; docs/statistics.md).\n"
                "Units: particle mass 1, gravity 1 (unless --gravity), lengths as the diameter.\n\n"
                "Options (default in brackets):\n";
   for (const sim::ParamInfo& p : sim::param_table()) {
