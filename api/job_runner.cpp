@@ -90,13 +90,17 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
       return {JobOutcome::cancelled, "", particle_steps, seconds(), resumed_from};
     }
     const std::int64_t rows = r.flow.rows, columns = r.flow.columns;
-    store.finish_job(job.id, store::JobState::succeeded, now, result_to_json(r).dump(), std::nullopt,
-                     {{"flow_jx", {{rows, columns}, r.flow.jx}},
-                      {"flow_jy", {{rows, columns}, r.flow.jy}},
-                      {"row_flow", {{rows}, r.row_flow}},
-                      {"flow_jx_stderr", {{rows, columns}, r.stats.jx_stderr}},
-                      {"flow_jy_stderr", {{rows, columns}, r.stats.jy_stderr}},
-                      {"row_flow_corrected", {{rows}, r.stats.row_flow_corrected}}});
+    std::vector<std::pair<std::string, store::DoubleArray>> fields{{"flow_jx", {{rows, columns}, r.flow.jx}},
+                                                                 {"flow_jy", {{rows, columns}, r.flow.jy}},
+                                                                 {"row_flow", {{rows}, r.row_flow}}};
+    // A run too short for error bars has none to store; its flow document
+    // then has no per-cell errors, as a job from before they existed.
+    if (r.stats.valid) {
+      fields.push_back({"flow_jx_stderr", {{rows, columns}, r.stats.jx_stderr}});
+      fields.push_back({"flow_jy_stderr", {{rows, columns}, r.stats.jy_stderr}});
+      fields.push_back({"row_flow_corrected", {{rows}, r.stats.row_flow_corrected}});
+    }
+    store.finish_job(job.id, store::JobState::succeeded, now, result_to_json(r).dump(), std::nullopt, fields);
     return {JobOutcome::succeeded, "", particle_steps, seconds(), resumed_from};
   } catch (const std::exception& e) {
     // The job fails with its message; if even that cannot be written (the

@@ -120,7 +120,7 @@ int run_command(const std::vector<std::string>& args) {
   api::json out = api::result_to_json(r);
   out["params"] = api::params_to_json(sim::with_defaults(params));
   const api::FlowErrors flow_errors{r.stats.jx_stderr, r.stats.jy_stderr, r.stats.row_flow_corrected};
-  out["field"] = api::flow_to_json(r.flow, r.row_flow, params.diameter, &flow_errors);
+  out["field"] = api::flow_to_json(r.flow, r.row_flow, params.diameter, r.stats.valid ? &flow_errors : nullptr);
   if (with_snapshots) out["snapshots"] = std::move(snapshots);
   std::cout << out.dump(2) << "\n";
   return 0;
