@@ -173,17 +173,19 @@ FlowStatistics flow_statistics(const FlowField& mean, const std::vector<FlowFiel
     v2 += v_cell * v_cell;
   }
 
-  // The spread of J^2 (delta method, 2 J sigma_J) and of the estimated
-  // noise (each variance from n_l - 1 degrees of freedom: var v = 2 v^2 / (n_l - 1)).
   // The lag-1 terms can make the sum negative when few particles cross (a
   // noisy estimate of a small variance); a negative variance would add to
   // J^2, so the sum is clipped at 0.
   s.noise = std::max(s.noise, 0.0);
   s.J2_corrected = J * J - s.noise;
+  // The spread of J^2 (delta method, 2 J sigma_J) and of the estimated
+  // noise (each variance from n_l - 1 degrees of freedom: var v = 2 v^2 / (n_l - 1)).
   s.J2_corrected_stderr = std::sqrt(4 * J * J * s.J_stderr * s.J_stderr + 2 * v2 / double(n_l - 1));
   s.J_corrected = std::sqrt(std::max(s.J2_corrected, 0.0));
   s.J_corrected_stderr = std::sqrt(std::max(s.J2_corrected, 0.0) + s.J2_corrected_stderr) - s.J_corrected;
 
+  // A row's noise: its cells' squared error bars, the conservative per-cell
+  // values, since a row has too few cells for the signed lag-1 terms to average out.
   for (int Y = 0; Y < mean.rows; ++Y) {
     double noise_Y = 0;
     for (int X = 0; X < mean.columns; ++X) {
