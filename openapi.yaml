@@ -1467,7 +1467,21 @@ components:
       properties:
         id: {type: string}
         J: {type: number, description: "strength of the convection: sqrt of the sum of |J(X,Y)|^2"}
+        J_stderr:
+          type: [number, "null"]
+          description: standard error of J by blocking over the measured periods (docs/statistics.md); null with fewer than 16 blocks
+        J_corrected:
+          type: [number, "null"]
+          description: sqrt(max(J2_corrected, 0)), J with the noise of the finite run taken out
+        J_corrected_stderr: {type: [number, "null"], description: "sqrt(max(J2_corrected, 0) + J2_corrected_stderr) - J_corrected"}
+        J2_corrected:
+          type: [number, "null"]
+          description: J^2 minus the sum over cells of the estimated variance of the cell's mean flow; signed, so that averages over seeds stay unbiased
+        J2_corrected_stderr: {type: [number, "null"]}
         R: {type: number, description: "radius of the convection rolls: the spread of J(Y) above Ybar"}
+        R_stderr: {type: [number, "null"], description: "standard error of R by blocking"}
+        R_corrected: {type: [number, "null"], description: "R with the weights J(Y)_corrected"}
+        statistics: {$ref: "#/components/schemas/RunStatistics"}
         Ybar: {type: integer, description: "the row of the static surface"}
         surface_height: {type: number, description: "the static surface height h_s above the bottom"}
         derived: {$ref: "#/components/schemas/Derived"}
@@ -1478,6 +1492,21 @@ components:
         sim_time: {type: number, description: "vibration time simulated"}
         snapshots: {type: integer, minimum: 0}
         wall_seconds: {type: number, description: "not part of the deterministic result"}
+
+    RunStatistics:
+      type: object
+      description: How the error bars were obtained (docs/statistics.md).
+      required: [valid, block_periods, blocks, J_plateau, R_plateau, noise, noise_blocks, noise_block_periods]
+      additionalProperties: false
+      properties:
+        valid: {type: boolean, description: "at least 16 complete blocks: the error bars and corrected values are given"}
+        block_periods: {type: integer, minimum: 1, description: "periods per block (the blocks start at 1 and double to keep 32-64)"}
+        blocks: {type: integer, minimum: 0, description: "complete blocks"}
+        J_plateau: {type: boolean, description: "the blocking plateau rule was met for J; false: the largest error of the levels with >= 16 blocks"}
+        R_plateau: {type: boolean}
+        noise: {type: [number, "null"], description: "the sum of per-cell variances subtracted from J^2"}
+        noise_blocks: {type: integer, minimum: 0}
+        noise_block_periods: {type: integer, minimum: 0}
 
     Derived:
       type: object
@@ -1532,9 +1561,16 @@ components:
               "Y": {type: integer, minimum: 0}
               jx: {type: number}
               jy: {type: number}
+              jx_stderr: {type: number, description: "standard error of jx (absent for jobs run before error bars existed)"}
+              jy_stderr: {type: number}
+              significant: {type: boolean, description: "|J(X,Y)|^2 > 4 (jx_stderr^2 + jy_stderr^2)"}
         row_flow:
           type: array
           description: J(Y), one value per row
+          items: {type: number}
+        row_flow_corrected:
+          type: array
+          description: J(Y) with the noise taken out, sqrt(max(0, J(Y)^2 - sum of the row's cell variances))
           items: {type: number}
         Ybar: {type: integer}
         J: {type: number}
@@ -1627,6 +1663,11 @@ components:
           description: A count N (seeds 1 to N) or a list of seeds.
           minimum: 1
           items: {type: integer, minimum: 0}
+        onset_method:
+          type: string
+          enum: [hinge_J2_corrected, hinge_J]
+          default: hinge_J2_corrected
+          description: Which method's estimate `gamma_c` is (both are in `gamma_c_methods`; docs/statistics.md).
 
     Sweep:
       type: object
@@ -1653,6 +1694,7 @@ components:
             seeds: {type: array, items: {type: integer}}
             restitution: {type: array, items: {type: number}}
             collision_time: {type: array, items: {type: number}}
+            onset_method: {type: string, enum: [hinge_J2_corrected, hinge_J], description: "present when the request gave it"}
         progress:
           type: object
           required: [fraction, jobs_total, jobs_finished, jobs_by_state]
@@ -1697,32 +1739,67 @@ components:
           type: array
           items:
             type: object
-            required: [gamma, J, R, jobs]
+            required: [gamma, J, J_corrected, J2_corrected, R, R_corrected, jobs]
             additionalProperties: false
             properties:
               gamma: {type: number}
               J: {$ref: "#/components/schemas/SeedStats"}
+              J_corrected:
+                type: object
+                description: sqrt(max(0, the seed mean of J2_corrected)), its error the band's upper half-width
+                required: [mean, stderr, count]
+                additionalProperties: false
+                properties:
+                  mean: {type: number}
+                  stderr: {type: number}
+                  count: {type: integer, minimum: 0}
+              J2_corrected: {$ref: "#/components/schemas/SeedStats"}
               R: {$ref: "#/components/schemas/SeedStats"}
+              R_corrected: {$ref: "#/components/schemas/SeedStats"}
               jobs: {type: array, items: {type: string}, description: "the ids of the point's jobs"}
         gamma_c:
-          type: [object, "null"]
+          $ref: "#/components/schemas/GammaC"
           description: |
-            The onset of convection: a hinge fit J = J0 + A max(0, Gamma - Gamma_c)
-            to the seed means, its spread by bootstrap over seeds. null until the
-            sweep has succeeded, or with one gamma only; `value`, `std`, `p16`,
-            `p84`, `J0` and `slope` only when `found`.
-          required: [found, method, reason]
+            The onset of convection by the sweep's onset_method (default
+            hinge_J2_corrected). null until the sweep has succeeded, or with one
+            gamma only.
+        gamma_c_methods:
+          type: [object, "null"]
+          description: The estimate of every method, by name; null when gamma_c is.
+          required: [hinge_J2_corrected, hinge_J]
           additionalProperties: false
           properties:
-            found: {type: boolean}
-            method: {type: string}
-            reason: {type: string, description: "why no onset was found; empty when found"}
-            value: {type: number}
-            std: {type: number}
-            p16: {type: number}
-            p84: {type: number}
-            J0: {type: number}
-            slope: {type: number}
+            hinge_J2_corrected: {$ref: "#/components/schemas/GammaC"}
+            hinge_J: {$ref: "#/components/schemas/GammaC"}
+
+    GammaC:
+      type: [object, "null"]
+      description: |
+        An estimate of Gamma_c. hinge_J2_corrected: J2_corrected = J0 + A max(0,
+        Gamma - Gamma_c) fitted to the seed means of the noise-corrected J^2,
+        weighted by 1/stderr^2, its band the 16th-84th percentiles of a
+        parametric bootstrap of the point means from their standard errors; it
+        does not move with the run length. hinge_J: the same hinge on the seed
+        means of J, unweighted, bootstrap over seeds (the method before issue
+        10; J's finite-run noise moves it with the run length). `value`, `std`,
+        `p16`, `p84`, `J0` and `slope` only when `found`. null where the sweep
+        has not succeeded or has one gamma only.
+      required: [found, method, description, reason]
+      additionalProperties: false
+      properties:
+        found: {type: boolean}
+        method: {type: string, enum: [hinge_J2_corrected, hinge_J]}
+        description: {type: string}
+        reason: {type: string, description: "why no onset was found; empty when found"}
+        value: {type: number}
+        std: {type: number}
+        p16: {type: number, description: "the band's low end"}
+        p84: {type: number, description: "the band's high end"}
+        J0: {type: number}
+        slope: {type: number}
+        first_significant_gamma:
+          type: [number, "null"]
+          description: hinge_J2_corrected only; the lowest Gamma from which every point's mean J2_corrected exceeds 2 standard errors
 
     SeedStats:
       type: object
@@ -1733,6 +1810,14 @@ components:
         mean: {type: number}
         std: {type: number, description: the sample standard deviation; 0 for one value}
         count: {type: integer, minimum: 0}
+        stderr:
+          type: number
+          description: |
+            The standard error of the mean: the larger of the between-seed
+            std / sqrt(count) and the within-run sqrt(sum of the runs' stderr^2) / count
+            (for quantities the runs report with errors; docs/statistics.md)
+        stderr_between: {type: number}
+        stderr_within: {type: number}
 
     SweepList:
       type: object

@@ -47,6 +47,7 @@ std::string snapshot_svg(const SnapshotPicture&);
 struct FlowCell {
   int X = 0, Y = 0;
   double jx = 0, jy = 0;
+  bool significant = true;  // |J(X,Y)| above 2 standard errors (sim::significant)
 };
 
 // Fig. 3: the flow field on the cell grid (vessel frame).
@@ -59,7 +60,8 @@ struct FlowPicture {
   std::string title{};
 };
 
-// One <line class="arrow"> per cell with non-zero flow, centred on the cell
+// One <line class="arrow"> per cell with non-zero flow (class "arrow faint",
+// drawn at 30% opacity, where the flow is not significant), centred on the cell
 // and scaled so that the largest |J(X,Y)| spans 0.9 of a cell; the legend
 // states that largest |J(X,Y)|. A dashed line marks Y = Ybar; axes X and Y
 // count cells. Throws std::invalid_argument unless columns, cell_size and
@@ -87,13 +89,21 @@ struct CurvePicture {
   std::string x_label{};  // e.g. "Γ = bω₀²/g"
   std::string y_label{};  // e.g. "J (cells per period)"
   std::vector<CurvePoint> points{};
+  // true: a point's std is the standard error of its mean, drawn for every
+  // point (one seed included) and so labelled.
+  bool stderr_bars = false;
+  // A second quantity on the same axes (e.g. J_corrected), open circles.
+  std::vector<CurvePoint> second{};
+  std::string second_label{};
   std::optional<Critical> gamma_c{};
+  std::string gamma_c_label{};  // the method, shown beside the value
   std::vector<XY> fit{};  // an optional model curve, e.g. the hinge fit
   std::string title{};
 };
 
-// One <circle class="point"> per drawn point, one <path class="errorbar">
-// per point with at least 2 seeds, a <line class="gamma-c"> with its value
+// One <circle class="point"> per drawn point (class "point second" for the
+// second series), one <path class="errorbar"> per point with at least 2
+// seeds (with stderr_bars, per point with a non-zero error), a <line class="gamma-c"> with its value
 // in text and a <rect class="gamma-c-band"> when gamma_c is given, a
 // <polyline class="fit"> when fit is, ticked axes. The y axis starts at 0
 // unless a value is negative.
