@@ -63,6 +63,23 @@ void JobQueue::rescue() {
   }
 }
 
+void JobQueue::renew_own_leases() {
+  std::vector<Running> running;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& [id, r] : running_) running.push_back(r);
+  }
+  for (const Running& r : running) {
+    try {
+      const store::Renewal renewal = store_.renew_lease(r.lease, api::now_ms(), options_.lease_ms);
+      metrics_.add_lease_renewals(1);
+      if (renewal != store::Renewal::held) *r.stop = true;
+    } catch (const std::exception& e) {
+      log("cannot renew the lease of job %s: %s", r.lease.job_id.c_str(), e.what());
+    }
+  }
+}
+
 void JobQueue::housekeep() {
   using Clock = std::chrono::steady_clock;
   // A third of a lease between renewals: two may fail before the lease ends.
@@ -72,24 +89,14 @@ void JobQueue::housekeep() {
   auto next_renewal = Clock::now() + renew_every, next_rescue = Clock::now() + rescue_every;
   while (!shutting_down_) {
     if (store_.wait_for_queued(wait)) notify();
-    if (Clock::now() >= next_renewal) {
+    const bool rescue_now = Clock::now() >= next_rescue;
+    // Renewed right before a rescue, this node's own running jobs are never taken from it
+    // however slowly its runs progress (a loaded machine); only other nodes' stale leases are.
+    if (rescue_now || Clock::now() >= next_renewal) {
       next_renewal = Clock::now() + renew_every;
-      std::vector<Running> running;
-      {
-        std::lock_guard lock(mutex_);
-        for (const auto& [id, r] : running_) running.push_back(r);
-      }
-      for (const Running& r : running) {
-        try {
-          const store::Renewal renewal = store_.renew_lease(r.lease, api::now_ms(), options_.lease_ms);
-          metrics_.add_lease_renewals(1);
-          if (renewal != store::Renewal::held) *r.stop = true;
-        } catch (const std::exception& e) {
-          log("cannot renew the lease of job %s: %s", r.lease.job_id.c_str(), e.what());
-        }
-      }
+      renew_own_leases();
     }
-    if (Clock::now() >= next_rescue) {
+    if (rescue_now) {
       next_rescue = Clock::now() + rescue_every;
       rescue();
     }

@@ -47,6 +47,7 @@ class JobQueue {
   };
   void work(int index);
   void housekeep();
+  void renew_own_leases();
   void rescue();
 
   store::JobStore& store_;

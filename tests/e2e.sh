@@ -135,8 +135,8 @@ expect() { # expect PYTHON-CONDITION message
 start_server() {
   runs=$((runs + 1))
   log=$tmp/server.$runs.log
-  # A 2 s lease: a job whose server was killed is rescued 2 s after the kill.
-  "$bin" serve --db "$db" --workers 2 --port 0 --lease-seconds 2 2>"$log" &
+  # A 4 s lease: a job whose server was killed is rescued 4 s after the kill.
+  "$bin" serve --db "$db" --workers 2 --port 0 --lease-seconds 4 2>"$log" &
   pid=$!
   local deadline=$((SECONDS + 10))
   port=""
@@ -246,9 +246,9 @@ wait_for "$crashed" 30 "j['state'] == 'running' and j['progress']['fraction'] > 
 done_at_kill=$(json 'j["progress"]["periods_done"]')
 crash_server
 start_server
-deadline=$((SECONDS + 10))
+deadline=$((SECONDS + 20))
 until grep -q '1 interrupted jobs queued again' "$log"; do
-  ((SECONDS < deadline)) || fail "the restart after kill -9 did not log '1 interrupted jobs queued again' within 10 s"
+  ((SECONDS < deadline)) || fail "the restart after kill -9 did not log '1 interrupted jobs queued again' within 20 s"
   sleep 0.2
 done
 http GET "/v1/jobs/$crashed"

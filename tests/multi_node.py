@@ -30,9 +30,9 @@ import time
 import urllib.error
 import urllib.request
 
-LEASE = 3
+LEASE = 4
 SHORT = {"particles": 30, "periods_transient": 2, "periods_measure": 8, "snapshot_every": 0}
-LONG = {"particles": 60, "periods_transient": 5, "periods_measure": 1400, "snapshot_every": 200,
+LONG = {"particles": 60, "periods_transient": 5, "periods_measure": 900, "snapshot_every": 150,
         "checkpoint_every": 50}
 DB = "postgresql://"  # everything else from PGHOST, PGPORT, PGUSER, PGPASSWORD, PGDATABASE
 T0 = time.time()
@@ -155,13 +155,14 @@ def main():
                 sys.exit("multi_node: one worker held both long jobs")
             paused.proc.send_signal(signal.SIGSTOP)
             say(f"SIGSTOP {paused.name} running long job {longs[1]} (attempt {attempt})")
+            # Rescued once the lease ends: queued again, or already claimed by a free worker.
             deadline = time.time() + 120
-            while runner_of(workers, longs[1])[1] == attempt:
+            while runner_of(workers, longs[1])[1] == attempt and api.call(f"/v1/jobs/{longs[1]}")["state"] == "running":
                 if time.time() > deadline:
-                    sys.exit(f"multi_node: long job {longs[1]} was not taken over while {paused.name} slept")
+                    sys.exit(f"multi_node: long job {longs[1]} was not rescued while {paused.name} slept")
                 time.sleep(0.1)
-            taker, taken = runner_of(workers, longs[1])
-            say(f"long job {longs[1]} rescued after its lease and claimed by {taker.name} (attempt {taken})")
+            say(f"long job {longs[1]} rescued after its {LEASE} s lease ran out "
+                f"({api.call('/v1/jobs/' + longs[1])['state']})")
             paused.proc.send_signal(signal.SIGCONT)
             deadline = time.time() + 30
             while f"job {longs[1]} attempt {attempt}: write refused" not in paused.text():

@@ -26,9 +26,9 @@ PARAMS = {"periods_transient": 20, "periods_measure": 300, "snapshot_every": 25,
 class Server:
     def __init__(self, binary, db, log):
         self.log = open(log, "ab")
-        # A short lease: after kill -9 the restarted server rescues the job within 3 s.
+        # A short lease: after kill -9 the restarted server rescues the job within 4 s.
         self.proc = subprocess.Popen([binary, "serve", "--port", "0", "--db", db, "--workers", "1",
-                                      "--lease-seconds", "3"],
+                                      "--lease-seconds", "4"],
                                      stdout=self.log, stderr=subprocess.PIPE)
         deadline = time.time() + 20
         while time.time() < deadline:

@@ -31,7 +31,7 @@ class Serve:
         self.log_path = log
         self.log = open(log, "ab")
         self.proc = subprocess.Popen([binary, "serve", "--port", "0", "--db", db, "--workers", "1",
-                                      "--lease-seconds", "3"], stdout=self.log, stderr=subprocess.PIPE)
+                                      "--lease-seconds", "4"], stdout=self.log, stderr=subprocess.PIPE)
         deadline = time.time() + 20
         while time.time() < deadline:
             line = self.proc.stderr.readline().decode()
