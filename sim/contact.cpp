@@ -1,6 +1,5 @@
 #include "sim/contact.hpp"
 
-#include <cmath>
 #include <vector>
 
 namespace grainflow::sim {
@@ -8,30 +7,23 @@ namespace grainflow::sim {
 namespace {
 
 // F_ij for one pair, added to i and subtracted from j: the plain form, kept
-// for the all-pairs reference. Coincident centres (r = 0) have no normal;
-// only the damping acts then.
+// for the all-pairs reference.
 inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fxi, double& fyi) {
   const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
-  const double r2 = rx * rx + ry * ry;
-  if (r2 >= c.d * c.d) return;
-  const double r = std::sqrt(r2);
-  const double s = r > 0 ? -c.k * (r - c.d) / r : 0.0;
-  const double fx = s * rx - c.eta * (p.vx[i] - p.vx[j]);
-  const double fy = s * ry - c.eta * (p.vy[i] - p.vy[j]);
-  fxi += fx;
-  fyi += fy;
-  p.ax[j] -= fx;
-  p.ay[j] -= fy;
+  if (!c.touching(rx * rx + ry * ry)) return;
+  const ContactForce f = c.pair(rx, ry, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
+  fxi += f.fx;
+  fyi += f.fy;
+  p.ax[j] -= f.fx;
+  p.ay[j] -= f.fy;
 }
 
-// The pairs of `pairs` that touch, then their forces: first a loop without
+// The forces of the pairs of `pairs` that touch: first a loop without
 // branches that picks the touching pairs out (about half of the listed ones;
-// a branch on it would be mispredicted at random), then the force of
-// add_pair, to the bit, for those only.
+// a branch on it would be mispredicted at random), then one over those only.
 void add_pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
                      Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
-  const double d2 = c.d * c.d;
   // Raw restrict pointers: the compiler may then keep the loads of x and v
   // apart from the stores to a, instead of reloading after every store.
   const double* __restrict x = p.x.data();
@@ -48,19 +40,15 @@ void add_pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, st
   for (std::size_t k = 0; k < n; ++k) {
     const double rx = x[pi[k]] - x[pj[k]], ry = y[pi[k]] - y[pj[k]];
     touch[m] = std::int32_t(k);
-    m += rx * rx + ry * ry < d2;
+    m += c.touching(rx * rx + ry * ry);
   }
   for (std::size_t q = 0; q < m; ++q) {
     const std::int32_t i = pi[touch[q]], j = pj[touch[q]];
-    const double rx = x[i] - x[j], ry = y[i] - y[j];
-    const double r = std::sqrt(rx * rx + ry * ry);
-    const double s = r > 0 ? -c.k * (r - c.d) / r : 0.0;
-    const double fx = s * rx - c.eta * (vx[i] - vx[j]);
-    const double fy = s * ry - c.eta * (vy[i] - vy[j]);
-    ax[i] += fx;
-    ay[i] += fy;
-    ax[j] -= fx;
-    ay[j] -= fy;
+    const ContactForce f = c.pair(x[i] - x[j], y[i] - y[j], vx[i] - vx[j], vy[i] - vy[j]);
+    ax[i] += f.fx;
+    ay[i] += f.fy;
+    ax[j] -= f.fx;
+    ay[j] -= f.fy;
   }
 }
 
@@ -92,8 +80,8 @@ double contact_potential_energy(const ContactLaw& c, const Particles& p) {
   double u = 0;
   for (int i = 0; i < p.size(); ++i)
     for (int j = i + 1; j < p.size(); ++j) {
-      const double r = std::hypot(p.x[i] - p.x[j], p.y[i] - p.y[j]);
-      if (r < c.d) u += 0.5 * c.k * (c.d - r) * (c.d - r);
+      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
+      if (c.touching(rx * rx + ry * ry)) u += c.pair(rx, ry, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]).energy;
     }
   return u;
 }

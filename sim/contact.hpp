@@ -1,19 +1,55 @@
 #pragma once
-// The particle-particle contact force (MODEL.md, "Particles and contacts"):
+// The contact law (MODEL.md, "Particles and contacts" and "The vessel"), the
+// one formula for a disk touching a disk and a disk touching a wall:
 //
-//   F_ij = -k (r - d) n_ij - eta (v_i - v_j),   n_ij = (x_i - x_j) / r,   r < d
+//   F = k delta n - eta (v_i - v_j),   U = k delta^2 / 2,
 //
-// The damping acts on the full relative velocity, normal and tangential
-// alike, with no Coulomb cap, and may make the force attractive at the end
-// of a contact, as specified. No rotation.
+// the force on body i and the spring's energy, with delta > 0 the overlap
+// along the unit normal n, which points to i. Two disks: n = n_ij =
+// (x_i - x_j) / r and delta = d - r, so that k delta n = -k (r - d) n_ij.
+// A disk on a wall: n = n_w, the wall's inward normal, delta = d/2 - the
+// distance of the centre from the wall, and v_j = v_w. The damping acts on
+// the full relative velocity, normal and tangential alike, with no Coulomb
+// cap, and may make the force attractive at the end of a contact, as
+// specified. No rotation. With m = 1 a force is an acceleration.
 
 #include "sim/neighbor_list.hpp"
 #include "sim/particles.hpp"
 
+#include <cmath>
+
 namespace grainflow::sim {
+
+struct ContactForce {
+  double fx, fy, energy;
+};
+
+// F and U for a contact of stiffness k and damping eta, overlap delta, the
+// normal n = (nx, ny) / len and the relative velocity v_i - v_j = (dvx, dvy).
+// A pair passes x_i - x_j and r, a wall its unit normal and 1: the normal is
+// then never formed, and F costs one division. len = 0 (coincident centres)
+// has no normal; only the damping acts then. Inline, and in this order of
+// operations, in every loop: the loops differ in the order they sum the
+// forces in, never in a force's bits. A loop that needs F only pays for U
+// nothing, as the compiler drops the unused product.
+inline ContactForce contact_force(double k, double eta, double delta, double nx, double ny, double len, double dvx,
+                                  double dvy) {
+  const double s = len > 0 ? k * delta / len : 0.0;
+  return {s * nx - eta * dvx, s * ny - eta * dvy, 0.5 * k * delta * delta};
+}
 
 struct ContactLaw {
   double k, eta, d;
+
+  // Whether two disks whose centres are sqrt(r2) apart touch: r < d.
+  bool touching(double r2) const { return r2 < d * d; }
+
+  // F_ij (on i) and the spring's energy for two touching disks at
+  // x_i - x_j = (rx, ry) moving at v_i - v_j = (dvx, dvy).
+  ContactForce pair(double rx, double ry, double dvx, double dvy) const {
+    const double r = std::sqrt(rx * rx + ry * ry);
+    return contact_force(k, eta, d - r, rx, ry, r, dvx, dvy);
+  }
 };
 
 // Adds F_ij to particle i and -F_ij to j for every touching pair in the list.

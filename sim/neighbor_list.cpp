@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <tuple>
+#include <type_traits>
 
 namespace grainflow::sim {
 
@@ -119,17 +120,17 @@ void NeighborList::permute(Particles& p, ThreadPool* pool) {
   const int n = p.size();
   for (int t = 0; t < parts(); ++t)
     std::tie(parts_[std::size_t(t)].lo, parts_[std::size_t(t)].hi) = part_range(n, parts(), t);
-  const auto permute_array = [&](auto& a, auto& scratch) {
-    run_parts(pool, parts(), [&](int t) {
-      for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s)
-        scratch[s] = a[order_[std::size_t(s)]];
-    });
-    a.swap(scratch);
-  };
-  scratch_.resize(n);
-  for (Eigen::ArrayXd* a : {&p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay}) permute_array(*a, scratch_);
-  id_scratch_.resize(std::size_t(n));
-  permute_array(p.id, id_scratch_);
+  for_each_array(
+      [&](const char*, auto& a) {
+        auto& scratch = std::get<std::decay_t<decltype(a)>>(scratch_);
+        scratch.resize(n);
+        run_parts(pool, parts(), [&](int t) {
+          for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s)
+            scratch[s] = a[order_[std::size_t(s)]];
+        });
+        a.swap(scratch);
+      },
+      p);
 }
 
 void NeighborList::build(const Particles& p, int t) {

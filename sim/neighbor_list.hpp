@@ -16,6 +16,7 @@
 #include "sim/thread_pool.hpp"
 
 #include <cstdint>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -73,8 +74,8 @@ class NeighborList {
   bool x_major_ = false;  // cells numbered column by column (the bed is wider than high)
   std::vector<std::int32_t> cell_start_, cell_of_, order_, fill_;
   Eigen::ArrayXd x_built_, y_built_;
-  Eigen::ArrayXd scratch_;
-  std::vector<std::int32_t> id_scratch_;
+  // One scratch array of each type in Particles, which permute swaps in.
+  std::tuple<Eigen::ArrayXd, std::vector<std::int32_t>> scratch_;
   double shift_x_ = 0, shift_y_ = 0;  // of the reference motion from D_0
   struct Box {
     double x_lo, x_hi, y_lo, y_hi;

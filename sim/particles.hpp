@@ -21,4 +21,20 @@ struct Particles {
   int size() const { return int(x.size()); }
 };
 
+// f(name, p.a, q.a, ...) for every per-slot array a of the particles p, q,
+// ..., in this order: the one list of them. Code that must carry every array
+// (the slot permutation, and so the cell sort; checkpoints; snapshots) goes
+// through it, so that an array added to Particles and here cannot be left
+// out of one of them and silently scrambled. The ids come last.
+template <class F, class... P>
+void for_each_array(F&& f, P&... p) {
+  f("x", p.x...);
+  f("y", p.y...);
+  f("vx", p.vx...);
+  f("vy", p.vy...);
+  f("ax", p.ax...);
+  f("ay", p.ay...);
+  f("id", p.id...);
+}
+
 }  // namespace grainflow::sim

@@ -1,8 +1,26 @@
 #include "sim/vessel.hpp"
 
+#include "sim/contact.hpp"
+
 #include <cmath>
 
 namespace grainflow::sim {
+
+namespace {
+
+// f(F) for the contact of a particle at (x, y) moving at (vx, vy) with each
+// wall it touches, in a fixed order: left (n_w = (1, 0)), right (-1, 0),
+// bottom (0, 1). The vessel moves at v_w = (0, vw).
+template <class F>
+inline void for_each_wall_contact(const WallLaw& w, double W, double yb, double vw, double x, double y, double vx,
+                                  double vy, F&& f) {
+  const double r = w.radius;
+  if (x < r) f(contact_force(w.k, w.eta_side, r - x, 1, 0, 1, vx, vy - vw));
+  if (W - x < r) f(contact_force(w.k, w.eta_side, r - (W - x), -1, 0, 1, vx, vy - vw));
+  if (y - yb < r) f(contact_force(w.k, w.eta_bottom, r - (y - yb), 0, 1, 1, vx, vy - vw));
+}
+
+}  // namespace
 
 double Vessel::bottom_y(double t) const { return bottom(t).y; }
 
@@ -19,7 +37,7 @@ void add_wall_forces(const Vessel& v, const WallLaw& w, double t, Particles& p) 
 
 void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p) {
   const WallLaw w = law;  // a local copy: no store to a can change it
-  const double r = w.radius, W = v.W;
+  const double W = v.W;
   double* __restrict ax = p.ax.data();
   double* __restrict ay = p.ay.data();
   const double* __restrict px = p.x.data();
@@ -27,34 +45,20 @@ void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, 
   const double* __restrict vx = p.vx.data();
   const double* __restrict vy = p.vy.data();
   // Plain branches: at any time few particles touch a wall, mostly the same
-  // ones as in the step before, so the branches are well predicted, and most
-  // particles take the first one only. The damping acts on the full velocity
-  // relative to the wall.
-  for (int i = lo; i < hi; ++i) {
-    const double x = px[i], y = py[i];
-    if (!(x < r || W - x < r || y - yb < r)) continue;
-    if (x < r) {
-      ax[i] += w.k * (r - x) - w.eta_side * vx[i];
-      ay[i] -= w.eta_side * (vy[i] - vw);
-    }
-    if (W - x < r) {
-      ax[i] -= w.k * (r - (W - x)) + w.eta_side * vx[i];
-      ay[i] -= w.eta_side * (vy[i] - vw);
-    }
-    if (y - yb < r) {
-      ax[i] -= w.eta_bottom * vx[i];
-      ay[i] += w.k * (r - (y - yb)) - w.eta_bottom * (vy[i] - vw);
-    }
-  }
+  // ones as in the step before, so the branches are well predicted.
+  for (int i = lo; i < hi; ++i)
+    for_each_wall_contact(w, W, yb, vw, px[i], py[i], vx[i], vy[i], [&](const ContactForce& f) {
+      ax[i] += f.fx;
+      ay[i] += f.fy;
+    });
 }
 
 double wall_potential_energy(const Vessel& v, const WallLaw& w, double t, const Particles& p) {
-  const double yb = v.bottom_y(t), r = w.radius;
+  const Vessel::Bottom bottom = v.bottom(t);
   double u = 0;
-  for (int i = 0; i < p.size(); ++i) {
-    for (double gap : {p.x[i], v.W - p.x[i], p.y[i] - yb})
-      if (gap < r) u += 0.5 * w.k * (r - gap) * (r - gap);
-  }
+  for (int i = 0; i < p.size(); ++i)
+    for_each_wall_contact(w, v.W, bottom.y, bottom.v, p.x[i], p.y[i], p.vx[i], p.vy[i],
+                          [&](const ContactForce& f) { u += f.energy; });
   return u;
 }
 

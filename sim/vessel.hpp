@@ -29,14 +29,15 @@ struct WallLaw {
   double eta_bottom;  // bottom
 };
 
-// Adds k delta n_w - eta_w (v_i - v_w) for every wall particle i touches.
+// Adds the contact force (sim/contact.hpp, with eta_w and v_w) of every wall
+// that particle i touches.
 void add_wall_forces(const Vessel&, const WallLaw&, double t, Particles&);
 
 // The same for the slots [lo, hi) only, with the bottom at y_b moving at v_w
 // (Vessel::bottom, evaluated once for all parts).
 void add_wall_forces(const Vessel&, const WallLaw&, double y_b, double v_w, int lo, int hi, Particles&);
 
-// The walls' spring energy sum k delta^2 / 2, for energy checks.
+// The walls' spring energy (sim/contact.hpp), for energy checks.
 double wall_potential_energy(const Vessel&, const WallLaw&, double t, const Particles&);
 
 }  // namespace grainflow::sim
