@@ -11,7 +11,7 @@ namespace {
 inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fxi, double& fyi) {
   const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
   if (!c.touching(rx * rx + ry * ry)) return;
-  const ContactForce f = c.pair(rx, ry, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
+  const ContactForce f = c.pair(rx, ry).force(p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
   fxi += f.fx;
   fyi += f.fy;
   p.ax[j] -= f.fx;
@@ -44,7 +44,7 @@ void add_pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, st
   }
   for (std::size_t q = 0; q < m; ++q) {
     const std::int32_t i = pi[touch[q]], j = pj[touch[q]];
-    const ContactForce f = c.pair(x[i] - x[j], y[i] - y[j], vx[i] - vx[j], vy[i] - vy[j]);
+    const ContactForce f = c.pair(x[i] - x[j], y[i] - y[j]).force(vx[i] - vx[j], vy[i] - vy[j]);
     ax[i] += f.fx;
     ay[i] += f.fy;
     ax[j] -= f.fx;
@@ -81,7 +81,7 @@ double contact_potential_energy(const ContactLaw& c, const Particles& p) {
   for (int i = 0; i < p.size(); ++i)
     for (int j = i + 1; j < p.size(); ++j) {
       const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
-      if (c.touching(rx * rx + ry * ry)) u += c.pair(rx, ry, p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]).energy;
+      if (c.touching(rx * rx + ry * ry)) u += c.pair(rx, ry).energy();
     }
   return u;
 }

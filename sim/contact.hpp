@@ -21,22 +21,33 @@
 namespace grainflow::sim {
 
 struct ContactForce {
-  double fx, fy, energy;
+  double fx, fy;
 };
 
-// F and U for a contact of stiffness k and damping eta, overlap delta, the
-// normal n = (nx, ny) / len and the relative velocity v_i - v_j = (dvx, dvy).
-// A pair passes x_i - x_j and r, a wall its unit normal and 1: the normal is
-// then never formed, and F costs one division. len = 0 (coincident centres)
-// has no normal; only the damping acts then. Inline, and in this order of
+// A contact of stiffness k and damping eta, with the overlap delta along the
+// normal n = (nx, ny) / len: the spring from the geometry first, force()
+// then with the relative velocity. A pair passes x_i - x_j and r, a wall its
+// unit normal and 1: the normal is then never formed, and F costs one
+// division. len = 0 (coincident centres) has no normal; only the damping
+// acts then. In two steps, so that a loop computes the relative velocity
+// after the spring's one branch, not before it, where the compiler would
+// keep it in registers across the branch. Inline, and in this order of
 // operations, in every loop: the loops differ in the order they sum the
-// forces in, never in a force's bits. A loop that needs F only pays for U
-// nothing, as the compiler drops the unused product.
-inline ContactForce contact_force(double k, double eta, double delta, double nx, double ny, double len, double dvx,
-                                  double dvy) {
-  const double s = len > 0 ? k * delta / len : 0.0;
-  return {s * nx - eta * dvx, s * ny - eta * dvy, 0.5 * k * delta * delta};
-}
+// forces in, never in a force's bits.
+class Contact {
+ public:
+  Contact(double k, double eta, double delta, double nx, double ny, double len)
+      : k_(k), eta_(eta), delta_(delta), nx_(nx), ny_(ny), s_(len > 0 ? k * delta / len : 0.0) {}
+
+  // F on body i, with v_i - v_j = (dvx, dvy).
+  ContactForce force(double dvx, double dvy) const { return {s_ * nx_ - eta_ * dvx, s_ * ny_ - eta_ * dvy}; }
+  // U.
+  double energy() const { return 0.5 * k_ * delta_ * delta_; }
+
+ private:
+  double k_, eta_, delta_, nx_, ny_;
+  double s_;  // k delta / len
+};
 
 struct ContactLaw {
   double k, eta, d;
@@ -44,11 +55,10 @@ struct ContactLaw {
   // Whether two disks whose centres are sqrt(r2) apart touch: r < d.
   bool touching(double r2) const { return r2 < d * d; }
 
-  // F_ij (on i) and the spring's energy for two touching disks at
-  // x_i - x_j = (rx, ry) moving at v_i - v_j = (dvx, dvy).
-  ContactForce pair(double rx, double ry, double dvx, double dvy) const {
+  // The contact of two touching disks at x_i - x_j = (rx, ry): F_ij on i.
+  Contact pair(double rx, double ry) const {
     const double r = std::sqrt(rx * rx + ry * ry);
-    return contact_force(k, eta, d - r, rx, ry, r, dvx, dvy);
+    return Contact(k, eta, d - r, rx, ry, r);
   }
 };
 

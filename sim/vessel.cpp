@@ -8,16 +8,16 @@ namespace grainflow::sim {
 
 namespace {
 
-// f(F) for the contact of a particle at (x, y) moving at (vx, vy) with each
-// wall it touches, in a fixed order: left (n_w = (1, 0)), right (-1, 0),
-// bottom (0, 1). The vessel moves at v_w = (0, vw).
+// f(contact) for each wall that a particle at (x, y) touches, in a fixed
+// order: left (n_w = (1, 0)), right (-1, 0), bottom (0, 1).
 template <class F>
-inline void for_each_wall_contact(const WallLaw& w, double W, double yb, double vw, double x, double y, double vx,
-                                  double vy, F&& f) {
-  const double r = w.radius;
-  if (x < r) f(contact_force(w.k, w.eta_side, r - x, 1, 0, 1, vx, vy - vw));
-  if (W - x < r) f(contact_force(w.k, w.eta_side, r - (W - x), -1, 0, 1, vx, vy - vw));
-  if (y - yb < r) f(contact_force(w.k, w.eta_bottom, r - (y - yb), 0, 1, 1, vx, vy - vw));
+inline void for_each_wall_contact(const WallLaw& w, double W, double yb, double x, double y, F&& f) {
+  const double r = w.radius, left = x, right = W - x, bottom = y - yb;
+  // Most particles touch no wall, and take this one well-predicted branch.
+  if (!(left < r || right < r || bottom < r)) return;
+  if (left < r) f(Contact(w.k, w.eta_side, r - left, 1, 0, 1));
+  if (right < r) f(Contact(w.k, w.eta_side, r - right, -1, 0, 1));
+  if (bottom < r) f(Contact(w.k, w.eta_bottom, r - bottom, 0, 1, 1));
 }
 
 }  // namespace
@@ -45,20 +45,21 @@ void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, 
   const double* __restrict vx = p.vx.data();
   const double* __restrict vy = p.vy.data();
   // Plain branches: at any time few particles touch a wall, mostly the same
-  // ones as in the step before, so the branches are well predicted.
+  // ones as in the step before, so the branches are well predicted. The
+  // vessel moves at v_w = (0, vw).
   for (int i = lo; i < hi; ++i)
-    for_each_wall_contact(w, W, yb, vw, px[i], py[i], vx[i], vy[i], [&](const ContactForce& f) {
+    for_each_wall_contact(w, W, yb, px[i], py[i], [&](const Contact& c) {
+      const ContactForce f = c.force(vx[i], vy[i] - vw);
       ax[i] += f.fx;
       ay[i] += f.fy;
     });
 }
 
 double wall_potential_energy(const Vessel& v, const WallLaw& w, double t, const Particles& p) {
-  const Vessel::Bottom bottom = v.bottom(t);
+  const double yb = v.bottom_y(t);
   double u = 0;
   for (int i = 0; i < p.size(); ++i)
-    for_each_wall_contact(w, v.W, bottom.y, bottom.v, p.x[i], p.y[i], p.vx[i], p.vy[i],
-                          [&](const ContactForce& f) { u += f.energy; });
+    for_each_wall_contact(w, v.W, yb, p.x[i], p.y[i], [&](const Contact& c) { u += c.energy(); });
   return u;
 }
 
