@@ -37,4 +37,8 @@ void for_each_array(F&& f, P&... p) {
   f("id", p.id...);
 }
 
+// A member added to Particles but not to for_each_array trips this.
+static_assert(sizeof(Particles) == 6 * sizeof(Eigen::ArrayXd) + sizeof(std::vector<std::int32_t>),
+              "every per-slot array of Particles must be listed in for_each_array");
+
 }  // namespace grainflow::sim

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <type_traits>
 
 using namespace grainflow::sim;
 
@@ -108,6 +109,43 @@ TEST_CASE("the neighbor list gives the forces of a plain all-pairs loop to 1e-12
     CHECK((p.ax - ref.ax).abs().maxCoeff() <= 1e-12 * scale);
     CHECK((p.ay - ref.ay).abs().maxCoeff() <= 1e-12 * scale);
   }
+}
+
+TEST_CASE("the cell sort and sort_by_id carry every per-particle array with its particle") {
+  // Every array of slot s holds a value made from the particle id[s] and the
+  // array's place in for_each_array: an array the permutation left out would
+  // keep values of another particle. 300 particles at random in a 60 x 60
+  // box: the cell sort moves nearly all of them.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> pos(0, 60);
+  Particles p(300);
+  int a = 0;
+  for_each_array(
+      [&](const char*, auto& v) {
+        if constexpr (std::is_same_v<std::decay_t<decltype(v)>, Eigen::ArrayXd>)
+          for (int s = 0; s < p.size(); ++s) v[s] = a < 2 ? pos(rng) : 1000.0 * a + s;
+        ++a;
+      },
+      p);
+  const Particles before = p;
+  const auto carried = [&](const Particles& q) {
+    bool all = true;
+    for_each_array(
+        [&](const char*, const auto& now, const auto& then) {
+          for (int s = 0; s < q.size(); ++s) all = all && now[s] == then[q.id[std::size_t(s)]];
+        },
+        q, before);
+    return all;
+  };
+  NeighborList nl(2.0, 0.4);
+  nl.update(p);
+  int moved = 0;
+  for (int s = 0; s < p.size(); ++s) moved += p.id[std::size_t(s)] != s;
+  CHECK(moved > 250);
+  CHECK(carried(p));
+  nl.sort_by_id(p);
+  for (int s = 0; s < p.size(); ++s) REQUIRE(p.id[std::size_t(s)] == s);
+  CHECK(carried(p));
 }
 
 TEST_CASE("samples fall on the phase where the bottom is at y = 0") {
