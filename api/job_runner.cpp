@@ -76,6 +76,13 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::atomic<bool>&
       return done > 0 && seconds() / done * periods < checkpoint_grace_seconds;
     };
     control.cancel = &stop;
+    // A period can last hours (a tiny time step): a cancel from another
+    // process is looked for within the period too.
+    control.on_tick = [&] {
+      if (Clock::now() - last_write < progress_interval) return;
+      last_write = Clock::now();
+      if (store.is_cancel_requested(job.id)) stop = true;
+    };
     const sim::RunResult r = sim::run(parsed.params, control);
     const std::int64_t particle_steps = r.steps * parsed.params.particles;
     const auto now = now_ms();

@@ -166,6 +166,19 @@ std::optional<Problem> check_limits(const Limits& limits_, const sim::Params& p)
     return limit_exceeded("particles", "the work of one job, particles x (periods_transient + periods_measure), "
                                        "must be at most " + json(limits_.max_work).dump() + ", got " +
                                            json(p.particles * periods).dump());
+  const double steps = sim::derive(p).min_steps;
+  const auto steps_text = [&] {
+    return "these parameters take at least " + json(steps).dump() +
+           " time steps, (settle_time_max + (periods_transient + periods_measure + 3/4) T) / dt_max";
+  };
+  if (!(steps <= limits_.max_steps))
+    return limit_exceeded("dt_max", steps_text() + "; this server runs at most " + json(limits_.max_steps).dump() +
+                                        " per job: raise dt_max or run fewer periods");
+  if (!(p.particles * steps <= limits_.max_particle_steps))
+    return limit_exceeded("dt_max", steps_text() + ", times " + std::to_string(p.particles) +
+                                        " particles; this server runs at most " +
+                                        json(limits_.max_particle_steps).dump() +
+                                        " particle-steps per job: raise dt_max, or run fewer particles or periods");
   const int snapshots = sim::snapshot_count(p);
   if (snapshots > limits_.max_snapshots)
     return limit_exceeded("snapshot_every", "a job may take at most " + std::to_string(limits_.max_snapshots) +

@@ -7,6 +7,8 @@
 #include "server/metrics.hpp"
 #include "store/job_store.hpp"
 
+#include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -28,6 +30,7 @@ struct ServeOptions {
   std::string db = "data/grainflow.db";
   int workers = int(std::max(1u, std::thread::hardware_concurrency()));
   int max_attempts = 3;
+  int stop_deadline_seconds = 10;
   std::optional<std::string> token_file;
 };
 
@@ -73,11 +76,20 @@ const std::vector<Option>& options() {
                      "(or set GRAINFLOW_TOKEN)",
        [](ServeOptions&) { return std::string("none"); },
        [](ServeOptions& o, const std::string& v) { o.token_file = v; return !v.empty(); }},
+      INT_OPTION("stop-deadline", "seconds a stop may take; then running jobs go back to the queue without "
+                                  "a checkpoint and the process exits (status 1)",
+                 stop_deadline_seconds, 1, 3600),
       INT_OPTION("max-attempts", "runs of a job interrupted by crashes before it fails", max_attempts, 1, 100),
       INT_OPTION("max-particles", "largest particles of one job", limits.max_particles, 1, 10'000'000),
       INT_OPTION("max-periods", "largest periods_transient + periods_measure", limits.max_periods, 1, 100'000'000),
       {"max-work", "largest particles x periods of one job", [](ServeOptions& o) { return nlohmann::json(o.limits.max_work).dump(); },
        [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_work); }},
+      {"max-steps", "most time steps of one job, (settle_time_max + periods T) / dt_max",
+       [](ServeOptions& o) { return nlohmann::json(o.limits.max_steps).dump(); },
+       [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_steps); }},
+      {"max-particle-steps", "most particles x time steps of one job",
+       [](ServeOptions& o) { return nlohmann::json(o.limits.max_particle_steps).dump(); },
+       [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_particle_steps); }},
       INT_OPTION("max-snapshots", "most snapshots of one job", limits.max_snapshots, 1, 1'000'000),
       {"max-snapshot-values", "most values (4 per particle) in the snapshots of one job",
        [](ServeOptions& o) { return nlohmann::json(o.limits.max_snapshot_values).dump(); },
@@ -115,7 +127,9 @@ void print_help() {
   std::cout << "Usage: grainflow serve [options]\n\n"
                "Serves the job API over HTTP (see /openapi.yaml): POST /v1/jobs queues a run, workers run\n"
                "them, results, flow fields and snapshots are kept in SQLite. SIGTERM or SIGINT stops it\n"
-               "gracefully: requests in flight finish, running jobs go back to the queue.\n\n"
+               "gracefully: requests in flight finish, running jobs go back to the queue (at their next\n"
+               "checkpoint if it is near); after --stop-deadline seconds, or at a second signal, running\n"
+               "jobs go back to the queue as they are and the process exits.\n\n"
                "Options (default in brackets):\n";
   for (const Option& o : options()) {
     std::string left = std::string("  --") + o.name + " X";
@@ -217,9 +231,35 @@ int serve_command(const std::vector<std::string>& args) {
     int sig = 0;
     sigwait(&signals, &sig);
     log("%s: stopping; running jobs go back to the queue", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    // A stop that does not end by the deadline (a run that cannot reach a
+    // check, a client that takes no response) ends here: the jobs still
+    // running are released as they are, to run again from their last
+    // checkpoint, and the process exits without waiting for anything.
+    std::atomic<bool> stopped{false};
+    std::thread deadline_watch([&] {
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(o.stop_deadline_seconds);
+      const timespec slice{0, 100'000'000};
+      bool second = false;
+      while (!stopped && !second && std::chrono::steady_clock::now() < deadline)
+        second = sigtimedwait(&signals, nullptr, &slice) > 0;
+      if (stopped) return;
+      int released = 0;
+      for (const std::string& id : queue.running_jobs()) {
+        try {
+          released += store.release_job(id) ? 1 : 0;
+        } catch (const std::exception& e) {
+          log("job %s could not be released: %s", id.c_str(), e.what());
+        }
+      }
+      log("%s: exiting, %d running jobs released without a checkpoint",
+          second ? "second signal" : "stop deadline passed", released);
+      std::_Exit(1);
+    });
     http.stop();
     listener.join();
     queue.stop();
+    stopped = true;
+    deadline_watch.join();
     log("stopped");
     return 0;
   } catch (const std::exception& e) {

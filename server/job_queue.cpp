@@ -67,6 +67,13 @@ void JobQueue::stop() {
   workers_.clear();
 }
 
+std::vector<std::string> JobQueue::running_jobs() {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> ids;
+  for (const auto& [id, flag] : running_) ids.push_back(id);
+  return ids;
+}
+
 void JobQueue::work() {
   // Below the connection threads: with every core simulating, status polls
   // still get a core at once. On Linux a thread has its own nice value.

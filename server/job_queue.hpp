@@ -30,6 +30,8 @@ class JobQueue {
   // Stops the runs in progress, hands them back to the queue and joins the
   // workers. Idempotent.
   void stop();
+  // The jobs this process runs at the moment.
+  std::vector<std::string> running_jobs();
 
  private:
   void work();

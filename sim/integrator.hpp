@@ -11,6 +11,7 @@
 #include "sim/system.hpp"
 
 #include <cstdint>
+#include <functional>
 
 namespace grainflow::sim {
 
@@ -19,7 +20,9 @@ double adaptive_dt(const System&, double dt_max, double alpha);
 // One step of length dt.
 void step(System&, Integrator, double dt);
 
-// Steps until s.t == t_end exactly. Returns the number of steps taken.
-std::int64_t advance_to(System&, Integrator, double dt_max, double alpha, double t_end);
+// Steps until s.t == t_end exactly, or until `stop` (asked after every
+// step) says so. Returns the number of steps taken.
+std::int64_t advance_to(System&, Integrator, double dt_max, double alpha, double t_end,
+                        const std::function<bool()>& stop = nullptr);
 
 }  // namespace grainflow::sim

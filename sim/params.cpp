@@ -209,7 +209,9 @@ std::optional<ParamValue> value_of(const Params& p, std::string_view name) {
   return ParamValue{*v};
 }
 
-std::vector<FieldError> validate(const Params& p) {
+namespace {
+
+std::vector<FieldError> check(const Params& p) {
   std::vector<FieldError> errors;
   auto fail = [&](std::string_view field, std::string message) {
     errors.push_back({std::string(field), std::move(message)});
@@ -262,6 +264,22 @@ std::vector<FieldError> validate(const Params& p) {
   return errors;
 }
 
+}  // namespace
+
+std::vector<FieldError> validate(const Params& p) {
+  std::vector<FieldError> errors = check(p);
+  if (!errors.empty()) return errors;
+  // A default derived from other fields has a range of its own, checked when
+  // the stored form runs: {"collision_time": 1e-300} gives bottom_damping
+  // eta = -ln(e)/t_col = 1e299. Checked here by the same code, so that no
+  // accepted job fails validation later.
+  for (FieldError& e : check(with_defaults(p))) {
+    e.message += " (its default, derived from the other parameters)";
+    errors.push_back(std::move(e));
+  }
+  return errors;
+}
+
 void merge_errors(std::vector<FieldError>& into, const std::vector<FieldError>& more) {
   for (const FieldError& e : more) {
     const bool named = std::any_of(into.begin(), into.end(), [&](const FieldError& f) { return f.field == e.field; });
@@ -301,6 +319,8 @@ Derived derive(const Params& p) {
   d.T = d.omega0 > 0 ? 2 * std::numbers::pi / d.omega0 : std::numeric_limits<double>::infinity();
   d.dt_max = p.dt_max.value_or(d.t_col / dt_max_per_collision);
   d.columns = std::max(1, int(std::floor(p.width / p.diameter)));
+  const double periods = double(p.periods_transient) + p.periods_measure;
+  d.min_steps = (p.settle_time_max + (0.75 + periods) * d.T) / d.dt_max;
   return d;
 }
 

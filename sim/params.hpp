@@ -70,7 +70,9 @@ struct FieldError {
   std::string message;  // what is wrong and the allowed range
 };
 
-// Every violated field, empty when the parameters are valid.
+// Every violated field, empty when the parameters are valid. Valid
+// parameters stay valid with their defaults filled in (with_defaults), the
+// form a job stores and its run validates again.
 std::vector<FieldError> validate(const Params&);
 
 // Appends the errors of fields not yet named in `into`: assign() keeps an
@@ -88,6 +90,11 @@ struct Derived {
   double b, Gamma, omega0, T;
   double dt_max;
   int columns;              // cells across the vessel: floor(W/d)
+  // The fewest time steps the run can take: its simulated time, settling
+  // (at most settle_time_max) and vibration up to the last sample
+  // t = 3T/4 + (periods_transient + periods_measure) T, over the largest
+  // step dt_max. The speed limit alpha / max|v| only shortens steps.
+  double min_steps;
 };
 
 // Precondition: validate(p) is empty.

@@ -19,6 +19,35 @@ double symmetric_unit(std::mt19937_64& rng) { return double(rng() >> 11) * 0x1.0
 
 bool stopped(const std::atomic<bool>* cancel) { return cancel && cancel->load(std::memory_order_relaxed); }
 
+// The stop check asked after every step: it looks at the cancel flag and
+// the clock every `stride` steps, about 65,536 particle-steps (under a
+// millisecond at ~1e8 particle-steps/s, docs/performance.md), so that the
+// check costs nothing measurable and a stop is seen within milliseconds.
+class Watch {
+ public:
+  Watch(const RunControl& control, int particles)
+      : control_(control), stride_(std::max(1, 65536 / std::max(1, particles))) {}
+
+  bool operator()() {
+    if (++count_ < stride_) return false;
+    count_ = 0;
+    if (control_.on_tick) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_tick_ >= tick_interval) {
+        last_tick_ = now;
+        control_.on_tick();
+      }
+    }
+    return stopped(control_.cancel);
+  }
+
+ private:
+  const RunControl& control_;
+  int stride_;
+  int count_ = 0;
+  std::chrono::steady_clock::time_point last_tick_ = std::chrono::steady_clock::now();
+};
+
 // A particle outside the vessel by more than a diameter, or a non-finite
 // value, means the explicit step has gone unstable.
 void check_stable(const System& s) {
@@ -142,13 +171,13 @@ System initial_system(const Params& prm, const Derived& d) {
   return s;
 }
 
-Settling settle(System& s, const Params& prm, const Derived& d, const std::atomic<bool>* cancel) {
+Settling settle(System& s, const Params& prm, const Derived& d, const std::function<bool()>& stop) {
   Settling out;
   const std::int64_t steps0 = s.steps;
   s.vessel.vibrating = false;
   s.t = 0;
   s.forces_current = false;
-  double next_check = 1;  // cancellation and stability, once per unit of time
+  double next_check = 1;  // stability, once per unit of time
   while (s.t < prm.settle_time_max) {
     const double dt = std::min(adaptive_dt(s, d.dt_max, prm.alpha), prm.settle_time_max - s.t);
     step(s, prm.integrator, dt);
@@ -160,8 +189,8 @@ Settling settle(System& s, const Params& prm, const Derived& d, const std::atomi
     if (s.t >= next_check) {
       next_check += 1;
       check_stable(s);
-      if (stopped(cancel)) break;
     }
+    if (stop && stop()) break;
   }
   out.time = s.t;
   out.steps = s.steps - steps0;
@@ -193,6 +222,11 @@ RunResult run(const Params& prm, const RunControl& control) {
     return res;
   };
 
+  Watch watch(control, prm.particles);
+  // Once a stop has been seen and the run goes on to its next checkpoint
+  // (finish_to_checkpoint), its steps no longer stop it.
+  bool finishing = false;
+  const std::function<bool()> stop_step = [&] { return !finishing && watch(); };
   System s = initial_system(prm, d);
   FlowAccumulator flow(d.columns);
   CellSample before;
@@ -209,7 +243,7 @@ RunResult run(const Params& prm, const RunControl& control) {
     first = cp->period + 1;
     report(cp->period);
   } else {
-    res.settling = settle(s, prm, d, control.cancel);
+    res.settling = settle(s, prm, d, stop_step);
     if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
     res.surface_height = surface_height(s.p, s.vessel.bottom_y(0), prm.diameter, d.columns);
     res.Ybar = surface_row(res.surface_height, prm.diameter);
@@ -219,9 +253,22 @@ RunResult run(const Params& prm, const RunControl& control) {
   }
 
   const int every = prm.checkpoint_every;
+  // Whether a stop seen in period n (while it steps towards sample n when
+  // `within`, else after that sample) ends the run, or lets it run on to its
+  // next checkpoint.
+  const auto ends_at = [&](int n, bool within) {
+    if (every == 0 || !control.finish_to_checkpoint) return true;
+    const int next = within ? n + (every - n % every) % every : n + every - n % every;
+    return next >= total || !control.finish_to_checkpoint(next - n + (within ? 1 : 0));
+  };
   for (int n = first; n <= total; ++n) {
     const double t_n = 0.75 * d.T + n * d.T;  // bottom at y = 0, moving up
-    advance_to(s, prm.integrator, d.dt_max, prm.alpha, t_n);
+    advance_to(s, prm.integrator, d.dt_max, prm.alpha, t_n, stop_step);
+    if (s.t < t_n) {  // stopped within the period
+      if (ends_at(n, true)) return finish(RunStatus::cancelled, s);
+      finishing = true;
+      advance_to(s, prm.integrator, d.dt_max, prm.alpha, t_n);
+    }
     check_stable(s);
     CellSample now = cells(s, d.columns);
     if (n > prm.periods_transient) flow.add_interval(before, now);
@@ -237,13 +284,8 @@ RunResult run(const Params& prm, const RunControl& control) {
       if (control.on_checkpoint)
         control.on_checkpoint(checkpoint_of(s, res, n, flow, before, builds_before + s.neighbors.builds()));
     }
-    if (stopped(control.cancel)) {
-      const bool saved = at_checkpoint && control.on_checkpoint;
-      const int to_next = every > 0 ? every - n % every : 0;
-      if (saved || every == 0 || n + to_next >= total || !control.finish_to_checkpoint ||
-          !control.finish_to_checkpoint(to_next))
-        return finish(RunStatus::cancelled, s);
-    }
+    if (stopped(control.cancel) && ((at_checkpoint && control.on_checkpoint) || ends_at(n, false)))
+      return finish(RunStatus::cancelled, s);
   }
   res.flow = flow.field();
   res.row_flow = row_flow(res.flow);

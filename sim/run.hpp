@@ -9,6 +9,7 @@
 #include "sim/system.hpp"
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -34,7 +35,14 @@ struct Progress {
 struct RunControl {
   std::function<void(const Progress&)> on_progress = nullptr;  // after settling and after every sample
   std::function<void(const Snapshot&)> on_snapshot = nullptr;
-  const std::atomic<bool>* cancel = nullptr;  // checked at least once a period
+  // Looked at every ~65,536 particle-steps (well under a millisecond of
+  // running), also within a period: a period of a tiny time step may take
+  // hours, and the run must stop anyway.
+  const std::atomic<bool>* cancel = nullptr;
+  // Called at least every tick_interval of wall-clock time while the run
+  // steps (at the same checks): a caller that learns of a stop elsewhere, in
+  // the store, sets cancel here.
+  std::function<void()> on_tick = nullptr;
   // Every checkpoint_every periods (Params), after that period's sample.
   std::function<void(const Checkpoint&)> on_checkpoint = nullptr;
   // Asked when cancel is set between checkpoints: true runs on to the next
@@ -44,6 +52,8 @@ struct RunControl {
   // settling again and without the snapshots taken before it.
   const Checkpoint* resume = nullptr;
 };
+
+inline constexpr std::chrono::milliseconds tick_interval{100};
 
 enum class RunStatus { completed, cancelled };
 
@@ -78,7 +88,8 @@ System initial_system(const Params&, const Derived&);
 // Lets the bed come to rest with the vessel at rest [choice]. Leaves the
 // system's clock at 0 with the vessel switched to vibrating, which is
 // continuous in position and velocity at t = 0.
-Settling settle(System&, const Params&, const Derived&, const std::atomic<bool>* cancel = nullptr);
+// `stop` is asked after every step; true ends the settling there.
+Settling settle(System&, const Params&, const Derived&, const std::function<bool()>& stop = nullptr);
 
 // How many snapshots a run with these parameters takes: the settled state,
 // then one at every sample n = 0..periods_transient+periods_measure with

@@ -144,6 +144,30 @@ TEST_CASE("jobs beyond the server's limits are refused naming the limit") {
   CHECK(error_fields(r) == std::set<std::string>{"snapshot_every"});
 }
 
+TEST_CASE("a job whose time step makes it endless is refused naming dt_max") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  // (300 + 2.75 T) / 1e-300 steps: beyond any limit, where the run would
+  // otherwise spin for ever in its settling.
+  auto r = post_json(c, "/v1/jobs", R"({"dt_max": 1e-300, "periods_transient": 1, "periods_measure": 1})");
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(error_fields(r) == std::set<std::string>{"dt_max"});
+  // 1e5 particles x 2000 periods at dt_max = 1e-5: 1.1e9 steps alone.
+  r = post_json(c, "/v1/jobs", R"({"dt_max": 1e-5, "periods_measure": 1800})");
+  CHECK(error_fields(r) == std::set<std::string>{"dt_max"});
+}
+
+TEST_CASE("a job whose derived defaults are out of range is refused at submission") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  // bottom_damping defaults to eta = -ln(0.9) / 1e-300, beyond its [0, 1e6].
+  const auto r = post_json(c, "/v1/jobs", R"({"collision_time": 1e-300})");
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(error_fields(r) == std::set<std::string>{"bottom_damping"});
+}
+
 TEST_CASE("a full queue is 503 with Retry-After") {
   test::TempDir dir;
   test::ServiceConfig config;

@@ -139,3 +139,44 @@ TEST_CASE("cross-field limits name the field that breaks them") {
   dense.lattice_spacing = 1.5;  // below d
   CHECK(names(validate(dense), "lattice_spacing"));
 }
+
+TEST_CASE("a default derived out of its range is refused at validation, not when the job runs") {
+  // eta = -ln(0.9) / 1e-300 = 1.05e299 becomes the default bottom_damping,
+  // whose range is [0, 1e6]; the run validates the filled-in form.
+  Params p;
+  p.collision_time = 1e-300;
+  const auto errors = validate(p);
+  CHECK(names(errors, "bottom_damping"));
+  // k = 1e-3, eta = 0: t_col = pi / sqrt(2e-3) = 70.2, so dt_max = t_col/50 = 1.40 > 1.
+  Params soft;
+  soft.stiffness = 1e-3;
+  soft.damping = 0;
+  soft.side_damping = 0;  // so that no other check fails first
+  CHECK(names(validate(soft), "dt_max"));
+}
+
+TEST_CASE("parameters that validate still validate with their defaults filled in") {
+  std::vector<Params> cases(4);
+  cases[1].collision_time = 1e-4;
+  cases[1].bottom_damping = 0;
+  cases[2].stiffness = 1e4;
+  cases[2].damping = 10;
+  cases[3].omega0 = 3;
+  cases[3].restitution = 0.5;
+  for (const Params& p : cases) {
+    REQUIRE(validate(p).empty());
+    CHECK(validate(with_defaults(p)).empty());
+  }
+}
+
+TEST_CASE("min_steps is the simulated time over dt_max") {
+  Params p;
+  p.periods_transient = 10;
+  p.periods_measure = 20;
+  p.settle_time_max = 100;
+  const Derived d = derive(p);
+  // settling 100, then the samples up to 3T/4 + 30 T; dt_max = 0.1/50 = 0.002.
+  CHECK(d.min_steps == doctest::Approx((100 + 30.75 * d.T) / 0.002));
+  p.dt_max = 1e-300;
+  CHECK(derive(p).min_steps > 1e300);
+}

@@ -7,8 +7,13 @@
 
 #include <doctest/doctest.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <future>
+#include <thread>
 #include <random>
 
 using namespace grainflow::sim;
@@ -163,4 +168,50 @@ TEST_CASE("a short run: J at Gamma = 0.5 is far below J at Gamma = 2.0") {
   const double J_low = run(low).J, J_high = run(high).J;
   MESSAGE("J(0.5) = " << J_low << ", J(2.0) = " << J_high);
   CHECK(J_low < 0.2 * J_high);
+}
+
+namespace {
+
+// A run of one particle whose every step is 1e-12 long: a period would take
+// about 5e12 steps, hours of running.
+Params endless_run(double settle_time_max) {
+  Params p;
+  p.particles = 1;
+  p.dt_max = 1e-12;
+  p.settle_time_max = settle_time_max;
+  p.periods_transient = 1;
+  p.periods_measure = 1;
+  return p;
+}
+
+// Runs prm on a thread, sets its cancel flag after 300 ms and says whether
+// the run returned within 5 s of that (it would otherwise take hours).
+bool stops_after_cancel(const Params& prm, int& ticks) {
+  std::atomic<bool> cancel{false};
+  RunControl control;
+  control.cancel = &cancel;
+  control.on_tick = [&] { ++ticks; };
+  auto result = std::async(std::launch::async, [&] { return run(prm, control); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  cancel = true;
+  const bool returned = result.wait_for(std::chrono::seconds(5)) == std::future_status::ready;
+  if (!returned) {  // the run cannot be stopped, and the future would wait for it for hours
+    std::fprintf(stderr, "the run did not stop within 5 s of its cancel\n");
+    std::abort();
+  }
+  return result.get().status == RunStatus::cancelled;
+}
+
+}  // namespace
+
+TEST_CASE("a cancel stops a run within its settling, however small its time step") {
+  int ticks = 0;
+  CHECK(stops_after_cancel(endless_run(300), ticks));
+  CHECK(ticks >= 2);  // every 100 ms of the 300 ms before the cancel
+}
+
+TEST_CASE("a cancel stops a run within a period, however small its time step") {
+  int ticks = 0;
+  CHECK(stops_after_cancel(endless_run(0), ticks));
+  CHECK(ticks >= 2);
 }

@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""The real binary under signals and resource limits (docs/reliability.md).
+
+    tests/process_faults.py path/to/grainflow      (ctest -R process_faults)
+
+- SIGTERM with a runaway job (a period of hours: dt_max = 1e-12 behind raised
+  step limits) exits at once, status 0, and the job is queued again.
+- A stop that cannot finish gracefully (a run going on to a checkpoint that is
+  about 2 s away, past --stop-deadline 1) is ended at the deadline: status 1,
+  the job queued again without that checkpoint.
+"""
+import json
+import os
+import re
+import signal
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+
+
+class Server:
+    def __init__(self, binary, db, log, *args):
+        self.log = open(log, "ab")
+        self.lines = []
+        self.proc = subprocess.Popen([binary, "serve", "--port", "0", "--db", db, "--workers", "1", *args],
+                                     stdout=self.log, stderr=subprocess.PIPE)
+        deadline = time.time() + 20
+        while time.time() < deadline:
+            line = self.proc.stderr.readline().decode()
+            self.log.write(line.encode())
+            m = re.search(r"serving on (http://[^ ]+)", line)
+            if m:
+                self.url = m.group(1)
+                break
+        else:
+            sys.exit("process_faults: the server did not start")
+        threading.Thread(target=self._drain, daemon=True).start()
+
+    def _drain(self):
+        for line in self.proc.stderr:
+            self.lines.append(line.decode())
+            self.log.write(line)
+            self.log.flush()
+
+    def call(self, path, body=None):
+        data = None if body is None else json.dumps(body).encode()
+        req = urllib.request.Request(self.url + path, data=data, method="POST" if data else "GET")
+        if data:
+            req.add_header("Content-Type", "application/json")
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return json.loads(r.read())
+
+    def wait(self, job, pred, seconds=60):
+        deadline = time.time() + seconds
+        while time.time() < deadline:
+            j = self.call(f"/v1/jobs/{job}")
+            if pred(j):
+                return j
+            time.sleep(0.05)
+        sys.exit(f"process_faults: job {job} stuck in {j['state']} at {j['progress']}")
+
+    def stop(self, sig=signal.SIGTERM, timeout=30):
+        """Sends sig; returns (exit status, seconds until the process ended)."""
+        start = time.time()
+        self.proc.send_signal(sig)
+        status = self.proc.wait(timeout=timeout)
+        return status, time.time() - start
+
+
+def job_state(db, job):
+    with sqlite3.connect(db) as c:
+        return c.execute("SELECT state FROM jobs WHERE id = ?", (job,)).fetchone()[0]
+
+
+def runaway_job_stops_at_once(binary, tmp, log):
+    db = os.path.join(tmp, "runaway.db")
+    server = Server(binary, db, log, "--max-steps", "1e300", "--max-particle-steps", "1e300")
+    job = server.call("/v1/jobs", {"particles": 1, "dt_max": 1e-12, "settle_time_max": 0,
+                                   "periods_transient": 1, "periods_measure": 1})["id"]
+    server.wait(job, lambda j: j["state"] == "running")
+    time.sleep(0.5)
+    status, seconds = server.stop()
+    if status != 0:
+        sys.exit(f"process_faults: SIGTERM with a runaway job: exit status {status}")
+    if job_state(db, job) != "queued":
+        sys.exit(f"process_faults: the runaway job is {job_state(db, job)} after SIGTERM, not queued")
+    print(f"process_faults: SIGTERM with a runaway job: exit 0 after {seconds:.2f} s, the job queued again")
+
+
+def stop_deadline_ends_a_slow_stop(binary, tmp, log):
+    db = os.path.join(tmp, "deadline.db")
+    server = Server(binary, db, log, "--stop-deadline", "1")
+    # One checkpoint, at period 1000: a graceful stop runs on to it when it
+    # expects to get there within 3 s (api/job_runner.cpp).
+    job = server.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": 1000, "periods_measure": 1000,
+                                   "checkpoint_every": 1000, "snapshot_every": 0})["id"]
+    first = server.wait(job, lambda j: j["progress"]["periods_done"] >= 20)
+    t0, p0 = time.time(), first["progress"]["periods_done"]
+    time.sleep(1)
+    now = server.call(f"/v1/jobs/{job}")["progress"]["periods_done"]
+    period = (time.time() - t0) / max(1, now - p0)
+    # SIGTERM when the checkpoint is about 2 s of running away.
+    target = 1000 - int(2 / period)
+    if now >= target:
+        sys.exit(f"process_faults: periods take {period * 1e3:.1f} ms; the checkpoint is too near to test the deadline")
+    server.wait(job, lambda j: j["progress"]["periods_done"] >= target)
+    status, seconds = server.stop()
+    if status != 1:
+        sys.exit(f"process_faults: a stop past its deadline: exit status {status}, expected 1")
+    if not any("stop deadline passed: exiting, 1 running jobs released" in line for line in server.lines):
+        sys.exit("process_faults: the log does not say the deadline released the job")
+    if job_state(db, job) != "queued":
+        sys.exit(f"process_faults: the job is {job_state(db, job)} after the deadline, not queued")
+    with sqlite3.connect(db) as c:
+        saved = c.execute("SELECT period FROM job_checkpoints WHERE job_id = ?", (job,)).fetchone()
+        if saved and saved[0] >= 1000:  # period 0 is a checkpoint too
+            sys.exit("process_faults: the job has its checkpoint at 1000: the run reached it before the deadline")
+    print(f"process_faults: a stop past --stop-deadline 1 ended after {seconds:.2f} s (period {period * 1e3:.1f} ms), "
+          "exit 1, the job queued again")
+
+
+def main():
+    binary = os.path.abspath(sys.argv[1])
+    with tempfile.TemporaryDirectory() as tmp:
+        log = os.path.join(tmp, "server.log")
+        try:
+            runaway_job_stops_at_once(binary, tmp, log)
+            stop_deadline_ends_a_slow_stop(binary, tmp, log)
+        except SystemExit:
+            with open(log) as f:
+                sys.stderr.write(f.read()[-4000:])
+            raise
+
+
+if __name__ == "__main__":
+    main()
