@@ -115,6 +115,7 @@ add_library(grainflow_server
   server/metrics.cpp
   server/log.cpp
   server/connection_pool.cpp
+  server/request_guard.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_yaml.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
 target_include_directories(grainflow_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -164,6 +165,10 @@ add_test(NAME pictures COMMAND test_pictures)
 add_executable(test_faults tests/main.cpp tests/test_faults.cpp)
 target_link_libraries(test_faults PRIVATE grainflow_server doctest::doctest)
 add_test(NAME faults COMMAND test_faults)
+add_executable(test_connections tests/main.cpp tests/test_connections.cpp)
+target_link_libraries(test_connections PRIVATE grainflow_server doctest::doctest)
+add_test(NAME connections COMMAND test_connections)
+set_tests_properties(connections PROPERTIES TIMEOUT 120)
 add_test(NAME process_faults COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/process_faults.py $<TARGET_FILE:grainflow>)
 set_tests_properties(process_faults PROPERTIES TIMEOUT 120)
 if(GRAINFLOW_FUZZ)

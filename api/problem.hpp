@@ -24,6 +24,9 @@ struct Problem {
 // request path.
 nlohmann::json problem_to_json(const Problem&, const std::string& instance);
 
+// The title of a problem that has only its status, as HTTP names it.
+std::string status_title(int status);
+
 Problem bad_request(std::string detail);
 Problem not_found(std::string detail);
 Problem conflict(std::string detail);

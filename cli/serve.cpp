@@ -109,11 +109,23 @@ const std::vector<Option>& options() {
          o.http.max_body_bytes = std::size_t(n);
          return true;
        }},
-      INT_OPTION("connection-threads", "connections served at once (each keep-alive connection holds one)",
+      INT_OPTION("connection-threads", "requests served at once (a request is read in full first, by one thread)",
                  http.connection_threads, 1, 1024),
-      INT_OPTION("max-waiting-connections", "accepted connections waiting for a thread; beyond, new ones wait unaccepted",
-                 http.max_waiting_connections, 1, 100'000),
-      INT_OPTION("read-timeout", "seconds to wait for a request", http.read_timeout_seconds, 1, 3600),
+      INT_OPTION("max-connections", "connections open at once; beyond, new ones wait in the listen backlog",
+                 http.max_connections, 1, 1'000'000),
+      INT_OPTION("listen-backlog", "connections the kernel queues before they are accepted (capped by "
+                                   "net.core.somaxconn)", http.listen_backlog, 1, 1'000'000),
+      INT_OPTION("request-timeout", "seconds a request's line, headers and body may take to arrive; then 408",
+                 http.request_timeout_seconds, 1, 3600),
+      INT_OPTION("max-header-count", "most request header lines; beyond, 431", http.max_header_count, 1, 10'000),
+      {"max-header-bytes", "most bytes of request line and headers; beyond, 431",
+       [](ServeOptions& o) { return std::to_string(o.http.max_header_bytes); },
+       [](ServeOptions& o, const std::string& v) {
+         int n = 0;
+         if (!to_int(v, 1024, 1 << 20, n)) return false;
+         o.http.max_header_bytes = std::size_t(n);
+         return true;
+       }},
       INT_OPTION("write-timeout", "seconds to wait for a client to take a response", http.write_timeout_seconds, 1, 3600),
       INT_OPTION("keep-alive-timeout", "seconds an idle connection stays open", http.keep_alive_timeout_seconds, 1, 3600),
   };

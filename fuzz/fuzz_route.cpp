@@ -58,7 +58,7 @@ struct World {
     o.host = "127.0.0.1";
     o.port = 0;
     o.log_requests = false;
-    o.read_timeout_seconds = 1;
+    o.request_timeout_seconds = 1;
     o.write_timeout_seconds = 1;
     o.keep_alive_timeout_seconds = 1;
     o.connection_threads = 4;

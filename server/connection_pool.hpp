@@ -1,9 +1,8 @@
 #pragma once
-// The threads that serve connections, with a bound on the connections
-// waiting for one. httplib's own pool queues without limit; here the
-// accepting thread waits when `max_waiting` connections are queued, so
-// further clients wait in the kernel's listen backlog, holding no memory of
-// ours, until a thread is free.
+// The threads that serve requests, with a bound on the tasks waiting for
+// one: enqueue waits when `max_waiting` are queued. The request guard
+// (request_guard.hpp) queues at most one request per open connection and
+// sizes the bound above its connection limit, so its loop never waits here.
 
 #include <httplib.h>
 

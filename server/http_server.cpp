@@ -1,7 +1,7 @@
 #include "server/http_server.hpp"
 
-#include "server/connection_pool.hpp"
 #include "server/log.hpp"
+#include "server/request_guard.hpp"
 
 #include <httplib.h>
 
@@ -13,12 +13,21 @@ namespace grainflow::server {
 
 using nlohmann::json;
 
+// httplib's request processing without its accept loop and connection
+// threads: process_request is protected, and takes any Stream.
+class Processor : public httplib::Server {
+ public:
+  bool process(httplib::Stream& stream, bool close, bool& closed) {
+    return process_request(stream, close, closed, nullptr);
+  }
+};
+
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-// Set by the route that served the request, read by the logger, which runs
-// on the same connection thread right after.
+// Set before httplib processes a request (the guard knows when its first
+// byte came) and by the route that served it; read by the logger, which
+// runs on the same connection thread right after. A request httplib refuses
+// before routing (400, 414) is logged with these too.
 thread_local std::string current_route;
 thread_local Clock::time_point request_started;
 
@@ -118,23 +127,6 @@ bool json_content_type(const httplib::Request& req) {
   return type == "application/json" || type.ends_with("+json");
 }
 
-std::string status_title(int status) {
-  switch (status) {
-    case 400: return "Bad request";
-    case 401: return "Unauthorized";
-    case 404: return "Not found";
-    case 405: return "Method not allowed";
-    case 408: return "Request timeout";
-    case 411: return "Length required";
-    case 413: return "Payload too large";
-    case 414: return "URI too long";
-    case 415: return "Unsupported media type";
-    case 416: return "Range not satisfiable";
-    case 431: return "Request header fields too large";
-    default: return status >= 500 ? "Internal error" : "Error";
-  }
-}
-
 }  // namespace
 
 const std::vector<Route>& HttpServer::routes() {
@@ -149,35 +141,58 @@ const std::vector<Route>& HttpServer::routes() {
 HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, store::JobStore& store, Metrics& metrics,
                        ServerOptions options)
     : jobs_(jobs), sweeps_(sweeps), store_(store), metrics_(metrics), options_(std::move(options)),
-      http_(std::make_unique<httplib::Server>()) {
+      http_(std::make_unique<Processor>()) {
   http_->set_payload_max_length(options_.max_body_bytes);
-  http_->set_read_timeout(options_.read_timeout_seconds);
-  http_->set_write_timeout(options_.write_timeout_seconds);
+  // Named in its Keep-Alive response header; the guard applies both.
   http_->set_keep_alive_timeout(options_.keep_alive_timeout_seconds);
   http_->set_keep_alive_max_count(std::size_t(options_.keep_alive_max_requests));
-  // Without it every small response waits ~40 ms for the client's delayed ACK.
-  http_->set_tcp_nodelay(true);
-  const std::size_t threads = std::size_t(options_.connection_threads), waiting = std::size_t(options_.max_waiting_connections);
-  http_->new_task_queue = [threads, waiting] { return new ConnectionPool(threads, waiting); };
+  GuardOptions g;
+  g.host = options_.host;
+  g.port = options_.port;
+  g.backlog = options_.listen_backlog;
+  g.max_connections = options_.max_connections;
+  g.threads = options_.connection_threads;
+  g.request_timeout = std::chrono::seconds(options_.request_timeout_seconds);
+  g.keep_alive_timeout = std::chrono::seconds(options_.keep_alive_timeout_seconds);
+  g.keep_alive_max_requests = options_.keep_alive_max_requests;
+  g.max_header_count = options_.max_header_count;
+  g.max_header_bytes = options_.max_header_bytes;
+  g.max_body_bytes = options_.max_body_bytes;
+  const auto write_timeout = std::chrono::milliseconds(1000 * options_.write_timeout_seconds);
+  guard_ = std::make_unique<RequestGuard>(
+      g,
+      [this, write_timeout](int fd, const std::string& request, Clock::time_point started, bool last) {
+        request_started = started;
+        current_route = "unmatched";
+        RequestStream stream(fd, request, write_timeout);
+        bool closed = false;
+        const bool ok = http_->process(stream, last, closed);
+        return ok && !closed && !last;
+      },
+      [this](const Refusal& r) {
+        current_route = "refused";  // on the guard's thread
+        observe(r.method, r.path, r.status, r.started);
+      });
   install_routes();
 }
 
 HttpServer::~HttpServer() { stop(); }
 
-int HttpServer::bind() {
-  const int port = options_.port == 0 ? http_->bind_to_any_port(options_.host)
-                                      : (http_->bind_to_port(options_.host, options_.port) ? options_.port : -1);
-  if (port < 0)
-    throw std::runtime_error("cannot listen on " + options_.host + ":" + std::to_string(options_.port) +
-                             " (in use, or not an address of this machine)");
-  return port;
-}
+int HttpServer::bind() { return guard_->bind(); }
 
-bool HttpServer::listen() { return http_->listen_after_bind(); }
-void HttpServer::stop() {
-  if (http_->is_running()) http_->stop();
+bool HttpServer::listen() {
+  guard_->run();
+  return true;
 }
-bool HttpServer::is_running() const { return http_->is_running(); }
+void HttpServer::stop() { guard_->stop(); }
+bool HttpServer::is_running() const { return guard_->is_running(); }
+
+void HttpServer::observe(const std::string& method, const std::string& path, int status,
+                         std::chrono::steady_clock::time_point started) {
+  const double seconds = std::chrono::duration<double>(Clock::now() - started).count();
+  metrics_.observe_request(method, current_route, status, seconds);
+  if (options_.log_requests) log("%s %s %d %.1f ms", method.c_str(), path.c_str(), status, seconds * 1e3);
+}
 
 void HttpServer::install_routes() {
   using Req = const httplib::Request&;
@@ -185,13 +200,8 @@ void HttpServer::install_routes() {
   httplib::Server& s = *http_;
 
   s.set_pre_routing_handler([this](Req req, Res res) {
-    request_started = Clock::now();
-    current_route = "unmatched";
-    // A chunked body is not bounded by the payload limit in this httplib.
-    if (req.has_header("Transfer-Encoding")) {
-      send_problem(req, res, {411, "Length required", "send the body with a Content-Length, not chunked"});
-      return httplib::Server::HandlerResponse::Handled;
-    }
+    // A chunked body (not bounded by the payload limit in this httplib) and a
+    // bad or repeated Content-Length are refused by the guard.
     // A POST without a body often comes without Content-Length (curl -X POST
     // .../jobs/ID:cancel). This httplib would then read the body until the
     // connection closes, which for a request means until its read timeout;
@@ -234,9 +244,9 @@ void HttpServer::install_routes() {
     } else if (status == 413) {
       detail = "the body is larger than this server's limit";
     } else {
-      detail = status_title(status);
+      detail = api::status_title(status);
     }
-    send_problem(req, res, {status, status_title(status), detail});
+    send_problem(req, res, {status, api::status_title(status), detail});
     return httplib::Server::HandlerResponse::Handled;
   }));
 
@@ -255,12 +265,7 @@ void HttpServer::install_routes() {
     res.set_header("Retry-After", "5");
   });
 
-  s.set_logger([this](Req req, const httplib::Response& res) {
-    const double seconds = std::chrono::duration<double>(Clock::now() - request_started).count();
-    metrics_.observe_request(req.method, current_route, res.status, seconds);
-    if (options_.log_requests)
-      log("%s %s %d %.1f ms", req.method.c_str(), req.path.c_str(), res.status, seconds * 1e3);
-  });
+  s.set_logger([this](Req req, const httplib::Response& res) { observe(req.method, req.path, res.status, request_started); });
 
   const auto route = [&](const std::string& method, const std::string& path, auto handler) {
     const Pattern* p = nullptr;

@@ -7,25 +7,30 @@
 #include "api/sweeps.hpp"
 #include "server/metrics.hpp"
 
+#include <chrono>
 #include <cstddef>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
-namespace httplib {
-class Server;
-}
-
 namespace grainflow::server {
+
+class Processor;
+class RequestGuard;
 
 struct ServerOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                        // 0: any free port
   std::size_t max_body_bytes = 64 * 1024;
-  int connection_threads = 8;             // connections served at once
-  int max_waiting_connections = 64;       // accepted, waiting for a thread; beyond, the listen backlog
-  int read_timeout_seconds = 5;
+  // Connections are read by one thread (server/request_guard.hpp); a
+  // connection thread serves a request only once it has arrived in full.
+  int connection_threads = 8;             // requests served at once
+  int max_connections = 1024;             // open at once; beyond, new ones wait in the listen backlog
+  int listen_backlog = 1024;
+  int request_timeout_seconds = 10;       // a request's line, headers and body, in total; then 408
+  int max_header_count = 100;             // beyond: 431
+  std::size_t max_header_bytes = 32 * 1024;  // request line and headers; beyond: 431
   int write_timeout_seconds = 5;
   int keep_alive_timeout_seconds = 2;     // also how long stop() may wait for idle connections
   int keep_alive_max_requests = 1000;
@@ -55,13 +60,17 @@ class HttpServer {
 
  private:
   void install_routes();
+  // One log line and one metrics sample per request, refused ones included.
+  void observe(const std::string& method, const std::string& path, int status,
+               std::chrono::steady_clock::time_point started);
 
   api::JobService& jobs_;
   api::SweepService& sweeps_;
   store::JobStore& store_;
   Metrics& metrics_;
   ServerOptions options_;
-  std::unique_ptr<httplib::Server> http_;
+  std::unique_ptr<Processor> http_;  // httplib's request processing, fed by guard_
+  std::unique_ptr<RequestGuard> guard_;
 };
 
 // Compiled in from openapi.yaml and web/.
