@@ -18,6 +18,8 @@
 #include <optional>
 #include <thread>
 
+#include <sys/resource.h>
+
 namespace grainflow::cli {
 
 namespace {
@@ -220,6 +222,12 @@ int serve_command(const std::vector<std::string>& args) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
+  // Every open connection is a file descriptor (--max-connections); the
+  // soft limit is often 1024, the hard one far higher.
+  if (rlimit files{}; getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {
+    files.rlim_cur = files.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &files);
+  }
 
   try {
     const std::filesystem::path db(o.db);

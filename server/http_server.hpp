@@ -26,7 +26,7 @@ struct ServerOptions {
   // Connections are read by one thread (server/request_guard.hpp); a
   // connection thread serves a request only once it has arrived in full.
   int connection_threads = 8;             // requests served at once
-  int max_connections = 1024;             // open at once; beyond, new ones wait in the listen backlog
+  int max_connections = 4096;             // open at once; beyond, new ones wait in the listen backlog
   int listen_backlog = 1024;
   int request_timeout_seconds = 10;       // a request's line, headers and body, in total; then 408
   int max_header_count = 100;             // beyond: 431

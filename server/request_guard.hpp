@@ -29,7 +29,7 @@ struct GuardOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                            // 0: any free port
   int backlog = 1024;                         // the kernel caps it at net.core.somaxconn
-  int max_connections = 1024;                 // open at once; beyond, new ones wait in the backlog
+  int max_connections = 4096;                 // open at once; beyond, new ones wait in the backlog
   int threads = 8;                            // connection threads: complete requests served at once
   std::chrono::milliseconds request_timeout{10'000};  // a request's line, headers and body, in total
   std::chrono::milliseconds keep_alive_timeout{2'000};  // idle between two requests
