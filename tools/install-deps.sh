@@ -5,6 +5,7 @@ set -euo pipefail
 packages=(cmake g++ make pkg-config curl python3
           libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev doctest-dev
           libyaml-cpp-dev
+          nginx-light               # the deployment test behind nginx (tests/nginx_front.py)
           clang libclang-rt-14-dev  # clang: the libFuzzer build (fuzz/run.sh)
           chromium)                 # the browser test of the web page (tests/browser)
 missing=()
