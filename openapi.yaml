@@ -25,8 +25,11 @@ info:
     header), 408, 414 or 431, also as problems.
 
     **Authentication.** A server started with `--token-file` (or `GRAINFLOW_TOKEN`)
-    requires `Authorization: Bearer <token>` on every route but `/healthz`
-    (`curl -H "Authorization: Bearer $TOKEN" ...`); without it every route is open.
+    requires `Authorization: Bearer <token>` (the scheme in any case, RFC 9110) on
+    every route but `/healthz` and the web page's files `/`, `/app.js` and
+    `/style.css`, which hold no data and which a browser loads before it can send a
+    token (`curl -H "Authorization: Bearer $TOKEN" ...`); without a token every
+    route is open.
 
     **Limits.** Bodies are at most 64 KiB by default (413) and must carry a
     Content-Length: a chunked body is 411. One job may have at most 100000
@@ -713,14 +716,15 @@ paths:
       summary: The web page that submits, follows and shows jobs and sweeps
       description: |
         Open http://127.0.0.1:8080/ in a browser, or `curl http://127.0.0.1:8080/`.
-        Like every route but /healthz, it needs the token when the server has one.
+        Needs no token, like its script and style sheet: it holds no data, and the
+        page asks for the token and sends it with its own requests.
+      security: []
       responses:
         "200":
           description: The page.
           content:
             text/html:
               schema: {type: string}
-        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
@@ -731,14 +735,14 @@ paths:
       operationId: getWebScript
       summary: The web page's script
       description: |
-        `curl http://127.0.0.1:8080/app.js`
+        `curl http://127.0.0.1:8080/app.js`. Needs no token.
+      security: []
       responses:
         "200":
           description: The script.
           content:
             text/javascript:
               schema: {type: string}
-        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
@@ -749,14 +753,14 @@ paths:
       operationId: getWebStyle
       summary: The web page's style sheet
       description: |
-        `curl http://127.0.0.1:8080/style.css`
+        `curl http://127.0.0.1:8080/style.css`. Needs no token.
+      security: []
       responses:
         "200":
           description: The style sheet.
           content:
             text/css:
               schema: {type: string}
-        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}

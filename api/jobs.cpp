@@ -10,6 +10,7 @@
 #include <chrono>
 #include <ctime>
 #include <random>
+#include <set>
 
 namespace grainflow::api {
 
@@ -138,11 +139,29 @@ std::optional<Problem> parse_request(const std::string& body, const std::optiona
                                      json& doc) {
   if (idempotency_key && !valid_idempotency_key(*idempotency_key))
     return bad_request("the Idempotency-Key header must be 1 to 255 visible ASCII characters");
+  // nlohmann's parser takes a NUL byte for the end of its input and would
+  // ignore what follows; JSON text has none (RFC 8259).
+  if (const std::size_t nul = body.find('\0'); nul != std::string::npos)
+    return bad_request("the body is not valid JSON: a NUL byte at offset " + std::to_string(nul));
+  // A key given twice in one object: which value would count is a guess
+  // (RFC 8259 leaves it open), so the request is refused naming the key.
+  std::vector<std::set<std::string>> keys;  // of each object being parsed
+  std::optional<std::string> repeated;
+  const json::parser_callback_t check_keys = [&](int, json::parse_event_t event, json& parsed) {
+    if (event == json::parse_event_t::object_start) keys.emplace_back();
+    else if (event == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    else if (event == json::parse_event_t::key && !keys.back().insert(parsed.get<std::string>()).second && !repeated)
+      repeated = parsed.get<std::string>();
+    return true;
+  };
   try {
-    doc = json::parse(body.empty() ? "{}" : body);
+    doc = json::parse(body.empty() ? "{}" : body, check_keys);
   } catch (const json::exception& e) {  // a syntax error, or a number beyond a double
     return bad_request(std::string("the body is not valid JSON: ") + e.what());
   }
+  if (repeated)
+    return Problem{400, "Validation failed", "the key " + json(*repeated).dump() + " appears twice in one object",
+                   json::array({{{"field", *repeated}, {"message", "is given more than once"}}})};
   return std::nullopt;
 }
 

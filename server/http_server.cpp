@@ -118,6 +118,17 @@ bool same_secret(const std::string& a, const std::string& b) {
   return diff == 0;
 }
 
+// The credentials of `Authorization: Bearer <token>`; the scheme is
+// case-insensitive (RFC 9110, 11.1), one or more spaces follow it.
+std::string bearer_token(const std::string& authorization) {
+  constexpr std::string_view scheme = "bearer";
+  if (authorization.size() <= scheme.size() || authorization[scheme.size()] != ' ') return {};
+  for (std::size_t i = 0; i < scheme.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(authorization[i])) != scheme[i]) return {};
+  const std::size_t start = authorization.find_first_not_of(' ', scheme.size());
+  return start == std::string::npos ? std::string() : authorization.substr(start);
+}
+
 bool json_content_type(const httplib::Request& req) {
   if (!req.has_header("Content-Type")) return true;
   std::string type = req.get_header_value("Content-Type");
@@ -213,8 +224,7 @@ void HttpServer::install_routes() {
     // to load them; the page then asks for the token and sends it itself.
     const bool open_path = req.path == "/healthz" || req.path == "/" || req.path == "/app.js" || req.path == "/style.css";
     if (options_.token && !open_path) {
-      const std::string given = req.get_header_value("Authorization");
-      if (!given.starts_with("Bearer ") || !same_secret(given.substr(7), *options_.token)) {
+      if (!same_secret(bearer_token(req.get_header_value("Authorization")), *options_.token)) {
         send_problem(req, res, {401, "Unauthorized", "this server needs an Authorization: Bearer <token> header"});
         res.set_header("WWW-Authenticate", "Bearer");
         return httplib::Server::HandlerResponse::Handled;

@@ -144,6 +144,25 @@ TEST_CASE("jobs beyond the server's limits are refused naming the limit") {
   CHECK(error_fields(r) == std::set<std::string>{"snapshot_every"});
 }
 
+TEST_CASE("a NUL byte or a key given twice in a JSON body is 400") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  // The parser would stop at the NUL and create a default job.
+  const std::string nul = std::string(R"({"seed": 1})") + '\0' + R"({"gamma": -1} junk)";
+  auto r = post_json(c, "/v1/jobs", nul);
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(json::parse(r->body)["detail"].get<std::string>().find("NUL byte at offset 11") != std::string::npos);
+  r = post_json(c, "/v1/jobs", R"({"gamma": 1.5, "seed": 2, "gamma": 2})");
+  check_problem(r, 400, "/v1/jobs");
+  CHECK(error_fields(r) == std::set<std::string>{"gamma"});
+  CHECK(body_of(c.Get("/v1/jobs"))["jobs"].empty());
+  // The same key in two objects is no repetition.
+  json doc;
+  CHECK_FALSE(api::parse_request(R"({"a": {"k": 1}, "b": [{"k": 2}], "k": 3})", std::nullopt, doc));
+  CHECK(doc["k"] == 3);
+}
+
 TEST_CASE("a job whose time step makes it endless is refused naming dt_max") {
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
@@ -346,6 +365,19 @@ TEST_CASE("with a token every route but healthz needs the bearer token") {
   check_problem(c.Get("/v1/jobs", {{"Authorization", "Bearer wrong"}}), 401, "/v1/jobs");
   check_problem(c.Get("/v1/jobs", {{"Authorization", "Basic czNjcmV0"}}), 401, "/v1/jobs");
   CHECK(c.Get("/v1/jobs", {{"Authorization", "Bearer s3cret-token-0123456789"}})->status == 200);
+}
+
+TEST_CASE("the bearer scheme is case-insensitive") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.http.token = "s3cret-token-0123456789";
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  for (const char* scheme : {"bearer ", "BEARER ", "Bearer  "})
+    CHECK_MESSAGE(c.Get("/v1/jobs", {{"Authorization", std::string(scheme) + "s3cret-token-0123456789"}})->status == 200,
+                  scheme);
+  check_problem(c.Get("/v1/jobs", {{"Authorization", "Bearers3cret-token-0123456789"}}), 401, "/v1/jobs");
+  check_problem(c.Get("/v1/jobs", {{"Authorization", "bearer"}}), 401, "/v1/jobs");
 }
 
 TEST_CASE("a job running when the service stops runs again after a restart and queued jobs are kept") {

@@ -3,10 +3,13 @@
 // only, a few hundred connections at most, each case bounded to seconds.
 
 #include "service_fixture.hpp"
+#include "server/log.hpp"
 
 #include <doctest/doctest.h>
 
 #include <atomic>
+#include <cstdio>
+#include <fstream>
 #include <cerrno>
 #include <cstring>
 #include <string>
@@ -296,4 +299,62 @@ TEST_CASE("keep-alive and pipelined requests on one connection are each answered
   std::size_t answers = 0;
   for (std::size_t at = r.find("HTTP/1.1 200"); at != std::string::npos; at = r.find("HTTP/1.1 200", at + 1)) ++answers;
   CHECK(answers == 3);
+}
+
+TEST_CASE("control characters from a client are escaped in the log") {
+  CHECK(server::escape_for_log("GET /a\nb\r\x01\\ 200") == "GET /a\\nb\\r\\x01\\\\ 200");
+  test::TempDir dir;
+  const std::string log_file = dir.file("log.txt");
+  // The log is stderr: point it at a file for the request.
+  std::fflush(stderr);
+  const int saved = ::dup(2);
+  const int file = ::open(log_file.c_str(), O_CREAT | O_WRONLY | O_TRUNC, 0600);
+  ::dup2(file, 2);
+  {
+    store::JobStore store(dir.file("jobs.db"));
+    server::Metrics metrics;
+    api::JobService jobs(store, {}, {}, {});
+    api::SweepService sweeps(store, {}, {}, {}, {});
+    server::ServerOptions o;
+    o.port = 0;  // log_requests is on by default (the test fixture turns it off)
+    server::HttpServer http(jobs, sweeps, store, metrics, o);
+    const int port = http.bind();
+    std::thread listener([&] { http.listen(); });
+    exchange(port, "GET /x%0A2026-01-01T00:00:00.000Z%20forged HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n");
+    http.stop();
+    listener.join();
+  }
+  std::fflush(stderr);
+  ::dup2(saved, 2);
+  ::close(saved);
+  ::close(file);
+  std::ifstream in(log_file);
+  std::string line, request_line;
+  int forged = 0;
+  while (std::getline(in, line)) {
+    if (line.find("GET /x") != std::string::npos) request_line = line;
+    if (line.find("Z forged") != std::string::npos && line.find("GET /x") == std::string::npos) ++forged;
+  }
+  CHECK(forged == 0);
+  CHECK(request_line.find("GET /x\\n2026-01-01T00:00:00.000Z forged 404") != std::string::npos);
+}
+
+TEST_CASE("requests refused before routing are timed from their own first byte") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  // Served requests first, then a pause: a stale start time would count it.
+  CHECK(status_of(exchange(service.port(), "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n")) == 200);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  // httplib's own 400 (a request line it cannot parse) and the guard's 414.
+  CHECK(status_of(exchange(service.port(), "NONSENSE\r\n\r\n")) == 400);
+  CHECK(status_of(exchange(service.port(), "GET /" + std::string(9000, 'a') + " HTTP/1.1\r\n\r\n")) == 414);
+  auto c = service.client();
+  const std::string metrics = c.Get("/metrics")->body;
+  for (const char* route : {"unmatched", "refused"}) {
+    const std::string key = std::string("grainflow_http_request_duration_seconds_sum{route=\"") + route + "\"} ";
+    const std::size_t at = metrics.find(key);
+    REQUIRE_MESSAGE(at != std::string::npos, route);
+    const double sum = std::stod(metrics.substr(at + key.size()));
+    CHECK_MESSAGE(sum < 1.0, route << ": " << sum << " s");  // each took milliseconds, the pause was 1.5 s
+  }
 }

@@ -329,7 +329,8 @@ TEST_CASE("every registered route is documented and every documented operation i
     // Errors every route can give: the pre-routing checks and the 405 of the path.
     const json& responses = op["responses"];
     for (const char* status : {"405", "411", "413"}) CHECK_MESSAGE(responses.contains(status), status);
-    if (path == "/healthz") {
+    static const std::set<std::string> open_paths = {"/healthz", "/", "/app.js", "/style.css"};
+    if (open_paths.count(path)) {
       CHECK(op["security"] == json::array());
       CHECK_FALSE(responses.contains("401"));
     } else {
