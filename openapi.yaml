@@ -566,7 +566,8 @@ paths:
           description: |
             The body is not JSON; a member or an axis is invalid, or a child's
             parameters are ("Validation failed"; fields as `gamma`, `seeds`,
-            `gamma.step` or `base.particles`); too many combinations; a child
+            `gamma.step` or `base.particles`); too many combinations (at most
+            2000, and never more than the queue holds, `--max-queued`); a child
             is beyond this server's limits ("Limit exceeded"); or the
             Idempotency-Key is not 1 to 255 visible ASCII characters.
           content:
@@ -880,7 +881,8 @@ components:
           schema: {$ref: "#/components/schemas/Problem"}
     ServiceUnavailable:
       description: |
-        The queue is full ("Queue full", only on POST /v1/jobs), or the database
+        The queue is full ("Queue full", on POST /v1/jobs and /v1/sweeps: the
+        detail says how many jobs wait and how many must start first), or the database
         could not complete the request (locked, read-only, full disk); nothing
         was changed. Retry after the seconds of `Retry-After`.
       headers:

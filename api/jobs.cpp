@@ -165,9 +165,12 @@ std::optional<Problem> parse_request(const std::string& body, const std::optiona
   return std::nullopt;
 }
 
-Problem queue_full(const Limits& limits) {
+Problem queue_full(const Limits& limits, std::int64_t waiting, std::int64_t adding) {
+  const std::string what = adding == 1 ? "a job" : "these " + std::to_string(adding) + " jobs";
   Problem p{503, "Queue full",
-            std::to_string(limits.max_queued) + " jobs are waiting, the most this server queues; retry later"};
+            std::to_string(waiting) + " jobs are waiting and this server queues at most " +
+                std::to_string(limits.max_queued) + "; " + what + " fit once " +
+                std::to_string(waiting + adding - limits.max_queued) + " of them have started; retry later"};
   p.retry_after = limits.retry_after_seconds;
   return p;
 }
@@ -220,7 +223,8 @@ Reply JobService::create(const std::string& body, const std::optional<std::strin
   if (auto p = check_limits(limits_, params)) return Reply::of(*p);
 
   if (!idempotency_key || !store_.get_job_by_key(*idempotency_key)) {
-    if (store_.queue_depth() >= limits_.max_queued) return Reply::of(queue_full(limits_));
+    if (const std::int64_t waiting = store_.queue_depth(); waiting >= limits_.max_queued)
+      return Reply::of(queue_full(limits_, waiting));
   }
 
   Job job;

@@ -55,7 +55,8 @@ std::int64_t now_ms();
 std::string new_id();
 // A job or sweep beyond the limits, or nullopt.
 std::optional<Problem> check_limits(const Limits&, const sim::Params&);
-Problem queue_full(const Limits&);
+// `waiting` jobs are queued and a request would add `adding` more.
+Problem queue_full(const Limits&, std::int64_t waiting, std::int64_t adding = 1);
 Problem validation_failed(const std::vector<sim::FieldError>&);
 // Page tokens are opaque to clients.
 std::string page_token(std::int64_t before_seq);

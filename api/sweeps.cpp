@@ -133,7 +133,12 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   const json base = doc.value("base", json::object());
   if (!base.is_object()) errors.push_back({"base", "must be an object of run parameters"});
 
-  const int max = sweep_limits_.max_children;
+  // Every child waits in the queue at first: a sweep beyond --max-queued
+  // could never be taken, and is refused as too large, not as "retry later".
+  const int max = int(std::min<std::int64_t>(sweep_limits_.max_children, limits_.max_queued));
+  const std::string max_why = max < sweep_limits_.max_children
+                                  ? " (the queue of this server holds at most " + std::to_string(max) + " jobs)"
+                                  : "";
   Axes axes;
   if (doc.contains("gamma")) axes.gamma = axis_values(doc["gamma"], "gamma", false, errors, max);
   if (doc.contains("restitution")) axes.restitution = axis_values(doc["restitution"], "restitution", false, errors, max);
@@ -141,7 +146,7 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   if (doc.contains("seeds")) {
     const json& s = doc["seeds"];
     if (s.is_number_integer()) {
-      if (s.get<std::int64_t>() < 1 || s.get<std::int64_t>() > max) errors.push_back({"seeds", "a count must be from 1 to " + std::to_string(max)});
+      if (s.get<std::int64_t>() < 1 || s.get<std::int64_t>() > max) errors.push_back({"seeds", "a count must be from 1 to " + std::to_string(max) + max_why});
       else
         for (int i = 1; i <= s.get<int>(); ++i) axes.seeds.emplace_back(i);
     } else {
@@ -158,7 +163,7 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   const double combinations = double(gammas.size()) * seeds.size() * es.size() * ts.size();
   if (combinations > max)
     return Reply::of(validation_failed({{"gamma", "the sweep has " + json(combinations).dump() + " combinations; at most " +
-                                                      std::to_string(max) + " are allowed"}}));
+                                                      std::to_string(max) + " are allowed" + max_why}}));
 
   std::vector<Job> children;
   std::vector<sim::FieldError> child_errors;  // each field once, from the first child that has it
@@ -216,7 +221,8 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   sweep.created_at_ms = now;
 
   if (!idempotency_key || !store_.get_sweep_by_key(*idempotency_key)) {
-    if (store_.queue_depth() + std::int64_t(children.size()) > limits_.max_queued) return Reply::of(queue_full(limits_));
+    const std::int64_t waiting = store_.queue_depth(), adding = std::int64_t(children.size());
+    if (waiting + adding > limits_.max_queued) return Reply::of(queue_full(limits_, waiting, adding));
   }
   try {
     const store::CreateSweepOutcome out = store_.create_sweep(sweep, children);

@@ -162,3 +162,29 @@ TEST_CASE("a job serves its flow field and snapshots as SVG pictures") {
   CHECK(params["params"][0]["default"] == 100);
   CHECK(c.Get("/")->get_header_value("Content-Type").starts_with("text/html"));
 }
+
+TEST_CASE("a sweep larger than the queue can ever hold is 400 naming the limit; one that must wait is 503 saying why") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.workers = 1;
+  config.limits.max_queued = 6;
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  // 7 children on an empty queue of at most 6: it could never be taken.
+  auto r = post_json(c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "seeds": 7})");
+  REQUIRE(r);
+  CHECK(r->status == 400);
+  CHECK(error_fields(r) == std::set<std::string>{"seeds"});
+  CHECK(body_of(r)["detail"].get<std::string>().find("queue of this server holds at most 6") != std::string::npos);
+  // 6 fit; with them waiting (one running), 3 more must wait for 2 to start.
+  r = post_json(c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "seeds": 6})");
+  REQUIRE(r);
+  CHECK(r->status == 201);
+  r = post_json(c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "seeds": 3})");
+  REQUIRE(r);
+  CHECK(r->status == 503);
+  const std::string detail = body_of(r)["detail"];
+  MESSAGE(detail);
+  CHECK(detail.find("at most 6") != std::string::npos);
+  CHECK(detail.find("these 3 jobs") != std::string::npos);
+}
