@@ -883,8 +883,10 @@ components:
       description: |
         The queue is full ("Queue full", on POST /v1/jobs and /v1/sweeps: the
         detail says how many jobs wait and how many must start first), or the database
-        could not complete the request (locked, read-only, full disk); nothing
-        was changed. Retry after the seconds of `Retry-After`.
+        could not complete the request (busy, locked, read-only, full disk or over a
+        file-size limit; the detail is generic, `request_id` names the log line with
+        the full error); nothing was changed. Retry after the seconds of `Retry-After`.
+        Any other failure of the service is a 500 "Internal error" with a `request_id`.
       headers:
         Retry-After: {$ref: "#/components/headers/RetryAfter"}
       content:
@@ -1438,3 +1440,8 @@ components:
           type: array
           description: For validation problems, every offending field.
           items: {$ref: "#/components/schemas/FieldError"}
+        request_id:
+          type: string
+          description: |
+            For a failure of the service (500, and 503 from the database): the
+            server's log line with the full error carries the same id.

@@ -25,6 +25,7 @@ nlohmann::json problem_to_json(const Problem& p, const std::string& instance) {
                       {"detail", p.detail},
                       {"instance", instance}};
   if (!p.errors.is_null()) j["errors"] = p.errors;
+  if (p.request_id) j["request_id"] = *p.request_id;
   return j;
 }
 

@@ -17,6 +17,9 @@ struct Problem {
   std::string detail;              // this occurrence, in words a user can act on
   nlohmann::json errors;           // [{field, message}] for validation problems, or null
   std::optional<int> retry_after;  // seconds, for 503 and 429
+  // For a failure of the service: the same id is in its log line with the
+  // full text, which the client does not see.
+  std::optional<std::string> request_id;
 };
 
 // The problem's `type` is a stable URI derived from its title, e.g.

@@ -222,6 +222,10 @@ int serve_command(const std::vector<std::string>& args) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
+  // A file-size limit (ulimit -f) would kill the process at its next write
+  // past it; ignored, the write fails with EFBIG, which SQLite reports as an
+  // I/O error: a 503, as for a full disk.
+  std::signal(SIGXFSZ, SIG_IGN);
   // Every open connection is a file descriptor (--max-connections); the
   // soft limit is often 1024, the hard one far higher.
   if (rlimit files{}; getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {

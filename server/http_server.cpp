@@ -262,17 +262,34 @@ void HttpServer::install_routes() {
 
   s.set_exception_handler([](Req req, Res res, std::exception_ptr ep) {
     std::string what = "unknown exception";
+    bool transient = false;
     try {
       if (ep) std::rethrow_exception(ep);
+    } catch (const store::Error& e) {
+      what = e.what();
+      transient = e.transient();
     } catch (const std::exception& e) {
       what = e.what();
     } catch (...) {
     }
-    log("error in %s %s: %s", req.method.c_str(), req.path.c_str(), what.c_str());
-    // A store failure (locked, read-only, full disk) is the service's trouble,
-    // not the request's: 503, and nothing was acknowledged.
-    send_problem(req, res, {503, "Service unavailable", "the request could not be completed: " + what});
-    res.set_header("Retry-After", "5");
+    // The full text (paths, SQL) goes to the log only, under an id the
+    // client gets.
+    const std::string id = api::new_id();
+    log("error %s in %s %s: %s", id.c_str(), req.method.c_str(), req.path.c_str(), what.c_str());
+    if (transient) {
+      // A store failure of the moment (busy, locked, full, read-only): the
+      // service's trouble, not the request's, and nothing was acknowledged.
+      api::Problem p{503, "Service unavailable",
+                     "the database could not complete the request (busy, locked, out of space or read-only); "
+                     "nothing was changed; retry later (request id " + id + ")"};
+      p.retry_after = 5;
+      p.request_id = id;
+      send_problem(req, res, p);
+    } else {
+      api::Problem p{500, "Internal error", "the service failed on this request (request id " + id + ")"};
+      p.request_id = id;
+      send_problem(req, res, p);
+    }
   });
 
   s.set_logger([this](Req req, const httplib::Response& res) { observe(req.method, req.path, res.status, request_started); });

@@ -344,6 +344,15 @@ JobPage JobStore::list_jobs(std::optional<JobState> state, std::int64_t limit,
 
 std::optional<Job> JobStore::claim_next(std::int64_t now_ms) {
   std::lock_guard lock(write_mutex_);
+  // An idle worker asks every second and holds the write mutex while it
+  // waits for the lock: with the full busy timeout, a submission behind it
+  // would wait that long on top of its own (9 s instead of 5 s, issue 12).
+  constexpr int claim_busy_timeout_ms = 100;
+  struct ShortWait {
+    Connection& c;
+    explicit ShortWait(Connection& c) : c(c) { c.set_busy_timeout(claim_busy_timeout_ms); }
+    ~ShortWait() { c.set_busy_timeout(busy_timeout_ms); }
+  } short_wait(writer_);
   Transaction tx(writer_);
   std::string id;
   {

@@ -8,7 +8,7 @@ namespace grainflow::store {
 
 namespace {
 
-constexpr int kBusyTimeoutMs = 5000;
+constexpr int kBusyTimeoutMs = busy_timeout_ms;
 
 std::string with_sql(sqlite3* db, std::string_view sql) {
   return std::string(sqlite3_errmsg(db)) + " (SQL: " + std::string(sql) + ")";
@@ -16,7 +16,23 @@ std::string with_sql(sqlite3* db, std::string_view sql) {
 
 }  // namespace
 
+void Connection::set_busy_timeout(int ms) { sqlite3_busy_timeout(db_.get(), ms); }
+
 Error::Error(int code, const std::string& message) : std::runtime_error(message), code_(code) {}
+
+bool Error::transient() const noexcept {
+  switch (code_ & 0xff) {
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+    case SQLITE_FULL:
+    case SQLITE_IOERR:
+    case SQLITE_READONLY:
+    case SQLITE_CANTOPEN:
+      return true;
+    default:
+      return false;
+  }
+}
 
 // ---- Statement ---------------------------------------------------------------------------
 

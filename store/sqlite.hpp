@@ -21,6 +21,11 @@ class Error : public std::runtime_error {
  public:
   Error(int code, const std::string& message);
   int code() const noexcept { return code_; }  // SQLite primary result code, e.g. SQLITE_BUSY
+  // A failure of the moment rather than a defect: the database busy or
+  // locked, out of space or over a file-size limit (an I/O error, which is
+  // how SQLite reports EFBIG), read-only, or not there to open. A request
+  // that met one may succeed when retried.
+  bool transient() const noexcept;
 
  private:
   int code_;
@@ -73,6 +78,8 @@ class Statement {
   std::unique_ptr<sqlite3_stmt, Finalize> stmt_;
 };
 
+inline constexpr int busy_timeout_ms = 5000;
+
 // One database connection, opened read-write (created if missing) with a 5 s busy timeout and
 // foreign keys enforced. Uses SQLite's default serialized threading mode, but keep each
 // connection's transactions on one thread at a time.
@@ -87,6 +94,7 @@ class Connection {
   std::int64_t changes() const;            // rows changed by the last INSERT/UPDATE/DELETE
   std::int64_t last_insert_rowid() const;
   bool read_only() const;                  // the file could only be opened for reading
+  void set_busy_timeout(int ms);           // how long a statement waits for a lock
 
  private:
   struct Close {

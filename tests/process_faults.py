@@ -5,6 +5,9 @@
 
 - SIGTERM with a runaway job (a period of hours: dt_max = 1e-12 behind raised
   step limits) exits at once, status 0, and the job is queued again.
+- Under a file-size limit (prlimit --fsize) the server lives on: writes
+  past it are 503, reads 200, and every job acknowledged with 201 is there
+  after a restart without the limit.
 - A stop that cannot finish gracefully (a run going on to a checkpoint that is
   about 2 s away, past --stop-deadline 1) is ended at the deadline: status 1,
   the job queued again without that checkpoint.
@@ -19,14 +22,15 @@ import sys
 import tempfile
 import threading
 import time
+import urllib.error
 import urllib.request
 
 
 class Server:
-    def __init__(self, binary, db, log, *args):
+    def __init__(self, binary, db, log, *args, prefix=()):
         self.log = open(log, "ab")
         self.lines = []
-        self.proc = subprocess.Popen([binary, "serve", "--port", "0", "--db", db, "--workers", "1", *args],
+        self.proc = subprocess.Popen([*prefix, binary, "serve", "--port", "0", "--db", db, "--workers", "1", *args],
                                      stdout=self.log, stderr=subprocess.PIPE)
         deadline = time.time() + 20
         while time.time() < deadline:
@@ -47,12 +51,19 @@ class Server:
             self.log.flush()
 
     def call(self, path, body=None):
+        return self.answer(path, body)[1]
+
+    def answer(self, path, body=None):
+        """(status, body) of a request, also for an error status."""
         data = None if body is None else json.dumps(body).encode()
         req = urllib.request.Request(self.url + path, data=data, method="POST" if data else "GET")
         if data:
             req.add_header("Content-Type", "application/json")
-        with urllib.request.urlopen(req, timeout=30) as r:
-            return json.loads(r.read())
+        try:
+            with urllib.request.urlopen(req, timeout=30) as r:
+                return r.status, json.loads(r.read())
+        except urllib.error.HTTPError as e:
+            return e.code, json.loads(e.read())
 
     def wait(self, job, pred, seconds=60):
         deadline = time.time() + seconds
@@ -123,12 +134,47 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
           "exit 1, the job queued again")
 
 
+def file_size_limit_is_503(binary, tmp, log):
+    db = os.path.join(tmp, "fsize.db")
+    server = Server(binary, db, log, prefix=("prlimit", "--fsize=262144", "--"))
+    acknowledged, refused = [], 0
+    for i in range(300):
+        status, body = server.answer("/v1/jobs", {"seed": 1000 + i, "periods_transient": 1, "periods_measure": 1,
+                                                  "snapshot_every": 0, "settle_time_max": 1})
+        if status == 201:
+            acknowledged.append(body["id"])
+        elif status == 503:
+            refused += 1
+            if "request_id" not in body or "SQL" in body["detail"]:
+                sys.exit(f"process_faults: the 503 under a file-size limit is not generic: {body}")
+            if refused >= 5:
+                break
+        else:
+            sys.exit(f"process_faults: a POST under a file-size limit got {status}: {body}")
+        if server.proc.poll() is not None:
+            sys.exit(f"process_faults: the server died under a file-size limit (status {server.proc.returncode})")
+    if refused == 0:
+        sys.exit("process_faults: 300 POSTs fitted under a 256 KiB file-size limit; the test did not reach it")
+    status, _ = server.answer("/healthz")
+    if status not in (200, 503) or server.proc.poll() is not None:
+        sys.exit(f"process_faults: /healthz under the file-size limit: {status}")
+    server.stop()
+    server = Server(binary, db, log)
+    missing = [j for j in acknowledged if server.answer(f"/v1/jobs/{j}")[0] != 200]
+    server.stop()
+    if missing:
+        sys.exit(f"process_faults: {len(missing)} of {len(acknowledged)} acknowledged jobs are gone: {missing[:3]}")
+    print(f"process_faults: under prlimit --fsize=262144: {len(acknowledged)} jobs acknowledged, then 503 "
+          f"(x{refused}); the server lived on and every acknowledged job is there after a restart")
+
+
 def main():
     binary = os.path.abspath(sys.argv[1])
     with tempfile.TemporaryDirectory() as tmp:
         log = os.path.join(tmp, "server.log")
         try:
             runaway_job_stops_at_once(binary, tmp, log)
+            file_size_limit_is_503(binary, tmp, log)
             stop_deadline_ends_a_slow_stop(binary, tmp, log)
         except SystemExit:
             with open(log) as f:

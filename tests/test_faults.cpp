@@ -97,16 +97,18 @@ TEST_CASE("a database with corrupt pages is refused at start or fails requests, 
     try {
       test::Service service(db);
       auto c = service.client();
-      // Whatever the store finds, the service answers: 200, or a 503 problem.
+      // Whatever the store finds, the service answers: 200, or a problem:
+      // 503 for a failure of the moment, 500 for a malformed database.
       for (const char* path : {"/v1/jobs", "/v1/jobs/job-3", "/v1/jobs?limit=100", "/healthz", "/metrics"}) {
         const auto r = c.Get(path);
         REQUIRE_MESSAGE(r, path);
-        CHECK_MESSAGE((r->status == 200 || r->status == 404 || r->status == 503), path << " " << r->status);
-        if (r->status == 503) check_problem(r, 503);
+        CHECK_MESSAGE((r->status == 200 || r->status == 404 || r->status == 500 || r->status == 503),
+                      path << " " << r->status);
+        if (r->status >= 500) check_problem(r, r->status);
       }
       const auto created = post_json(c, "/v1/jobs", short_run);
       REQUIRE(created);
-      CHECK((created->status == 201 || created->status == 503));
+      CHECK((created->status == 201 || created->status == 500 || created->status == 503));
     } catch (const store::Error& e) {
       refused = e.what();
     }
@@ -168,6 +170,13 @@ TEST_CASE("a database locked by another program is refused at start after the bu
   CHECK(error_of([&] { store::JobStore store(db); }).empty());  // free again: it opens
 }
 
+TEST_CASE("store failures of the moment are transient (503), defects are not (500)") {
+  for (const int code : {SQLITE_BUSY, SQLITE_LOCKED, SQLITE_FULL, SQLITE_IOERR_WRITE, SQLITE_READONLY, SQLITE_CANTOPEN})
+    CHECK_MESSAGE(store::Error(code, "x").transient(), code);
+  for (const int code : {SQLITE_CORRUPT, SQLITE_MISUSE, SQLITE_CONSTRAINT, SQLITE_MISMATCH, SQLITE_ERROR})
+    CHECK_FALSE_MESSAGE(store::Error(code, "x").transient(), code);
+}
+
 TEST_CASE("while another program holds the write lock, submissions fail with 503 and reads go on") {
   test::TempDir dir;
   const std::string db = dir.file("jobs.db");
@@ -188,9 +197,25 @@ TEST_CASE("while another program holds the write lock, submissions fail with 503
     const auto read = c.Get(("/v1/jobs/" + acknowledged[0]).c_str());
     REQUIRE(read);
     CHECK(read->status == 200);  // WAL readers do not wait for the writer
-    const auto blocked = post_json(c, "/v1/jobs", short_run);  // waits the 5 s busy timeout, then gives up
+    // The idle worker asks for a job every second: by now it is inside a
+    // claim, holding the store's write mutex while it waits for the lock.
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto blocked = post_json(c, "/v1/jobs", short_run);  // waits the busy timeout, then gives up
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    MESSAGE("503 after " << waited << " s");
+    // The documented 5 s busy timeout, not 5 s behind the worker's own 5 s
+    // wait (9.5 s before the claim waited 100 ms only); 2.5 s of slack.
+    CHECK(waited < 7.5);
     check_problem(blocked, 503);
-    CHECK(json::parse(blocked->body)["detail"].get<std::string>().find("locked") != std::string::npos);
+    // A generic detail and a request id; the database's text (its path, the
+    // SQL) stays in the log.
+    const json problem = json::parse(blocked->body);
+    const std::string detail = problem["detail"];
+    CHECK(detail.find("locked") != std::string::npos);
+    CHECK(detail.find("SQL") == std::string::npos);
+    CHECK(detail.find(db) == std::string::npos);
+    CHECK(detail.find(problem["request_id"].get<std::string>()) != std::string::npos);
     CHECK(blocked->get_header_value("Retry-After") == "5");
     REQUIRE(other.exec("COMMIT") == SQLITE_OK);
 
