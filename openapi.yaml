@@ -25,8 +25,11 @@ info:
     header), 408, 414 or 431, also as problems.
 
     **Authentication.** A server started with `--token-file` (or `GRAINFLOW_TOKEN`)
-    requires `Authorization: Bearer <token>` on every route but `/healthz`
-    (`curl -H "Authorization: Bearer $TOKEN" ...`); without it every route is open.
+    requires `Authorization: Bearer <token>` (the scheme in any case, RFC 9110) on
+    every route but `/healthz` and the web page's files `/`, `/app.js` and
+    `/style.css`, which hold no data and which a browser loads before it can send a
+    token (`curl -H "Authorization: Bearer $TOKEN" ...`); without a token every
+    route is open.
 
     **Limits.** Bodies are at most 64 KiB by default (413) and must carry a
     Content-Length: a chunked body is 411. One job may have at most 100000
@@ -866,7 +869,8 @@ paths:
           description: |
             The body is not JSON; a member or an axis is invalid, or a child's
             parameters are ("Validation failed"; fields as `gamma`, `seeds`,
-            `gamma.step` or `base.particles`); too many combinations; a child
+            `gamma.step` or `base.particles`); too many combinations (at most
+            2000, and never more than the queue holds, `--max-queued`); a child
             is beyond this server's limits ("Limit exceeded"); or the
             Idempotency-Key is not 1 to 255 visible ASCII characters.
           content:
@@ -1049,14 +1053,15 @@ paths:
       summary: The web page that submits, follows and shows jobs and sweeps
       description: |
         Open http://127.0.0.1:8080/ in a browser, or `curl http://127.0.0.1:8080/`.
-        Like every route but /healthz, it needs the token when the server has one.
+        Needs no token, like its script and style sheet: it holds no data, and the
+        page asks for the token and sends it with its own requests.
+      security: []
       responses:
         "200":
           description: The page.
           content:
             text/html:
               schema: {type: string}
-        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
@@ -1067,14 +1072,14 @@ paths:
       operationId: getWebScript
       summary: The web page's script
       description: |
-        `curl http://127.0.0.1:8080/app.js`
+        `curl http://127.0.0.1:8080/app.js`. Needs no token.
+      security: []
       responses:
         "200":
           description: The script.
           content:
             text/javascript:
               schema: {type: string}
-        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
@@ -1085,14 +1090,14 @@ paths:
       operationId: getWebStyle
       summary: The web page's style sheet
       description: |
-        `curl http://127.0.0.1:8080/style.css`
+        `curl http://127.0.0.1:8080/style.css`. Needs no token.
+      security: []
       responses:
         "200":
           description: The style sheet.
           content:
             text/css:
               schema: {type: string}
-        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
@@ -1218,9 +1223,12 @@ components:
           schema: {$ref: "#/components/schemas/Problem"}
     ServiceUnavailable:
       description: |
-        The queue is full ("Queue full", only on POST /v1/jobs), or the database
-        could not complete the request (locked, read-only, full disk); nothing
-        was changed. Retry after the seconds of `Retry-After`.
+        The queue is full ("Queue full", on POST /v1/jobs and /v1/sweeps: the
+        detail says how many jobs wait and how many must start first), or the database
+        could not complete the request (busy, locked, read-only, full disk or over a
+        file-size limit; the detail is generic, `request_id` names the log line with
+        the full error); nothing was changed. Retry after the seconds of `Retry-After`.
+        Any other failure of the service is a 500 "Internal error" with a `request_id`.
       headers:
         Retry-After: {$ref: "#/components/headers/RetryAfter"}
       content:
@@ -1859,3 +1867,8 @@ components:
           type: array
           description: For validation problems, every offending field.
           items: {$ref: "#/components/schemas/FieldError"}
+        request_id:
+          type: string
+          description: |
+            For a failure of the service (500, and 503 from the database): the
+            server's log line with the full error carries the same id.

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <ctime>
 #include <random>
+#include <set>
 
 namespace grainflow::api {
 
@@ -138,17 +139,38 @@ std::optional<Problem> parse_request(const std::string& body, const std::optiona
                                      json& doc) {
   if (idempotency_key && !valid_idempotency_key(*idempotency_key))
     return bad_request("the Idempotency-Key header must be 1 to 255 visible ASCII characters");
+  // nlohmann's parser takes a NUL byte for the end of its input and would
+  // ignore what follows; JSON text has none (RFC 8259).
+  if (const std::size_t nul = body.find('\0'); nul != std::string::npos)
+    return bad_request("the body is not valid JSON: a NUL byte at offset " + std::to_string(nul));
+  // A key given twice in one object: which value would count is a guess
+  // (RFC 8259 leaves it open), so the request is refused naming the key.
+  std::vector<std::set<std::string>> keys;  // of each object being parsed
+  std::optional<std::string> repeated;
+  const json::parser_callback_t check_keys = [&](int, json::parse_event_t event, json& parsed) {
+    if (event == json::parse_event_t::object_start) keys.emplace_back();
+    else if (event == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    else if (event == json::parse_event_t::key && !keys.back().insert(parsed.get<std::string>()).second && !repeated)
+      repeated = parsed.get<std::string>();
+    return true;
+  };
   try {
-    doc = json::parse(body.empty() ? "{}" : body);
+    doc = json::parse(body.empty() ? "{}" : body, check_keys);
   } catch (const json::exception& e) {  // a syntax error, or a number beyond a double
     return bad_request(std::string("the body is not valid JSON: ") + e.what());
   }
+  if (repeated)
+    return Problem{400, "Validation failed", "the key " + json(*repeated).dump() + " appears twice in one object",
+                   json::array({{{"field", *repeated}, {"message", "is given more than once"}}})};
   return std::nullopt;
 }
 
-Problem queue_full(const Limits& limits) {
+Problem queue_full(const Limits& limits, std::int64_t waiting, std::int64_t adding) {
+  const std::string what = adding == 1 ? "a job" : "these " + std::to_string(adding) + " jobs";
   Problem p{503, "Queue full",
-            std::to_string(limits.max_queued) + " jobs are waiting, the most this server queues; retry later"};
+            std::to_string(waiting) + " jobs are waiting and this server queues at most " +
+                std::to_string(limits.max_queued) + "; " + what + " fit once " +
+                std::to_string(waiting + adding - limits.max_queued) + " of them have started; retry later"};
   p.retry_after = limits.retry_after_seconds;
   return p;
 }
@@ -166,6 +188,19 @@ std::optional<Problem> check_limits(const Limits& limits_, const sim::Params& p)
     return limit_exceeded("particles", "the work of one job, particles x (periods_transient + periods_measure), "
                                        "must be at most " + json(limits_.max_work).dump() + ", got " +
                                            json(p.particles * periods).dump());
+  const double steps = sim::derive(p).min_steps;
+  const auto steps_text = [&] {
+    return "these parameters take at least " + json(steps).dump() +
+           " time steps, (settle_time_max + (periods_transient + periods_measure + 3/4) T) / dt_max";
+  };
+  if (!(steps <= limits_.max_steps))
+    return limit_exceeded("dt_max", steps_text() + "; this server runs at most " + json(limits_.max_steps).dump() +
+                                        " per job: raise dt_max or run fewer periods");
+  if (!(p.particles * steps <= limits_.max_particle_steps))
+    return limit_exceeded("dt_max", steps_text() + ", times " + std::to_string(p.particles) +
+                                        " particles; this server runs at most " +
+                                        json(limits_.max_particle_steps).dump() +
+                                        " particle-steps per job: raise dt_max, or run fewer particles or periods");
   const int snapshots = sim::snapshot_count(p);
   if (snapshots > limits_.max_snapshots)
     return limit_exceeded("snapshot_every", "a job may take at most " + std::to_string(limits_.max_snapshots) +
@@ -188,7 +223,8 @@ Reply JobService::create(const std::string& body, const std::optional<std::strin
   if (auto p = check_limits(limits_, params)) return Reply::of(*p);
 
   if (!idempotency_key || !store_.get_job_by_key(*idempotency_key)) {
-    if (store_.queue_depth() >= limits_.max_queued) return Reply::of(queue_full(limits_));
+    if (const std::int64_t waiting = store_.queue_depth(); waiting >= limits_.max_queued)
+      return Reply::of(queue_full(limits_, waiting));
   }
 
   Job job;

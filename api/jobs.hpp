@@ -25,6 +25,10 @@ struct Limits {
   int max_particles = 100'000;
   int max_periods = 100'000;                  // periods_transient + periods_measure
   double max_work = 2e8;                      // particles x periods
+  // The fewest time steps the parameters imply (sim::Derived::min_steps),
+  // alone and times particles: a tiny dt_max makes a period endless.
+  double max_steps = 1e9;
+  double max_particle_steps = 1e12;
   int max_snapshots = 1'000;                  // per job
   double max_snapshot_values = 2e7;           // particles x 4 x snapshots (8 bytes each)
   std::int64_t max_queued = 1'000;            // jobs waiting; beyond: 503 with Retry-After
@@ -57,7 +61,8 @@ std::int64_t now_ms();
 std::string new_id();
 // A job or sweep beyond the limits, or nullopt.
 std::optional<Problem> check_limits(const Limits&, const sim::Params&);
-Problem queue_full(const Limits&);
+// `waiting` jobs are queued and a request would add `adding` more.
+Problem queue_full(const Limits&, std::int64_t waiting, std::int64_t adding = 1);
 Problem validation_failed(const std::vector<sim::FieldError>&);
 // Page tokens are opaque to clients.
 std::string page_token(std::int64_t before_seq);

@@ -7,6 +7,8 @@
 #include "server/metrics.hpp"
 #include "store/job_store.hpp"
 
+#include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -15,6 +17,8 @@
 #include <iostream>
 #include <optional>
 #include <thread>
+
+#include <sys/resource.h>
 
 namespace grainflow::cli {
 
@@ -30,6 +34,7 @@ struct ServeOptions {
   int max_attempts = 3;
   int lease_seconds = 30;
   int max_seconds = 0;  // grainflow worker: stop taking jobs after this long (0: never)
+  int stop_deadline_seconds = 10;
   std::optional<std::string> token_file;
 };
 
@@ -82,10 +87,19 @@ const std::vector<Option>& options() {
       INT_OPTION("max-attempts", "runs of a job whose lease ran out before it fails", max_attempts, 1, 100),
       INT_OPTION("max-seconds", "grainflow worker only: hand back running jobs and exit after this long "
                  "(a Slurm allocation); 0 never", max_seconds, 0, 100'000'000),
+      INT_OPTION("stop-deadline", "seconds a stop may take; then running jobs go back to the queue without "
+                                  "a checkpoint and the process exits (status 1)",
+                 stop_deadline_seconds, 1, 3600),
       INT_OPTION("max-particles", "largest particles of one job", limits.max_particles, 1, 10'000'000),
       INT_OPTION("max-periods", "largest periods_transient + periods_measure", limits.max_periods, 1, 100'000'000),
       {"max-work", "largest particles x periods of one job", [](ServeOptions& o) { return nlohmann::json(o.limits.max_work).dump(); },
        [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_work); }},
+      {"max-steps", "most time steps of one job, (settle_time_max + periods T) / dt_max",
+       [](ServeOptions& o) { return nlohmann::json(o.limits.max_steps).dump(); },
+       [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_steps); }},
+      {"max-particle-steps", "most particles x time steps of one job",
+       [](ServeOptions& o) { return nlohmann::json(o.limits.max_particle_steps).dump(); },
+       [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_particle_steps); }},
       INT_OPTION("max-snapshots", "most snapshots of one job", limits.max_snapshots, 1, 1'000'000),
       {"max-snapshot-values", "most values (4 per particle) in the snapshots of one job",
        [](ServeOptions& o) { return nlohmann::json(o.limits.max_snapshot_values).dump(); },
@@ -105,11 +119,23 @@ const std::vector<Option>& options() {
          o.http.max_body_bytes = std::size_t(n);
          return true;
        }},
-      INT_OPTION("connection-threads", "connections served at once (each keep-alive connection holds one)",
+      INT_OPTION("connection-threads", "requests served at once (a request is read in full first, by one thread)",
                  http.connection_threads, 1, 1024),
-      INT_OPTION("max-waiting-connections", "accepted connections waiting for a thread; beyond, new ones wait unaccepted",
-                 http.max_waiting_connections, 1, 100'000),
-      INT_OPTION("read-timeout", "seconds to wait for a request", http.read_timeout_seconds, 1, 3600),
+      INT_OPTION("max-connections", "connections open at once; beyond, new ones wait in the listen backlog",
+                 http.max_connections, 1, 1'000'000),
+      INT_OPTION("listen-backlog", "connections the kernel queues before they are accepted (capped by "
+                                   "net.core.somaxconn)", http.listen_backlog, 1, 1'000'000),
+      INT_OPTION("request-timeout", "seconds a request's line, headers and body may take to arrive; then 408",
+                 http.request_timeout_seconds, 1, 3600),
+      INT_OPTION("max-header-count", "most request header lines; beyond, 431", http.max_header_count, 1, 10'000),
+      {"max-header-bytes", "most bytes of request line and headers; beyond, 431",
+       [](ServeOptions& o) { return std::to_string(o.http.max_header_bytes); },
+       [](ServeOptions& o, const std::string& v) {
+         int n = 0;
+         if (!to_int(v, 1024, 1 << 20, n)) return false;
+         o.http.max_header_bytes = std::size_t(n);
+         return true;
+       }},
       INT_OPTION("write-timeout", "seconds to wait for a client to take a response", http.write_timeout_seconds, 1, 3600),
       INT_OPTION("keep-alive-timeout", "seconds an idle connection stays open", http.keep_alive_timeout_seconds, 1, 3600),
   };
@@ -136,7 +162,9 @@ void print_help(bool is_worker) {
     std::cout << "Usage: grainflow serve [options]\n\n"
                  "Serves the job API over HTTP (see /openapi.yaml): POST /v1/jobs queues a run, workers run\n"
                  "them, results, flow fields and snapshots are kept in SQLite or PostgreSQL. SIGTERM or SIGINT\n"
-                 "stops it gracefully: requests in flight finish, running jobs go back to the queue.\n\n"
+                 "stops it gracefully: requests in flight finish, running jobs go back to the queue (at their\n"
+                 "next checkpoint if it is near); after --stop-deadline seconds, or at a second signal,\n"
+                 "running jobs go back to the queue as they are and the process exits.\n\n"
                  "Options (default in brackets):\n";
   for (const Option& o : options()) {
     if (is_worker ? !for_worker(o.name) : std::string(o.name) == "max-seconds") continue;
@@ -212,6 +240,10 @@ sigset_t block_stop_signals() {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
+  // A file-size limit (ulimit -f) would kill the process at its next write
+  // past it; ignored, the write fails with EFBIG, which SQLite reports as an
+  // I/O error: a 503, as for a full disk.
+  std::signal(SIGXFSZ, SIG_IGN);
   return signals;
 }
 
@@ -251,6 +283,13 @@ int serve_command(const std::vector<std::string>& args) {
   }
 
   sigset_t signals = block_stop_signals();
+  // Every open connection is a file descriptor (--max-connections); the
+  // soft limit is often 1024, the hard one far higher.
+  if (rlimit files{}; getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {
+    files.rlim_cur = files.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &files);
+  }
+
   try {
     const std::unique_ptr<store::JobStore> opened = open_store(o.db);
     store::JobStore& store = *opened;
@@ -269,9 +308,35 @@ int serve_command(const std::vector<std::string>& args) {
     int sig = 0;
     sigwait(&signals, &sig);
     log("%s: stopping; running jobs go back to the queue", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    // A stop that does not end by the deadline (a run that cannot reach a
+    // check, a client that takes no response) ends here: the jobs still
+    // running are released as they are, to run again from their last
+    // checkpoint, and the process exits without waiting for anything.
+    std::atomic<bool> stopped{false};
+    std::thread deadline_watch([&] {
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(o.stop_deadline_seconds);
+      const timespec slice{0, 100'000'000};
+      bool second = false;
+      while (!stopped && !second && std::chrono::steady_clock::now() < deadline)
+        second = sigtimedwait(&signals, nullptr, &slice) > 0;
+      if (stopped) return;
+      int released = 0;
+      for (const std::string& id : queue.running_jobs()) {
+        try {
+          released += store.release_job(id) ? 1 : 0;
+        } catch (const std::exception& e) {
+          log("job %s could not be released: %s", id.c_str(), e.what());
+        }
+      }
+      log("%s: exiting, %d running jobs released without a checkpoint",
+          second ? "second signal" : "stop deadline passed", released);
+      std::_Exit(1);
+    });
     http.stop();
     listener.join();
     queue.stop();
+    stopped = true;
+    deadline_watch.join();
     log("stopped");
     return 0;
   } catch (const std::exception& e) {

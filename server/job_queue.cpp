@@ -128,6 +128,13 @@ void JobQueue::stop() {
   if (housekeeper_.joinable()) housekeeper_.join();
 }
 
+std::vector<std::string> JobQueue::running_jobs() {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> ids;
+  for (const auto& [id, flag] : running_) ids.push_back(id);
+  return ids;
+}
+
 void JobQueue::work(int index) {
   const std::string worker_id = options_.node_id + "/" + std::to_string(index);
   // Below the connection threads: with every core simulating, status polls

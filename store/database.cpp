@@ -11,6 +11,20 @@ namespace grainflow::store {
 
 Error::Error(int code, const std::string& message) : std::runtime_error(message), code_(code) {}
 
+bool Error::transient() const noexcept {
+  switch (code_ & 0xff) {
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+    case SQLITE_FULL:
+    case SQLITE_IOERR:
+    case SQLITE_READONLY:
+    case SQLITE_CANTOPEN:
+      return true;
+    default:
+      return false;
+  }
+}
+
 Bytes encode_doubles(std::span<const double> values) {
   // Byte by byte rather than memcpy so the stored bytes are the same on any host byte order.
   Bytes bytes(values.size() * 8);

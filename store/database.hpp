@@ -27,7 +27,12 @@ namespace grainflow::store {
 class Error : public std::runtime_error {
  public:
   Error(int code, const std::string& message);
-  int code() const noexcept { return code_; }
+  int code() const noexcept { return code_; }  // SQLite primary result code, e.g. SQLITE_BUSY (PostgreSQL's are mapped)
+  // A failure of the moment rather than a defect: the database busy or
+  // locked, out of space or over a file-size limit (an I/O error, which is
+  // how SQLite reports EFBIG), read-only, or not there to open or reach. A
+  // request that met one may succeed when retried.
+  bool transient() const noexcept;
 
  private:
   int code_;
@@ -100,6 +105,14 @@ class Database {
   // Runs fn in one write transaction, committed when fn returns and rolled back when it throws.
   // Transactions of one Database on SQLite run one at a time; on PostgreSQL concurrently.
   virtual void transaction(const std::function<void(Session&)>& fn) = 0;
+  // As transaction, but waiting at most about `lock_wait` for a lock held by another process:
+  // an idle claimer that holds the writer while it waits would make a submission behind it wait
+  // twice the busy timeout (issue 12). Where transactions do not queue behind one writer, the
+  // same as transaction.
+  virtual void brief_transaction(const std::function<void(Session&)>& fn, std::chrono::milliseconds lock_wait) {
+    (void)lock_wait;
+    transaction(fn);
+  }
   // Runs fn on a connection of its own, outside any write transaction.
   virtual void read(const std::function<void(Session&)>& fn) = 0;
   // Applies steps[version..] in one transaction that also records the new version, after

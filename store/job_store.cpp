@@ -401,9 +401,14 @@ std::optional<Job> JobStore::claim_next(std::int64_t now_ms, std::string_view wo
           .append(lock_clause(db_->dialect(), true))
           .append(") RETURNING ")
           .append(kJobColumns);
-  return write([&](Session& s) -> std::optional<Job> {
+  // An idle worker asks every second and, on SQLite, holds the writer while it waits for the
+  // lock: with the full busy timeout a submission behind it would wait that long on top of its
+  // own (9 s instead of 5 s, issue 12). So a claim waits only briefly.
+  constexpr std::chrono::milliseconds claim_lock_wait{100};
+  std::optional<Job> claimed;
+  db_->brief_transaction([&](Session& s) {
     const Result r = s.run(claim, now_ms, worker_id, now_ms + lease_ms);
-    if (r.rows.empty()) return std::nullopt;
+    if (r.rows.empty()) return;
     Job job = job_from_row(r.rows[0]);
     s.run("DELETE FROM job_arrays WHERE job_id = ?1", job.id);
     // A job with a checkpoint resumes from it and keeps the snapshots taken before it; the runner
@@ -411,8 +416,9 @@ std::optional<Job> JobStore::claim_next(std::int64_t now_ms, std::string_view wo
     s.run("DELETE FROM job_snapshots WHERE job_id = ?1 "
           "AND NOT EXISTS (SELECT 1 FROM job_checkpoints WHERE job_id = ?1)",
           job.id);
-    return job;
-  });
+    claimed = std::move(job);
+  }, claim_lock_wait);
+  return claimed;
 }
 
 Renewal JobStore::renew_lease(const Lease& lease, std::int64_t now_ms, std::int64_t lease_ms) {

@@ -9,13 +9,15 @@ namespace grainflow::store {
 
 namespace {
 
-constexpr int kBusyTimeoutMs = 5000;
+constexpr int kBusyTimeoutMs = busy_timeout_ms;
 
 std::string with_sql(sqlite3* db, std::string_view sql) {
   return std::string(sqlite3_errmsg(db)) + " (SQL: " + std::string(sql) + ")";
 }
 
 }  // namespace
+
+void Connection::set_busy_timeout(int ms) { sqlite3_busy_timeout(db_.get(), ms); }
 
 // ---- Statement ---------------------------------------------------------------------------
 
@@ -244,6 +246,20 @@ SqliteDatabase::SqliteDatabase(const std::string& path)
 
 void SqliteDatabase::transaction(const std::function<void(Session&)>& fn) {
   std::lock_guard lock(write_mutex_);
+  Transaction tx(writer_);
+  SqliteSession session(writer_);
+  fn(session);
+  tx.commit();
+}
+
+void SqliteDatabase::brief_transaction(const std::function<void(Session&)>& fn,
+                                       std::chrono::milliseconds lock_wait) {
+  std::lock_guard lock(write_mutex_);
+  struct ShortWait {
+    Connection& c;
+    ShortWait(Connection& c, int ms) : c(c) { c.set_busy_timeout(ms); }
+    ~ShortWait() { c.set_busy_timeout(kBusyTimeoutMs); }
+  } short_wait(writer_, int(lock_wait.count()));
   Transaction tx(writer_);
   SqliteSession session(writer_);
   fn(session);

@@ -69,6 +69,8 @@ class Statement {
   std::unique_ptr<sqlite3_stmt, Finalize> stmt_;
 };
 
+inline constexpr int busy_timeout_ms = 5000;
+
 // One database connection, opened read-write (created if missing) with a 5 s busy timeout and
 // foreign keys enforced. Uses SQLite's default serialized threading mode, but keep each
 // connection's transactions on one thread at a time.
@@ -83,6 +85,7 @@ class Connection {
   std::int64_t changes() const;            // rows changed by the last INSERT/UPDATE/DELETE
   std::int64_t last_insert_rowid() const;
   bool read_only() const;                  // the file could only be opened for reading
+  void set_busy_timeout(int ms);           // how long a statement waits for a lock
 
  private:
   struct Close {
@@ -119,6 +122,7 @@ class SqliteDatabase final : public Database {
   explicit SqliteDatabase(const std::string& path);
   Dialect dialect() const override { return Dialect::sqlite; }
   void transaction(const std::function<void(Session&)>& fn) override;
+  void brief_transaction(const std::function<void(Session&)>& fn, std::chrono::milliseconds lock_wait) override;
   void read(const std::function<void(Session&)>& fn) override;
   void migrate(std::span<const std::string_view> steps) override;
   bool wait_for_queued(std::chrono::milliseconds timeout) override;

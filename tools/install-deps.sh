@@ -6,6 +6,7 @@ packages=(cmake g++ make pkg-config curl python3
           libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev doctest-dev
           libyaml-cpp-dev
           postgresql postgresql-common libpq-dev  # the PostgreSQL store and its tests (pg_virtualenv)
+          nginx-light               # the deployment test behind nginx (tests/nginx_front.py)
           clang libclang-rt-14-dev  # clang: the libFuzzer build (fuzz/run.sh)
           chromium                  # the browser test of the web page (tests/browser)
           lammps python3-vtk9 python3-pandas python3-ase)  # the readers of the file formats (tests/formats)
