@@ -321,11 +321,11 @@ int serve_command(const std::vector<std::string>& args) {
         second = sigtimedwait(&signals, nullptr, &slice) > 0;
       if (stopped) return;
       int released = 0;
-      for (const std::string& id : queue.running_jobs()) {
+      for (const store::Lease& lease : queue.running_jobs()) {
         try {
-          released += store.release_job(id) ? 1 : 0;
+          released += store.release_job(lease) ? 1 : 0;
         } catch (const std::exception& e) {
-          log("job %s could not be released: %s", id.c_str(), e.what());
+          log("job %s could not be released: %s", lease.job_id.c_str(), e.what());
         }
       }
       log("%s: exiting, %d running jobs released without a checkpoint",

@@ -45,22 +45,18 @@ void send_problem(const httplib::Request& req, httplib::Response& res, const api
 void send(const httplib::Request& req, httplib::Response& res, api::Reply reply) {
   for (const auto& [name, value] : reply.headers) res.set_header(name, value);
   if (reply.stream) {
+    // Built here in full: httplib's content providers stop at their first
+    // piece in a server without a listening socket of its own, which it
+    // takes for one shutting down, and the guard (request_guard.hpp) feeds
+    // requests to such a server. An exception goes to the 500 handler.
+    std::string body;
+    for (bool more = true; more;) {
+      std::string piece;
+      more = reply.stream(piece);
+      body += piece;
+    }
     res.status = reply.status;
-    // Runs after the handler, on the same connection thread; an exception
-    // here would end the process, so it ends the response instead.
-    res.set_chunked_content_provider(
-        reply.content_type, [stream = std::move(reply.stream), path = req.path](std::size_t, httplib::DataSink& sink) {
-          std::string piece;
-          try {
-            const bool more = stream(piece);
-            if (!piece.empty() && !sink.write(piece.data(), piece.size())) return false;
-            if (!more) sink.done();
-            return true;
-          } catch (const std::exception& e) {
-            log("error while sending %s: %s", path.c_str(), e.what());
-            return false;
-          }
-        });
+    res.set_content(body, reply.content_type.c_str());
     return;
   }
   if (!reply.content_type.empty()) {
@@ -96,15 +92,6 @@ std::string bearer_token(const std::string& authorization) {
     if (std::tolower(static_cast<unsigned char>(authorization[i])) != scheme[i]) return {};
   const std::size_t start = authorization.find_first_not_of(' ', scheme.size());
   return start == std::string::npos ? std::string() : authorization.substr(start);
-}
-
-bool json_content_type(const httplib::Request& req) {
-  if (!req.has_header("Content-Type")) return true;
-  std::string type = req.get_header_value("Content-Type");
-  type = type.substr(0, type.find(';'));
-  while (!type.empty() && type.back() == ' ') type.pop_back();
-  for (char& c : type) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return type == "application/json" || type.ends_with("+json");
 }
 
 }  // namespace

@@ -128,11 +128,11 @@ void JobQueue::stop() {
   if (housekeeper_.joinable()) housekeeper_.join();
 }
 
-std::vector<std::string> JobQueue::running_jobs() {
+std::vector<store::Lease> JobQueue::running_jobs() {
   std::lock_guard lock(mutex_);
-  std::vector<std::string> ids;
-  for (const auto& [id, flag] : running_) ids.push_back(id);
-  return ids;
+  std::vector<store::Lease> leases;
+  for (const auto& [id, r] : running_) leases.push_back(r.lease);
+  return leases;
 }
 
 void JobQueue::work(int index) {

@@ -39,8 +39,8 @@ class JobQueue {
   // Stops the runs in progress, hands them back to the queue and joins the
   // workers. Idempotent.
   void stop();
-  // The jobs this process runs at the moment.
-  std::vector<std::string> running_jobs();
+  // The leases of the jobs this process runs at the moment.
+  std::vector<store::Lease> running_jobs();
 
  private:
   struct Running {

@@ -105,17 +105,20 @@ def runaway_job_stops_at_once(binary, tmp, log):
 def stop_deadline_ends_a_slow_stop(binary, tmp, log):
     db = os.path.join(tmp, "deadline.db")
     server = Server(binary, db, log, "--stop-deadline", "1")
-    # One checkpoint, at period 1000: a graceful stop runs on to it when it
-    # expects to get there within 3 s (api/job_runner.cpp).
-    job = server.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": 1000, "periods_measure": 1000,
-                                   "checkpoint_every": 1000, "snapshot_every": 0})["id"]
+    # One checkpoint, at period `at`: a graceful stop runs on to it when it
+    # expects to get there within 3 s (api/job_runner.cpp). Far enough that
+    # it is more than 2 s away after the speed is measured, on an idle
+    # machine (about 3 ms a period) as on a loaded one.
+    at = 4000
+    job = server.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": at, "periods_measure": at,
+                                   "checkpoint_every": at, "snapshot_every": 0})["id"]
     first = server.wait(job, lambda j: j["progress"]["periods_done"] >= 20)
     t0, p0 = time.time(), first["progress"]["periods_done"]
     time.sleep(1)
     now = server.call(f"/v1/jobs/{job}")["progress"]["periods_done"]
     period = (time.time() - t0) / max(1, now - p0)
     # SIGTERM when the checkpoint is about 2 s of running away.
-    target = 1000 - int(2 / period)
+    target = at - int(2 / period)
     if now >= target:
         sys.exit(f"process_faults: periods take {period * 1e3:.1f} ms; the checkpoint is too near to test the deadline")
     server.wait(job, lambda j: j["progress"]["periods_done"] >= target)
@@ -128,8 +131,8 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
         sys.exit(f"process_faults: the job is {job_state(db, job)} after the deadline, not queued")
     with sqlite3.connect(db) as c:
         saved = c.execute("SELECT period FROM job_checkpoints WHERE job_id = ?", (job,)).fetchone()
-        if saved and saved[0] >= 1000:  # period 0 is a checkpoint too
-            sys.exit("process_faults: the job has its checkpoint at 1000: the run reached it before the deadline")
+        if saved and saved[0] >= at:  # period 0 is a checkpoint too
+            sys.exit(f"process_faults: the job has its checkpoint at {at}: the run reached it before the deadline")
     print(f"process_faults: a stop past --stop-deadline 1 ended after {seconds:.2f} s (period {period * 1e3:.1f} ms), "
           "exit 1, the job queued again")
 

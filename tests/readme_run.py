@@ -16,6 +16,7 @@ import re
 import shlex
 import subprocess
 import sys
+import tempfile
 
 SECTION = "## Running one simulation without the service"
 
@@ -39,7 +40,9 @@ def keys_of(value, into):
 
 
 def run(binary, args):
-    p = subprocess.run([binary] + args, capture_output=True, text=True, timeout=120)
+    # In a directory of its own: an example's --out DIR lands there.
+    with tempfile.TemporaryDirectory() as cwd:
+        p = subprocess.run([binary] + args, capture_output=True, text=True, timeout=120, cwd=cwd)
     if p.returncode != 0:
         sys.exit(f"readme: grainflow {' '.join(args)} exited with {p.returncode}: {p.stderr.strip()}")
     return json.loads(p.stdout)
@@ -55,6 +58,9 @@ def main():
     examples = []
     for line in re.findall(r"^\./build/grainflow (run[^\n]*)$", text, re.M):
         args = shlex.split(line.split("#")[0])
+        # A shell redirection of stdout is the example's business, not the program's.
+        if ">" in args:
+            args = args[: args.index(">")]
         if "--help" not in args:
             examples.append(args)
     if not examples:

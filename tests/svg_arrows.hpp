@@ -19,7 +19,7 @@ struct SvgLine {
   double x1, y1, x2, y2;
 };
 
-// The <line> elements of one class, as api/svg.cpp writes them (x1, y1, x2,
+// The <line> elements whose class matches the pattern `cls`, as api/svg.cpp writes them (x1, y1, x2,
 // y2, then the class).
 inline std::vector<SvgLine> svg_lines(const std::string& svg, const std::string& cls) {
   const std::regex re("<line x1=\"([-0-9.]+)\" y1=\"([-0-9.]+)\" x2=\"([-0-9.]+)\" y2=\"([-0-9.]+)\" class=\"" + cls +
@@ -39,7 +39,8 @@ struct ArrowCell {
 // plot spans max(columns, wall_in_cells) cells across.
 inline void check_flow_arrows(const std::string& svg, const std::vector<ArrowCell>& cells, int columns,
                               double wall_in_cells, int Ybar) {
-  const std::vector<SvgLine> surface = svg_lines(svg, "surface"), arrows = svg_lines(svg, "arrow");
+  const std::vector<SvgLine> surface = svg_lines(svg, "surface"),
+                              arrows = svg_lines(svg, "arrow(?: faint)?");  // faint: not significant
   REQUIRE(surface.size() == 1);
   REQUIRE(arrows.size() == cells.size());
   const double cell_px = (surface[0].x2 - surface[0].x1) / std::max(double(columns), wall_in_cells);

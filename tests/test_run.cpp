@@ -251,15 +251,15 @@ TEST_CASE("the flow is averaged over exactly periods_measure intervals, those af
   const Derived d = derive(prm);
   std::vector<CellSample> measured;
   std::vector<std::pair<int, int>> intervals;  // (period, intervals summed)
-  const RunResult r = run(prm, {nullptr,
-                                [&](const Snapshot& s) {
+  const RunResult r = run(prm, {.on_snapshot =
+                                    [&](const Snapshot& s) {
                                   if (s.period < prm.periods_transient) return;
                                   CellSample c(s.x.size());
                                   for (std::size_t i = 0; i < s.x.size(); ++i)
                                     c[i] = cell_of(s.x[i], s.y[i] - s.bottom_y, prm.diameter, d.columns);
                                   measured.push_back(c);
                                 },
-                                nullptr, [&](const Checkpoint& c) { intervals.push_back({c.period, c.flow_intervals}); }});
+                                .on_checkpoint = [&](const Checkpoint& c) { intervals.push_back({c.period, c.flow_intervals}); }});
   REQUIRE(measured.size() == std::size_t(prm.periods_measure + 1));
   const FlowField expected = measure_flow(measured, d.columns);
   REQUIRE(total_flow(expected) > 0);  // Gamma = 2: particles change cells
