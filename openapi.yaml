@@ -475,7 +475,9 @@ paths:
         Columns `X,Y,jx,jy`, a row per cell (X fastest), no index column: the
         cell (X, Y) spans x in [X d, (X+1) d) from the left wall and y in
         [Y d, (Y+1) d) above the bottom; J in cells per period. Numbers as in
-        the JSON, printed with `%.17g`. Also served by `/flow` with
+        the JSON, printed with `%.17g`. A run with error bars (16 or more
+        measured periods, docs/statistics.md) adds `jx_stderr,jy_stderr`, the
+        per-cell standard errors. Also served by `/flow` with
         `Accept: text/csv`.
 
         `curl -o flow.csv http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/flow.csv`

@@ -154,8 +154,9 @@ Reply Downloads::flow(const std::string& id, std::string_view suffix) {
   const std::optional<sim::FlowField> f = stored_flow(store_, id);
   if (!f) return Reply::of(flow_missing(id));
   const sim::Params params = job_params(*job);
+  const std::optional<FlowErrors> errors = stored_flow_errors(store_, id);
   std::string body;
-  w->flow(body, {params, *f});
+  w->flow(body, {params, *f, errors ? &*errors : nullptr});
   return file(*w, std::move(body), id + "-flow." + std::string(suffix));
 }
 

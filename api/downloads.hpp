@@ -19,7 +19,8 @@ class Downloads {
   // Snapshot n of a job in the format of `suffix` (dump, vtk, csv).
   Reply snapshot(const std::string& id, const std::string& index, std::string_view suffix);
   // Every snapshot of the job as one LAMMPS dump, frame after frame in
-  // index order, streamed a frame at a time.
+  // index order, produced a frame at a time (the server joins them: see
+  // send() in server/http_server.cpp).
   Reply trajectory(const std::string& id);
   // The flow field of a finished job (csv, vtk).
   Reply flow(const std::string& id, std::string_view suffix);

@@ -166,10 +166,13 @@ class Csv final : public Writer {
   }
 
   void flow(std::string& out, const FlowData& f) const override {
+    const sim::FlowField& J = f.field;
+    const bool with_errors =
+        f.errors && f.errors->jx_stderr.size() == J.jx.size() && f.errors->jy_stderr.size() == J.jy.size();
     out += "X,Y";
     for (const FlowColumn& c : flow_columns()) out += std::string(",") + c.name;
+    if (with_errors) out += ",jx_stderr,jy_stderr";
     out += '\n';
-    const sim::FlowField& J = f.field;
     for (int Y = 0; Y < J.rows; ++Y)
       for (int X = 0; X < J.columns; ++X) {
         out += std::to_string(X) + ',' + std::to_string(Y);
@@ -178,6 +181,11 @@ class Csv final : public Writer {
           out += ',';
           append_number(out, (J.*c.values)[cell]);
         }
+        if (with_errors)
+          for (const std::vector<double>* e : {&f.errors->jx_stderr, &f.errors->jy_stderr}) {
+            out += ',';
+            append_number(out, (*e)[cell]);
+          }
         out += '\n';
       }
   }

@@ -13,6 +13,7 @@
 // - CSV holds the JSON's own numbers (lab frame), so it reads back equal.
 // Every double is printed with %.17g, which reads back to the same double.
 
+#include "api/json_codec.hpp"
 #include "sim/flow.hpp"
 #include "sim/params.hpp"
 #include "sim/run.hpp"
@@ -35,6 +36,7 @@ struct Frame {
 struct FlowData {
   const sim::Params& params;
   const sim::FlowField& field;
+  const FlowErrors* errors = nullptr;  // per-cell standard errors, when the run has them
 };
 
 // A table of rows, one column per name; an empty cell reads as NaN in pandas.
@@ -66,7 +68,8 @@ class Writer {
 const Writer* find_writer(std::string_view suffix);
 
 // The cells as written: X, Y, then one column per per-cell array of the
-// flow field (jx, jy; an error array is one more line in flow_columns()).
+// flow field (jx, jy), then the standard errors jx_stderr, jy_stderr where
+// FlowData has them.
 struct FlowColumn {
   const char* name;
   std::vector<double> sim::FlowField::*values;

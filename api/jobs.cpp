@@ -337,6 +337,13 @@ std::optional<sim::FlowField> stored_flow(store::JobStore& store, const std::str
   return f;
 }
 
+std::optional<FlowErrors> stored_flow_errors(store::JobStore& store, const std::string& id) {
+  const auto sx = store.get_array(id, "flow_jx_stderr"), sy = store.get_array(id, "flow_jy_stderr"),
+             rc = store.get_array(id, "row_flow_corrected");
+  if (!sx || !sy || !rc) return std::nullopt;
+  return FlowErrors{sx->data, sy->data, rc->data};
+}
+
 Problem flow_missing(const std::string& id) {
   return {500, "Internal error", "the flow field of job " + id + " is missing from the store"};
 }
@@ -348,13 +355,9 @@ Reply JobService::flow(const std::string& id) {
   const auto rows = store_.get_array(id, "row_flow");
   if (!stored || !rows) return Reply::of(flow_missing(id));
   const sim::FlowField& f = *stored;
-  // Jobs finished before the error bars existed have no such arrays.
-  FlowErrors errors;
-  const auto sx = store_.get_array(id, "flow_jx_stderr"), sy = store_.get_array(id, "flow_jy_stderr"),
-             rc = store_.get_array(id, "row_flow_corrected");
-  if (sx && sy && rc) errors = {sx->data, sy->data, rc->data};
+  const std::optional<FlowErrors> errors = stored_flow_errors(store_, id);
   const json params = json::parse(job->params_json);
-  json body = flow_to_json(f, rows->data, params.value("diameter", 2.0), sx && sy && rc ? &errors : nullptr);
+  json body = flow_to_json(f, rows->data, params.value("diameter", 2.0), errors ? &*errors : nullptr);
   const json result = json::parse(job->result_json.value_or("{}"));
   body["id"] = id;
   body["Ybar"] = result.value("Ybar", 0);

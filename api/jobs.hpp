@@ -3,6 +3,7 @@
 // carries and returns what the response carries. server/ maps them onto
 // cpp-httplib; tests can call them directly.
 
+#include "api/json_codec.hpp"
 #include "api/problem.hpp"
 #include "sim/flow.hpp"
 #include "sim/params.hpp"
@@ -77,6 +78,9 @@ std::string rfc3339(std::int64_t ms_since_epoch);
 // A succeeded job's flow field as the store keeps it, or nullopt when it is
 // missing (flow_missing() is then the problem to answer).
 std::optional<sim::FlowField> stored_flow(store::JobStore&, const std::string& id);
+// Its per-cell errors and corrected J(Y); none for a run too short for error
+// bars, or one finished before they existed.
+std::optional<FlowErrors> stored_flow_errors(store::JobStore&, const std::string& id);
 Problem flow_missing(const std::string& id);
 
 class JobService {

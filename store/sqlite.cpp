@@ -2,6 +2,8 @@
 
 #include <sqlite3.h>
 
+#include <sys/stat.h>
+
 #include <filesystem>
 #include <thread>
 
@@ -241,10 +243,28 @@ std::vector<Value> Statement::row() const {
   return cells;
 }
 
+namespace {
+
+std::optional<std::pair<dev_t, ino_t>> identity_of(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return std::nullopt;
+  return std::pair{st.st_dev, st.st_ino};
+}
+
+}  // namespace
+
 SqliteDatabase::SqliteDatabase(const std::string& path)
-    : path_(std::filesystem::absolute(path).string()), writer_(open_writer(path_)) {}
+    : path_(std::filesystem::absolute(path).string()), writer_(open_writer(path_)), identity_(identity_of(path_)) {}
+
+void SqliteDatabase::check_file() const {
+  // An open connection reads and writes an unlinked file without complaint,
+  // and a restart would find none of it: refuse rather than acknowledge.
+  if (identity_of(path_) != identity_)
+    throw Error(SQLITE_CANTOPEN, "the database file " + path_ + " was removed or replaced while the service ran");
+}
 
 void SqliteDatabase::transaction(const std::function<void(Session&)>& fn) {
+  check_file();
   std::lock_guard lock(write_mutex_);
   Transaction tx(writer_);
   SqliteSession session(writer_);
@@ -254,6 +274,7 @@ void SqliteDatabase::transaction(const std::function<void(Session&)>& fn) {
 
 void SqliteDatabase::brief_transaction(const std::function<void(Session&)>& fn,
                                        std::chrono::milliseconds lock_wait) {
+  check_file();
   std::lock_guard lock(write_mutex_);
   struct ShortWait {
     Connection& c;
@@ -267,6 +288,7 @@ void SqliteDatabase::brief_transaction(const std::function<void(Session&)>& fn,
 }
 
 void SqliteDatabase::read(const std::function<void(Session&)>& fn) {
+  check_file();
   std::unique_ptr<Connection> db;
   {
     std::lock_guard lock(readers_mutex_);

@@ -6,6 +6,9 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <utility>
+
+#include <sys/types.h>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -134,6 +137,10 @@ class SqliteDatabase final : public Database {
   Connection writer_;
   std::mutex readers_mutex_;
   std::vector<std::unique_ptr<Connection>> idle_readers_;
+  // The file's (device, inode) when opened: every transaction and read checks that the path
+  // still names it (issue 12: a deleted database must not acknowledge jobs).
+  std::optional<std::pair<dev_t, ino_t>> identity_;
+  void check_file() const;
 };
 
 }  // namespace grainflow::store

@@ -34,7 +34,7 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkIOLegacy import vtkPolyDataReader, vtkStructuredPointsReader
 import ase.io
 
-JOB = {"particles": 30, "periods_transient": 2, "periods_measure": 6, "snapshot_every": 2, "seed": 3}
+JOB = {"particles": 30, "periods_transient": 2, "periods_measure": 16, "snapshot_every": 4, "seed": 3}  # 16: error bars
 SWEEP = {"base": {"particles": 20, "periods_transient": 1, "periods_measure": 3, "snapshot_every": 0},
          "gamma": [1.2, 1.8], "seeds": 2}
 
@@ -126,7 +126,7 @@ def run_checks(server, tmp):
     radius = params["diameter"] / 2
     listing = server.get(base + "/snapshots")["snapshots"]
     snaps = [server.get(s["href"]) for s in listing]
-    expect(len(snaps) == 6, "6 snapshots: the settled bed and periods 0, 2, 4, 6, 8")
+    expect(len(snaps) == 6, "6 snapshots: the settled bed and periods 0, 4, 8, 12, 16")
     flow = server.get(base + "/flow")
 
     def vessel_y(s):
@@ -227,7 +227,9 @@ def run_checks(server, tmp):
     def pandas_flow():
         for df in (csv(base + "/flow.csv"), csv(base + "/flow", {"Accept": "text/csv"})):
             expect(list(df.columns[:4]) == ["X", "Y", "jx", "jy"], "columns")
-            for col in ("X", "Y", "jx", "jy"):
+            errors = ("jx_stderr", "jy_stderr")  # the job's 16 measured periods give error bars
+            expect(list(df.columns[4:]) == list(errors), "error columns " + str(list(df.columns)))
+            for col in ("X", "Y", "jx", "jy") + errors:
                 expect(list(df[col]) == [c[col] for c in flow["cells"]], col)
 
     @check("pandas reads the sweep's table.csv: a row per job with its J and R, a mean row per point as in the curves")

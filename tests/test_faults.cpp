@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <set>
@@ -98,7 +99,7 @@ void check_all_present(const std::string& db, const std::vector<std::string>& id
 
 }  // namespace
 
-TEST_CASE("a database with corrupt pages is refused at start or fails requests, never crashes") {
+TEST_CASE("a database with corrupt pages fails every request with 500, or is refused at start when its schema is gone") {
   test::TempDir dir;
   const std::string db = dir.file("jobs.db");
   {
@@ -123,31 +124,29 @@ TEST_CASE("a database with corrupt pages is refused at start or fails requests, 
       f.seekp(round == 0 ? 2 * 4096 : 100);
       for (std::uintmax_t i = round == 0 ? 2 * 4096 : 100; i < size; ++i) f.put(char(random()));
     }
-    std::optional<std::string> refused;
-    try {
+    if (round == 0) {
+      // The schema is readable, so the service starts (the start-up rescue
+      // logs its failure); every request that reads the ruined pages is a
+      // 500 with a generic detail: a malformed database is a defect, not a
+      // failure of the moment (so no 503 and no Retry-After).
       test::Service service(db);
       auto c = service.client();
-      // Whatever the store finds, the service answers: 200, or a problem:
-      // 503 for a failure of the moment, 500 for a malformed database.
       for (const char* path : {"/v1/jobs", "/v1/jobs/job-3", "/v1/jobs?limit=100", "/healthz", "/metrics"}) {
         const auto r = c.Get(path);
         REQUIRE_MESSAGE(r, path);
-        CHECK_MESSAGE((r->status == 200 || r->status == 404 || r->status == 500 || r->status == 503),
-                      path << " " << r->status);
-        if (r->status >= 500) check_problem(r, r->status);
+        CHECK_MESSAGE(r->status == 500, path);
+        check_problem(r, 500);
+        CHECK_MESSAGE(json::parse(r->body)["detail"].get<std::string>().find("malformed") == std::string::npos, path);
       }
       const auto created = post_json(c, "/v1/jobs", short_run);
       REQUIRE(created);
-      CHECK((created->status == 201 || created->status == 500 || created->status == 503));
-    } catch (const store::Error& e) {
-      refused = e.what();
-    }
-    if (refused) {
-      MESSAGE("round " << round << ": refused at start: " << *refused);
-      // The constructor names the file; a later step of the start-up
-      // (recover_orphans) gives SQLite's reason and the SQL only.
-      if (refused->starts_with("cannot open")) CHECK(refused->find(db) != std::string::npos);
-      CHECK((refused->find("malformed") != std::string::npos || refused->find("not a database") != std::string::npos));
+      check_problem(created, 500);
+    } else {
+      // The schema page is gone: refused when the store opens the file.
+      const std::string refused = error_of([&] { test::Service service(db); });
+      MESSAGE("round 1: refused at start: " << refused);
+      CHECK(refused.starts_with("cannot open job store '" + db + "'"));
+      CHECK(refused.find("malformed") != std::string::npos);
     }
   }
 }
@@ -254,6 +253,29 @@ TEST_CASE("while another program holds the write lock, submissions fail with 503
     CHECK(list["jobs"].size() == 2);  // nothing half-made by the refused request
   }
   check_all_present(db, acknowledged);
+}
+
+TEST_CASE("a database file deleted while the service runs makes /healthz and submissions 503, never 201") {
+  test::TempDir dir;
+  const std::string db = dir.file("jobs.db");
+  test::ServiceConfig config;
+  config.workers = 1;
+  test::Service service(db, config);
+  auto c = service.client();
+  const auto first = post_json(c, "/v1/jobs", short_run);
+  REQUIRE(first);
+  REQUIRE(first->status == 201);
+  wait_for(c, body_of(first)["id"], {"succeeded"});
+  // The open connections would go on writing to the unlinked file, which a
+  // restart would never see.
+  for (const char* suffix : {"", "-wal", "-shm"}) std::remove((db + suffix).c_str());
+  const auto health = c.Get("/healthz");
+  REQUIRE(health);
+  check_problem(health, 503);
+  const auto created = post_json(c, "/v1/jobs", short_run);
+  REQUIRE(created);
+  check_problem(created, 503);
+  CHECK(json::parse(created->body)["detail"].get<std::string>().find(db) == std::string::npos);  // generic
 }
 
 TEST_CASE("on a full disk submissions fail with 503, acknowledged jobs are kept, and the service recovers") {

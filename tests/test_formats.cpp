@@ -76,6 +76,19 @@ TEST_CASE("the flow writers go X fastest, CSV a column per flow array, VTK at th
   CHECK(api::flow_columns().size() == 2);
 }
 
+TEST_CASE("flow.csv carries the per-cell standard errors where the run has them") {
+  sim::FlowField f;
+  f.columns = 2;
+  f.rows = 1;
+  f.jx = {0.5, -0.25};
+  f.jy = {0, 1};
+  const api::FlowErrors errors{{0.125, 0.1}, {0.0625, 2}, {}};
+  const sim::Params p = two_disks();
+  std::string csv;
+  api::find_writer("csv")->flow(csv, {p, f, &errors});
+  CHECK(csv == "X,Y,jx,jy,jx_stderr,jy_stderr\n0,0,0.5,0,0.125,0.0625\n1,0,-0.25,1,0.10000000000000001,2\n");
+}
+
 TEST_CASE("a CSV table leaves absent cells empty and quotes text with commas or quotes") {
   api::Table t{{"kind", "note", "J"}, {{std::string("run"), std::string("a,b \"c\""), 0.1}, {std::monostate{}, std::monostate{}, std::int64_t(3)}}};
   std::string out;
