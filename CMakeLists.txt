@@ -203,7 +203,9 @@ set_tests_properties(connections PROPERTIES TIMEOUT 120)
 add_test(NAME nginx_front COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/nginx_front.py $<TARGET_FILE:grainflow>)
 set_tests_properties(nginx_front PROPERTIES TIMEOUT 120)
 add_test(NAME process_faults COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/process_faults.py $<TARGET_FILE:grainflow>)
-set_tests_properties(process_faults PROPERTIES TIMEOUT 120)
+# Alone: its stop-deadline case times a run's periods, which other tests'
+# load would change between the measurement and the stop.
+set_tests_properties(process_faults PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 if(GRAINFLOW_FUZZ)
   foreach(fuzz_target fuzz_params fuzz_create fuzz_route)
     add_executable(${fuzz_target} fuzz/${fuzz_target}.cpp)

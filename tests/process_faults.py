@@ -114,7 +114,7 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
                                    "checkpoint_every": at, "snapshot_every": 0})["id"]
     first = server.wait(job, lambda j: j["progress"]["periods_done"] >= 20)
     t0, p0 = time.time(), first["progress"]["periods_done"]
-    time.sleep(1)
+    time.sleep(2)  # progress is written every 250 ms: 2 s measure the speed to about 10%
     now = server.call(f"/v1/jobs/{job}")["progress"]["periods_done"]
     period = (time.time() - t0) / max(1, now - p0)
     # SIGTERM when the checkpoint is about 2 s of running away.
