@@ -106,10 +106,16 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
     db = os.path.join(tmp, "deadline.db")
     server = Server(binary, db, log, "--stop-deadline", "1")
     # One checkpoint, at period `at`: a graceful stop runs on to it when it
-    # expects to get there within 3 s (api/job_runner.cpp). Far enough that
-    # it is more than 2 s away after the speed is measured, on an idle
-    # machine (about 3 ms a period) as on a loaded one.
-    at = 4000
+    # expects to get there within 3 s (api/job_runner.cpp). `at` is chosen
+    # from a first run's speed (about 3 ms a period in a release build on an
+    # idle machine, 5-10 times that under a sanitizer), so that the
+    # checkpoint is some 8 s of running away: more than 2 s away once the
+    # speed has been measured again below, and reached well within the waits.
+    probe = server.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": 100, "periods_measure": 100,
+                                     "snapshot_every": 0})["id"]
+    server.wait(probe, lambda j: j["state"] == "succeeded", seconds=120)
+    wall = server.call(f"/v1/jobs/{probe}/result")["wall_seconds"]
+    at = max(200, int(8 / (wall / 200)))
     job = server.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": at, "periods_measure": at,
                                    "checkpoint_every": at, "snapshot_every": 0})["id"]
     first = server.wait(job, lambda j: j["progress"]["periods_done"] >= 20)
@@ -121,7 +127,7 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
     target = at - int(2 / period)
     if now >= target:
         sys.exit(f"process_faults: periods take {period * 1e3:.1f} ms; the checkpoint is too near to test the deadline")
-    server.wait(job, lambda j: j["progress"]["periods_done"] >= target)
+    server.wait(job, lambda j: j["progress"]["periods_done"] >= target, seconds=120)
     status, seconds = server.stop()
     if status != 1:
         sys.exit(f"process_faults: a stop past its deadline: exit status {status}, expected 1")
