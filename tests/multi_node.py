@@ -18,17 +18,16 @@ bit-identical (J, R, counts, flow, snapshots) to the same job run without
 interruption; the woken worker's writes were refused; the API answered 503
 while the database was away; the sweep's table is complete.
 """
-import json
 import os
 import re
 import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-import urllib.error
 import urllib.request
+
+from grainflow_process import Node
 
 LEASE = 4
 SHORT = {"particles": 30, "periods_transient": 2, "periods_measure": 8, "snapshot_every": 0}
@@ -42,79 +41,9 @@ def say(text):
     print(f"multi_node: [{time.time() - T0:5.1f}s] {text}", flush=True)
 
 
-class Node:
-    def __init__(self, binary, name, args, tmp):
-        self.name = name
-        self.log_path = os.path.join(tmp, name + ".log")
-        self.log = open(self.log_path, "ab")
-        self.proc = subprocess.Popen([binary] + args + ["--db", DB, "--lease-seconds", str(LEASE),
-                                                        "--max-attempts", "10"],
-                                     stdout=self.log, stderr=subprocess.PIPE)
-        self.url = None
-        deadline = time.time() + 20
-        while time.time() < deadline:
-            line = self.proc.stderr.readline().decode()
-            self.log.write(line.encode())
-            m = re.search(r"serving on (http://[^ ]+)", line)
-            if m:
-                self.url = m.group(1)
-            if m or "grainflow worker with" in line:
-                break
-        else:
-            sys.exit(f"multi_node: {name} did not start")
-        threading.Thread(target=self._drain, daemon=True).start()
-
-    def _drain(self):
-        for line in self.proc.stderr:
-            self.log.write(line)
-            self.log.flush()
-
-    def text(self):
-        with open(self.log_path) as f:
-            return f.read()
-
-
-class Api:
-    def __init__(self, url):
-        self.url = url
-
-    def call(self, path, body=None):
-        data = None if body is None else json.dumps(body).encode()
-        req = urllib.request.Request(self.url + path, data=data, method="POST" if data else "GET")
-        if data:
-            req.add_header("Content-Type", "application/json")
-        with urllib.request.urlopen(req, timeout=30) as r:
-            return json.loads(r.read())
-
-    def status(self, path):
-        try:
-            with urllib.request.urlopen(self.url + path, timeout=30) as r:
-                return r.status
-        except urllib.error.HTTPError as e:
-            return e.code
-
-    def wait(self, job, pred, seconds=240):
-        deadline = time.time() + seconds
-        j = {}
-        while time.time() < deadline:
-            try:
-                j = self.call(f"/v1/jobs/{job}")
-                if pred(j):
-                    return j
-            except urllib.error.HTTPError:
-                pass  # 503 while the database is away
-            time.sleep(0.1)
-        sys.exit(f"multi_node: job {job} stuck in {j.get('state')} at {j.get('progress')}")
-
-    def outcome(self, job):
-        result = self.call(f"/v1/jobs/{job}/result")
-        flow = self.call(f"/v1/jobs/{job}/flow")
-        snaps = [self.call(s["href"]) for s in self.call(f"/v1/jobs/{job}/snapshots")["snapshots"]]
-        for s in snaps:
-            s.pop("id")
-        flow.pop("id")
-        keep = ("J", "R", "Ybar", "surface_height", "steps", "speed_limited_steps", "neighbor_builds", "sim_time")
-        return json.dumps({k: result[k] for k in keep}), json.dumps(flow), json.dumps(snaps)
+def node(binary, name, args, tmp):
+    return Node(binary, args + ["--db", DB, "--lease-seconds", str(LEASE), "--max-attempts", "10"],
+                os.path.join(tmp, name + ".log"), name)
 
 
 def runner_of(workers, job):
@@ -131,9 +60,9 @@ def main():
     binary = os.path.abspath(sys.argv[1])
     cluster = os.environ["PG_CLUSTER"].split("/")
     with tempfile.TemporaryDirectory() as tmp:
-        api_node = Node(binary, "api", ["serve", "--workers", "0", "--port", "0"], tmp)
-        api = Api(api_node.url)
-        workers = [Node(binary, f"worker-{i}", ["worker", "--workers", "1"], tmp) for i in (1, 2, 3)]
+        api_node = node(binary, "api", ["serve", "--workers", "0", "--port", "0"], tmp)
+        api = api_node.api()
+        workers = [node(binary, f"worker-{i}", ["worker", "--workers", "1"], tmp) for i in (1, 2, 3)]
         nodes = [api_node] + workers
         try:
             say(f"one API node (serve --workers 0, {api.url}), three worker processes, lease {LEASE} s")
@@ -142,14 +71,14 @@ def main():
             say(f"submitted 3 long jobs and sweep {sweep['id']} of {sweep['progress']['jobs_total']} short jobs")
 
             # 1. kill -9 the worker of the first long job, past a few checkpoints.
-            api.wait(longs[0], lambda j: j["progress"]["periods_done"] >= 160)
+            api.wait(longs[0], lambda j: j["progress"]["periods_done"] >= 160, seconds=240)
             killed, _ = runner_of(workers, longs[0])
             killed.proc.send_signal(signal.SIGKILL)
             killed.proc.wait()
             say(f"kill -9 {killed.name} (pid {killed.proc.pid}) running long job {longs[0]}")
 
             # 2. SIGSTOP the worker of the second long job past its lease.
-            api.wait(longs[1], lambda j: j["state"] == "running" and j["progress"]["periods_done"] >= 100)
+            api.wait(longs[1], lambda j: j["state"] == "running" and j["progress"]["periods_done"] >= 100, seconds=240)
             paused, attempt = runner_of(workers, longs[1])
             if paused is killed:
                 sys.exit("multi_node: one worker held both long jobs")
@@ -189,7 +118,7 @@ def main():
 
             # Everything finishes.
             for job in longs:
-                api.wait(job, lambda j: j["state"] in ("succeeded", "failed", "cancelled"))
+                api.wait(job, lambda j: j["state"] in ("succeeded", "failed", "cancelled"), seconds=240)
             deadline = time.time() + 240
             while True:
                 s = api.call(f"/v1/sweeps/{sweep['id']}")
@@ -218,7 +147,7 @@ def main():
                 if not resumed:
                     sys.exit(f"multi_node: the interrupted long job {job} did not resume from a checkpoint")
                 reference = api.call("/v1/jobs", dict(LONG, seed=11 + longs.index(job)))["id"]
-                api.wait(reference, lambda j: j["state"] == "succeeded")
+                api.wait(reference, lambda j: j["state"] == "succeeded", seconds=240)
                 a, b = api.outcome(job), api.outcome(reference)
                 bad = [label for label, x, y in zip(("J, R and counts", "flow", "snapshots"), a, b) if x != y]
                 if bad:

@@ -12,74 +12,18 @@
   about 2 s away, past --stop-deadline 1) is ended at the deadline: status 1,
   the job queued again without that checkpoint.
 """
-import json
 import os
-import re
-import signal
 import sqlite3
-import subprocess
 import sys
 import tempfile
-import threading
 import time
-import urllib.error
-import urllib.request
+
+from grainflow_process import Node
 
 
-class Server:
-    def __init__(self, binary, db, log, *args, prefix=()):
-        self.log = open(log, "ab")
-        self.lines = []
-        self.proc = subprocess.Popen([*prefix, binary, "serve", "--port", "0", "--db", db, "--workers", "1", *args],
-                                     stdout=self.log, stderr=subprocess.PIPE)
-        deadline = time.time() + 20
-        while time.time() < deadline:
-            line = self.proc.stderr.readline().decode()
-            self.log.write(line.encode())
-            m = re.search(r"serving on (http://[^ ]+)", line)
-            if m:
-                self.url = m.group(1)
-                break
-        else:
-            sys.exit("process_faults: the server did not start")
-        threading.Thread(target=self._drain, daemon=True).start()
-
-    def _drain(self):
-        for line in self.proc.stderr:
-            self.lines.append(line.decode())
-            self.log.write(line)
-            self.log.flush()
-
-    def call(self, path, body=None):
-        return self.answer(path, body)[1]
-
-    def answer(self, path, body=None):
-        """(status, body) of a request, also for an error status."""
-        data = None if body is None else json.dumps(body).encode()
-        req = urllib.request.Request(self.url + path, data=data, method="POST" if data else "GET")
-        if data:
-            req.add_header("Content-Type", "application/json")
-        try:
-            with urllib.request.urlopen(req, timeout=30) as r:
-                return r.status, json.loads(r.read())
-        except urllib.error.HTTPError as e:
-            return e.code, json.loads(e.read())
-
-    def wait(self, job, pred, seconds=60):
-        deadline = time.time() + seconds
-        while time.time() < deadline:
-            j = self.call(f"/v1/jobs/{job}")
-            if pred(j):
-                return j
-            time.sleep(0.05)
-        sys.exit(f"process_faults: job {job} stuck in {j['state']} at {j['progress']}")
-
-    def stop(self, sig=signal.SIGTERM, timeout=30):
-        """Sends sig; returns (exit status, seconds until the process ended)."""
-        start = time.time()
-        self.proc.send_signal(sig)
-        status = self.proc.wait(timeout=timeout)
-        return status, time.time() - start
+def serve(binary, db, log, *args, prefix=()):
+    return Node(binary, ["serve", "--port", "0", "--db", db, "--workers", "1", *args], log, "process_faults",
+                prefix=prefix)
 
 
 def job_state(db, job):
@@ -89,10 +33,11 @@ def job_state(db, job):
 
 def runaway_job_stops_at_once(binary, tmp, log):
     db = os.path.join(tmp, "runaway.db")
-    server = Server(binary, db, log, "--max-steps", "1e300", "--max-particle-steps", "1e300")
-    job = server.call("/v1/jobs", {"particles": 1, "dt_max": 1e-12, "settle_time_max": 0,
+    server = serve(binary, db, log, "--max-steps", "1e300", "--max-particle-steps", "1e300")
+    api = server.api()
+    job = api.call("/v1/jobs", {"particles": 1, "dt_max": 1e-12, "settle_time_max": 0,
                                    "periods_transient": 1, "periods_measure": 1})["id"]
-    server.wait(job, lambda j: j["state"] == "running")
+    api.wait(job, lambda j: j["state"] == "running")
     time.sleep(0.5)
     status, seconds = server.stop()
     if status != 0:
@@ -104,30 +49,31 @@ def runaway_job_stops_at_once(binary, tmp, log):
 
 def stop_deadline_ends_a_slow_stop(binary, tmp, log):
     db = os.path.join(tmp, "deadline.db")
-    server = Server(binary, db, log, "--stop-deadline", "1")
+    server = serve(binary, db, log, "--stop-deadline", "1")
+    api = server.api()
     # One checkpoint, at period `at`: a graceful stop runs on to it when it
     # expects to get there within 3 s (api/job_runner.cpp). `at` is chosen
     # from a first run's speed (about 3 ms a period in a release build on an
     # idle machine, 5-10 times that under a sanitizer), so that the
     # checkpoint is some 8 s of running away: more than 2 s away once the
     # speed has been measured again below, and reached well within the waits.
-    probe = server.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": 100, "periods_measure": 100,
+    probe = api.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": 100, "periods_measure": 100,
                                      "snapshot_every": 0})["id"]
-    server.wait(probe, lambda j: j["state"] == "succeeded", seconds=120)
-    wall = server.call(f"/v1/jobs/{probe}/result")["wall_seconds"]
+    api.wait(probe, lambda j: j["state"] == "succeeded", seconds=120)
+    wall = api.call(f"/v1/jobs/{probe}/result")["wall_seconds"]
     at = max(200, int(8 / (wall / 200)))
-    job = server.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": at, "periods_measure": at,
+    job = api.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": at, "periods_measure": at,
                                    "checkpoint_every": at, "snapshot_every": 0})["id"]
-    first = server.wait(job, lambda j: j["progress"]["periods_done"] >= 20)
+    first = api.wait(job, lambda j: j["progress"]["periods_done"] >= 20)
     t0, p0 = time.time(), first["progress"]["periods_done"]
     time.sleep(2)  # progress is written every 250 ms: 2 s measure the speed to about 10%
-    now = server.call(f"/v1/jobs/{job}")["progress"]["periods_done"]
+    now = api.call(f"/v1/jobs/{job}")["progress"]["periods_done"]
     period = (time.time() - t0) / max(1, now - p0)
     # SIGTERM when the checkpoint is about 2 s of running away.
     target = at - int(2 / period)
     if now >= target:
         sys.exit(f"process_faults: periods take {period * 1e3:.1f} ms; the checkpoint is too near to test the deadline")
-    server.wait(job, lambda j: j["progress"]["periods_done"] >= target, seconds=120)
+    api.wait(job, lambda j: j["progress"]["periods_done"] >= target, seconds=120)
     status, seconds = server.stop()
     if status != 1:
         sys.exit(f"process_faults: a stop past its deadline: exit status {status}, expected 1")
@@ -145,10 +91,11 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
 
 def file_size_limit_is_503(binary, tmp, log):
     db = os.path.join(tmp, "fsize.db")
-    server = Server(binary, db, log, prefix=("prlimit", "--fsize=262144", "--"))
+    server = serve(binary, db, log, prefix=("prlimit", "--fsize=262144", "--"))
+    api = server.api()
     acknowledged, refused = [], 0
     for i in range(300):
-        status, body = server.answer("/v1/jobs", {"seed": 1000 + i, "periods_transient": 1, "periods_measure": 1,
+        status, body = api.answer("/v1/jobs", {"seed": 1000 + i, "periods_transient": 1, "periods_measure": 1,
                                                   "snapshot_every": 0, "settle_time_max": 1})
         if status == 201:
             acknowledged.append(body["id"])
@@ -164,12 +111,13 @@ def file_size_limit_is_503(binary, tmp, log):
             sys.exit(f"process_faults: the server died under a file-size limit (status {server.proc.returncode})")
     if refused == 0:
         sys.exit("process_faults: 300 POSTs fitted under a 256 KiB file-size limit; the test did not reach it")
-    status, _ = server.answer("/healthz")
+    status, _ = api.answer("/healthz")
     if status not in (200, 503) or server.proc.poll() is not None:
         sys.exit(f"process_faults: /healthz under the file-size limit: {status}")
     server.stop()
-    server = Server(binary, db, log)
-    missing = [j for j in acknowledged if server.answer(f"/v1/jobs/{j}")[0] != 200]
+    server = serve(binary, db, log)
+    api = server.api()
+    missing = [j for j in acknowledged if api.answer(f"/v1/jobs/{j}")[0] != 200]
     server.stop()
     if missing:
         sys.exit(f"process_faults: {len(missing)} of {len(acknowledged)} acknowledged jobs are gone: {missing[:3]}")

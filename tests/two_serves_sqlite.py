@@ -10,79 +10,34 @@ runs once (attempt 1) and is finished by that attempt; and when one process is
 killed with kill -9 mid-job, the other rescues the job once its lease ends and
 finishes it from its checkpoint (attempt 2), while nothing else runs twice.
 """
-import json
 import os
 import re
 import signal
-import subprocess
 import sys
 import tempfile
-import threading
-import time
-import urllib.request
+
+from grainflow_process import Node
 
 SHORT = {"particles": 40, "periods_transient": 2, "periods_measure": 6, "snapshot_every": 0, "seed": 1}
 LONG = {"particles": 60, "periods_transient": 5, "periods_measure": 1000, "snapshot_every": 100,
         "checkpoint_every": 50, "seed": 3}
 
 
-class Serve:
-    def __init__(self, binary, db, log):
-        self.log_path = log
-        self.log = open(log, "ab")
-        self.proc = subprocess.Popen([binary, "serve", "--port", "0", "--db", db, "--workers", "1",
-                                      "--lease-seconds", "4"], stdout=self.log, stderr=subprocess.PIPE)
-        deadline = time.time() + 20
-        while time.time() < deadline:
-            line = self.proc.stderr.readline().decode()
-            self.log.write(line.encode())
-            m = re.search(r"serving on (http://[^ ]+)", line)
-            if m:
-                self.url = m.group(1)
-                break
-        else:
-            sys.exit("two_serves: a server did not start")
-        threading.Thread(target=self._drain, daemon=True).start()
-
-    def _drain(self):
-        for line in self.proc.stderr:
-            self.log.write(line)
-            self.log.flush()
-
-    def call(self, path, body=None):
-        data = None if body is None else json.dumps(body).encode()
-        req = urllib.request.Request(self.url + path, data=data, method="POST" if data else "GET")
-        if data:
-            req.add_header("Content-Type", "application/json")
-        with urllib.request.urlopen(req, timeout=30) as r:
-            return json.loads(r.read())
-
-    def text(self):
-        with open(self.log_path) as f:
-            return f.read()
-
-
-def wait(server, job, pred, seconds=120):
-    deadline = time.time() + seconds
-    j = {}
-    while time.time() < deadline:
-        j = server.call(f"/v1/jobs/{job}")
-        if pred(j):
-            return j
-        time.sleep(0.05)
-    sys.exit(f"two_serves: job {job} stuck in {j.get('state')}")
+def serve(binary, db, log):
+    return Node(binary, ["serve", "--port", "0", "--db", db, "--workers", "1", "--lease-seconds", "4"], log,
+                "two_serves")
 
 
 def main():
     binary = os.path.abspath(sys.argv[1])
     with tempfile.TemporaryDirectory() as tmp:
         db = os.path.join(tmp, "shared.db")
-        a = Serve(binary, db, os.path.join(tmp, "a.log"))
-        b = Serve(binary, db, os.path.join(tmp, "b.log"))
+        a = serve(binary, db, os.path.join(tmp, "a.log"))
+        b = serve(binary, db, os.path.join(tmp, "b.log"))
         try:
             # Submitted to both nodes; either node's worker may run any of them.
-            jobs = [(a if i % 2 else b).call("/v1/jobs", dict(SHORT, seed=i + 1))["id"] for i in range(8)]
-            done = [wait(a, j, lambda j: j["state"] in ("succeeded", "failed")) for j in jobs]
+            jobs = [(a if i % 2 else b).api().call("/v1/jobs", dict(SHORT, seed=i + 1))["id"] for i in range(8)]
+            done = [a.api().wait(j, lambda j: j["state"] in ("succeeded", "failed")) for j in jobs]
             logs = a.text() + b.text()
             for j, d in zip(jobs, done):
                 runs = re.findall(rf"job {j} running on (\S+)", logs)
@@ -92,13 +47,13 @@ def main():
             print(f"two_serves: 8 short jobs, each run once (node a ran {ran_a}, node b ran {8 - ran_a})")
 
             # kill -9 the node running the long job: the other rescues it after the lease.
-            long_job = a.call("/v1/jobs", LONG)["id"]
-            wait(a, long_job, lambda j: j["progress"]["periods_done"] >= 200)
+            long_job = a.api().call("/v1/jobs", LONG)["id"]
+            a.api().wait(long_job, lambda j: j["progress"]["periods_done"] >= 200)
             holder = a if f"job {long_job} running" in a.text() else b
             other = b if holder is a else a
             holder.proc.send_signal(signal.SIGKILL)
             holder.proc.wait()
-            d = wait(other, long_job, lambda j: j["state"] in ("succeeded", "failed"))
+            d = other.api().wait(long_job, lambda j: j["state"] in ("succeeded", "failed"))
             text = other.text()
             m = re.search(rf"job {long_job} succeeded after .* \(resumed from its checkpoint at period (\d+)\)", text)
             if d["state"] != "succeeded" or d["attempts"] != 2 or not m or "1 interrupted jobs queued again" not in text:
@@ -106,7 +61,7 @@ def main():
             print(f"two_serves: kill -9 of the node running the long job: the other node rescued it and resumed "
                   f"from period {m.group(1)} (attempt {d['attempts']})")
             for j in jobs:
-                if other.call(f"/v1/jobs/{j}")["attempts"] != 1:
+                if other.api().call(f"/v1/jobs/{j}")["attempts"] != 1:
                     sys.exit(f"two_serves: job {j} ran again after the rescue")
         except SystemExit:
             for s in (a, b):
@@ -115,8 +70,7 @@ def main():
         finally:
             for s in (a, b):
                 if s.proc.poll() is None:
-                    s.proc.send_signal(signal.SIGTERM)
-                    s.proc.wait(timeout=20)
+                    s.stop()
 
 
 if __name__ == "__main__":
