@@ -11,15 +11,16 @@ byte a second (half GETs, half POST heads), waits 2 s, then times 20
 prints the median and the slowest. Needs N + ~100 file descriptors.
 """
 import os
-import re
 import resource
 import socket
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 import urllib.parse
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+from grainflow_process import Node  # noqa: E402
+from slow_heads import SlowHeads  # noqa: E402
 
 
 def healthz_ms(host, port):
@@ -37,34 +38,17 @@ def healthz_ms(host, port):
 
 
 def measure(host, port, n):
-    slow = []
-    for i in range(n):
-        s = socket.create_connection((host, port), timeout=5)
-        s.sendall(b"GET /healthz HTTP/1.1\r\nHost: b\r\nX-Slow: " if i % 2 else
-                  b"POST /v1/jobs HTTP/1.1\r\nHost: b\r\nContent-Type: application/json\r\nX-Slow: ")
-        slow.append(s)
-    stop = threading.Event()
-
-    def trickle():
-        while not stop.is_set():
-            for s in slow:
-                try:
-                    s.send(b"a")
-                except OSError:
-                    pass
-            stop.wait(1)
-
-    t = threading.Thread(target=trickle, daemon=True)
-    t.start()
-    time.sleep(2)
-    times, ok = [], 0
-    for _ in range(20):
-        ms, good = healthz_ms(host, port)
-        times.append(ms)
-        ok += good
-        time.sleep(0.05)
-    stop.set()
-    t.join()
+    heads = [b"POST /v1/jobs HTTP/1.1\r\nHost: b\r\nContent-Type: application/json\r\nX-Slow: ",
+             b"GET /healthz HTTP/1.1\r\nHost: b\r\nX-Slow: "]
+    with SlowHeads(host, port, n, heads, 1) as slow_heads:
+        time.sleep(2)
+        times, ok = [], 0
+        for _ in range(20):
+            ms, good = healthz_ms(host, port)
+            times.append(ms)
+            ok += good
+            time.sleep(0.05)
+    slow = slow_heads.sockets
     alive = 0
     for s in slow:
         s.setblocking(False)
@@ -93,23 +77,17 @@ def main():
         binary = os.path.abspath(args[0])
         counts = [int(a) for a in args[1:]] or [200, 1000, 2000, 4000]
         tmp = tempfile.mkdtemp()
-        server = subprocess.Popen([binary, "serve", "--port", "0", "--db", os.path.join(tmp, "b.db"), "--workers", "1",
-                                   "--max-connections", str(max(counts) + 100), "--request-timeout", "60"],
-                                  stderr=subprocess.PIPE)
-        while True:
-            line = server.stderr.readline().decode()
-            m = re.search(r"serving on http://([^:]+):(\d+)", line)
-            if m:
-                host, port = m.group(1), int(m.group(2))
-                break
-        threading.Thread(target=lambda: [None for _ in server.stderr], daemon=True).start()
+        server = Node(binary, ["serve", "--port", "0", "--db", os.path.join(tmp, "b.db"), "--workers", "1",
+                               "--max-connections", str(max(counts) + 100), "--request-timeout", "60"],
+                      os.path.join(tmp, "server.log"), "slow_clients")
+        u = urllib.parse.urlparse(server.url)
+        host, port = u.hostname, u.port
     try:
         for n in counts:
             measure(host, port, n)
     finally:
         if server:
-            server.terminate()
-            server.wait()
+            server.stop()
 
 
 if __name__ == "__main__":

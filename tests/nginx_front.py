@@ -22,8 +22,10 @@ import socket
 import subprocess
 import sys
 import tempfile
-import threading
 import time
+
+from grainflow_process import Node
+from slow_heads import SlowHeads
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONF = os.path.join(HERE, "..", "deploy", "nginx.conf")
@@ -69,18 +71,10 @@ def main():
     tmp = tempfile.mkdtemp(prefix="grainflow-nginx-")
     procs = []
     try:
-        service = subprocess.Popen([binary, "serve", "--port", "0", "--db", os.path.join(tmp, "g.db"),
-                                    "--workers", "1"], stderr=subprocess.PIPE)
-        procs.append(service)
-        while True:
-            line = service.stderr.readline().decode()
-            if not line:
-                fail("the service did not start")
-            m = re.search(r"serving on http://[^:]+:(\d+)", line)
-            if m:
-                upstream = int(m.group(1))
-                break
-        threading.Thread(target=lambda: [None for _ in service.stderr], daemon=True).start()
+        service = Node(binary, ["serve", "--port", "0", "--db", os.path.join(tmp, "g.db"), "--workers", "1"],
+                       os.path.join(tmp, "service.log"), "nginx_front")
+        procs.append(service.proc)
+        upstream = int(re.search(r":(\d+)$", service.url).group(1))
 
         port = free_port()
         site = open(CONF).read()
@@ -126,34 +120,16 @@ http {{
         print("nginx_front: /healthz 200 and POST /v1/jobs 201 through nginx")
 
         # Slow heads from one address.
-        slow = []
-        for _ in range(200):
-            s = socket.create_connection(("127.0.0.1", port), timeout=5)
-            s.sendall(b"GET /healthz HTTP/1.1\r\nHost: t\r\nX-Slow: ")
-            slow.append(s)
-        stop = threading.Event()
-
-        def trickle():
-            while not stop.is_set():
-                for s in slow:
-                    try:
-                        s.send(b"a")
-                    except OSError:
-                        pass
-                stop.wait(0.2)
-
-        t = threading.Thread(target=trickle, daemon=True)
-        t.start()
-        time.sleep(0.3)
-        worst = 0.0
-        for _ in range(5):
-            for raw, want in ((HEALTHZ, 200), (POST, 201)):
-                status, ms = request(port, raw)
-                if status != want:
-                    fail(f"with 200 slow heads open, a fresh request got {status}, not {want}")
-                worst = max(worst, ms)
-        stop.set()
-        t.join()
+        with SlowHeads("127.0.0.1", port, 200, [b"GET /healthz HTTP/1.1\r\nHost: t\r\nX-Slow: "], 0.2) as heads:
+            time.sleep(0.3)
+            worst = 0.0
+            for _ in range(5):
+                for raw, want in ((HEALTHZ, 200), (POST, 201)):
+                    status, ms = request(port, raw)
+                    if status != want:
+                        fail(f"with 200 slow heads open, a fresh request got {status}, not {want}")
+                    worst = max(worst, ms)
+        slow = heads.sockets
         print(f"nginx_front: with 200 slow heads open through nginx, the slowest of 5 /healthz and 5 POSTs "
               f"took {worst:.1f} ms")
 
