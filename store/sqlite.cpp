@@ -52,10 +52,6 @@ void Statement::bind(int index, std::span<const std::byte> bytes) {
   if (rc != SQLITE_OK) fail(rc);
 }
 
-void Statement::bind(int index, std::span<const double> values) {
-  bind(index, std::span<const std::byte>(encode_doubles(values)));
-}
-
 void Statement::bind(int index, std::nullopt_t) {
   if (int rc = sqlite3_bind_null(stmt_.get(), index); rc != SQLITE_OK) fail(rc);
 }
@@ -97,24 +93,6 @@ std::span<const std::byte> Statement::column_blob(int column) const {
   int size = sqlite3_column_bytes(stmt_.get(), column);
   if (!data) return {};
   return {static_cast<const std::byte*>(data), static_cast<std::size_t>(size)};
-}
-
-std::vector<double> Statement::column_doubles(int column) const {
-  try {
-    return decode_doubles(column_blob(column));
-  } catch (const Error& e) {
-    throw Error(SQLITE_MISMATCH, std::string(e.what()) + " (SQL: " + sqlite3_sql(stmt_.get()) + ")");
-  }
-}
-
-std::optional<std::int64_t> Statement::column_optional_int64(int column) const {
-  if (is_null(column)) return std::nullopt;
-  return column_int64(column);
-}
-
-std::optional<std::string> Statement::column_optional_text(int column) const {
-  if (is_null(column)) return std::nullopt;
-  return column_text(column);
 }
 
 // ---- Connection --------------------------------------------------------------------------

@@ -32,8 +32,6 @@ class Statement {
   void bind(int index, double value);
   void bind(int index, std::string_view text);
   void bind(int index, std::span<const std::byte> bytes);
-  // Stored as a BLOB of little-endian IEEE-754 doubles, 8 bytes each, on every host.
-  void bind(int index, std::span<const double> values);
   void bind(int index, std::nullopt_t);
   template <class T>
   void bind(int index, const std::optional<T>& value) {
@@ -55,10 +53,6 @@ class Statement {
   std::string column_text(int column) const;
   // Valid until the next step(), reset() or destruction.
   std::span<const std::byte> column_blob(int column) const;
-  // Decodes a BLOB written by bind(int, std::span<const double>).
-  std::vector<double> column_doubles(int column) const;
-  std::optional<std::int64_t> column_optional_int64(int column) const;
-  std::optional<std::string> column_optional_text(int column) const;
   std::vector<Value> row() const;  // every column of the current row
 
  private:
