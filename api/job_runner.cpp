@@ -48,19 +48,24 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease
   // The user's cancel reaches the run through `stop` from this process, and
   // through the store from anywhere else (a deleted job reads as lost).
   auto last_write = Clock::now();
-  const auto poll = [&](const sim::Progress& p) {
-    const auto now = Clock::now();
-    if (now - last_write < progress_interval && p.fraction < 1) return;
-    last_write = now;
+  // Every write that renews the lease also says whether the job was
+  // cancelled or taken over meanwhile. A store error means the database is
+  // out of reach for now: simulate on; the next write tries again, and
+  // fencing refuses it if the lease ran out meanwhile.
+  const auto renew = [&](const auto& write) {
+    last_write = Clock::now();
     try {
-      const store::Renewal r =
-          store.update_progress(lease, p.fraction, p.periods_done, p.periods_total, now_ms(), lease_ms);
+      const store::Renewal r = write();
       if (r == store::Renewal::cancel_requested) stop = true;
       held(r != store::Renewal::lost);
     } catch (const store::Error&) {
-      // The database is out of reach for now: simulate on; the next write
-      // tries again, and fencing refuses it if the lease ran out meanwhile.
     }
+  };
+  const auto poll = [&](const sim::Progress& p) {
+    if (Clock::now() - last_write < progress_interval && p.fraction < 1) return;
+    renew([&] {
+      return store.update_progress(lease, p.fraction, p.periods_done, p.periods_total, now_ms(), lease_ms);
+    });
   };
   const auto lost_run = [&](std::int64_t particle_steps, int resumed_from) {
     return JobRun{JobOutcome::lost, "its lease ran out and another attempt holds it", particle_steps, seconds(),
@@ -97,12 +102,11 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease
       return done > 0 && seconds() / done * periods < checkpoint_grace_seconds;
     };
     control.cancel = &stop;
-    // A period can last hours (a tiny time step): a cancel from another
-    // process is looked for within the period too.
+    // A period can last hours (a tiny time step): within it the lease is
+    // renewed, and a cancel from another process seen, as at progress.
     control.on_tick = [&] {
       if (Clock::now() - last_write < progress_interval) return;
-      last_write = Clock::now();
-      if (store.is_cancel_requested(job.id)) stop = true;
+      renew([&] { return store.renew_lease(lease, now_ms(), lease_ms); });
     };
     const sim::RunResult r = sim::run(parsed.params, control);
     const std::int64_t particle_steps = r.steps * parsed.params.particles;
