@@ -106,14 +106,41 @@ add_library(grainflow_api
 target_include_directories(grainflow_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_api PUBLIC grainflow_sim grainflow_store nlohmann_json::nlohmann_json)
 
-# server: cpp-httplib, the worker threads, metrics. openapi.yaml and the web
-# page are compiled in.
+# server: cpp-httplib, the worker threads, metrics. openapi.yaml and every
+# file under web/ are compiled in; a file added to web/ is served at its path
+# (server/http_server.hpp, WebFile) with the media type of its suffix.
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml GRAINFLOW_OPENAPI_YAML)
-file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/index.html GRAINFLOW_WEB_INDEX_HTML)
-file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/app.js GRAINFLOW_WEB_APP_JS)
-file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/style.css GRAINFLOW_WEB_STYLE_CSS)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
-  openapi.yaml web/index.html web/app.js web/style.css)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS openapi.yaml)
+file(GLOB_RECURSE web_files CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/web
+     ${CMAKE_CURRENT_SOURCE_DIR}/web/*)
+list(SORT web_files)
+set(GRAINFLOW_WEB_FILES "")
+foreach(web_file IN LISTS web_files)
+  if(web_file MATCHES "(^|/)\\.")  # an editor's or a tool's hidden file
+    continue()
+  endif()
+  if(web_file MATCHES "\\.html$")
+    set(web_type "text/html; charset=utf-8")
+  elseif(web_file MATCHES "\\.js$")
+    set(web_type "text/javascript; charset=utf-8")
+  elseif(web_file MATCHES "\\.css$")
+    set(web_type "text/css; charset=utf-8")
+  else()
+    message(FATAL_ERROR "web/${web_file}: no media type for this suffix (add one in CMakeLists.txt)")
+  endif()
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/${web_file} web_body)
+  string(FIND "${web_body}" ")web_file\"" web_clash)
+  if(NOT web_clash EQUAL -1)
+    message(FATAL_ERROR "web/${web_file} holds the raw string delimiter )web_file\" of server/web_assets.cpp.in")
+  endif()
+  if(web_file STREQUAL "index.html")
+    set(web_path "/")
+  else()
+    set(web_path "/${web_file}")
+  endif()
+  string(APPEND GRAINFLOW_WEB_FILES "      {\"${web_path}\", \"${web_type}\", R\"web_file(${web_body})web_file\"},\n")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS web/${web_file})
+endforeach()
 configure_file(server/openapi_yaml.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_yaml.cpp @ONLY)
 configure_file(server/web_assets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp @ONLY)
 add_library(grainflow_server

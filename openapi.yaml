@@ -26,9 +26,9 @@ info:
 
     **Authentication.** A server started with `--token-file` (or `GRAINFLOW_TOKEN`)
     requires `Authorization: Bearer <token>` (the scheme in any case, RFC 9110) on
-    every route but `/healthz` and the web page's files `/`, `/app.js` and
-    `/style.css`, which hold no data and which a browser loads before it can send a
-    token (`curl -H "Authorization: Bearer $TOKEN" ...`); without a token every
+    every route but `/healthz` and the web page's files (`/`, `/app.js`,
+    `/style.css` and the modules `/{module}.js`, `/views/{view}.js`), which hold no
+    data and which a browser loads before it can send a token (`curl -H "Authorization: Bearer $TOKEN" ...`); without a token every
     route is open.
 
     **Limits.** Bodies are at most 64 KiB by default (413) and must carry a
@@ -1055,8 +1055,8 @@ paths:
       summary: The web page that submits, follows and shows jobs and sweeps
       description: |
         Open http://127.0.0.1:8080/ in a browser, or `curl http://127.0.0.1:8080/`.
-        Needs no token, like its script and style sheet: it holds no data, and the
-        page asks for the token and sends it with its own requests.
+        Needs no token, like its script, modules and style sheet: it holds no data,
+        and the page asks for the token and sends it with its own requests.
       security: []
       responses:
         "200":
@@ -1072,9 +1072,11 @@ paths:
     get:
       tags: [web]
       operationId: getWebScript
-      summary: The web page's script
+      summary: The web page's script, the entry module that imports the others
       description: |
-        `curl http://127.0.0.1:8080/app.js`. Needs no token.
+        `curl http://127.0.0.1:8080/app.js`. Needs no token. The page loads it
+        as a JavaScript module (`<script type="module">`); it imports the other
+        modules by relative paths, each a file of `web/` served at its path.
       security: []
       responses:
         "200":
@@ -1082,6 +1084,59 @@ paths:
           content:
             text/javascript:
               schema: {type: string}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
+  /{module}.js:
+    get:
+      tags: [web]
+      operationId: getWebModule
+      summary: A module of the web page (the API client, the snapshot player, ...)
+      description: |
+        `curl http://127.0.0.1:8080/api.js`. Needs no token. Every `.js` file at
+        the top of `web/` is served here; `/app.js` imports them.
+      security: []
+      parameters:
+        - name: module
+          in: path
+          required: true
+          description: The file's name without `.js`, e.g. `api`, `player`, `svg`.
+          schema: {type: string, maxLength: 32}
+      responses:
+        "200":
+          description: The module.
+          content:
+            text/javascript:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
+  /views/{view}.js:
+    get:
+      tags: [web]
+      operationId: getWebView
+      summary: A view of the web page (the overview, a job's page, a sweep's page)
+      description: |
+        `curl http://127.0.0.1:8080/views/job.js`. Needs no token. Every `.js`
+        file of `web/views/` is served here; each exports the `render` function
+        of one page of the web page's router.
+      security: []
+      parameters:
+        - name: view
+          in: path
+          required: true
+          description: The file's name without `.js`, e.g. `overview`, `job`, `sweep`.
+          schema: {type: string, maxLength: 32}
+      responses:
+        "200":
+          description: The module.
+          content:
+            text/javascript:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}

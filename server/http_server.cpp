@@ -169,10 +169,9 @@ void HttpServer::install_routes() {
     // length of zero. The Request is httplib's own, non-const object.
     if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && !req.has_header("Content-Length"))
       const_cast<httplib::Request&>(req).set_header("Content-Length", "0");
-    // The page and its files hold no data, and a browser cannot send a token
-    // to load them; the page then asks for the token and sends it itself.
-    const bool open_path = req.path == "/healthz" || req.path == "/" || req.path == "/app.js" || req.path == "/style.css";
-    if (options_.token && !open_path) {
+    // The routes of Access::open (routes.hpp) need no token; the page asks
+    // for it and sends it with its own requests.
+    if (options_.token && !open_path(req.path)) {
       if (!same_secret(bearer_token(req.get_header_value("Authorization")), *options_.token)) {
         send_problem(req, res, {401, "Unauthorized", "this server needs an Authorization: Bearer <token> header"});
         res.set_header("WWW-Authenticate", "Bearer");

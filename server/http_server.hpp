@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace grainflow::server {
@@ -73,8 +74,15 @@ class HttpServer {
 
 // Compiled in from openapi.yaml and web/.
 extern const char* const openapi_yaml;
-extern const char* const web_index_html;
-extern const char* const web_app_js;
-extern const char* const web_style_css;
+
+// A file of web/, served at path: "/" for index.html, else "/" and its path
+// under web/ ("/views/job.js"), with the media type of its suffix.
+struct WebFile {
+  std::string_view path;
+  std::string_view content_type;
+  std::string_view body;
+};
+// Every file under web/, by path.
+const std::vector<WebFile>& web_files();
 
 }  // namespace grainflow::server

@@ -42,6 +42,13 @@ Reply not_json(const char* what) {
 
 Reply text(const char* content_type, std::string body) { return {200, nullptr, {}, content_type, std::move(body)}; }
 
+// The file of web/ at the request's path.
+Reply web_file(S, Req req) {
+  for (const WebFile& f : web_files())
+    if (f.path == req.path) return {200, nullptr, {}, std::string(f.content_type), std::string(f.body)};
+  return Reply::of({404, "Not found", "the web page has no file " + req.path});
+}
+
 // JSON, or the CSV file when the Accept header asks for it; caches learn
 // that the body depends on the header.
 template <typename Json, typename Csv>
@@ -53,9 +60,9 @@ Reply negotiated(Req req, Json as_json, Csv as_csv) {
 
 }  // namespace
 
-Route::Route(std::string method, std::string path, Handler handler)
-    : method(std::move(method)), path(std::move(path)), handler(handler), regex(path_regex(this->path)),
-      compiled(regex) {}
+Route::Route(std::string method, std::string path, Handler handler, Access access)
+    : method(std::move(method)), path(std::move(path)), handler(handler), access(access),
+      regex(path_regex(this->path)), compiled(regex) {}
 
 std::string path_regex(std::string_view path) {
   std::string out;
@@ -81,7 +88,8 @@ const std::vector<Route>& route_table() {
        [](S s, Req) {
          s.store.queue_depth();  // the database answers
          return Reply::ok({{"status", "ok"}});
-       }},
+       },
+       Access::open},
       {"GET", "/metrics", [](S s, Req) { return text("text/plain; version=0.0.4", s.metrics.render(s.store)); }},
       {"GET", "/openapi.yaml", [](S, Req) { return text("application/yaml", openapi_yaml); }},
       {"POST", "/v1/jobs",
@@ -132,11 +140,21 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/sweeps/{id}/J.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "J"); }},
       {"GET", "/v1/sweeps/{id}/R.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "R"); }},
       {"GET", "/v1/sweeps/{id}/table.csv", [](S s, Req req) { return s.downloads.sweep_table(req.matches[1]); }},
-      {"GET", "/", [](S, Req) { return text("text/html; charset=utf-8", web_index_html); }},
-      {"GET", "/app.js", [](S, Req) { return text("text/javascript; charset=utf-8", web_app_js); }},
-      {"GET", "/style.css", [](S, Req) { return text("text/css; charset=utf-8", web_style_css); }},
+      // The page (web/): the entry module /app.js imports the others by
+      // relative paths, so they are served at their paths under web/.
+      {"GET", "/", web_file, Access::open},
+      {"GET", "/app.js", web_file, Access::open},
+      {"GET", "/style.css", web_file, Access::open},
+      {"GET", "/{module}.js", web_file, Access::open},
+      {"GET", "/views/{view}.js", web_file, Access::open},
   };
   return all;
+}
+
+bool open_path(const std::string& path) {
+  for (const Route& r : route_table())
+    if (r.access == Access::open && std::regex_match(path, r.compiled)) return true;
+  return false;
 }
 
 }  // namespace grainflow::server

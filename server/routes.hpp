@@ -31,12 +31,18 @@ struct Services {
 
 using Handler = api::Reply (*)(const Services&, const httplib::Request&);
 
+// Whether a server started with a token asks for it on the route. Open are
+// the health check and the page's files, which hold no data and which a
+// browser loads before it can send a token.
+enum class Access { token, open };
+
 struct Route {
-  Route(std::string method, std::string path, Handler handler);
+  Route(std::string method, std::string path, Handler handler, Access access = Access::token);
 
   std::string method;
   std::string path;      // "/v1/jobs/{id}/snapshots/{n}.svg"
   Handler handler;
+  Access access;
   std::string regex;     // path_regex(path)
   std::regex compiled;   // for the 405 check of unmatched requests
 };
@@ -44,6 +50,9 @@ struct Route {
 // In matching order: cpp-httplib serves a request with the first route of
 // its method whose regex matches the whole path.
 const std::vector<Route>& route_table();
+
+// Whether a request path is one of an open route's (any method).
+bool open_path(const std::string& path);
 
 // "{id}" becomes a job or sweep id, any other "{name}" one path segment of
 // up to 32 characters (without dots unless a literal suffix such as ".svg"

@@ -437,6 +437,36 @@ TEST_CASE("with a token every route but healthz needs the bearer token") {
   CHECK(c.Get("/v1/jobs", {{"Authorization", "Bearer s3cret-token-0123456789"}})->status == 200);
 }
 
+TEST_CASE("every file of web/ is served at its path with its media type, without a token") {
+  test::TempDir dir;
+  test::ServiceConfig config;
+  config.http.token = "s3cret-token-0123456789";
+  test::Service service(dir.file("jobs.db"), config);
+  auto c = service.client();
+  std::set<std::string> paths;
+  for (const server::WebFile& f : server::web_files()) {
+    INFO(f.path);
+    paths.insert(std::string(f.path));
+    const auto r = c.Get(std::string(f.path));
+    REQUIRE(r);
+    CHECK(r->status == 200);
+    const std::string type = f.path == "/"                ? "text/html; charset=utf-8"
+                             : f.path.ends_with(".js")  ? "text/javascript; charset=utf-8"  // modules need it
+                             : f.path.ends_with(".css") ? "text/css; charset=utf-8"
+                                                        : "a suffix without a media type";
+    CHECK(f.content_type == type);
+    CHECK(r->get_header_value("Content-Type") == type);
+    CHECK(r->body == f.body);
+  }
+  // The page, its style sheet and its modules: the entry, one per view, the player.
+  for (const char* path : {"/", "/style.css", "/app.js", "/api.js", "/player.js", "/svg.js", "/views/overview.js",
+                           "/views/job.js", "/views/sweep.js"})
+    CHECK_MESSAGE(paths.count(path), path);
+  // A module that is not there is a 404, and what is not the page's still needs the token.
+  check_problem(c.Get("/views/nowhere.js"), 404, "/views/nowhere.js");
+  check_problem(c.Get("/v1/jobs.js"), 401, "/v1/jobs.js");
+}
+
 TEST_CASE("the bearer scheme is case-insensitive") {
   test::TempDir dir;
   test::ServiceConfig config;

@@ -329,7 +329,8 @@ TEST_CASE("every registered route is documented and every documented operation i
     // Errors every route can give: the pre-routing checks and the 405 of the path.
     const json& responses = op["responses"];
     for (const char* status : {"405", "411", "413"}) CHECK_MESSAGE(responses.contains(status), status);
-    static const std::set<std::string> open_paths = {"/healthz", "/", "/app.js", "/style.css"};
+    static const std::set<std::string> open_paths = {"/healthz", "/", "/app.js", "/style.css", "/{module}.js",
+                                                      "/views/{view}.js"};
     if (open_paths.count(path)) {
       CHECK(op["security"] == json::array());
       CHECK_FALSE(responses.contains("401"));
@@ -338,7 +339,8 @@ TEST_CASE("every registered route is documented and every documented operation i
       CHECK(responses.contains("401"));
     }
     // Every route that reads the store may find it failing.
-    static const std::set<std::string> storeless = {"/openapi.yaml", "/v1/params", "/", "/app.js", "/style.css"};
+    static const std::set<std::string> storeless = {"/openapi.yaml", "/v1/params", "/",
+                                                    "/app.js", "/style.css", "/{module}.js", "/views/{view}.js"};
     CHECK(responses.contains("503") != bool(storeless.count(path)));
     if (path.starts_with("/v1/jobs/")) CHECK(responses.contains("404"));
     for (const auto& [status, response_ref] : responses.items()) {
@@ -479,6 +481,9 @@ TEST_CASE("the server's responses carry exactly the documented fields") {
   CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg", c.Get((base + "/snapshots/x.svg").c_str()))["status"] == 400);
   CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg", c.Get((base + "/snapshots/99.svg").c_str()))["status"] == 404);
   for (const char* path : {"/", "/app.js", "/style.css"}) CHECK_FALSE(expect_documented("GET", path, c.Get(path)).get<std::string>().empty());
+  CHECK_FALSE(expect_documented("GET", "/{module}.js", c.Get("/api.js")).get<std::string>().empty());
+  CHECK_FALSE(expect_documented("GET", "/views/{view}.js", c.Get("/views/job.js")).get<std::string>().empty());
+  CHECK(expect_documented("GET", "/views/{view}.js", c.Get("/views/nowhere.js"))["status"] == 404);
   // The files, each with its documented media type.
   for (const std::string file : {"/flow.csv", "/flow.vtk", "/trajectory.dump"})
     CHECK_FALSE(expect_documented("GET", "/v1/jobs/{id}" + file, c.Get((base + file).c_str())).get<std::string>().empty());

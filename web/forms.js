@@ -1,0 +1,297 @@
+// The forms of the overview: a run (POST /v1/jobs) and a Gamma sweep
+// (POST /v1/sweeps), their fields made from the parameter table of
+// GET /v1/params, and the errors of a problem+json answer beside the fields
+// they name.
+
+import { ApiError, request } from './api.js';
+import { clear, h } from './dom.js';
+import { shortId } from './format.js';
+
+const isText = (p) => p.type === 'text' || p.type === 'string';
+const isInteger = (p) => p.type === 'integer';
+const defaultText = (p) => (p.default_text !== undefined && p.default_text !== null ? String(p.default_text)
+  : p.default !== undefined && p.default !== null ? String(p.default) : '');
+
+// The fields a run form shows first; the rest sit under "More parameters".
+const MAIN_RUN = ['gamma', 'seed', 'particles', 'restitution', 'collision_time',
+  'periods_transient', 'periods_measure', 'snapshot_every'];
+const MAIN_SWEEP_BASE = ['particles', 'restitution', 'collision_time',
+  'periods_transient', 'periods_measure', 'snapshot_every'];
+const SYMBOLS = {
+  gamma: 'Γ', particles: 'N', restitution: 'e', collision_time: 't_col', width: 'W', diameter: 'd',
+  amplitude: 'b', omega0: 'ω₀', gravity: 'g', stiffness: 'k', damping: 'η', periods_measure: 'M',
+};
+
+function numericDefault(p) {
+  if (typeof p.default === 'number') return p.default;
+  if (typeof p.default === 'string' && p.default.trim() !== '' && Number.isFinite(Number(p.default))) return Number(p.default);
+  return null;
+}
+
+// One labelled input with its help text and a place for its error.
+function paramField(formId, p) {
+  const id = `${formId}-${p.name}`;
+  const hintId = `${id}-hint`;
+  const errId = `${id}-error`;
+  const def = numericDefault(p);
+  const dtext = defaultText(p);
+  const choices = Array.isArray(p.enum) ? p.enum.map(String) : p.name === 'integrator' ? ['verlet', 'euler'] : null;
+  let input;
+  if (isText(p) && choices) {
+    input = h('select', { id, name: p.name, 'aria-describedby': hintId },
+      choices.map((v) => h('option', { value: v, selected: v === dtext }, v)));
+  } else if (isText(p)) {
+    input = h('input', { id, name: p.name, type: 'text', value: dtext, 'aria-describedby': hintId });
+  } else {
+    input = h('input', {
+      id, name: p.name, type: 'number', step: isInteger(p) ? 1 : 'any', inputmode: isInteger(p) ? 'numeric' : 'decimal',
+      value: def ?? '', placeholder: def === null && dtext ? dtext : null,
+      'aria-describedby': hintId,
+    });
+  }
+  const range = (p.minimum !== undefined && p.minimum !== null) || (p.maximum !== undefined && p.maximum !== null)
+    ? ` (${p.minimum ?? '−∞'} to ${p.maximum ?? '∞'})` : '';
+  const symbol = SYMBOLS[p.name] ? h('span', { class: 'symbol' }, ` ${SYMBOLS[p.name]}`) : null;
+  const field = h('div', { class: 'field', 'data-field': p.name },
+    h('label', { for: id }, h('code', null, p.name), symbol),
+    input,
+    h('p', { class: 'hint', id: hintId }, `${p.help || ''}${range}`, def === null && dtext && !isText(p) ? ` · default: ${dtext}` : ''),
+    h('p', { class: 'field-error', id: errId, hidden: true }));
+  return { name: p.name, param: p, input, field, errId, hintId };
+}
+
+// The value to send for one field, or undefined to leave it to the server's
+// default. Only values that differ from the default are sent, so that a
+// default never collides with a parameter given instead of it.
+function fieldValue(f) {
+  const raw = String(f.input.value).trim();
+  if (f.input.validity && f.input.validity.badInput) return { error: 'must be a number' };
+  if (raw === '') return undefined;
+  if (isText(f.param)) return raw === defaultText(f.param) ? undefined : raw;
+  const v = Number(raw);
+  if (!Number.isFinite(v)) return raw;  // the server says what is wrong
+  const def = numericDefault(f.param);
+  if (def !== null && v === def) return undefined;
+  return v;
+}
+
+function setFieldError(f, message) {
+  const err = document.getElementById(f.errId);
+  if (!err) return;
+  err.textContent = message;
+  err.hidden = false;
+  f.input.setAttribute('aria-invalid', 'true');
+  f.input.setAttribute('aria-describedby', `${f.errId} ${f.hintId}`);
+  f.field.classList.add('invalid');
+}
+
+function clearErrors(form, fields) {
+  for (const f of fields) {
+    const err = document.getElementById(f.errId);
+    if (err) { err.textContent = ''; err.hidden = true; }
+    f.input.removeAttribute('aria-invalid');
+    f.input.setAttribute('aria-describedby', f.hintId);
+    f.field.classList.remove('invalid');
+  }
+  const summary = form.querySelector('.form-summary');
+  clear(summary);
+  summary.hidden = true;
+  summary.className = 'form-summary';
+}
+
+function normaliseField(name) {
+  return String(name || '').replace(/^\/+/, '').replace(/\//g, '.').replace(/\[(\d+)\]/g, '.$1');
+}
+
+// Puts each error of a problem beside its field (lookup maps a field name
+// to a field, or null); what matches no field goes in the summary.
+function showProblem(form, err, lookup) {
+  const summary = form.querySelector('.form-summary');
+  clear(summary);
+  summary.className = 'form-summary error';
+  const p = err.problem || {};
+  summary.append(h('p', null, h('strong', null, p.title || 'The request failed'), p.detail ? ` — ${p.detail}` : ''));
+  const unmatched = [];
+  let first = null;
+  for (const e of Array.isArray(p.errors) ? p.errors : []) {
+    const f = lookup(normaliseField(e.field));
+    if (f) {
+      setFieldError(f, e.message || 'is invalid');
+      if (f.field.closest('details')) f.field.closest('details').open = true;
+      first = first || f;
+    } else {
+      unmatched.push(e);
+    }
+  }
+  if (unmatched.length) {
+    summary.append(h('ul', null, unmatched.map((e) => h('li', null, e.field ? h('code', null, e.field) : null, e.field ? ' ' : '', e.message || ''))));
+  }
+  summary.hidden = false;
+  if (first) first.input.focus();
+  else summary.focus();
+}
+
+function formSummary() {
+  return h('div', { class: 'form-summary', role: 'alert', tabindex: '-1', hidden: true });
+}
+
+export function runForm(params, onCreated) {
+  const formId = 'run';
+  const fields = params.map((p) => paramField(formId, p));
+  const byName = new Map(fields.map((f) => [f.name, f]));
+  const main = MAIN_RUN.map((n) => byName.get(n)).filter(Boolean);
+  const rest = fields.filter((f) => !MAIN_RUN.includes(f.name));
+  const submit = h('button', { type: 'submit', id: 'run-submit' }, 'Submit run');
+  const form = h('form', { id: 'run-form', class: 'param-form', novalidate: true, 'aria-labelledby': 'run-form-title' },
+    h('h2', { id: 'run-form-title' }, 'New run'),
+    h('p', { class: 'hint' }, 'One simulation. Blank fields and untouched defaults are left to the server.'),
+    formSummary(),
+    h('div', { class: 'grid' }, main.map((f) => f.field)),
+    h('details', { class: 'more' }, h('summary', null, 'More parameters'), h('div', { class: 'grid' }, rest.map((f) => f.field))),
+    h('div', { class: 'buttons' }, submit,
+      h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
+    h('p', { class: 'form-status', 'aria-live': 'polite' }));
+  form.addEventListener('reset', () => setTimeout(() => clearErrors(form, fields), 0));
+  form.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    clearErrors(form, fields);
+    const body = {};
+    let local = false;
+    for (const f of fields) {
+      const v = fieldValue(f);
+      if (v && typeof v === 'object' && v.error) { setFieldError(f, v.error); local = true; } else if (v !== undefined) body[f.name] = v;
+    }
+    if (local) { showProblem(form, new ApiError(400, { title: 'Check the marked fields' }), () => null); return; }
+    submit.disabled = true;
+    const status = form.querySelector('.form-status');
+    status.textContent = 'Submitting…';
+    try {
+      const job = await request('/v1/jobs', { method: 'POST', body });
+      status.textContent = '';
+      status.append('Submitted job ', h('a', { href: `#/jobs/${encodeURIComponent(job.id)}` }, shortId(job.id)), '; its progress shows in the list of jobs.');
+      if (onCreated) onCreated(job);
+    } catch (err) {
+      status.textContent = '';
+      showProblem(form, err, (name) => byName.get(name) || null);
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return form;
+}
+
+function listField(formId, name, label, help, value = '') {
+  const id = `${formId}-${name.replace(/\./g, '-')}`;
+  const input = h('input', { id, name, type: 'text', value, spellcheck: 'false', autocomplete: 'off', 'aria-describedby': `${id}-hint` });
+  const field = h('div', { class: 'field', 'data-field': name },
+    h('label', { for: id }, label), input,
+    h('p', { class: 'hint', id: `${id}-hint` }, help),
+    h('p', { class: 'field-error', id: `${id}-error`, hidden: true }));
+  return { name, input, field, errId: `${id}-error`, hintId: `${id}-hint` };
+}
+
+function parseList(text) {
+  const parts = String(text).split(/[\s,;]+/).filter(Boolean);
+  return parts.map((s) => (Number.isFinite(Number(s)) ? Number(s) : s));
+}
+
+export function sweepForm(params, onCreated) {
+  const formId = 'sweep';
+  const baseParams = params.filter((p) => p.name !== 'gamma' && p.name !== 'seed');
+  const base = baseParams.map((p) => paramField(`${formId}-base`, p));
+  const baseByName = new Map(base.map((f) => [f.name, f]));
+  const from = listField(formId, 'gamma.from', 'Γ from', 'first Gamma', '0.6');
+  const to = listField(formId, 'gamma.to', 'Γ to', 'last Gamma (included)', '2.0');
+  const step = listField(formId, 'gamma.step', 'Γ step', 'spacing', '0.2');
+  const gammaList = listField(formId, 'gamma', 'Γ values', 'Gamma values separated by commas, e.g. 0.8, 1.0, 1.2', '');
+  const seeds = listField(formId, 'seeds', 'Seeds', 'a count (3 runs seeds 1, 2, 3) or a list of seeds, e.g. 4, 7, 9', '3');
+  const restitution = listField(formId, 'restitution', 'Restitution values e (optional)', 'one curve per value, e.g. 0.8, 0.9; blank: the base value', '');
+  const collisionTime = listField(formId, 'collision_time', 'Collision times t_col (optional)', 'one curve per value, e.g. 0.05, 0.1; blank: the base value', '');
+  for (const f of [from, to, step, gammaList]) f.input.inputMode = 'decimal';
+
+  const modeRange = h('input', { type: 'radio', name: 'gamma-mode', id: 'sweep-gamma-mode-range', value: 'range', checked: true });
+  const modeList = h('input', { type: 'radio', name: 'gamma-mode', id: 'sweep-gamma-mode-list', value: 'list' });
+  const rangeBox = h('div', { class: 'grid three' }, from.field, to.field, step.field);
+  const listBox = h('div', { class: 'grid', hidden: true }, gammaList.field);
+  const syncMode = () => { rangeBox.hidden = !modeRange.checked; listBox.hidden = modeRange.checked; };
+  modeRange.addEventListener('change', syncMode);
+  modeList.addEventListener('change', syncMode);
+
+  const sweepFields = [from, to, step, gammaList, seeds, restitution, collisionTime];
+  const all = [...sweepFields, ...base];
+  const sweepByName = new Map(sweepFields.map((f) => [f.name, f]));
+  const lookup = (name) => {
+    if (name.startsWith('base.')) return baseByName.get(name.slice(5).split('.')[0]) || null;
+    if (sweepByName.has(name)) {
+      if (name === 'gamma' && modeRange.checked) return from;
+      return sweepByName.get(name);
+    }
+    const head = name.split('.')[0];
+    if (head === 'gamma') return modeRange.checked ? from : gammaList;
+    if (sweepByName.has(head)) return sweepByName.get(head);
+    return baseByName.get(head) || null;
+  };
+
+  const main = MAIN_SWEEP_BASE.map((n) => baseByName.get(n)).filter(Boolean);
+  const rest = base.filter((f) => !MAIN_SWEEP_BASE.includes(f.name));
+  const submit = h('button', { type: 'submit', id: 'sweep-submit' }, 'Submit sweep');
+  const form = h('form', { id: 'sweep-form', class: 'param-form', novalidate: true, 'aria-labelledby': 'sweep-form-title' },
+    h('h2', { id: 'sweep-form-title' }, 'New Γ sweep'),
+    h('p', { class: 'hint' }, 'One run per Γ, seed and (e, t_col); J and R are averaged over the seeds, and Γc is estimated from the curve.'),
+    formSummary(),
+    h('fieldset', null, h('legend', null, 'Γ = bω₀²/g'),
+      h('div', { class: 'radios' },
+        h('span', null, modeRange, h('label', { for: modeRange.id }, 'range')),
+        h('span', null, modeList, h('label', { for: modeList.id }, 'list'))),
+      rangeBox, listBox),
+    h('div', { class: 'grid' }, seeds.field, restitution.field, collisionTime.field),
+    h('fieldset', null, h('legend', null, 'Base parameters of every run'),
+      h('div', { class: 'grid' }, main.map((f) => f.field)),
+      h('details', { class: 'more' }, h('summary', null, 'More parameters'), h('div', { class: 'grid' }, rest.map((f) => f.field)))),
+    h('div', { class: 'buttons' }, submit, h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
+    h('p', { class: 'form-status', 'aria-live': 'polite' }));
+  form.addEventListener('reset', () => setTimeout(() => { clearErrors(form, all); syncMode(); }, 0));
+
+  form.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    clearErrors(form, all);
+    const body = { base: {} };
+    let local = false;
+    for (const f of base) {
+      const v = fieldValue(f);
+      if (v && typeof v === 'object' && v.error) { setFieldError(f, v.error); local = true; } else if (v !== undefined) body.base[f.name] = v;
+    }
+    const need = (f) => {
+      const t = f.input.value.trim();
+      if (t === '') { setFieldError(f, 'is required'); local = true; return null; }
+      const v = Number(t);
+      return Number.isFinite(v) ? v : t;
+    };
+    if (modeRange.checked) body.gamma = { from: need(from), to: need(to), step: need(step) };
+    else if (gammaList.input.value.trim() === '') { setFieldError(gammaList, 'give at least one value'); local = true; } else body.gamma = parseList(gammaList.input.value);
+    const seedText = seeds.input.value.trim();
+    if (seedText !== '') {
+      const list = parseList(seedText);
+      body.seeds = list.length === 1 && !/[,;\s]/.test(seedText) ? list[0] : list;
+    }
+    if (restitution.input.value.trim() !== '') body.restitution = parseList(restitution.input.value);
+    if (collisionTime.input.value.trim() !== '') body.collision_time = parseList(collisionTime.input.value);
+    if (local) { showProblem(form, new ApiError(400, { title: 'Check the marked fields' }), () => null); return; }
+    submit.disabled = true;
+    const status = form.querySelector('.form-status');
+    status.textContent = 'Submitting…';
+    try {
+      const sweep = await request('/v1/sweeps', { method: 'POST', body });
+      status.textContent = '';
+      status.append('Submitted sweep ', h('a', { href: `#/sweeps/${encodeURIComponent(sweep.id)}` }, shortId(sweep.id)),
+        sweep.progress && sweep.progress.jobs_total !== undefined ? ` with ${sweep.progress.jobs_total} runs.` : '.');
+      if (onCreated) onCreated(sweep);
+    } catch (err) {
+      status.textContent = '';
+      showProblem(form, err, lookup);
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return form;
+}
