@@ -10,7 +10,11 @@
 // picture (an <img> that decoded, naturalWidth > 0) and a snapshot player
 // that steps to the next snapshot; a small Gamma sweep submitted through the
 // sweep form finishes on its page with its table, Gamma_c and both curves.
-// No uncaught error in the page along the way. Prints PASS or FAIL.
+// Then a case per view and its key control: the overview's state filter, its
+// error without /v1/params, the player's Play/Pause, arrow keys and slider,
+// a job's Cancel and Delete, a sweep's Cancel, the router's unknown pages,
+// and the token box. No uncaught error in the page along the way. Prints
+// PASS or FAIL.
 'use strict';
 
 const path = require('node:path');
@@ -184,6 +188,131 @@ async function main() {
       const statuses = await page.evaluate(async (list) => Promise.all(list.map(async (u) => (await fetch(u)).status)), hrefs);
       expect(hrefs.length === 4 && statuses.every((st) => st === 200), `sweep downloads ${JSON.stringify(hrefs)}: ${JSON.stringify(statuses)}`);
       await shot(page, 'sweep');
+    });
+
+    // A case per view (views/overview.js, job.js, sweep.js, player.js, the
+    // router and token box of app.js): each renders, and its key control works.
+    const sweepId = /#\/sweeps\/([A-Za-z0-9_-]+)/.exec(page.url())[1];
+    const submit = (path, body) => page.evaluate(async ([p, b]) => {
+      const res = await fetch(p, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(b) });
+      return (await res.json()).id;
+    }, [path, body]);
+    const longRun = { periods_transient: 10, periods_measure: 20000, snapshot_every: 0 };
+
+    await step('overview: the state filter lists the jobs of that state only', async () => {
+      await page.goto(`${base}/#/`);
+      const row = page.locator(`table.list tr[data-id="${jobId}"]`);
+      await row.waitFor();
+      await page.locator(`table.list tr[data-id="${sweepId}"] .badge`, { hasText: 'succeeded' }).waitFor();
+      await page.selectOption('#jobs-state-filter', 'failed');
+      await row.waitFor({ state: 'detached' });
+      await page.locator('table.list tr.empty').first().waitFor();
+      await page.selectOption('#jobs-state-filter', 'succeeded');
+      await row.waitFor();
+      await page.selectOption('#jobs-state-filter', '');
+    });
+
+    await step('overview: without /v1/params the forms say why, and Try again brings them', async () => {
+      const other = await context.newPage();
+      other.on('pageerror', (err) => pageErrors.push(err.message));
+      try {
+        await other.route('**/v1/params', (r) => r.fulfill({
+          status: 503, contentType: 'application/problem+json',
+          body: JSON.stringify({ status: 503, title: 'Service unavailable', detail: 'the test keeps the table back' }),
+        }));
+        await other.goto(`${base}/#/new-run`);
+        const box = other.locator('#params-error');
+        await box.waitFor();
+        const text = await box.textContent();
+        expect(/\/v1\/params/.test(text) && /the test keeps the table back/.test(text), `the error says "${text}"`);
+        expect(await other.locator('#run-form').count() === 0, 'a run form without the parameter table');
+        await other.unroute('**/v1/params');
+        await other.click('#params-retry');
+        await other.waitForSelector('#run-form');
+        expect(await other.inputValue('#run-gamma') === '1.44', 'the Gamma field does not hold the default 1.44 after Try again');
+        expect(await other.locator('#params-error').count() === 0, 'the error stays after the table came');
+      } finally {
+        await other.close();
+      }
+    });
+
+    await step('job page: the snapshot player plays, pauses, and follows the arrow keys and the slider', async () => {
+      await page.goto(`${base}/#/jobs/${jobId}`);
+      const player = page.locator('#snapshot-player');
+      await page.waitForSelector('#snapshot-player[data-position="0"]');
+      await page.focus('#snapshot-next');
+      await page.keyboard.press('ArrowRight');
+      await page.waitForSelector('#snapshot-player[data-position="1"]');
+      await page.keyboard.press('ArrowLeft');
+      await page.waitForSelector('#snapshot-player[data-position="0"]');
+      await page.$eval('#snapshot-position', (el) => { el.value = '4'; el.dispatchEvent(new Event('input')); });
+      await page.waitForSelector('#snapshot-player[data-position="4"]');
+      expect(/^Snapshot 5 of 6: period 6\b/.test(await page.textContent('#snapshot-caption')), 'the slider did not show snapshot 5');
+      await page.click('#snapshot-play');
+      expect(await page.getAttribute('#snapshot-play', 'aria-pressed') === 'true', 'Play is not pressed');
+      await page.waitForSelector('#snapshot-player[data-position="5"]');
+      await page.waitForSelector('#snapshot-player[data-position="0"]');  // it wraps around
+      await page.click('#snapshot-play');
+      expect(await page.getAttribute('#snapshot-play', 'aria-pressed') === 'false', 'Pause did not release Play');
+      await page.waitForTimeout(500);  // a frame on its way when Pause came is still shown
+      const paused = await player.getAttribute('data-position');
+      await page.waitForTimeout(1200);  // more than two frames of playing (450 ms each)
+      expect(await player.getAttribute('data-position') === paused, 'the player moved while paused');
+    });
+
+    await step('job page: Cancel stops a running job and Delete removes it', async () => {
+      const id = await submit('/v1/jobs', longRun);
+      await page.goto(`${base}/#/jobs/${id}`);
+      await page.locator('.title-row .badge', { hasText: /queued|running/ }).waitFor();
+      expect(await page.isVisible('#job-cancel'), 'Cancel is not offered for an active job');
+      expect(await page.isHidden('#job-delete'), 'Delete is offered for an active job');
+      await page.click('#job-cancel');
+      await page.locator('.title-row .badge', { hasText: 'cancelled' }).waitFor({ timeout: JOB_TIMEOUT });
+      await page.locator('.message', { hasText: 'The job was cancelled' }).waitFor();
+      expect(await page.isHidden('#job-cancel'), 'Cancel is still offered for a cancelled job');
+      page.once('dialog', (dialog) => dialog.accept());
+      await page.click('#job-delete');
+      await page.waitForURL(/#\/$/);
+      await page.waitForSelector(`table.list tr[data-id="${jobId}"]`);
+      expect(await page.locator(`table.list tr[data-id="${id}"]`).count() === 0, 'the deleted job is still listed');
+      const status = await page.evaluate(async (j) => (await fetch(`/v1/jobs/${j}`)).status, id);
+      expect(status === 404, `the deleted job answers ${status}`);
+    });
+
+    await step('sweep page: Cancel ends a running sweep', async () => {
+      const id = await submit('/v1/sweeps', { gamma: [1.0, 1.2], seeds: 1, base: longRun });
+      await page.goto(`${base}/#/sweeps/${id}`);
+      await page.locator('.title-row .badge', { hasText: /queued|running/ }).waitFor();
+      expect(await page.isVisible('#sweep-cancel'), 'Cancel is not offered for an active sweep');
+      await page.click('#sweep-cancel');
+      await page.locator('.title-row .badge', { hasText: 'cancelled' }).waitFor({ timeout: JOB_TIMEOUT });
+      expect(await page.isHidden('#sweep-cancel'), 'Cancel is still offered for a cancelled sweep');
+      expect(/Γ 1 to 1.2|Γ 1, 1.2/.test(await page.textContent('.status-panel .meta')), 'the grid is not shown');
+    });
+
+    await step('router: an unknown page, job or sweep says so', async () => {
+      await page.goto(`${base}/#/nowhere`);
+      await page.locator('#view h1', { hasText: 'Not found' }).waitFor();
+      await page.goto(`${base}/#/jobs/no-such-job`);
+      await page.locator('#view h1', { hasText: 'No such job' }).waitFor();
+      await page.goto(`${base}/#/sweeps/no-such-sweep`);
+      await page.locator('#view h1', { hasText: 'No such sweep' }).waitFor();
+      await page.click('.site-header nav a[href="#/new-sweep"]');
+      await page.waitForSelector('#sweep-form');
+      expect(await page.getAttribute('.site-header nav a[href="#/new-sweep"]', 'aria-current') === 'page', 'the nav link is not current');
+    });
+
+    await step('token box: a saved token goes with every request, and Clear takes it off', async () => {
+      await page.click('#token-box summary');
+      await page.fill('#token-input', 'a-test-token');
+      const carried = page.waitForRequest((r) => r.url().includes('/v1/') && r.headers().authorization === 'Bearer a-test-token');
+      await page.click('#token-form button[type="submit"]');
+      await carried;
+      expect(await page.textContent('#token-box summary') === 'Access token (set)', 'the box does not say a token is set');
+      const bare = page.waitForRequest((r) => r.url().includes('/v1/') && !r.headers().authorization);
+      await page.click('#token-clear');
+      await bare;
+      expect(await page.textContent('#token-box summary') === 'Access token', 'the box still says a token is set');
     });
 
     expect(pageErrors.length === 0, `errors in the page: ${pageErrors.join('; ')}`);
