@@ -1,5 +1,9 @@
 // Live pages: a view refreshes itself through one poller.
 
+import { problemText, request } from './api.js';
+import { clear, h, view } from './dom.js';
+import { ACTIVE } from './format.js';
+
 const POLL_MS = 1500;
 
 // Calls fn every POLL_MS while it returns true (something is active).
@@ -39,4 +43,27 @@ export function poller(fn) {
       document.removeEventListener('visibilitychange', onVisible);
     },
   };
+}
+
+// The poller of a job's or a sweep's page (ctx.poll): render(it) on every
+// answer of GET path while it is active; one that is not there (404) says
+// so in place of the page, other errors go to statusEl.
+export function follow(ctx, path, noun, render, statusEl) {
+  ctx.poll = poller(async () => {
+    try {
+      const item = await request(path);
+      if (ctx.gone) return false;
+      render(item);
+      return ACTIVE.has(item.state);
+    } catch (err) {
+      if (err.status === 404) {
+        clear(view()).append(h('p', { class: 'crumbs' }, h('a', { href: '#/' }, '← All jobs and sweeps')),
+          h('h1', null, `No such ${noun}`), h('p', null, problemText(err)));
+        return false;
+      }
+      statusEl.textContent = problemText(err);
+      return err.status === 0 || err.status >= 500;
+    }
+  });
+  ctx.poll.kick(true);
 }

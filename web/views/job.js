@@ -6,7 +6,7 @@ import { problemText, request } from '../api.js';
 import { act, add, clear, downloadList, h, view } from '../dom.js';
 import { ACTIVE, badge, duration, jobProgressText, num, progressBar, shortId, updateProgress, when } from '../format.js';
 import { snapshotPlayer } from '../player.js';
-import { poller } from '../poll.js';
+import { follow } from '../poll.js';
 import { pictureUrl, showPicture } from '../svg.js';
 
 const RESULT_ROWS = [
@@ -157,7 +157,7 @@ export async function render(ctx, id) {
     });
   }
 
-  function render(job) {
+  function update(job) {
     clear(state).append(badge(job.state), job.cancel_requested && ACTIVE.has(job.state) ? h('span', { class: 'hint' }, ' cancel requested') : '');
     document.title = `Job ${shortId(job.id)} (${job.state}) · grainflow`;
     updateProgress(progress, job.state === 'succeeded' ? 1 : job.progress && job.progress.fraction, jobProgressText(job));
@@ -188,21 +188,5 @@ export async function render(ctx, id) {
     }
   }
 
-  ctx.poll = poller(async () => {
-    try {
-      const job = await request(`/v1/jobs/${enc}`);
-      if (ctx.gone) return false;
-      render(job);
-      return ACTIVE.has(job.state);
-    } catch (err) {
-      if (err.status === 404) {
-        clear(root).append(h('p', { class: 'crumbs' }, h('a', { href: '#/' }, '← All jobs and sweeps')),
-          h('h1', null, 'No such job'), h('p', null, problemText(err)));
-        return false;
-      }
-      actionStatus.textContent = problemText(err);
-      return err.status === 0 || err.status >= 500;
-    }
-  });
-  ctx.poll.kick(true);
+  follow(ctx, `/v1/jobs/${enc}`, 'job', update, actionStatus);
 }

@@ -5,7 +5,7 @@ import { problemText, request } from '../api.js';
 import { act, add, clear, downloadList, h, view } from '../dom.js';
 import { ACTIVE, badge, gammaCText, num, progressBar, shortId, sweepProgressText, sweepSpecSummary, updateProgress,
   when } from '../format.js';
-import { poller } from '../poll.js';
+import { follow } from '../poll.js';
 import { replacePicture } from '../svg.js';
 
 // The seed mean ± its standard error (within-run and between-seed,
@@ -107,7 +107,7 @@ export async function render(ctx, id) {
     ]).then(() => { figStatus.textContent = ''; }).catch((err) => { figStatus.textContent = `The curves could not be loaded: ${problemText(err)}`; });
   }
 
-  function render(sweep) {
+  function update(sweep) {
     clear(state).append(badge(sweep.state), sweep.cancel_requested && ACTIVE.has(sweep.state) ? h('span', { class: 'hint' }, ' cancel requested') : '');
     document.title = `Sweep ${shortId(sweep.id)} (${sweep.state}) · grainflow`;
     const p = sweep.progress || {};
@@ -137,21 +137,5 @@ export async function render(ctx, id) {
     }
   }
 
-  ctx.poll = poller(async () => {
-    try {
-      const sweep = await request(`/v1/sweeps/${enc}`);
-      if (ctx.gone) return false;
-      render(sweep);
-      return ACTIVE.has(sweep.state);
-    } catch (err) {
-      if (err.status === 404) {
-        clear(root).append(h('p', { class: 'crumbs' }, h('a', { href: '#/' }, '← All jobs and sweeps')),
-          h('h1', null, 'No such sweep'), h('p', null, problemText(err)));
-        return false;
-      }
-      actionStatus.textContent = problemText(err);
-      return err.status === 0 || err.status >= 500;
-    }
-  });
-  ctx.poll.kick(true);
+  follow(ctx, `/v1/sweeps/${enc}`, 'sweep', update, actionStatus);
 }
