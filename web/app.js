@@ -12,8 +12,9 @@ import * as job from './views/job.js';
 import * as overview from './views/overview.js';
 import * as sweep from './views/sweep.js';
 
-// The views by the path of the location's hash, first match wins; a match's
-// groups follow ctx in the view's arguments.
+// The views by the path of the location's hash, first match wins: the
+// match's groups follow ctx in the view's arguments, and a third entry names
+// the element the view then focuses (ctx.focus).
 const VIEWS = [
   [/^\/?$/, overview],
   [/^\/new-run$/, overview, 'new-run'],
