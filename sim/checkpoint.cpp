@@ -2,6 +2,8 @@
 
 #include <bit>
 #include <cstring>
+#include <numeric>
+#include <type_traits>
 
 namespace grainflow::sim {
 
@@ -11,14 +13,22 @@ static_assert(std::endian::native == std::endian::little, "the checkpoint format
 
 constexpr std::uint64_t magic = 0x32'50'4b'43'57'4f'4c'46;  // "FLOWCKP2"
 
+// The particles' arrays that a checkpoint stores, in for_each_array's order:
+// the doubles. The ids are not stored, as the particles are by id.
+template <class A>
+constexpr bool stored = std::is_same_v<std::decay_t<A>, Eigen::ArrayXd>;
+template <class A>
+constexpr bool implied = std::is_same_v<std::decay_t<A>, decltype(Particles::id)>;
+
 class Writer {
  public:
   void u64(std::uint64_t v) { raw(&v, sizeof v); }
   void i64(std::int64_t v) { raw(&v, sizeof v); }
   void f64(double v) { raw(&v, sizeof v); }
-  void doubles(const std::vector<double>& v) {
-    u64(v.size());
-    raw(v.data(), v.size() * sizeof(double));
+  template <class V>  // std::vector<double> or Eigen::ArrayXd
+  void doubles(const V& v) {
+    u64(std::uint64_t(v.size()));
+    raw(v.data(), std::size_t(v.size()) * sizeof(double));
   }
   void field(const FlowField& f) {
     i64(f.columns);
@@ -48,10 +58,11 @@ class Reader {
     v = int(w);
     return true;
   }
-  bool doubles(std::vector<double>& v, std::uint64_t max) {
+  template <class V>  // std::vector<double> or Eigen::ArrayXd
+  bool doubles(V& v, std::uint64_t max) {
     std::uint64_t n = 0;
     if (!u64(n) || n > max || n > (in_.size() - pos_) / sizeof(double)) return false;
-    v.resize(n);
+    v.resize(decltype(v.size())(n));
     return raw(v.data(), n * sizeof(double));
   }
   // A field whose arrays hold columns x rows values.
@@ -90,7 +101,12 @@ std::vector<std::byte> encode(const Checkpoint& c) {
   w.f64(c.surface_height);
   w.i64(c.Ybar);
   w.i64(c.snapshots);
-  for (const auto* v : {&c.x, &c.y, &c.vx, &c.vy, &c.ax, &c.ay}) w.doubles(*v);
+  for_each_array(
+      [&](const char*, const auto& a) {
+        static_assert(stored<decltype(a)> || implied<decltype(a)>, "a new kind of array needs a new format version");
+        if constexpr (stored<decltype(a)>) w.doubles(a);
+      },
+      c.particles);
   w.field(c.flow_sum);
   w.i64(c.flow_intervals);
   w.u64(c.flow_blocks.size());
@@ -115,7 +131,15 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
             r.i64(c.speed_limited_steps) && r.i64(c.neighbor_builds) && r.f64(c.settling_time) &&
             r.f64(c.settling_energy) && r.i64(converged) && r.i64(c.settling_steps) && r.f64(c.surface_height) &&
             r.i32(c.Ybar) && r.i32(c.snapshots);
-  for (auto* v : {&c.x, &c.y, &c.vx, &c.vy, &c.ax, &c.ay}) ok = ok && r.doubles(*v, max_values);
+  for_each_array(
+      [&](const char*, auto& a) {
+        if constexpr (stored<decltype(a)>) ok = ok && r.doubles(a, max_values);
+      },
+      c.particles);
+  Particles& p = c.particles;
+  const std::size_t n = std::size_t(p.x.size());
+  p.id.resize(n);
+  std::iota(p.id.begin(), p.id.end(), 0);
   std::uint64_t blocks = 0;
   ok = ok && r.field(c.flow_sum, max_values) && r.i32(c.flow_intervals) && r.u64(blocks) &&
        blocks <= std::uint64_t(max_flow_blocks);
@@ -123,15 +147,14 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
   c.flow_blocks.resize(blocks);
   for (FlowField& b : c.flow_blocks) ok = ok && r.field(b, max_values) && b.columns == c.flow_sum.columns;
   ok = ok && r.field(c.flow_open_block, max_values) && c.flow_open_block.columns == c.flow_sum.columns &&
-       r.i32(c.flow_block_periods) && c.flow_block_periods >= 1 && r.u64(cells) && cells == c.x.size();
+       r.i32(c.flow_block_periods) && c.flow_block_periods >= 1 && r.u64(cells) && cells == n;
   if (!ok) return std::nullopt;
   c.settling_converged = converged != 0;
   c.last_cells.resize(cells);
   for (Cell& cell : c.last_cells)
     if (!r.i32(cell.X) || !r.i32(cell.Y)) return std::nullopt;
-  const std::size_t n = c.x.size();
-  const bool consistent = r.done() && c.y.size() == n && c.vx.size() == n && c.vy.size() == n && c.ax.size() == n &&
-                          c.ay.size() == n;
+  bool consistent = r.done();
+  for_each_array([&](const char*, const auto& a) { consistent = consistent && std::size_t(a.size()) == n; }, p);
   if (!consistent) return std::nullopt;
   return c;
 }

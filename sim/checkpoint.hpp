@@ -7,6 +7,7 @@
 // starts again from the beginning.
 
 #include "sim/flow.hpp"
+#include "sim/particles.hpp"
 
 #include <cstddef>
 #include <cstdint>
@@ -27,9 +28,9 @@ struct Checkpoint {
   double surface_height = 0;
   int Ybar = 0;
   int snapshots = 0;  // taken so far
-  // The particles by id, with the accelerations of the last step, which
-  // velocity Verlet carries into the next.
-  std::vector<double> x, y, vx, vy, ax, ay;
+  // The particles by id (by_id), with the accelerations of the last step,
+  // which velocity Verlet carries into the next.
+  Particles particles;
   FlowField flow_sum;
   int flow_intervals = 0;
   // FlowAccumulator's block sums, for the error bars.

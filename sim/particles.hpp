@@ -3,6 +3,8 @@
 // neighbor list for memory locality; id[s] is the particle in slot s.
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -25,7 +27,9 @@ struct Particles {
 // ..., in this order: the one list of them. Code that must carry every array
 // (the slot permutation, and so the cell sort; checkpoints; snapshots) goes
 // through it, so that an array added to Particles and here cannot be left
-// out of one of them and silently scrambled. The ids come last.
+// out of one of them and silently scrambled. The ids come last. The
+// checkpoint format (sim/checkpoint.cpp) stores the double arrays in this
+// order: adding one is a new version of that format.
 template <class F, class... P>
 void for_each_array(F&& f, P&... p) {
   f("x", p.x...);
@@ -40,5 +44,29 @@ void for_each_array(F&& f, P&... p) {
 // A member added to Particles but not to for_each_array trips this.
 static_assert(sizeof(Particles) == 6 * sizeof(Eigen::ArrayXd) + sizeof(std::vector<std::int32_t>),
               "every per-slot array of Particles must be listed in for_each_array");
+
+// Every array equal, value by value (as == on doubles: 0.0 == -0.0).
+inline bool operator==(const Particles& a, const Particles& b) {
+  bool equal = true;
+  for_each_array(
+      [&](const char*, const auto& u, const auto& v) {
+        equal = equal && std::equal(u.begin(), u.end(), v.begin(), v.end());
+      },
+      a, b);
+  return equal;
+}
+
+// The particles with slot s holding particle s: the order of snapshots and
+// checkpoints, independent of the slot order of the run.
+inline Particles by_id(const Particles& p) {
+  Particles out(p.size());
+  for_each_array(
+      [&](const char*, auto& to, const auto& from) {
+        using Index = decltype(to.size());
+        for (std::size_t s = 0; s < p.id.size(); ++s) to[Index(p.id[s])] = from[Index(s)];
+      },
+      out, p);
+  return out;
+}
 
 }  // namespace grainflow::sim

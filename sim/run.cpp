@@ -4,9 +4,11 @@
 #include "sim/statistics.hpp"
 #include "sim/surface.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <ranges>
 #include <sstream>
 #include <stdexcept>
 
@@ -76,18 +78,12 @@ CellSample cells(const System& s, int columns) {
   return c;
 }
 
+// Positions and velocities: the accelerations are the integrator's, not the
+// state a snapshot shows.
 Snapshot snapshot(const System& s, int index, int period, double time) {
-  const std::size_t n = std::size_t(s.p.size());
-  Snapshot snap{index, period, time, s.vessel.bottom_y(s.t), std::vector<double>(n), std::vector<double>(n),
-                std::vector<double>(n), std::vector<double>(n)};
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t id = std::size_t(s.p.id[i]);
-    snap.x[id] = s.p.x[Eigen::Index(i)];
-    snap.y[id] = s.p.y[Eigen::Index(i)];
-    snap.vx[id] = s.p.vx[Eigen::Index(i)];
-    snap.vy[id] = s.p.vy[Eigen::Index(i)];
-  }
-  return snap;
+  const Particles p = by_id(s.p);
+  const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
+  return {index, period, time, s.vessel.bottom_y(s.t), vec(p.x), vec(p.y), vec(p.vx), vec(p.vy)};
 }
 
 // Puts the slots in id order and forces a neighbour-list rebuild, so that
@@ -111,13 +107,7 @@ Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, cons
   c.surface_height = res.surface_height;
   c.Ybar = res.Ybar;
   c.snapshots = res.snapshots;
-  const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
-  c.x = vec(s.p.x);
-  c.y = vec(s.p.y);
-  c.vx = vec(s.p.vx);
-  c.vy = vec(s.p.vy);
-  c.ax = vec(s.p.ax);
-  c.ay = vec(s.p.ay);
+  c.particles = by_id(s.p);
   c.flow_sum = flow.sum();
   c.flow_intervals = flow.intervals();
   c.flow_blocks = flow.blocks();
@@ -130,19 +120,11 @@ Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, cons
 // The state of a canonical system (slots in id order) from a checkpoint.
 void restore(System& s, const Checkpoint& c, const Params& prm) {
   const std::size_t n = std::size_t(prm.particles);
-  if (c.x.size() != n || c.last_cells.size() != n || c.period < 0 ||
+  const bool by_id_order = std::ranges::equal(c.particles.id, std::views::iota(std::int32_t(0), std::int32_t(n)));
+  if (std::size_t(c.particles.size()) != n || !by_id_order || c.last_cells.size() != n || c.period < 0 ||
       c.period >= prm.periods_transient + prm.periods_measure || c.snapshots > snapshot_count(prm))
     throw std::invalid_argument("the checkpoint does not belong to a run with these parameters");
-  const auto load = [](Eigen::ArrayXd& a, const std::vector<double>& v) {
-    a = Eigen::Map<const Eigen::ArrayXd>(v.data(), Eigen::Index(v.size()));
-  };
-  load(s.p.x, c.x);
-  load(s.p.y, c.y);
-  load(s.p.vx, c.vx);
-  load(s.p.vy, c.vy);
-  load(s.p.ax, c.ax);
-  load(s.p.ay, c.ay);
-  for (std::size_t i = 0; i < n; ++i) s.p.id[i] = std::int32_t(i);
+  s.p = c.particles;
   s.t = c.t;
   s.steps = c.steps;
   s.speed_limited_steps = c.speed_limited_steps;

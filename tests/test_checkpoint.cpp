@@ -1,13 +1,18 @@
 // Checkpoints: a run resumed from one gives the results of the run that was
-// never interrupted, bit for bit.
+// never interrupted, bit for bit. And the one list of the particles' arrays
+// (for_each_array) that checkpoints, snapshots and the slot sort carry.
 
 #include "sim/checkpoint.hpp"
+#include "sim/neighbor_list.hpp"
 #include "sim/run.hpp"
 
 #include <doctest/doctest.h>
 
 #include <bit>
 #include <cstring>
+#include <numeric>
+#include <string_view>
+#include <type_traits>
 
 using namespace grainflow::sim;
 
@@ -77,7 +82,73 @@ void check_resume_is_identical(const Params& prm) {
   }
 }
 
+// Particles whose every array holds a value of its own for every particle:
+// 1000 k + i in the k-th array for particle i, with slot s holding particle
+// ids[s]. An array added to for_each_array gets values of its own here too.
+Particles distinct(const std::vector<std::int32_t>& ids) {
+  Particles p(int(ids.size()));
+  p.id = ids;
+  int k = 0;
+  for_each_array(
+      [&](const char* name, auto& a) {
+        ++k;
+        if (std::string_view(name) == "id") return;
+        using Index = decltype(a.size());
+        using Value = std::decay_t<decltype(a[0])>;
+        for (std::size_t s = 0; s < ids.size(); ++s) a[Index(s)] = Value(1000 * k + ids[s]);
+      },
+      p);
+  return p;
+}
+
+std::vector<std::int32_t> in_id_order(int n) {
+  std::vector<std::int32_t> ids(static_cast<std::size_t>(n));
+  std::iota(ids.begin(), ids.end(), 0);
+  return ids;
+}
+
+const std::vector<std::int32_t> shuffled = {3, 0, 4, 1, 2};
+
 }  // namespace
+
+TEST_CASE("by_id puts every array of a particle in the slot of its id") {
+  CHECK(by_id(distinct(shuffled)) == distinct(in_id_order(5)));
+}
+
+TEST_CASE("sorting the slots by id carries every array with its particle") {
+  Particles p = distinct(shuffled);
+  NeighborList(1.0, 0.3).sort_by_id(p);
+  CHECK(p == distinct(in_id_order(5)));
+}
+
+TEST_CASE("every array of the particles survives a checkpoint's encode and decode") {
+  Checkpoint c;
+  c.particles = distinct(in_id_order(5));
+  c.last_cells.resize(5);
+  const std::optional<Checkpoint> back = decode(encode(c));
+  REQUIRE(back);
+  CHECK(back->particles == c.particles);
+}
+
+TEST_CASE("a snapshot holds the particles by id, as the checkpoint of the same sample does") {
+  // Snapshots every 3 periods and checkpoints every 5 meet at samples 0 and
+  // 15; the snapshot is taken from the slots in cell order, the checkpoint
+  // after they are put in id order.
+  const Recorded r = record(short_run());
+  int compared = 0;
+  for (const Checkpoint& c : r.checkpoints)
+    for (const Snapshot& s : r.snapshots)
+      if (s.period == c.period) {
+        CAPTURE(c.period);
+        const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
+        CHECK(same_bits(s.x, vec(c.particles.x)));
+        CHECK(same_bits(s.y, vec(c.particles.y)));
+        CHECK(same_bits(s.vx, vec(c.particles.vx)));
+        CHECK(same_bits(s.vy, vec(c.particles.vy)));
+        ++compared;
+      }
+  CHECK(compared == 2);
+}
 
 TEST_CASE("a checkpoint survives encode and decode unchanged") {
   const Recorded r = record(short_run());
