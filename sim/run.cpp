@@ -187,98 +187,155 @@ Settling settle(System& s, const Params& prm, const Derived& d, const std::funct
   return out;
 }
 
-RunResult run(const Params& prm, const RunControl& control) {
-  if (auto errors = validate(prm); !errors.empty())
-    throw std::invalid_argument("invalid parameter " + errors.front().field + ": " + errors.front().message);
-  const auto start = std::chrono::steady_clock::now();
-  RunResult res;
-  const Derived& d = res.derived = derive(prm);
-  const int total = prm.periods_transient + prm.periods_measure;
-  auto report = [&](int n, std::int64_t steps) {
-    if (control.on_progress) control.on_progress({double(n) / total, n, total, steps});
-  };
-  std::int64_t builds_before = 0;  // neighbour builds before the checkpoint resumed from
-  auto finish = [&](RunStatus status, const System& s) {
-    res.status = status;
-    res.steps = s.steps;
-    res.speed_limited_steps = s.speed_limited_steps;
-    res.neighbor_builds = builds_before + s.neighbors.builds();
-    res.sim_time = s.t;
-    res.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    return res;
-  };
+namespace {
 
-  Watch watch(control, prm.particles);
-  // Once a stop has been seen and the run goes on to its next checkpoint
-  // (finish_to_checkpoint), its steps no longer stop it.
-  bool finishing = false;
-  const std::function<bool()> stop_step = [&] { return !finishing && watch(); };
-  System s = initial_system(prm, d);
-  FlowAccumulator flow(d.columns);
-  CellSample before;
-  int first = 0;
-  if (const Checkpoint* cp = control.resume) {
-    restore(s, *cp, prm);
-    res.settling = {cp->settling_time, cp->settling_energy, cp->settling_converged, cp->settling_steps};
-    res.surface_height = cp->surface_height;
-    res.Ybar = cp->Ybar;
-    res.snapshots = cp->snapshots;
-    flow.restore(cp->flow_sum, cp->flow_intervals, cp->flow_blocks, cp->flow_open_block, cp->flow_block_periods);
-    before = cp->last_cells;
-    builds_before = cp->neighbor_builds;
-    first = cp->period + 1;
-    report(cp->period, s.steps);
-  } else {
-    res.settling = settle(s, prm, d, stop_step);
-    if (stopped(control.cancel)) return finish(RunStatus::cancelled, s);
-    res.surface_height = surface_height(s.p, s.vessel.bottom_y(0), prm.diameter, d.columns);
-    res.Ybar = surface_row(res.surface_height, prm.diameter);
-    if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, -1, 0));
-    ++res.snapshots;
-    report(0, s.steps);
+// One run between its parts (sim::run): the system, the flow measured so
+// far, and the bookkeeping of progress, stops and checkpoints.
+class Runner {
+ public:
+  Runner(const Params& prm, const RunControl& control)
+      : prm_(prm), control_(control), d_(derive(prm)), total_(prm.periods_transient + prm.periods_measure),
+        watch_(control, prm.particles), s_(initial_system(prm, d_)), flow_(d_.columns) {
+    res_.derived = d_;
+  }
+  Runner(const Runner&) = delete;
+  Runner& operator=(const Runner&) = delete;
+
+  // The start (MODEL.md, start and static state): the bed settles, h_s and
+  // Ybar are measured on it, and it is the first snapshot. false when a stop
+  // ended the settling.
+  bool settle() {
+    res_.settling = sim::settle(s_, prm_, d_, stop_step_);
+    if (stopped(control_.cancel)) return false;
+    res_.surface_height = surface_height(s_.p, s_.vessel.bottom_y(0), prm_.diameter, d_.columns);
+    res_.Ybar = surface_row(res_.surface_height, prm_.diameter);
+    if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, -1, 0));
+    ++res_.snapshots;
+    report(0);
+    return true;
   }
 
-  const int every = prm.checkpoint_every;
+  // Instead of settle: the state at a checkpoint.
+  void resume(const Checkpoint& cp) {
+    restore(s_, cp, prm_);
+    res_.settling = {cp.settling_time, cp.settling_energy, cp.settling_converged, cp.settling_steps};
+    res_.surface_height = cp.surface_height;
+    res_.Ybar = cp.Ybar;
+    res_.snapshots = cp.snapshots;
+    flow_.restore(cp.flow_sum, cp.flow_intervals, cp.flow_blocks, cp.flow_open_block, cp.flow_block_periods);
+    before_ = cp.last_cells;
+    builds_before_ = cp.neighbor_builds;
+    first_ = cp.period + 1;
+    report(cp.period);
+  }
+
+  int first_period() const { return first_; }
+  int last_period() const { return total_; }
+
+  // Period n: the system steps to the sample t_n = 3T/4 + nT, whose cells
+  // close the interval from t_{n-1} (added to the flow when `measured`),
+  // then the snapshot, the progress and the checkpoint due at n. false when
+  // the run stops here.
+  bool period(int n, bool measured) {
+    const double t_n = 0.75 * d_.T + n * d_.T;  // bottom at y = 0, moving up
+    advance_to(s_, prm_.integrator, d_.dt_max, prm_.alpha, t_n, stop_step_);
+    if (s_.t < t_n) {  // stopped within the period
+      if (ends_at(n, true)) return false;
+      finishing_ = true;
+      advance_to(s_, prm_.integrator, d_.dt_max, prm_.alpha, t_n);
+    }
+    check_stable(s_);
+    CellSample now = cells(s_, d_.columns);
+    if (measured) flow_.add_interval(before_, now);
+    before_ = std::move(now);
+    if (prm_.snapshot_every > 0 && n % prm_.snapshot_every == 0) {
+      if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, n, t_n));
+      ++res_.snapshots;
+    }
+    report(n);
+    const int every = prm_.checkpoint_every;
+    const bool at_checkpoint = every > 0 && n % every == 0 && n < total_;
+    if (at_checkpoint) {
+      canonicalize(s_);
+      if (control_.on_checkpoint)
+        control_.on_checkpoint(checkpoint_of(s_, res_, n, flow_, before_, builds_before_ + s_.neighbors.builds()));
+    }
+    return !(stopped(control_.cancel) && ((at_checkpoint && control_.on_checkpoint) || ends_at(n, false)));
+  }
+
+  // MODEL.md, measurement: J(X,Y), J(Y), J and R of the measured intervals,
+  // with their error bars.
+  void measure() {
+    res_.flow = flow_.field();
+    res_.row_flow = row_flow(res_.flow);
+    res_.J = total_flow(res_.flow);
+    res_.R = convection_radius(res_.row_flow, res_.Ybar);
+    res_.stats = flow_statistics(res_.flow, flow_.blocks(), flow_.block_periods(), res_.Ybar);
+  }
+
+  RunResult finish(RunStatus status) {
+    res_.status = status;
+    res_.steps = s_.steps;
+    res_.speed_limited_steps = s_.speed_limited_steps;
+    res_.neighbor_builds = builds_before_ + s_.neighbors.builds();
+    res_.sim_time = s_.t;
+    res_.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    return std::move(res_);
+  }
+
+ private:
+  void report(int n) {
+    if (control_.on_progress) control_.on_progress({double(n) / total_, n, total_, s_.steps});
+  }
+
   // Whether a stop seen in period n (while it steps towards sample n when
   // `within`, else after that sample) ends the run, or lets it run on to its
   // next checkpoint.
-  const auto ends_at = [&](int n, bool within) {
-    if (every == 0 || !control.finish_to_checkpoint) return true;
+  bool ends_at(int n, bool within) const {
+    const int every = prm_.checkpoint_every;
+    if (every == 0 || !control_.finish_to_checkpoint) return true;
     const int next = within ? n + (every - n % every) % every : n + every - n % every;
-    return next >= total || !control.finish_to_checkpoint(next - n + (within ? 1 : 0));
-  };
-  for (int n = first; n <= total; ++n) {
-    const double t_n = 0.75 * d.T + n * d.T;  // bottom at y = 0, moving up
-    advance_to(s, prm.integrator, d.dt_max, prm.alpha, t_n, stop_step);
-    if (s.t < t_n) {  // stopped within the period
-      if (ends_at(n, true)) return finish(RunStatus::cancelled, s);
-      finishing = true;
-      advance_to(s, prm.integrator, d.dt_max, prm.alpha, t_n);
-    }
-    check_stable(s);
-    CellSample now = cells(s, d.columns);
-    if (n > prm.periods_transient) flow.add_interval(before, now);
-    before = std::move(now);
-    if (prm.snapshot_every > 0 && n % prm.snapshot_every == 0) {
-      if (control.on_snapshot) control.on_snapshot(snapshot(s, res.snapshots, n, t_n));
-      ++res.snapshots;
-    }
-    report(n, s.steps);
-    const bool at_checkpoint = every > 0 && n % every == 0 && n < total;
-    if (at_checkpoint) {
-      canonicalize(s);
-      if (control.on_checkpoint)
-        control.on_checkpoint(checkpoint_of(s, res, n, flow, before, builds_before + s.neighbors.builds()));
-    }
-    if (stopped(control.cancel) && ((at_checkpoint && control.on_checkpoint) || ends_at(n, false)))
-      return finish(RunStatus::cancelled, s);
+    return next >= total_ || !control_.finish_to_checkpoint(next - n + (within ? 1 : 0));
   }
-  res.flow = flow.field();
-  res.row_flow = row_flow(res.flow);
-  res.J = total_flow(res.flow);
-  res.R = convection_radius(res.row_flow, res.Ybar);
-  res.stats = flow_statistics(res.flow, flow.blocks(), flow.block_periods(), res.Ybar);
-  return finish(RunStatus::completed, s);
+
+  const Params& prm_;
+  const RunControl& control_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  const Derived d_;
+  const int total_;
+  RunResult res_;
+  Watch watch_;
+  // Once a stop has been seen and the run goes on to its next checkpoint
+  // (finish_to_checkpoint), its steps no longer stop it.
+  bool finishing_ = false;
+  const std::function<bool()> stop_step_ = [this] { return !finishing_ && watch_(); };
+  System s_;
+  FlowAccumulator flow_;
+  CellSample before_;  // the cells at the last sample
+  int first_ = 0;      // the first period to run
+  std::int64_t builds_before_ = 0;  // neighbour builds before the checkpoint resumed from
+};
+
+}  // namespace
+
+// MODEL.md's sequence: the start and the static state (or a checkpoint of
+// them), the transient's samples n = 0 .. periods_transient, then the
+// measured intervals up to n = periods_transient + periods_measure.
+RunResult run(const Params& prm, const RunControl& control) {
+  if (auto errors = validate(prm); !errors.empty())
+    throw std::invalid_argument("invalid parameter " + errors.front().field + ": " + errors.front().message);
+  Runner r(prm, control);
+  if (control.resume)
+    r.resume(*control.resume);
+  else if (!r.settle())
+    return r.finish(RunStatus::cancelled);
+  int n = r.first_period();
+  for (; n <= prm.periods_transient; ++n)
+    if (!r.period(n, false)) return r.finish(RunStatus::cancelled);
+  for (; n <= r.last_period(); ++n)
+    if (!r.period(n, true)) return r.finish(RunStatus::cancelled);
+  r.measure();
+  return r.finish(RunStatus::completed);
 }
 
 int snapshot_count(const Params& prm) {
