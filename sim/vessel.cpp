@@ -30,11 +30,6 @@ Vessel::Bottom Vessel::bottom(double t) const {
   return {b * std::cos(phase), -b * omega0 * std::sin(phase)};
 }
 
-void add_wall_forces(const Vessel& v, const WallLaw& w, double t, Particles& p) {
-  const Vessel::Bottom bottom = v.bottom(t);
-  add_wall_forces(v, w, bottom.y, bottom.v, 0, p.size(), p);
-}
-
 void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p) {
   const WallLaw w = law;  // a local copy: no store to a can change it
   const double W = v.W;

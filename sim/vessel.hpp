@@ -30,11 +30,8 @@ struct WallLaw {
 };
 
 // Adds the contact force (sim/contact.hpp, with eta_w and v_w) of every wall
-// that particle i touches.
-void add_wall_forces(const Vessel&, const WallLaw&, double t, Particles&);
-
-// The same for the slots [lo, hi) only, with the bottom at y_b moving at v_w
-// (Vessel::bottom, evaluated once for all parts).
+// that a particle in the slots [lo, hi) touches, with the bottom at y_b
+// moving at v_w (Vessel::bottom, evaluated once for all parts).
 void add_wall_forces(const Vessel&, const WallLaw&, double y_b, double v_w, int lo, int hi, Particles&);
 
 // The walls' spring energy (sim/contact.hpp), for energy checks.
