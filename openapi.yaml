@@ -1429,7 +1429,7 @@ components:
       properties:
         id:
           type: string
-          description: Opaque; 20 lowercase hex digits today.
+          description: "Opaque; 32 lowercase hex digits today (128 random bits from the OS)."
         state: {$ref: "#/components/schemas/JobState"}
         params: {$ref: "#/components/schemas/JobParams"}
         progress:

@@ -2,6 +2,7 @@
 
 #include "api/json_codec.hpp"
 #include "sim/onset.hpp"
+#include "store/clock.hpp"
 
 #include <algorithm>
 #include <cstdlib>
@@ -13,6 +14,8 @@ namespace grainflow::api {
 
 using store::Job;
 using store::JobState;
+using nlohmann::json;
+using store::rfc3339;
 
 sim::Params job_params(const Job& job) {
   const ParsedParams parsed = params_from_json(json::parse(job.params_json));

@@ -4,11 +4,14 @@
 #include "api/json_codec.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/run.hpp"
+#include "store/clock.hpp"
 
 #include <chrono>
 #include <stdexcept>
 
 namespace grainflow::api {
+
+using store::now_ms;
 
 namespace {
 

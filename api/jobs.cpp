@@ -3,36 +3,41 @@
 #include "api/json_codec.hpp"
 #include "api/svg.hpp"
 #include "sim/run.hpp"
+#include "store/clock.hpp"
+
+#include <sys/random.h>
 
 #include <algorithm>
+#include <array>
+#include <cerrno>
 #include <charconv>
 #include <cstdlib>
-#include <chrono>
-#include <ctime>
-#include <random>
 #include <set>
+#include <system_error>
 
 namespace grainflow::api {
 
 using nlohmann::json;
 using store::Job;
 using store::JobState;
+using store::now_ms;
+using store::rfc3339;
 
-namespace {
-
-std::string random_id() {
-  static std::mutex mutex;
-  static std::mt19937_64 rng{std::random_device{}()};
-  std::lock_guard lock(mutex);
+std::string new_id() {
+  std::array<unsigned char, 16> bytes{};
+  for (std::size_t got = 0; got < bytes.size();) {
+    const ssize_t n = getrandom(bytes.data() + got, bytes.size() - got, 0);
+    if (n < 0 && errno != EINTR) throw std::system_error(errno, std::generic_category(), "getrandom");
+    if (n > 0) got += std::size_t(n);
+  }
   static constexpr char hex[] = "0123456789abcdef";
   std::string id;
-  for (int i = 0; i < 20; ++i) id += hex[rng() % 16];
+  for (const unsigned char b : bytes) {
+    id += hex[b >> 4];
+    id += hex[b & 15];
+  }
   return id;
 }
-
-}  // namespace
-
-std::string new_id() { return random_id(); }
 
 std::optional<std::int64_t> parse_int(const std::string& text) {
   std::int64_t v = 0;
@@ -94,21 +99,6 @@ Reply Reply::of(const Problem& p) {
   r.body.erase("instance");
   if (p.retry_after) r.headers.emplace_back("Retry-After", std::to_string(*p.retry_after));
   return r;
-}
-
-std::int64_t now_ms() {
-  using namespace std::chrono;
-  return duration_cast<milliseconds>(system_clock::now().time_since_epoch()).count();
-}
-
-std::string rfc3339(std::int64_t ms) {
-  const std::time_t secs = std::time_t(ms / 1000);
-  std::tm tm{};
-  gmtime_r(&secs, &tm);
-  char buf[80];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1,
-                tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, int(ms % 1000));
-  return buf;
 }
 
 JobService::JobService(store::JobStore& store, Limits limits, std::function<void()> on_submit,
@@ -175,40 +165,40 @@ Problem queue_full(const Limits& limits, std::int64_t waiting, std::int64_t addi
   return p;
 }
 
-std::optional<Problem> check_limits(const Limits& limits_, const sim::Params& p) {
+std::optional<Problem> check_limits(const Limits& limits, const sim::Params& p) {
   const double periods = double(p.periods_transient) + p.periods_measure;
-  if (p.particles > limits_.max_particles)
-    return limit_exceeded("particles", "particles must be at most " + std::to_string(limits_.max_particles) +
+  if (p.particles > limits.max_particles)
+    return limit_exceeded("particles", "particles must be at most " + std::to_string(limits.max_particles) +
                                            " on this server, got " + std::to_string(p.particles));
-  if (periods > limits_.max_periods)
+  if (periods > limits.max_periods)
     return limit_exceeded("periods_measure", "periods_transient + periods_measure must be at most " +
-                                                 std::to_string(limits_.max_periods) + ", got " +
+                                                 std::to_string(limits.max_periods) + ", got " +
                                                  std::to_string(std::int64_t(periods)));
-  if (p.particles * periods > limits_.max_work)
+  if (p.particles * periods > limits.max_work)
     return limit_exceeded("particles", "the work of one job, particles x (periods_transient + periods_measure), "
-                                       "must be at most " + json(limits_.max_work).dump() + ", got " +
+                                       "must be at most " + json(limits.max_work).dump() + ", got " +
                                            json(p.particles * periods).dump());
   const double steps = sim::derive(p).min_steps;
   const auto steps_text = [&] {
     return "these parameters take at least " + json(steps).dump() +
            " time steps, (settle_time_max + (periods_transient + periods_measure + 3/4) T) / dt_max";
   };
-  if (!(steps <= limits_.max_steps))
-    return limit_exceeded("dt_max", steps_text() + "; this server runs at most " + json(limits_.max_steps).dump() +
+  if (!(steps <= limits.max_steps))
+    return limit_exceeded("dt_max", steps_text() + "; this server runs at most " + json(limits.max_steps).dump() +
                                         " per job: raise dt_max or run fewer periods");
-  if (!(p.particles * steps <= limits_.max_particle_steps))
+  if (!(p.particles * steps <= limits.max_particle_steps))
     return limit_exceeded("dt_max", steps_text() + ", times " + std::to_string(p.particles) +
                                         " particles; this server runs at most " +
-                                        json(limits_.max_particle_steps).dump() +
+                                        json(limits.max_particle_steps).dump() +
                                         " particle-steps per job: raise dt_max, or run fewer particles or periods");
   const int snapshots = sim::snapshot_count(p);
-  if (snapshots > limits_.max_snapshots)
-    return limit_exceeded("snapshot_every", "a job may take at most " + std::to_string(limits_.max_snapshots) +
+  if (snapshots > limits.max_snapshots)
+    return limit_exceeded("snapshot_every", "a job may take at most " + std::to_string(limits.max_snapshots) +
                                                 " snapshots; these parameters take " + std::to_string(snapshots) +
                                                 ": raise snapshot_every");
-  if (4.0 * p.particles * snapshots > limits_.max_snapshot_values)
+  if (4.0 * p.particles * snapshots > limits.max_snapshot_values)
     return limit_exceeded("snapshot_every", "the snapshots of a job may hold at most " +
-                                                json(limits_.max_snapshot_values).dump() +
+                                                json(limits.max_snapshot_values).dump() +
                                                 " values (4 per particle each); these parameters take " +
                                                 json(4.0 * p.particles * snapshots).dump() + ": raise snapshot_every");
   return std::nullopt;

@@ -58,7 +58,9 @@ struct ListQuery {
   std::optional<std::string> state, limit, page_token;  // as they came in the query string
 };
 
-std::int64_t now_ms();
+// A job's, sweep's or error's id: 128 bits from the OS (getrandom(2)) as 32
+// lowercase hex digits, unguessable and unique across every process and node
+// that shares a database.
 std::string new_id();
 // A job or sweep beyond the limits, or nullopt.
 std::optional<Problem> check_limits(const Limits&, const sim::Params&);
@@ -74,7 +76,6 @@ bool valid_idempotency_key(const std::string& key);
 // JSON syntax (an empty body reads as {}). Fills doc, or says why not.
 std::optional<Problem> parse_request(const std::string& body, const std::optional<std::string>& idempotency_key,
                                      nlohmann::json& doc);
-std::string rfc3339(std::int64_t ms_since_epoch);
 // A succeeded job's flow field as the store keeps it, or nullopt when it is
 // missing (flow_missing() is then the problem to answer).
 std::optional<sim::FlowField> stored_flow(store::JobStore&, const std::string& id);

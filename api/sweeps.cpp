@@ -3,6 +3,7 @@
 #include "api/json_codec.hpp"
 #include "api/svg.hpp"
 #include "sim/onset.hpp"
+#include "store/clock.hpp"
 
 #include <cmath>
 #include <map>
@@ -13,6 +14,8 @@ namespace grainflow::api {
 using nlohmann::json;
 using store::Job;
 using store::JobState;
+using store::now_ms;
+using store::rfc3339;
 
 namespace {
 

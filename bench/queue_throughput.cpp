@@ -3,6 +3,7 @@
 //   queue_throughput DB [threads=8] [jobs=4000]
 // DB is a SQLite file (created) or a PostgreSQL URI; bench/queue_throughput.sh runs both.
 // Prints claims + finishes per second.
+#include "store/clock.hpp"
 #include "store/job_store.hpp"
 
 #include <atomic>
@@ -38,10 +39,6 @@ int main(int argc, char** argv) {
   store.create_sweep({0, "bench", "{}", std::nullopt, "bench", 0, false}, batch);
 
   std::atomic<long> claims{0}, finishes{0};
-  const auto now_ms = [] {
-    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-        .count();
-  };
   const auto start = std::chrono::steady_clock::now();
   std::vector<std::thread> pool;
   for (int t = 0; t < threads; ++t) {

@@ -14,6 +14,7 @@
 #include "common.hpp"
 #include "server/http_server.hpp"
 #include "server/metrics.hpp"
+#include "store/clock.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -74,20 +75,20 @@ struct World {
     job.params_json = api::params_to_json(sim::with_defaults(sim::Params{})).dump();
     job.request_fingerprint = job.params_json;
     job.periods_total = 600;
-    job.created_at_ms = api::now_ms();
+    job.created_at_ms = store::now_ms();
     store.create_job(job);
     if (final_state == store::JobState::queued) return;
-    const store::Lease lease = store::lease_of(*store.claim_next(api::now_ms()));
+    const store::Lease lease = store::lease_of(*store.claim_next(store::now_ms()));
     if (final_state == store::JobState::succeeded) {
       for (std::int64_t i = 0; i < 3; ++i)
         store.add_snapshot(lease, {{i, i - 1, double(i), 0.0, 2, i == 0 ? "settled" : "sample"},
                                    {{2, 4}, {1, 2, 3, 4, 5, 6, 7, 8}}});
-      store.finish_job(lease, final_state, api::now_ms(), R"({"J": 1.5, "R": 2.0, "Ybar": 3})", std::nullopt,
+      store.finish_job(lease, final_state, store::now_ms(), R"({"J": 1.5, "R": 2.0, "Ybar": 3})", std::nullopt,
                        {{"flow_jx", {{2, 3}, {1, 2, 3, 4, 5, 6}}},
                         {"flow_jy", {{2, 3}, {6, 5, 4, 3, 2, 1}}},
                         {"row_flow", {{2}, {0.5, 0.25}}}});
     } else {
-      store.finish_job(lease, final_state, api::now_ms(), std::nullopt, "it went wrong", {});
+      store.finish_job(lease, final_state, store::now_ms(), std::nullopt, "it went wrong", {});
     }
   }
   void seed() {

@@ -3,6 +3,7 @@
 #include "api/job_runner.hpp"
 #include "api/jobs.hpp"
 #include "server/log.hpp"
+#include "store/clock.hpp"
 
 #include <chrono>
 
@@ -52,7 +53,7 @@ void JobQueue::start() {
 
 void JobQueue::rescue() {
   try {
-    const store::Rescued r = store_.rescue_expired(api::now_ms(), options_.max_attempts);
+    const store::Rescued r = store_.rescue_expired(store::now_ms(), options_.max_attempts);
     if (r.total() == 0) return;
     metrics_.add_rescues(r.total());
     log("%lld interrupted jobs queued again, %lld failed, %lld cancelled: their leases ran out",
@@ -71,7 +72,7 @@ void JobQueue::renew_own_leases() {
   }
   for (const Running& r : running) {
     try {
-      const store::Renewal renewal = store_.renew_lease(r.lease, api::now_ms(), options_.lease_ms);
+      const store::Renewal renewal = store_.renew_lease(r.lease, store::now_ms(), options_.lease_ms);
       metrics_.add_lease_renewals(1);
       if (renewal != store::Renewal::held) *r.stop = true;
     } catch (const std::exception& e) {
@@ -144,7 +145,7 @@ void JobQueue::work(int index) {
   while (!shutting_down_) {
     std::optional<store::Job> job;
     try {
-      job = store_.claim_next(api::now_ms(), worker_id, options_.lease_ms);
+      job = store_.claim_next(store::now_ms(), worker_id, options_.lease_ms);
       if (failures > 0) log("worker %s: the database answers again", worker_id.c_str());
       failures = 0;
     } catch (const std::exception& e) {

@@ -1,6 +1,6 @@
 #include "server/log.hpp"
 
-#include "api/jobs.hpp"
+#include "store/clock.hpp"
 
 #include <cstdarg>
 #include <cstdio>
@@ -35,7 +35,7 @@ void log(const char* format, ...) {
   va_start(args, format);
   std::vsnprintf(line, sizeof line, format, args);
   va_end(args);
-  const std::string stamp = api::rfc3339(api::now_ms());
+  const std::string stamp = store::rfc3339(store::now_ms());
   const std::string text = escape_for_log(line);
   std::lock_guard lock(mutex);
   std::fprintf(stderr, "%s %s\n", stamp.c_str(), text.c_str());

@@ -9,6 +9,7 @@
 
 #include <doctest/doctest.h>
 
+#include <array>
 #include <set>
 
 using namespace grainflow;
@@ -96,6 +97,27 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   CHECK(snap["vy"].size() == 100);
   // Sampled at 3T/4, where b cos(omega0 t) is 0 up to the rounding of t ~ 30: 1e-14.
   CHECK(std::abs(snap["bottom_y"].get<double>()) < 1e-12);
+}
+
+TEST_CASE("ids are 32 lowercase hex digits carrying 128 random bits") {
+  // Over 1,000 ids each bit is set about 500 times (binomial, sd 15.8); the
+  // bounds 400-600 are 6.3 sd, missed by chance with probability ~4e-8 over
+  // all 128 bits. Two equal ids would take ~1000^2 / 2^129 ~ 1e-33.
+  std::set<std::string> ids;
+  std::array<int, 128> ones{};
+  for (int k = 0; k < 1000; ++k) {
+    const std::string id = api::new_id();
+    REQUIRE(id.size() == 32);
+    for (std::size_t i = 0; i < id.size(); ++i) {
+      const char c = id[i];
+      REQUIRE(((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f')));
+      const int digit = c <= '9' ? c - '0' : c - 'a' + 10;
+      for (std::size_t b = 0; b < 4; ++b) ones[4 * i + b] += (digit >> b) & 1;
+    }
+    ids.insert(id);
+  }
+  CHECK(ids.size() == 1000);
+  for (const int n : ones) CHECK((n >= 400 && n <= 600));
 }
 
 TEST_CASE("the JSON codec keeps jx and jy of each cell apart, with their signs, row-major") {

@@ -4,6 +4,7 @@
 // its message and the workers go on serving.
 
 #include "service_fixture.hpp"
+#include "store/clock.hpp"
 
 #include <doctest/doctest.h>
 #include <sqlite3.h>
@@ -345,7 +346,7 @@ TEST_CASE("an exception inside a run fails that job with its message and the wor
   bad.params_json = R"({"particles": -5})";
   bad.request_fingerprint = bad.params_json;
   bad.periods_total = 6;
-  bad.created_at_ms = api::now_ms();
+  bad.created_at_ms = store::now_ms();
   service.store().create_job(bad);
 
   const auto next = post_json(c, "/v1/jobs", short_run);
