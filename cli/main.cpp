@@ -49,7 +49,7 @@ void print_main_help() {
 void print_run_help() {
   std::cout << "Usage: grainflow run [options]\n\n"
                "Runs one simulation and prints one JSON object: the parameters as used, the derived\n"
-               "quantities, J, R, Ybar, surface_height, the flow field, steps, sim_time, wall_seconds,\n"
+               "quantities, J, R, Ybar, surface_height, the flow field (flow), steps, sim_time, wall_seconds,\n"
                "and the error bars and noise-corrected values (J_stderr, J_corrected, J2_corrected,\n"
                "R_stderr, R_corrected, per-cell jx_stderr, jy_stderr; docs/statistics.md).\n"
                "Units: particle mass 1, gravity 1 (unless --gravity), lengths as the diameter.\n\n"
@@ -185,7 +185,7 @@ int run_command(const std::vector<std::string>& args) {
   std::optional<cli::ProgressReport> progress;
   if (!quiet) progress.emplace(stderr, isatty(STDERR_FILENO) == 1, used.particles, used.periods_transient);
 
-  api::json snapshots = api::json::array();
+  nlohmann::json snapshots = nlohmann::json::array();
   sim::RunControl control;
   control.on_snapshot = [&](const sim::Snapshot& s) {
     if (with_snapshots) snapshots.push_back(api::snapshot_to_json(s));
@@ -194,10 +194,11 @@ int run_command(const std::vector<std::string>& args) {
   if (progress) control.on_progress = [&](const sim::Progress& p) { progress->update(p); };
   const sim::RunResult r = sim::run(params, control);
   progress.reset();
-  api::json out = api::result_to_json(r);
+  nlohmann::json out = api::result_to_json(r);
   out["params"] = api::params_to_json(used);
   const api::FlowErrors flow_errors{r.stats.jx_stderr, r.stats.jy_stderr, r.stats.row_flow_corrected};
-  out["field"] = api::flow_to_json(r.flow, r.row_flow, params.diameter, r.stats.valid ? &flow_errors : nullptr);
+  out["flow"] = api::flow_to_json(r.flow, r.row_flow, params.diameter, r.stats.valid ? &flow_errors : nullptr);
+  out["field"] = out["flow"];  // the old name, kept for this release (README)
   if (with_snapshots) out["snapshots"] = std::move(snapshots);
   const std::string text = out.dump(2) + "\n";
   if (files) files->finish(text, r.flow);

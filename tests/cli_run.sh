@@ -23,6 +23,10 @@ check "on a terminal stdout is still the JSON alone" is_json "$dir/tty.json"
 
 "${run[@]}" > "$dir/plain.json" 2> "$dir/plain.err"
 check "without a terminal stdout is the JSON alone" is_json "$dir/plain.json"
+check "the flow field is under flow, and the same under its old name field for this release" python3 -c '
+import json, sys
+j = json.load(open(sys.argv[1]))
+sys.exit(not (j["flow"]["cells"] and j["flow"] == j["field"]))' "$dir/plain.json"
 check "without a terminal stderr has a line per 10% of the periods" \
   test "$(grep -c '^grainflow run: \(transient\|measuring\) *[0-9]*0%: [0-9]*/10 periods, .* left$' "$dir/plain.err")" = 10
 check "without a terminal no line is redrawn" bash -c "! grep -q $'\r' '$dir/plain.err'"
