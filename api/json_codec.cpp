@@ -5,6 +5,8 @@
 
 namespace grainflow::api {
 
+using nlohmann::json;
+
 namespace {
 
 json statistics_to_json(const sim::FlowStatistics& s) {

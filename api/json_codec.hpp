@@ -10,8 +10,6 @@
 
 namespace grainflow::api {
 
-using nlohmann::json;
-
 struct ParsedParams {
   sim::Params params;
   std::vector<sim::FieldError> errors;  // unknown fields, wrong types, out-of-range values
@@ -19,17 +17,17 @@ struct ParsedParams {
 
 // A JSON object of parameters named as in sim::param_table(); absent ones
 // keep their defaults. Every problem is reported, none thrown.
-ParsedParams params_from_json(const json& body);
+ParsedParams params_from_json(const nlohmann::json& body);
 
 // Every parameter that is set, by name.
-json params_to_json(const sim::Params&);
+nlohmann::json params_to_json(const sim::Params&);
 
-json derived_to_json(const sim::Derived&);
+nlohmann::json derived_to_json(const sim::Derived&);
 
 // J, R, Ybar, surface_height, derived quantities, settling and counts, and
 // the error bars and noise-corrected values of sim::FlowStatistics (null
 // where the run had too few blocks for them).
-json result_to_json(const sim::RunResult&);
+nlohmann::json result_to_json(const sim::RunResult&);
 
 // The per-cell standard errors of J(X,Y) and the corrected J(Y), when known.
 struct FlowErrors {
@@ -40,11 +38,11 @@ struct FlowErrors {
 // The flow field: cell size, grid size, per cell X, Y, jx, jy, and J(Y);
 // with errors, per cell jx_stderr, jy_stderr and significant
 // (sim::significant), and row_flow_corrected.
-json flow_to_json(const sim::FlowField&, const std::vector<double>& row_flow, double cell_size,
+nlohmann::json flow_to_json(const sim::FlowField&, const std::vector<double>& row_flow, double cell_size,
                   const FlowErrors* errors = nullptr);
 
-json snapshot_to_json(const sim::Snapshot&);
+nlohmann::json snapshot_to_json(const sim::Snapshot&);
 
-json field_errors_to_json(const std::vector<sim::FieldError>&);
+nlohmann::json field_errors_to_json(const std::vector<sim::FieldError>&);
 
 }  // namespace grainflow::api
