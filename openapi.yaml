@@ -5,7 +5,7 @@ info:
   summary: Simulations of vibrated granular beds (2D DEM) as jobs over HTTP.
   description: |
     grainflow runs discrete-element simulations of a vibrated bed of disks
-    (MODEL.md) as jobs: submit the run parameters, poll the job until it has
+    (docs/model.md) as jobs: submit the run parameters, poll the job until it has
     succeeded, then read its result, its flow field and its snapshots.
 
     ```sh
@@ -1256,7 +1256,7 @@ components:
       type: object
       additionalProperties: false
       description: |
-        The run parameters (MODEL.md; mass m = 1, lengths in the unit of the
+        The run parameters (docs/model.md; mass m = 1, lengths in the unit of the
         diameter). Every one is optional. The contact is given either by
         `restitution` and `collision_time` or by `stiffness` and `damping`
         (with damping^2 < 2 stiffness), the vibration by `gamma` or by
@@ -1520,7 +1520,7 @@ components:
 
     Derived:
       type: object
-      description: The quantities derived from the parameters (MODEL.md).
+      description: The quantities derived from the parameters (docs/model.md).
       required: [k, eta, omega, e, t_col, eta_side, eta_bottom, b, Gamma, omega0, T, dt_max, columns]
       additionalProperties: false
       properties:

@@ -118,7 +118,7 @@ void checks() {
   for (const sim::Snapshot& s : test::snapshots_of(riding))
     if (s.period >= 0) vy_lo = std::min(vy_lo, test::mean(s.vy)), vy_hi = std::max(vy_hi, test::mean(s.vy));
 
-  std::printf("| MODEL.md check | test | measured |\n|---|---|---|\n");
+  std::printf("| check of the specification | test | measured |\n|---|---|---|\n");
   std::printf("| head-on collision: restitution within 1%% of e, duration within 2%% of t_col | `test_collision.cpp` | "
               "%+.2f%% and %+.2f%% (e = 0.9, t_col = 0.1); %+.2f%% and %+.2f%% (e = 0.7, t_col = 0.05); the errors are "
               "first order in dt (above) |\n",
