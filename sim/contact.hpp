@@ -1,5 +1,5 @@
 #pragma once
-// The contact law (MODEL.md, "Particles and contacts" and "The vessel"), the
+// The contact law (docs/model.md, "Particles and contacts" and "The vessel"), the
 // one formula for a disk touching a disk and a disk touching a wall:
 //
 //   F = k delta n - eta (v_i - v_j),   U = k delta^2 / 2,

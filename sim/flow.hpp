@@ -1,5 +1,5 @@
 #pragma once
-// The stroboscopic flow measurement (MODEL.md, "Measurement"), as pure
+// The stroboscopic flow measurement (docs/model.md, "Measurement"), as pure
 // functions of the cells the particles occupy at the sampling times.
 //
 // Cells are d x d squares in vessel coordinates: X = floor(x/d),

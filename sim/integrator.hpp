@@ -1,5 +1,5 @@
 #pragma once
-// Time integration (MODEL.md, "Time integration"): an adaptive step
+// Time integration (docs/model.md, "Time integration"): an adaptive step
 // dt = min(dt_max, alpha / max_i |v_i|), shortened to land exactly on the
 // times the run must stop at, and two integrators:
 //   verlet: velocity Verlet, kick-drift-kick. The velocity-dependent forces

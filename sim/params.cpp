@@ -289,7 +289,7 @@ void merge_errors(std::vector<FieldError>& into, const std::vector<FieldError>& 
 
 Derived derive(const Params& p) {
   Derived d{};
-  // MODEL.md: omega = sqrt(2k - eta^2), t_col = pi/omega, e = exp(-eta pi/omega)
+  // docs/model.md: omega = sqrt(2k - eta^2), t_col = pi/omega, e = exp(-eta pi/omega)
   //   =>  eta = -ln(e)/t_col,  k = (omega^2 + eta^2)/2,  omega = pi/t_col
   if (p.stiffness && p.damping) {
     d.k = *p.stiffness;

@@ -1,9 +1,9 @@
 #pragma once
 // Every input of a run, its defaults, its validation and the quantities
-// derived from it, in one place (MODEL.md). The CLI, the API and the tests
+// derived from it, in one place (docs/model.md). The CLI, the API and the tests
 // all go through this file.
 //
-// Units (MODEL.md): particle mass m = 1, gravity g = 1, lengths in the same
+// Units (docs/model.md): particle mass m = 1, gravity g = 1, lengths in the same
 // unit as the diameter d (the paper uses d = 2).
 
 #include <cstdint>
@@ -80,7 +80,7 @@ std::vector<FieldError> validate(const Params&);
 // other fields only.
 void merge_errors(std::vector<FieldError>& into, const std::vector<FieldError>& more);
 
-// Quantities derived from valid parameters (MODEL.md, "Particles and contacts"
+// Quantities derived from valid parameters (docs/model.md, "Particles and contacts"
 // and "The vessel").
 struct Derived {
   double k, eta;            // contact stiffness and damping

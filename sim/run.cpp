@@ -201,7 +201,7 @@ class Runner {
   Runner(const Runner&) = delete;
   Runner& operator=(const Runner&) = delete;
 
-  // The start (MODEL.md, start and static state): the bed settles, h_s and
+  // The start (docs/model.md, start and static state): the bed settles, h_s and
   // Ybar are measured on it, and it is the first snapshot. false when a stop
   // ended the settling.
   bool settle() {
@@ -263,7 +263,7 @@ class Runner {
     return !(stopped(control_.cancel) && ((at_checkpoint && control_.on_checkpoint) || ends_at(n, false)));
   }
 
-  // MODEL.md, measurement: J(X,Y), J(Y), J and R of the measured intervals,
+  // docs/model.md, measurement: J(X,Y), J(Y), J and R of the measured intervals,
   // with their error bars.
   void measure() {
     res_.flow = flow_.field();
@@ -318,7 +318,7 @@ class Runner {
 
 }  // namespace
 
-// MODEL.md's sequence: the start and the static state (or a checkpoint of
+// docs/model.md's sequence: the start and the static state (or a checkpoint of
 // them), the transient's samples n = 0 .. periods_transient, then the
 // measured intervals up to n = periods_transient + periods_measure.
 RunResult run(const Params& prm, const RunControl& control) {

@@ -1,5 +1,5 @@
 #pragma once
-// One run of the model (MODEL.md): the start on a lattice, settling with the
+// One run of the model (docs/model.md): the start on a lattice, settling with the
 // vessel at rest, the static surface, the transient, the stroboscopic
 // samples at t_n = 3T/4 + nT, and the flow measurement.
 

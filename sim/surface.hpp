@@ -1,5 +1,5 @@
 #pragma once
-// The static surface (MODEL.md, "Start and static state").
+// The static surface (docs/model.md, "Start and static state").
 
 #include "sim/particles.hpp"
 

@@ -34,7 +34,7 @@ struct System {
   bool forces_current = false;  // whether p.ax, p.ay belong to the present x, v, t
   std::unique_ptr<ThreadPool> pool;  // none for one thread
 
-  // dv_i/dt = sum_j F_ij + F_walls,i - g e_y (MODEL.md), at the present state.
+  // dv_i/dt = sum_j F_ij + F_walls,i - g e_y (docs/model.md), at the present state.
   void compute_forces();
 
   // The threads that step the system, 1 by default. Each thread owns one

@@ -1,5 +1,5 @@
 #pragma once
-// The vessel and its walls (MODEL.md, "The vessel"): side walls at x = 0 and
+// The vessel and its walls (docs/model.md, "The vessel"): side walls at x = 0 and
 // x = W, a bottom at y_b(t) = b cos(omega0 t), all moving with
 // v_w(t) = (0, -b omega0 sin(omega0 t)). Open to the top.
 

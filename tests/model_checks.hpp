@@ -1,5 +1,5 @@
 #pragma once
-// MODEL.md's checks as plain functions (no doctest), shared by the tests and
+// docs/model.md's checks as plain functions (no doctest), shared by the tests and
 // by bench/doc_figures.cpp, which prints the figures docs/model.md quotes
 // from them.
 
@@ -17,7 +17,7 @@
 
 namespace grainflow::test {
 
-// Particles in free space: no gravity and no walls (MODEL.md's checks).
+// Particles in free space: no gravity and no walls (docs/model.md's checks).
 inline sim::System free_space(sim::Particles p, const sim::Derived& d, double gravity = 0) {
   return sim::System(std::move(p), sim::ContactLaw{d.k, d.eta, 2.0}, sim::Vessel{1e9, 0, 0, false},
                      sim::WallLaw{d.k, 1.0, 0, 0}, gravity, /*has_walls=*/false);
@@ -71,7 +71,7 @@ inline double energy_drift(sim::System& s, const sim::Params& prm, int steps) {
   return worst;
 }
 
-// MODEL.md's energy check on a 6 x 6 lattice (spacing 2.2, gaps of 0.2) with
+// docs/model.md's energy check on a 6 x 6 lattice (spacing 2.2, gaps of 0.2) with
 // random velocities: elastic particles (e = 1, eta = 0) collide many times
 // before they fly apart.
 inline double elastic_lattice_drift(int steps) {

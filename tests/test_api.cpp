@@ -72,7 +72,7 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   const json result = body_of(c.Get(("/v1/jobs/" + id + "/result").c_str()));
   for (const char* key : {"J", "R", "Ybar", "surface_height", "derived", "steps", "sim_time", "wall_seconds"})
     CHECK_MESSAGE(result.contains(key), key);
-  CHECK(std::abs(result["derived"]["k"].get<double>() - 494.04) <= 0.5e-2);  // MODEL.md's k, to its 2 decimals
+  CHECK(std::abs(result["derived"]["k"].get<double>() - 494.04) <= 0.5e-2);  // docs/model.md's k, to its 2 decimals
   CHECK(result["Ybar"] == 7);
 
   const json flow = body_of(c.Get(("/v1/jobs/" + id + "/flow").c_str()));

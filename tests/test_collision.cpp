@@ -1,4 +1,4 @@
-// MODEL.md check: a head-on collision of two particles (no gravity, no
+// docs/model.md check: a head-on collision of two particles (no gravity, no
 // walls) has a restitution within 1% of e and a duration within 2% of t_col;
 // and the order in dt of the integrators' error in both (docs/model.md,
 // "The dashpot and the order of the integrators").
@@ -32,7 +32,7 @@ TEST_CASE("head-on collision with verlet: restitution within 1% of e, duration w
   const sim::Params prm;
   const Collision c = head_on(sim::Integrator::verlet, prm);
   MESSAGE("restitution " << c.restitution << ", duration " << c.duration);
-  // MODEL.md's bounds, relative. Measured at dt = t_col/50: -0.04% and -0.12%.
+  // docs/model.md's bounds, relative. Measured at dt = t_col/50: -0.04% and -0.12%.
   CHECK(c.restitution == test::relative(0.9, 0.01));
   CHECK(c.duration == test::relative(0.1, 0.02));
 }
@@ -81,7 +81,7 @@ TEST_CASE("other restitution and collision time are reproduced too") {
   prm.collision_time = 0.05;
   const Collision c = head_on(sim::Integrator::verlet, prm);
   MESSAGE("restitution " << c.restitution << ", duration " << c.duration);
-  // MODEL.md's bounds, relative. Measured at dt = t_col/50: -0.41% and -0.37%.
+  // docs/model.md's bounds, relative. Measured at dt = t_col/50: -0.41% and -0.37%.
   CHECK(c.restitution == test::relative(0.7, 0.01));
   CHECK(c.duration == test::relative(0.05, 0.02));
 }

@@ -1,4 +1,4 @@
-// MODEL.md checks: with eta = 0, no gravity and no walls the total energy
+// docs/model.md checks: with eta = 0, no gravity and no walls the total energy
 // drifts < 1e-4 (relative) over 1e5 verlet steps; a single particle in free
 // fall follows y0 - t^2/2.
 

@@ -1,4 +1,4 @@
-// The flow measurement on hand-made sequences of cells (MODEL.md,
+// The flow measurement on hand-made sequences of cells (docs/model.md,
 // "Measurement"), computed by hand.
 
 #include "sim/flow.hpp"

@@ -1,6 +1,6 @@
 // The optimised force computation (neighbor list, parts per thread, walls
 // without branches) against a plain loop over all pairs written straight
-// from MODEL.md, and the determinism of runs for a fixed thread count.
+// from docs/model.md, and the determinism of runs for a fixed thread count.
 
 #include "sim/integrator.hpp"
 #include "sim/run.hpp"
@@ -18,7 +18,7 @@ using namespace grainflow;
 
 namespace {
 
-// MODEL.md's forces on every slot of s: gravity, every pair, every wall.
+// docs/model.md's forces on every slot of s: gravity, every pair, every wall.
 void reference_forces(const sim::System& s, Eigen::ArrayXd& ax, Eigen::ArrayXd& ay) {
   const sim::Particles& p = s.p;
   const double k = s.contact.k, eta = s.contact.eta, d = s.contact.d;

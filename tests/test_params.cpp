@@ -22,7 +22,7 @@ TEST_CASE("the defaults are valid and give the paper's contact constants") {
   const Params p;
   CHECK(validate(p).empty());
   const Derived d = derive(p);
-  // MODEL.md: e = 0.9, t_col = 0.1  =>  eta = 1.05361, k = 494.04, rounded
+  // docs/model.md: e = 0.9, t_col = 0.1  =>  eta = 1.05361, k = 494.04, rounded
   // there to half a unit of the last place given.
   CHECK(std::abs(d.eta - 1.05361) <= 0.5e-5);
   CHECK(std::abs(d.k - 494.04) <= 0.5e-2);

@@ -195,7 +195,7 @@ TEST_CASE("at the sampling phase a bed riding the bottom moves up with it at b o
 TEST_CASE("the wall law run builds takes side and bottom damping and the radius d/2 from the parameters") {
   // initial_system is the System run() steps. Three particles far apart, one
   // at each wall, with the vessel vibrating at T/4 (y_b = 0, v_w = -b omega0):
-  // each feels k delta n_w - eta_w (v - v_w) of its own wall (MODEL.md).
+  // each feels k delta n_w - eta_w (v - v_w) of its own wall (docs/model.md).
   Params prm;
   prm.particles = 3;
   prm.diameter = 2.4;  // radius 1.2, not the default 1
