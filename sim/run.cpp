@@ -4,11 +4,9 @@
 #include "sim/statistics.hpp"
 #include "sim/surface.hpp"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
-#include <ranges>
 #include <sstream>
 #include <stdexcept>
 
@@ -120,7 +118,8 @@ Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, cons
 // The state of a canonical system (slots in id order) from a checkpoint.
 void restore(System& s, const Checkpoint& c, const Params& prm) {
   const std::size_t n = std::size_t(prm.particles);
-  const bool by_id_order = std::ranges::equal(c.particles.id, std::views::iota(std::int32_t(0), std::int32_t(n)));
+  bool by_id_order = c.particles.id.size() == n;
+  for (std::size_t i = 0; by_id_order && i < n; ++i) by_id_order = c.particles.id[i] == std::int32_t(i);
   if (std::size_t(c.particles.size()) != n || !by_id_order || c.last_cells.size() != n || c.period < 0 ||
       c.period >= prm.periods_transient + prm.periods_measure || c.snapshots > snapshot_count(prm))
     throw std::invalid_argument("the checkpoint does not belong to a run with these parameters");
