@@ -57,7 +57,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   World& w = world();
   const std::uint8_t mode = size ? data[0] : 0;
   std::string rest = size ? std::string(reinterpret_cast<const char*>(data) + 1, size - 1) : std::string();
-  if (!fuzz::strict() && fuzz::hits_columns_overflow(json::parse(rest, nullptr, false))) return -1;
 
   std::optional<std::string> key;
   bool twice = false;
@@ -77,15 +76,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool sweep = mode & 0x80;
   const auto create = [&] { return sweep ? w.sweeps.create(rest, key) : w.jobs.create(rest, key); };
   const int before = w.submitted;
-  api::Reply r;
-  try {
-    r = create();
-  } catch (const json::out_of_range&) {
-    // Known bug 3 (fuzz/README.md): a number too large for a double ("1e400")
-    // throws out_of_range, which create() does not catch (only parse_error).
-    if (fuzz::strict()) throw;
-    return -1;
-  }
+  const api::Reply r = create();
   fuzz::check_reply(r, allowed, context);
   FUZZ_CHECK((w.submitted > before) == (r.status == 201), context + ": workers woken iff a job was created");
   if ((r.status == 201 || r.status == 200) && !sweep) check_accepted(w, r, context);

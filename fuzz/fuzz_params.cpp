@@ -9,6 +9,7 @@
 #include "sim/params.hpp"
 #include "sim/run.hpp"
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -19,7 +20,6 @@ using nlohmann::json;
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   const json doc = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (!fuzz::strict() && fuzz::hits_columns_overflow(doc)) return -1;
 
   const api::ParsedParams parsed = api::params_from_json(doc);
   for (const sim::FieldError& e : parsed.errors) {

@@ -24,7 +24,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -158,9 +157,7 @@ void api_routes(World& w, std::uint8_t flags, const std::string& rest) {
   const std::string quantity = (flags & 0x40) ? "R" : "J";
   fuzz::check_reply(w.sweeps.curve_svg(sweep, quantity), {200, 404, 409}, "sweep curve " + sweep + " " + quantity);
   // The router passes any 1 to 32 characters but '/' as the index.
-  if (!index.empty() && index.size() <= 32 && index.find('/') == std::string::npos &&
-      (fuzz::strict() || fuzz::valid_utf8(index)))  // known bug 1, fuzz/README.md
-  {
+  if (!index.empty() && index.size() <= 32 && index.find('/') == std::string::npos) {
     fuzz::check_reply(w.jobs.snapshot(id, index), {200, 400, 404}, "snapshot " + ctx + " index " + index);
     fuzz::check_reply(w.jobs.snapshot_svg(id, index), {200, 400, 404, 409}, "snapshot.svg " + ctx + " index " + index);
   }
@@ -168,24 +165,6 @@ void api_routes(World& w, std::uint8_t flags, const std::string& rest) {
     fuzz::check_reply(w.jobs.cancel(id), {200, 404, 409}, "cancel " + ctx);
     fuzz::check_reply(w.jobs.remove(id), {204, 404, 409}, "remove " + ctx);
   }
-}
-
-// Percent-decodes the request-target as httplib does its path before routing
-// (the whole target: httplib's split of a target not starting with '/'
-// differs from a plain split at '?').
-std::string decoded_path(const std::string& target) {
-  const std::string& path = target;
-  std::string out;
-  for (std::size_t i = 0; i < path.size(); ++i) {
-    if (path[i] == '%' && i + 2 < path.size() && std::isxdigit(static_cast<unsigned char>(path[i + 1])) &&
-        std::isxdigit(static_cast<unsigned char>(path[i + 2]))) {
-      out += char(std::stoi(path.substr(i + 1, 2), nullptr, 16));
-      i += 2;
-    } else {
-      out += path[i];
-    }
-  }
-  return out;
 }
 
 std::string exchange(int port, const std::string& request) {
@@ -227,7 +206,6 @@ void http_route(World& w, std::uint8_t flags, std::string target) {
   const std::string method = methods[(flags >> 1) & 7];
   std::erase_if(target, [](char c) { return c == '\r' || c == '\n'; });
   if (target.size() > 9000) target.resize(9000);
-  if (!fuzz::strict() && !fuzz::valid_utf8(decoded_path(target))) return;  // known bug 1, fuzz/README.md
   const std::string request = method + " " + target + " HTTP/1.1\r\nHost: fuzz\r\nConnection: close\r\n" +
                               (method == "POST" || method == "PUT" ? "Content-Length: 0\r\n" : "") + "\r\n";
   std::string response = exchange(w.port, request);

@@ -6,8 +6,7 @@
 #
 #   bash fuzz/run.sh [SECONDS] [TARGET...]
 #
-# Builds build-fuzz with clang (GRAINFLOW_FUZZ=ON) first, unless FUZZ_NO_BUILD=1. GRAINFLOW_FUZZ_STRICT=1
-# takes off the guards for the known bugs listed in fuzz/README.md.
+# Builds build-fuzz with clang (GRAINFLOW_FUZZ=ON) first, unless FUZZ_NO_BUILD=1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-20}
