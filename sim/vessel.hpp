@@ -1,5 +1,5 @@
 #pragma once
-// The vessel and its walls (MODEL.md, "The vessel"): side walls at x = 0 and
+// The vessel and its walls (docs/model.md, "The vessel"): side walls at x = 0 and
 // x = W, a bottom at y_b(t) = b cos(omega0 t), all moving with
 // v_w(t) = (0, -b omega0 sin(omega0 t)). Open to the top.
 
@@ -30,11 +30,8 @@ struct WallLaw {
 };
 
 // Adds the contact force (sim/contact.hpp, with eta_w and v_w) of every wall
-// that particle i touches.
-void add_wall_forces(const Vessel&, const WallLaw&, double t, Particles&);
-
-// The same for the slots [lo, hi) only, with the bottom at y_b moving at v_w
-// (Vessel::bottom, evaluated once for all parts).
+// that a particle in the slots [lo, hi) touches, with the bottom at y_b
+// moving at v_w (Vessel::bottom, evaluated once for all parts).
 void add_wall_forces(const Vessel&, const WallLaw&, double y_b, double v_w, int lo, int hi, Particles&);
 
 // The walls' spring energy (sim/contact.hpp), for energy checks.
