@@ -9,14 +9,15 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra)
 
-# Code for the CPU of the machine that builds it, much as GROMACS picks the
-# building machine's SIMD by default (docs/performance.md): with AVX the DEM
-# step runs about 20% faster on this project's machines. Configure with
-# -DGRAINFLOW_NATIVE=OFF for a binary that runs on any x86-64, or to profile
-# under valgrind (3.19 knows no AVX-512). -ffp-contract=off keeps every
-# floating-point operation as written (no fused multiply-add), so both builds
-# compute each force and each step with the same roundings.
-option(GRAINFLOW_NATIVE "Compile for the CPU of the building machine (-march=native)" ON)
+# A portable x86-64 binary by default, as Debian ships: the hot loops of a
+# step pick AVX2 or AVX-512 at run time (sim/dispatch.hpp,
+# docs/performance.md). -DGRAINFLOW_NATIVE=ON compiles everything for the
+# CPU of the building machine instead (-march=native; valgrind 3.19 cannot
+# run it on an AVX-512 machine). -ffp-contract=off keeps every
+# floating-point operation as written (no fused multiply-add), so that all
+# variants and both builds compute each force and each step with the same
+# roundings.
+option(GRAINFLOW_NATIVE "Compile for the CPU of the building machine (-march=native)" OFF)
 if(GRAINFLOW_NATIVE)
   include(CheckCXXCompilerFlag)
   check_cxx_compiler_flag(-march=native GRAINFLOW_HAS_MARCH_NATIVE)
@@ -177,6 +178,7 @@ set_tests_properties(two_serves PROPERTIES TIMEOUT 120)
 # one instruction (errno is never read), the benchmark, the force tests.
 target_link_libraries(grainflow_sim PUBLIC Threads::Threads)
 target_compile_options(grainflow_sim PRIVATE -fno-math-errno)
+target_sources(grainflow_sim PRIVATE sim/dispatch.cpp)
 add_executable(grainflow_bench bench/grainflow_bench.cpp)
 target_link_libraries(grainflow_bench PRIVATE grainflow_sim)
 # The figures docs/model.md and the README quote, printed as their tables.
@@ -185,7 +187,7 @@ target_link_libraries(doc_figures PRIVATE grainflow_sim)
 # The job store's claims + finishes per second on SQLite and PostgreSQL (bench/queue_throughput.sh).
 add_executable(queue_throughput bench/queue_throughput.cpp)
 target_link_libraries(queue_throughput PRIVATE grainflow_store Threads::Threads)
-target_sources(test_sim PRIVATE tests/test_forces.cpp)
+target_sources(test_sim PRIVATE tests/test_forces.cpp tests/test_dispatch.cpp)
 
 add_executable(test_pictures tests/main.cpp tests/test_onset.cpp tests/test_svg.cpp)
 target_link_libraries(test_pictures PRIVATE grainflow_api doctest::doctest)

@@ -1,5 +1,7 @@
 #include "sim/contact.hpp"
 
+#include "sim/dispatch.hpp"
+
 #include <vector>
 
 namespace grainflow::sim {
@@ -21,8 +23,8 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
 // The forces of the pairs of `pairs` that touch: first a loop without
 // branches that picks the touching pairs out (about half of the listed ones;
 // a branch on it would be mispredicted at random), then one over those only.
-void add_pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
-                     Particles& p) {
+[[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs,
+                                               std::vector<std::int32_t>& touching, Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
   // Raw restrict pointers: the compiler may then keep the loads of x and v
   // apart from the stores to a, instead of reloading after every store.
@@ -51,6 +53,11 @@ void add_pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, st
     ay[j] -= f.fy;
   }
 }
+
+GRAINFLOW_VARIANTS(void, add_pair_forces, pair_forces,
+                   (const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
+                    Particles& p),
+                   (law, pairs, touching, p))
 
 }  // namespace
 

@@ -1,5 +1,7 @@
 #include "sim/integrator.hpp"
 
+#include "sim/dispatch.hpp"
+
 #include <algorithm>
 
 namespace grainflow::sim {
@@ -13,16 +15,19 @@ namespace {
 
 // One pass over the slots [lo, hi) per kick and drift. Restrict parameters
 // let the compiler vectorise: no store to x or v changes a.
-void kick(double* __restrict vx, double* __restrict vy, const double* __restrict ax,
-          const double* __restrict ay, double h, int lo, int hi) {
+[[gnu::always_inline]] inline void kick_body(double* __restrict vx, double* __restrict vy,
+                                             const double* __restrict ax, const double* __restrict ay, double h,
+                                             int lo, int hi) {
   for (int i = lo; i < hi; ++i) {
     vx[i] += h * ax[i];
     vy[i] += h * ay[i];
   }
 }
 
-void kick_drift(double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
-                const double* __restrict ax, const double* __restrict ay, double h, double dt, int lo, int hi) {
+[[gnu::always_inline]] inline void kick_drift_body(double* __restrict x, double* __restrict y,
+                                                   double* __restrict vx, double* __restrict vy,
+                                                   const double* __restrict ax, const double* __restrict ay,
+                                                   double h, double dt, int lo, int hi) {
   for (int i = lo; i < hi; ++i) {
     vx[i] += h * ax[i];
     vy[i] += h * ay[i];
@@ -31,16 +36,25 @@ void kick_drift(double* __restrict x, double* __restrict y, double* __restrict v
   }
 }
 
+GRAINFLOW_VARIANTS(void, kick_range, kick_body,
+                   (double* __restrict vx, double* __restrict vy, const double* __restrict ax,
+                    const double* __restrict ay, double h, int lo, int hi),
+                   (vx, vy, ax, ay, h, lo, hi))
+GRAINFLOW_VARIANTS(void, kick_drift_range, kick_drift_body,
+                   (double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
+                    const double* __restrict ax, const double* __restrict ay, double h, double dt, int lo, int hi),
+                   (x, y, vx, vy, ax, ay, h, dt, lo, hi))
+
 // Each thread kicks and drifts its own part of the slots.
 void kick(System& s, double h) {
   Particles& p = s.p;
-  s.for_parts([&](int lo, int hi) { kick(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi); });
+  s.for_parts([&](int lo, int hi) { kick_range(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi); });
 }
 
 void kick_drift(System& s, double h, double dt) {
   Particles& p = s.p;
   s.for_parts([&](int lo, int hi) {
-    kick_drift(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, lo, hi);
+    kick_drift_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, lo, hi);
   });
 }
 

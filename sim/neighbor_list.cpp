@@ -1,5 +1,7 @@
 #include "sim/neighbor_list.hpp"
 
+#include "sim/dispatch.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <tuple>
@@ -11,6 +13,25 @@ namespace {
 
 // The entries of part q's slots.
 auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
+
+// Whether |D_i - c|^2 > limit for a slot i in [lo, hi), D_i = (x_i - xb_i,
+// y_i - yb_i): an OR of comparisons rather than a maximum, as it vectorises
+// in every variant and is exact in any order.
+[[gnu::always_inline]] inline bool any_beyond_body(const double* __restrict x, const double* __restrict xb,
+                                                   const double* __restrict y, const double* __restrict yb,
+                                                   double cx, double cy, double limit, int lo, int hi) {
+  std::int64_t beyond = 0;
+  for (int i = lo; i < hi; ++i) {
+    const double dx = x[i] - xb[i] - cx, dy = y[i] - yb[i] - cy;
+    beyond |= std::int64_t(dx * dx + dy * dy > limit);
+  }
+  return beyond != 0;
+}
+
+GRAINFLOW_VARIANTS(bool, any_beyond, any_beyond_body,
+                   (const double* __restrict x, const double* __restrict xb, const double* __restrict y,
+                    const double* __restrict yb, double cx, double cy, double limit, int lo, int hi),
+                   (x, xb, y, yb, cx, cy, limit, lo, hi))
 
 }  // namespace
 
@@ -33,7 +54,7 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
   if (x_built_.size() != p.x.size()) return true;
   const double limit = 0.25 * skin_ * skin_;
   const double d0x = p.x[0] - x_built_[0], d0y = p.y[0] - y_built_[0];
-  if (max_offset2(p, pool, d0x + shift_x_, d0y + shift_y_) <= limit) return false;
+  if (!beyond(p, pool, d0x + shift_x_, d0y + shift_y_, limit)) return false;
   box_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
@@ -44,20 +65,20 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
   for (const Box& b : box_) all = {std::min(all.x_lo, b.x_lo), std::max(all.x_hi, b.x_hi),
                                    std::min(all.y_lo, b.y_lo), std::max(all.y_hi, b.y_hi)};
   const double cx = 0.5 * (all.x_lo + all.x_hi), cy = 0.5 * (all.y_lo + all.y_hi);
-  if (max_offset2(p, pool, cx, cy) > limit) return true;
+  if (beyond(p, pool, cx, cy, limit)) return true;
   shift_x_ = cx - d0x;
   shift_y_ = cy - d0y;
   return false;
 }
 
-double NeighborList::max_offset2(const Particles& p, ThreadPool* pool, double cx, double cy) {
-  max_d2_.resize(parts_.size());
+bool NeighborList::beyond(const Particles& p, ThreadPool* pool, double cx, double cy, double limit) {
+  beyond_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
-    max_d2_[std::size_t(t)] = ((slots(p.x, q) - slots(x_built_, q) - cx).square() +
-                               (slots(p.y, q) - slots(y_built_, q) - cy).square()).maxCoeff();
+    beyond_[std::size_t(t)] = any_beyond(p.x.data(), x_built_.data(), p.y.data(), y_built_.data(), cx, cy, limit,
+                                         q.lo, q.hi);
   });
-  return *std::max_element(max_d2_.begin(), max_d2_.end());
+  return std::find(beyond_.begin(), beyond_.end(), 1) != beyond_.end();
 }
 
 bool NeighborList::update(Particles& p, ThreadPool* pool) {

@@ -59,8 +59,8 @@ class NeighborList {
 
  private:
   bool needs_rebuild(const Particles& p, ThreadPool* pool);
-  // max_i |D_i - c|^2 over all slots, D_i = the displacement since the build.
-  double max_offset2(const Particles& p, ThreadPool* pool, double cx, double cy);
+  // Whether |D_i - c|^2 > limit for any slot, D_i = the displacement since the build.
+  bool beyond(const Particles& p, ThreadPool* pool, double cx, double cy, double limit);
   void sort_by_cell(Particles& p, ThreadPool* pool);
   // Slot s takes what slot order_[s] held, in every array and the ids.
   void permute(Particles& p, ThreadPool* pool);
@@ -81,7 +81,7 @@ class NeighborList {
     double x_lo, x_hi, y_lo, y_hi;
   };
   std::vector<Box> box_;        // of the D_i, by part
-  std::vector<double> max_d2_;  // by part
+  std::vector<char> beyond_;    // by part
   std::int64_t builds_ = 0;
 };
 

@@ -1,6 +1,7 @@
 #include "sim/vessel.hpp"
 
 #include "sim/contact.hpp"
+#include "sim/dispatch.hpp"
 
 #include <cmath>
 
@@ -35,7 +36,10 @@ void add_wall_forces(const Vessel& v, const WallLaw& w, double t, Particles& p) 
   add_wall_forces(v, w, bottom.y, bottom.v, 0, p.size(), p);
 }
 
-void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p) {
+namespace {
+
+[[gnu::always_inline]] inline void wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo,
+                                               int hi, Particles& p) {
   const WallLaw w = law;  // a local copy: no store to a can change it
   const double W = v.W;
   double* __restrict ax = p.ax.data();
@@ -54,6 +58,12 @@ void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, 
       ay[i] += f.fy;
     });
 }
+
+}  // namespace
+
+GRAINFLOW_VARIANTS(void, add_wall_forces, wall_forces,
+                   (const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p),
+                   (v, law, yb, vw, lo, hi, p))
 
 double wall_potential_energy(const Vessel& v, const WallLaw& w, double t, const Particles& p) {
   const double yb = v.bottom_y(t);

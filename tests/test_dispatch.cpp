@@ -1,0 +1,116 @@
+// The run-time choice of instruction set (sim/dispatch.hpp): every variant
+// this CPU supports is selected when asked for, and gives the same bits.
+
+#include "sim/dispatch.hpp"
+#include "sim/run.hpp"
+
+#include <doctest/doctest.h>
+
+#include <cstring>
+#include <vector>
+
+using namespace grainflow::sim;
+
+namespace {
+
+std::vector<Isa> supported_variants() {
+  std::vector<Isa> v;
+  for (Isa isa : {Isa::baseline, Isa::avx2, Isa::avx512})
+    if (isa_supported(isa)) v.push_back(isa);
+  return v;
+}
+
+// Puts the variant in use back at the end of a test.
+struct KeepIsa {
+  Isa saved = isa();
+  ~KeepIsa() { set_isa(saved); }
+};
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+int variant_0() { return 0; }
+int variant_1() { return 1; }
+int variant_2() { return 2; }
+
+}  // namespace
+
+TEST_CASE("every supported variant is selected when asked for, and calls go to it") {
+  const KeepIsa keep;
+  const int expected[] = {0, 1, 2};
+  for (Isa v : supported_variants()) {
+    CAPTURE(isa_name(v));
+    REQUIRE(set_isa(v));
+    CHECK(isa() == v);
+    CHECK(pick(&variant_0, &variant_1, &variant_2)() == expected[int(v)]);
+  }
+  MESSAGE("variants on this CPU: " << supported_variants().size() << " of 3");
+}
+
+TEST_CASE("a variant the CPU lacks is refused and the one in use kept") {
+  const KeepIsa keep;
+  for (Isa v : {Isa::avx2, Isa::avx512})
+    if (!isa_supported(v)) {
+      const Isa before = isa();
+      CHECK_FALSE(set_isa(v));
+      CHECK(isa() == before);
+    }
+  CHECK(isa_supported(Isa::baseline));
+}
+
+TEST_CASE("GRAINFLOW_ISA picks a supported variant; unset, unknown or unsupported gives the widest") {
+  const Isa widest = supported_variants().back();
+  CHECK(choose_isa(nullptr).isa == widest);
+  CHECK(choose_isa(nullptr).complaint == nullptr);
+  CHECK(choose_isa("").isa == widest);
+  CHECK(choose_isa("sse9").isa == widest);
+  CHECK(choose_isa("sse9").complaint != nullptr);
+  for (Isa v : {Isa::baseline, Isa::avx2, Isa::avx512}) {
+    const IsaChoice c = choose_isa(isa_name(v));
+    CHECK(c.isa == (isa_supported(v) ? v : widest));
+    CHECK((c.complaint == nullptr) == isa_supported(v));
+  }
+}
+
+TEST_CASE("a run gives the same bits under every variant this CPU supports, with 1 and 2 threads") {
+  const KeepIsa keep;
+  // Settling with the adaptive step, then vibration with the walls and
+  // rebuilds of the list: every dispatched loop runs.
+  Params prm;
+  prm.particles = 300;
+  prm.width = 78;
+  prm.gamma = 2.0;
+  prm.settle_time_max = 3;
+  prm.periods_transient = 1;
+  prm.periods_measure = 2;
+  prm.snapshot_every = 1;
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    prm.threads = threads;
+    auto run_under = [&](Isa v, std::vector<Snapshot>& shots) {
+      REQUIRE(set_isa(v));
+      return run(prm, {nullptr, [&](const Snapshot& s) { shots.push_back(s); }, nullptr});
+    };
+    std::vector<Snapshot> base;
+    const RunResult rb = run_under(Isa::baseline, base);
+    for (Isa v : supported_variants()) {
+      CAPTURE(isa_name(v));
+      std::vector<Snapshot> shots;
+      const RunResult r = run_under(v, shots);
+      CHECK(std::memcmp(&r.J, &rb.J, sizeof r.J) == 0);
+      CHECK(std::memcmp(&r.R, &rb.R, sizeof r.R) == 0);
+      CHECK(same_bits(r.flow.jx, rb.flow.jx));
+      CHECK(same_bits(r.flow.jy, rb.flow.jy));
+      CHECK(r.steps == rb.steps);
+      CHECK(r.neighbor_builds == rb.neighbor_builds);
+      REQUIRE(shots.size() == base.size());
+      for (std::size_t k = 0; k < shots.size(); ++k) {
+        CHECK(same_bits(shots[k].x, base[k].x));
+        CHECK(same_bits(shots[k].y, base[k].y));
+        CHECK(same_bits(shots[k].vx, base[k].vx));
+        CHECK(same_bits(shots[k].vy, base[k].vy));
+      }
+    }
+  }
+}
