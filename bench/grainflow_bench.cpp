@@ -19,6 +19,14 @@
 // time is that of both.
 //
 //   grainflow_bench [--n 100,1000,10000,100000] [--threads 1,2] [--steps S] [--reps 3] [--rounds 3]
+//   grainflow_bench --child N THREADS STEPS REPS   (one case, as the children run it)
+//   grainflow_bench --run N PERIODS                (sim::run, for bench/instructions.sh)
+//
+// The timed runs call sim::step with the fixed dt. --run goes the way of a
+// service job instead: sim::run with its settling, the adaptive step
+// (alpha = 0.01 and dt_max = 0.002, so nearly every step is dt_max), the
+// landing on the sample times, the cancel check after every step and a
+// progress report after every period; it prints nothing.
 //
 // Without --steps each timed run is about 1.4e8 particle-steps, rounded up
 // to whole periods, as in the LAMMPS bench. "speedup" is over the first
@@ -29,6 +37,7 @@
 #include "sim/run.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -114,6 +123,23 @@ int child(int n, int threads, int steps, int reps) {
   return 0;
 }
 
+// A service job's way through sim::run (above): PERIODS periods after the settling.
+int run_job(int n, int periods) {
+  sim::Params prm = bench_params(n, 1);
+  prm.settle_time_max = 10;
+  prm.periods_transient = 0;
+  prm.periods_measure = periods;
+  prm.snapshot_every = 0;
+  prm.checkpoint_every = 0;
+  std::atomic<bool> cancel{false};
+  int reports = 0;
+  sim::RunControl control;
+  control.cancel = &cancel;
+  control.on_progress = [&](const sim::Progress&) { ++reports; };
+  const sim::RunResult r = sim::run(prm, control);
+  return r.status == sim::RunStatus::completed && reports == periods + 1 ? 0 : 1;
+}
+
 std::vector<int> int_list(const std::string& s) {
   std::vector<int> v;
   std::stringstream in(s);
@@ -159,6 +185,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.size() == 5 && args[0] == "--child")
     return child(std::stoi(args[1]), std::stoi(args[2]), std::stoi(args[3]), std::stoi(args[4]));
+  if (args.size() == 3 && args[0] == "--run") return run_job(std::stoi(args[1]), std::stoi(args[2]));
 
   const char* usage = "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R] [--rounds C]\n";
   std::vector<int> ns = {100, 1000, 10000, 100000}, threads = {1, 2};

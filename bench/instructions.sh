@@ -8,7 +8,10 @@
 #
 #   usage: sh bench/instructions.sh [BENCH]   (default build/grainflow_bench)
 #   env:   NS (default "100 10000"), P1, P2 (periods, default 1 and 3),
-#          GRAINFLOW_ISA (the variant to count, sim/dispatch.hpp)
+#          GRAINFLOW_ISA (the variant to count, sim/dispatch.hpp),
+#          MODE (step: grainflow_bench's timed steps, sim::step with a fixed
+#          dt; run: a service job's sim::run, adaptive dt, sample times,
+#          cancel checks and progress reports; default step)
 #
 # valgrind 3.19 knows no AVX-512: under it the dispatch sees a CPU without
 # it and takes the AVX2 variant at most, and a -march=native build for an
@@ -22,9 +25,10 @@ P2=${P2:-3}
 per=2746  # steps per period of the bench case, dt = 0.002
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+MODE=${MODE:-step}
 count() {  # N periods -> instructions of the whole child process
-  valgrind --tool=cachegrind --cache-sim=no --cachegrind-out-file="$work/out" \
-    "$BENCH" --child "$1" 1 $(($2 * per)) 1 > /dev/null 2> "$work/log"
+  if [ "$MODE" = run ]; then set -- --run "$1" "$2"; else set -- --child "$1" 1 $(($2 * per)) 1; fi
+  valgrind --tool=cachegrind --cache-sim=no --cachegrind-out-file="$work/out" "$BENCH" "$@" > /dev/null 2> "$work/log"
   awk '/^summary:/ { print $2 }' "$work/out"
 }
 echo "| N | instructions per particle-step |"

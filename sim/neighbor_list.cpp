@@ -3,6 +3,7 @@
 #include "sim/dispatch.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <tuple>
 #include <type_traits>
@@ -15,17 +16,23 @@ namespace {
 auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
 
 // Whether |D_i - c|^2 > limit for a slot i in [lo, hi), D_i = (x_i - xb_i,
-// y_i - yb_i): an OR of comparisons rather than a maximum, as it vectorises
-// in every variant and is exact in any order.
+// y_i - yb_i). Not as a maximum, nor as an OR of comparisons: GCC
+// vectorises neither in baseline x86-64 (SSE2). For doubles >= 0, as
+// |D_i - c|^2 and the limit are, the order of the values is that of their
+// bits read as integers, so d2 > limit exactly when bits(limit) - bits(d2)
+// is negative: an OR of integer differences, exact in any order, which
+// every variant vectorises. (A NaN, from a bed already blown up, reads as
+// beyond, as it could in the maximum this replaces.)
 [[gnu::always_inline]] inline bool any_beyond_body(const double* __restrict x, const double* __restrict xb,
                                                    const double* __restrict y, const double* __restrict yb,
                                                    double cx, double cy, double limit, int lo, int hi) {
+  const std::int64_t limit_bits = std::bit_cast<std::int64_t>(limit);
   std::int64_t beyond = 0;
   for (int i = lo; i < hi; ++i) {
     const double dx = x[i] - xb[i] - cx, dy = y[i] - yb[i] - cy;
-    beyond |= std::int64_t(dx * dx + dy * dy > limit);
+    beyond |= limit_bits - std::bit_cast<std::int64_t>(dx * dx + dy * dy);
   }
-  return beyond != 0;
+  return beyond < 0;
 }
 
 GRAINFLOW_VARIANTS(bool, any_beyond, any_beyond_body,
