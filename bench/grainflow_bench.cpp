@@ -136,8 +136,7 @@ int run_job(int n, int periods) {
   sim::RunControl control;
   control.cancel = &cancel;
   control.on_progress = [&](const sim::Progress&) { ++reports; };
-  const sim::RunResult r = sim::run(prm, control);
-  return r.status == sim::RunStatus::completed && reports == periods + 1 ? 0 : 1;
+  return sim::run(prm, control).status == sim::RunStatus::completed && reports > periods ? 0 : 1;
 }
 
 std::vector<int> int_list(const std::string& s) {

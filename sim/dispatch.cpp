@@ -1,6 +1,5 @@
 #include "sim/dispatch.hpp"
 
-#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 
@@ -22,14 +21,9 @@ Isa initial_isa() {
   return c.isa;
 }
 
-// Read at every hot loop's call (a few per step): relaxed, as set_isa is
-// meant for a process that is not stepping a system at that moment.
-std::atomic<Isa>& current() {
-  static std::atomic<Isa> isa{initial_isa()};
-  return isa;
-}
-
 }  // namespace
+
+std::atomic<Isa> detail::current_isa{initial_isa()};
 
 const char* isa_name(Isa isa) {
   switch (isa) {
@@ -68,11 +62,9 @@ IsaChoice choose_isa(const char* requested) {
   return {*want, nullptr};
 }
 
-Isa isa() { return current().load(std::memory_order_relaxed); }
-
 bool set_isa(Isa isa) {
   if (!isa_supported(isa)) return false;
-  current().store(isa, std::memory_order_relaxed);
+  detail::current_isa.store(isa, std::memory_order_relaxed);
   return true;
 }
 

@@ -14,6 +14,7 @@
 // the process starts, if the CPU supports it (else the widest it does, with
 // a line on stderr). set_isa switches it, for tests and benchmarks.
 
+#include <atomic>
 #include <optional>
 #include <string_view>
 
@@ -25,8 +26,16 @@ const char* isa_name(Isa);
 std::optional<Isa> parse_isa(std::string_view);
 // Whether this CPU (and the OS, for the registers) runs the variant.
 bool isa_supported(Isa);
-// The variant the hot loops use now.
-Isa isa();
+namespace detail {
+// Set from GRAINFLOW_ISA at static initialisation (sim/dispatch.cpp); a
+// read before that sees baseline, which gives the same results.
+extern std::atomic<Isa> current_isa;
+}  // namespace detail
+
+// The variant the hot loops use now: read at every hot loop's call (a few
+// per step), relaxed, as set_isa is meant for a process that is not
+// stepping a system at that moment.
+inline Isa isa() { return detail::current_isa.load(std::memory_order_relaxed); }
 // Uses `isa` from now on; false (and no change) if the CPU lacks it.
 bool set_isa(Isa);
 // The variant a process starts with when GRAINFLOW_ISA is `requested`

@@ -79,6 +79,12 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
 }
 
 bool NeighborList::beyond(const Particles& p, ThreadPool* pool, double cx, double cy, double limit) {
+  if (!pool) {  // one thread: the parts in turn, done at the first beyond
+    for (const Part& q : parts_)
+      if (any_beyond(p.x.data(), x_built_.data(), p.y.data(), y_built_.data(), cx, cy, limit, q.lo, q.hi))
+        return true;
+    return false;
+  }
   beyond_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];

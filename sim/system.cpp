@@ -1,8 +1,39 @@
 #include "sim/system.hpp"
 
+#include "sim/dispatch.hpp"
+
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 namespace grainflow::sim {
+
+namespace {
+
+// max_i vx_i^2 + vy_i^2, for the adaptive step. The AVX variants take the
+// maximum of the bits read as integers (the same order for doubles >= 0),
+// which GCC vectorises, a maximum of doubles it does not without
+// -ffinite-math-only; baseline x86-64 has no 64-bit integer compare, and
+// takes Eigen's SSE2 maximum of doubles instead. A maximum is exact in any
+// order: the variants agree to the bit.
+[[gnu::always_inline]] inline double max_speed2_body(const double* __restrict vx, const double* __restrict vy, int n) {
+  std::int64_t m = 0;
+  for (int i = 0; i < n; ++i) m = std::max(m, std::bit_cast<std::int64_t>(vx[i] * vx[i] + vy[i] * vy[i]));
+  return std::bit_cast<double>(m);
+}
+
+namespace max_speed2_variants {
+double baseline(const Particles& p) { return p.size() ? (p.vx.square() + p.vy.square()).maxCoeff() : 0.0; }
+[[gnu::target("avx2")]] double avx2(const Particles& p) {
+  return max_speed2_body(p.vx.data(), p.vy.data(), p.size());
+}
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] double avx512(const Particles& p) {
+  return max_speed2_body(p.vx.data(), p.vy.data(), p.size());
+}
+}  // namespace max_speed2_variants
+
+}  // namespace
 
 System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w, double g,
                bool walls_on)
@@ -35,7 +66,9 @@ void System::set_threads(int n) {
   pool = n > 1 ? std::make_unique<ThreadPool>(n) : nullptr;
 }
 
-double System::max_speed() const { return std::sqrt((p.vx.square() + p.vy.square()).maxCoeff()); }
+double System::max_speed() const {
+  return std::sqrt(pick(&max_speed2_variants::baseline, &max_speed2_variants::avx2, &max_speed2_variants::avx512)(p));
+}
 
 double System::kinetic_energy() const { return 0.5 * (p.vx.square() + p.vy.square()).sum(); }
 
