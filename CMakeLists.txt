@@ -181,6 +181,10 @@ target_compile_options(grainflow_sim PRIVATE -fno-math-errno)
 target_sources(grainflow_sim PRIVATE sim/dispatch.cpp)
 add_executable(grainflow_bench bench/grainflow_bench.cpp)
 target_link_libraries(grainflow_bench PRIVATE grainflow_sim)
+# The arithmetic of a step on contiguous arrays against grainflow's steps (docs/performance.md, "The limit").
+add_executable(compute_limit bench/compute_limit.cpp)
+target_link_libraries(compute_limit PRIVATE grainflow_sim)
+target_compile_options(compute_limit PRIVATE -fno-math-errno)
 # The figures docs/model.md and the README quote, printed as their tables.
 add_executable(doc_figures bench/doc_figures.cpp)
 target_link_libraries(doc_figures PRIVATE grainflow_sim)

@@ -1,0 +1,291 @@
+// compute_limit: how fast this CPU can do the arithmetic of a grainflow
+// step, and how far grainflow is from it (docs/performance.md, "The limit").
+//
+// The bench case of grainflow_bench (Gamma = 1.44, b = 1.1, W = 26 N/100,
+// dt = 0.002, verlet) is settled and run for one period; over the next
+// period the program counts the listed pairs L and the touching pairs T per
+// particle-step. A step's work is then
+//   L x the contact test (x_i - x_j, y_i - y_j, r^2 < d^2: 5 flops),
+//   T x the force (21 flops, one sqrt and one division among them, and the
+//       four additions into a_i and a_j),
+//   1 x the per-slot passes (kick and drift, kick, the rebuild test, max|v|,
+//       gravity: 22 flops).
+// The same arithmetic is then timed on contiguous arrays (no indices, no
+// gathers, no scatter), compiled for the widest instruction set of the CPU
+// (sim/dispatch.hpp), over arrays of the size of the bed's: its rate
+//   1 / (L t_test + T t_force + t_slot)
+// is the compute limit, the rate of a step whose loads and stores were free
+// of indexing and whose arithmetic was fully vectorised. The program also
+// times grainflow's own steps in the same process, right after, and prints
+// the bytes per particle-step grainflow's loops move. Times are the
+// thread's CPU time, which the other processes of a shared machine change
+// less than the wall time.
+//
+//   compute_limit [--n 100,10000] [--rounds 3]
+
+#include "sim/dispatch.hpp"
+#include "sim/integrator.hpp"
+#include "sim/params.hpp"
+#include "sim/run.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <initializer_list>
+#include <sstream>
+#include <string>
+#include <ctime>
+#include <vector>
+
+using namespace grainflow;
+
+namespace {
+
+constexpr double dt = 0.002;
+
+sim::Params bench_params(int n) {
+  sim::Params p;
+  p.particles = n;
+  p.width = 26.0 * n / 100;
+  p.gamma = 1.44;
+  p.dt_max = dt;
+  p.lattice_spacing = 2.1;
+  return p;
+}
+
+// The contact test of n listed pairs: how many touch.
+[[gnu::always_inline]] inline std::int64_t test_body(const double* __restrict xi, const double* __restrict xj,
+                                                     const double* __restrict yi, const double* __restrict yj,
+                                                     double d2, int n) {
+  std::int64_t touching = 0;
+  for (int k = 0; k < n; ++k) {
+    const double rx = xi[k] - xj[k], ry = yi[k] - yj[k];
+    touching += rx * rx + ry * ry < d2;
+  }
+  return touching;
+}
+GRAINFLOW_VARIANTS(std::int64_t, test_pairs, test_body,
+                   (const double* __restrict xi, const double* __restrict xj, const double* __restrict yi,
+                    const double* __restrict yj, double d2, int n),
+                   (xi, xj, yi, yj, d2, n))
+
+// The force of n touching pairs (sim/contact.hpp, the same operations), added
+// to a_i and subtracted from a_j.
+struct PairArrays {
+  std::vector<double> xi, xj, yi, yj, vxi, vxj, vyi, vyj, axi, axj, ayi, ayj;
+};
+#define GRAINFLOW_PAIR_PARAMS                                                                                  \
+  (const double* __restrict xi, const double* __restrict xj, const double* __restrict yi,                     \
+   const double* __restrict yj, const double* __restrict vxi, const double* __restrict vxj,                   \
+   const double* __restrict vyi, const double* __restrict vyj, double* __restrict axi, double* __restrict axj, \
+   double* __restrict ayi, double* __restrict ayj, double k, double eta, double d, int n)
+[[gnu::always_inline]] inline void force_body GRAINFLOW_PAIR_PARAMS {
+  for (int m = 0; m < n; ++m) {
+    const double rx = xi[m] - xj[m], ry = yi[m] - yj[m];
+    const double r = std::sqrt(rx * rx + ry * ry);
+    const double s = k * (d - r) / r;
+    const double fx = s * rx - eta * (vxi[m] - vxj[m]), fy = s * ry - eta * (vyi[m] - vyj[m]);
+    axi[m] += fx;
+    ayi[m] += fy;
+    axj[m] -= fx;
+    ayj[m] -= fy;
+  }
+}
+GRAINFLOW_VARIANTS(void, force_pairs, force_body, GRAINFLOW_PAIR_PARAMS,
+                   (xi, xj, yi, yj, vxi, vxj, vyi, vyj, axi, axj, ayi, ayj, k, eta, d, n))
+
+// The per-slot passes of a step: kick and drift, gravity, kick, the
+// rebuild test, max|v|^2.
+struct SlotArrays {
+  std::vector<double> x, y, vx, vy, ax, ay, xb, yb;
+};
+[[gnu::always_inline]] inline double slot_body(double* __restrict x, double* __restrict y, double* __restrict vx,
+                                               double* __restrict vy, double* __restrict ax, double* __restrict ay,
+                                               const double* __restrict xb, const double* __restrict yb, double h,
+                                               double g, int n) {
+  std::int64_t beyond = 0, vmax = 0;
+  for (int i = 0; i < n; ++i) {
+    vx[i] += h * ax[i];
+    vy[i] += h * ay[i];
+    x[i] += 2 * h * vx[i];
+    y[i] += 2 * h * vy[i];
+    const double dx = x[i] - xb[i] - h, dy = y[i] - yb[i] - h;
+    beyond |= std::int64_t(dx * dx + dy * dy > 1.0);
+    ax[i] = 0;
+    ay[i] = -g;
+  }
+  for (int i = 0; i < n; ++i) {
+    vx[i] += h * ax[i];
+    vy[i] += h * ay[i];
+    vmax = std::max(vmax, std::bit_cast<std::int64_t>(vx[i] * vx[i] + vy[i] * vy[i]));
+  }
+  return double(beyond) + std::bit_cast<double>(vmax);
+}
+GRAINFLOW_VARIANTS(double, slot_pass, slot_body,
+                   (double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
+                    double* __restrict ax, double* __restrict ay, const double* __restrict xb,
+                    const double* __restrict yb, double h, double g, int n),
+                   (x, y, vx, vy, ax, ay, xb, yb, h, g, n))
+
+// CPU seconds of this thread: on a shared machine the wall time also counts
+// the time spent waiting for a core.
+double cpu_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// CPU seconds per call of f, from enough calls for ~0.2 s, best of 3.
+template <class F>
+double per_call(F&& f) {
+  int calls = 1;
+  for (;;) {
+    const double t0 = cpu_now();
+    for (int c = 0; c < calls; ++c) f();
+    if (cpu_now() - t0 > 0.05) break;
+    calls *= 2;
+  }
+  calls *= 4;
+  double best = 1e30;
+  for (int r = 0; r < 3; ++r) {
+    const double t0 = cpu_now();
+    for (int c = 0; c < calls; ++c) f();
+    best = std::min(best, (cpu_now() - t0) / calls);
+  }
+  return best;
+}
+
+volatile double sink;  // keeps the timed results alive
+
+void one(int n, int rounds) {
+  const sim::Params prm = bench_params(n);
+  const sim::Derived der = sim::derive(prm);
+  sim::System s = sim::initial_system(prm, der);
+  s.vessel.vibrating = false;
+  for (int i = 0; i < int(std::lround(10 / dt)); ++i) sim::step(s, sim::Integrator::verlet, dt);
+  s.t = 0;
+  s.vessel.vibrating = true;
+  s.forces_current = false;
+  const int period = int(std::lround(der.T / dt));
+  for (int i = 0; i < period; ++i) sim::step(s, sim::Integrator::verlet, dt);
+
+  // L and T over one period, from the list the steps use.
+  double listed = 0, touching = 0;
+  const double d2 = s.contact.d * s.contact.d;
+  for (int i = 0; i < period; ++i) {
+    sim::step(s, sim::Integrator::verlet, dt);
+    for (int t = 0; t < s.neighbors.parts(); ++t)
+      for (const auto* q : {&s.neighbors.part(t).pairs, &s.neighbors.part(t).straddling}) {
+        listed += double(q->size());
+        for (std::size_t k = 0; k < q->size(); ++k) {
+          const double rx = s.p.x[q->i[k]] - s.p.x[q->j[k]], ry = s.p.y[q->i[k]] - s.p.y[q->j[k]];
+          touching += rx * rx + ry * ry < d2;
+        }
+      }
+  }
+  const double L = listed / (double(n) * period), T = touching / (double(n) * period);
+
+  // Arrays of the bed's sizes, filled from the bed's own pairs and slots,
+  // so that the share of touching pairs is the bed's.
+  const int nl = int(std::lround(L * n)), nt = std::max(1, int(std::lround(T * n)));
+  std::vector<double> xi(static_cast<std::size_t>(nl)), xj(xi), yi(xi), yj(xi);
+  PairArrays pa;
+  for (auto* v : {&pa.xi, &pa.xj, &pa.yi, &pa.yj, &pa.vxi, &pa.vxj, &pa.vyi, &pa.vyj, &pa.axi, &pa.axj, &pa.ayi,
+                  &pa.ayj})
+    v->assign(std::size_t(nt), 0.0);
+  {
+    const auto& q = s.neighbors.part(0).pairs;
+    int m = 0;
+    for (int k = 0; k < nl; ++k) {
+      const std::size_t e = std::size_t(k) % q.size();
+      const int i = q.i[e], j = q.j[e];
+      xi[std::size_t(k)] = s.p.x[i];
+      xj[std::size_t(k)] = s.p.x[j];
+      yi[std::size_t(k)] = s.p.y[i];
+      yj[std::size_t(k)] = s.p.y[j];
+      const double rx = s.p.x[i] - s.p.x[j], ry = s.p.y[i] - s.p.y[j];
+      if (m < nt && rx * rx + ry * ry < d2) {
+        pa.xi[std::size_t(m)] = s.p.x[i], pa.xj[std::size_t(m)] = s.p.x[j];
+        pa.yi[std::size_t(m)] = s.p.y[i], pa.yj[std::size_t(m)] = s.p.y[j];
+        pa.vxi[std::size_t(m)] = s.p.vx[i], pa.vxj[std::size_t(m)] = s.p.vx[j];
+        pa.vyi[std::size_t(m)] = s.p.vy[i], pa.vyj[std::size_t(m)] = s.p.vy[j];
+        ++m;
+      }
+    }
+    for (; m < nt; ++m) pa.xi[std::size_t(m)] = 0.5, pa.xj[std::size_t(m)] = 0.0;  // a touching pair
+  }
+  SlotArrays sa;
+  using Copy = std::pair<std::vector<double>*, const Eigen::ArrayXd*>;
+  for (auto [v, src] : std::initializer_list<Copy>{{&sa.x, &s.p.x}, {&sa.y, &s.p.y}, {&sa.vx, &s.p.vx},
+                                                   {&sa.vy, &s.p.vy}, {&sa.ax, &s.p.ax}, {&sa.ay, &s.p.ay},
+                                                   {&sa.xb, &s.p.x}, {&sa.yb, &s.p.y}})
+    v->assign(src->data(), src->data() + n);
+
+  std::printf("%7d %6s %6.2f %6.2f", n, sim::isa_name(sim::isa()), L, T);
+  const double k = s.contact.k, eta = s.contact.eta, d = s.contact.d;
+  std::vector<double> limit, ours, test_ns, force_ns, slot_ns;
+  for (int r = 0; r < rounds; ++r) {
+    const double t_test = per_call([&] { sink = double(test_pairs(xi.data(), xj.data(), yi.data(), yj.data(), d2, nl)); });
+    const double t_force = per_call([&] {
+      force_pairs(pa.xi.data(), pa.xj.data(), pa.yi.data(), pa.yj.data(), pa.vxi.data(), pa.vxj.data(),
+                  pa.vyi.data(), pa.vyj.data(), pa.axi.data(), pa.axj.data(), pa.ayi.data(), pa.ayj.data(), k, eta,
+                  d, nt);
+    });
+    const double t_slot = per_call([&] {
+      sink = slot_pass(sa.x.data(), sa.y.data(), sa.vx.data(), sa.vy.data(), sa.ax.data(), sa.ay.data(),
+                       sa.xb.data(), sa.yb.data(), 1e-12, 0.0, n);
+    });
+    limit.push_back(n / (t_test + t_force + t_slot));
+    test_ns.push_back(1e9 * t_test / n);
+    force_ns.push_back(1e9 * t_force / n);
+    slot_ns.push_back(1e9 * t_slot / n);
+    const int steps = std::max(period, int(2e7 / n));
+    const double t0 = cpu_now();
+    for (int i = 0; i < steps; ++i) sim::step(s, sim::Integrator::verlet, dt);
+    ours.push_back(double(n) * steps / (cpu_now() - t0));
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const double lim = median(limit), got = median(ours);
+  // Flops per particle-step; bytes that grainflow's loops load and store
+  // (sim/contact.cpp: 8 B of indices, 32 B of positions and 4 B of the
+  // picked index per listed pair; 4 + 8 + 64 B loaded and 32 B stored per
+  // touching pair, as a_i and a_j are read and written; the slot passes 224 B).
+  const double flops = 5 * L + 21 * T + 22, bytes = 44 * L + 140 * T + 224;
+  std::printf(" %7.1f %7.0f %7.2f %7.2f %7.2f %11.3g %11.3g %7.2f %11.3g\n", flops, bytes, median(test_ns),
+              median(force_ns), median(slot_ns), lim, got, lim / got, lim * flops);
+  std::fflush(stdout);
+}
+
+std::vector<int> int_list(const std::string& s) {
+  std::vector<int> v;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, ',');) v.push_back(std::stoi(item));
+  return v;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<int> ns = {100, 10000};
+  int rounds = 3;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--n") ns = int_list(argv[i + 1]);
+    else if (a == "--rounds") rounds = std::stoi(argv[i + 1]);
+    else {
+      std::fprintf(stderr, "usage: compute_limit [--n 100,10000] [--rounds 3]\n");
+      return 2;
+    }
+  }
+  std::printf("# L, T: listed and touching pairs per particle-step; limit: particle-steps/s of the same arithmetic\n"
+              "# on contiguous arrays (ns-*: its parts per particle-step); grainflow: its steps in the same process,\n"
+              "# per CPU second; median of %d rounds\n", rounds);
+  std::printf("%7s %6s %6s %6s %7s %7s %7s %7s %7s %11s %11s %7s %11s\n", "N", "isa", "L", "T", "flops", "bytes",
+              "ns-test", "ns-force", "ns-slot", "limit", "grainflow", "ratio", "flop/s@lim");
+  for (int n : ns) one(n, rounds);
+}
