@@ -23,10 +23,8 @@
 //
 //   compute_limit [--n 100,10000] [--rounds 3]
 
+#include "bench/bench_case.hpp"
 #include "sim/dispatch.hpp"
-#include "sim/integrator.hpp"
-#include "sim/params.hpp"
-#include "sim/run.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -43,17 +41,7 @@ using namespace grainflow;
 
 namespace {
 
-constexpr double dt = 0.002;
-
-sim::Params bench_params(int n) {
-  sim::Params p;
-  p.particles = n;
-  p.width = 26.0 * n / 100;
-  p.gamma = 1.44;
-  p.dt_max = dt;
-  p.lattice_spacing = 2.1;
-  return p;
-}
+using bench::dt;
 
 // The contact test of n listed pairs: how many touch.
 [[gnu::always_inline]] inline std::int64_t test_body(const double* __restrict xi, const double* __restrict xj,
@@ -160,16 +148,8 @@ double per_call(F&& f) {
 volatile double sink;  // keeps the timed results alive
 
 void one(int n, int rounds) {
-  const sim::Params prm = bench_params(n);
-  const sim::Derived der = sim::derive(prm);
-  sim::System s = sim::initial_system(prm, der);
-  s.vessel.vibrating = false;
-  for (int i = 0; i < int(std::lround(10 / dt)); ++i) sim::step(s, sim::Integrator::verlet, dt);
-  s.t = 0;
-  s.vessel.vibrating = true;
-  s.forces_current = false;
-  const int period = int(std::lround(der.T / dt));
-  for (int i = 0; i < period; ++i) sim::step(s, sim::Integrator::verlet, dt);
+  sim::System s = bench::settled_bed(n, 1);
+  const int period = bench::steps_per_period();
 
   // L and T over one period, from the list the steps use.
   double listed = 0, touching = 0;

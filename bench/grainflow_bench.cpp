@@ -32,9 +32,7 @@
 // to whole periods, as in the LAMMPS bench. "speedup" is over the first
 // thread count given.
 
-#include "sim/integrator.hpp"
-#include "sim/params.hpp"
-#include "sim/run.hpp"
+#include "bench/bench_case.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -57,8 +55,10 @@ using namespace grainflow;
 
 namespace {
 
-constexpr double dt = 0.002;
-constexpr double gamma_bench = 1.44;
+using bench::bench_params;
+using bench::dt;
+using bench::gamma_bench;
+using bench::steps_per_period;
 
 // A field of /proc/self/status in bytes (VmRSS: now, VmHWM: peak).
 std::int64_t status_bytes(const std::string& key) {
@@ -67,22 +67,6 @@ std::int64_t status_bytes(const std::string& key) {
   while (std::getline(f, line))
     if (line.rfind(key + ":", 0) == 0) return std::stoll(line.substr(key.size() + 1)) * 1024;
   return -1;
-}
-
-sim::Params bench_params(int n, int threads) {
-  sim::Params p;
-  p.particles = n;
-  p.width = 26.0 * n / 100;
-  p.gamma = gamma_bench;
-  p.dt_max = dt;
-  p.lattice_spacing = 2.1;
-  p.threads = threads;
-  return p;
-}
-
-int steps_per_period() {
-  const sim::Derived d = sim::derive(bench_params(100, 1));
-  return int(std::lround(d.T / dt));
 }
 
 int default_steps(int n) {
@@ -101,15 +85,7 @@ double cpu_seconds() {
 // in bytes over the baseline.
 int child(int n, int threads, int steps, int reps) {
   const std::int64_t baseline = status_bytes("VmRSS");
-  const sim::Params prm = bench_params(n, threads);
-  const sim::Derived d = sim::derive(prm);
-  sim::System s = sim::initial_system(prm, d);
-  s.vessel.vibrating = false;
-  for (int i = 0; i < int(std::lround(10 / dt)); ++i) sim::step(s, sim::Integrator::verlet, dt);
-  s.t = 0;
-  s.vessel.vibrating = true;
-  s.forces_current = false;
-  for (int i = 0; i < steps_per_period(); ++i) sim::step(s, sim::Integrator::verlet, dt);
+  sim::System s = bench::settled_bed(n, threads);
   const std::int64_t builds0 = s.neighbors.builds();
   for (int r = 0; r < reps; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
