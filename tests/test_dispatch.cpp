@@ -7,6 +7,7 @@
 #include <doctest/doctest.h>
 
 #include <cstring>
+#include <string>
 #include <vector>
 
 using namespace grainflow::sim;
@@ -40,7 +41,8 @@ TEST_CASE("every supported variant is selected when asked for, and calls go to i
   const KeepIsa keep;
   const int expected[] = {0, 1, 2};
   for (Isa v : supported_variants()) {
-    CAPTURE(isa_name(v));
+    const std::string variant = isa_name(v);
+    CAPTURE(variant);
     REQUIRE(set_isa(v));
     CHECK(isa() == v);
     CHECK(pick(&variant_0, &variant_1, &variant_2)() == expected[int(v)]);
@@ -76,7 +78,9 @@ TEST_CASE("GRAINFLOW_ISA picks a supported variant; unset, unknown or unsupporte
 TEST_CASE("a run gives the same bits under every variant this CPU supports, with 1 and 2 threads") {
   const KeepIsa keep;
   // Settling with the adaptive step, then vibration with the walls and
-  // rebuilds of the list: every dispatched loop runs.
+  // rebuilds of the list: every dispatched loop runs. (A build that lets
+  // the AVX-512 variant alone fuse multiply-adds fails here: the positions
+  // and velocities differ from the baseline's.)
   Params prm;
   prm.particles = 300;
   prm.width = 78;
@@ -95,7 +99,8 @@ TEST_CASE("a run gives the same bits under every variant this CPU supports, with
     std::vector<Snapshot> base;
     const RunResult rb = run_under(Isa::baseline, base);
     for (Isa v : supported_variants()) {
-      CAPTURE(isa_name(v));
+      const std::string variant = isa_name(v);
+      CAPTURE(variant);
       std::vector<Snapshot> shots;
       const RunResult r = run_under(v, shots);
       CHECK(std::memcmp(&r.J, &rb.J, sizeof r.J) == 0);
