@@ -19,16 +19,23 @@
 // time is that of both.
 //
 //   grainflow_bench [--n 100,1000,10000,100000] [--threads 1,2] [--steps S] [--reps 3] [--rounds 3]
+//   grainflow_bench --child N THREADS STEPS REPS   (one case, as the children run it)
+//   grainflow_bench --run N PERIODS                (sim::run, for bench/instructions.sh)
+//
+// The timed runs call sim::step with the fixed dt. --run goes the way of a
+// service job instead: sim::run with its settling, the adaptive step
+// (alpha = 0.01 and dt_max = 0.002, so nearly every step is dt_max), the
+// landing on the sample times, the cancel check after every step and a
+// progress report after every period; it prints nothing.
 //
 // Without --steps each timed run is about 1.4e8 particle-steps, rounded up
 // to whole periods, as in the LAMMPS bench. "speedup" is over the first
 // thread count given.
 
-#include "sim/integrator.hpp"
-#include "sim/params.hpp"
-#include "sim/run.hpp"
+#include "bench/bench_case.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -48,8 +55,10 @@ using namespace grainflow;
 
 namespace {
 
-constexpr double dt = 0.002;
-constexpr double gamma_bench = 1.44;
+using bench::bench_params;
+using bench::dt;
+using bench::gamma_bench;
+using bench::steps_per_period;
 
 // A field of /proc/self/status in bytes (VmRSS: now, VmHWM: peak).
 std::int64_t status_bytes(const std::string& key) {
@@ -58,22 +67,6 @@ std::int64_t status_bytes(const std::string& key) {
   while (std::getline(f, line))
     if (line.rfind(key + ":", 0) == 0) return std::stoll(line.substr(key.size() + 1)) * 1024;
   return -1;
-}
-
-sim::Params bench_params(int n, int threads) {
-  sim::Params p;
-  p.particles = n;
-  p.width = 26.0 * n / 100;
-  p.gamma = gamma_bench;
-  p.dt_max = dt;
-  p.lattice_spacing = 2.1;
-  p.threads = threads;
-  return p;
-}
-
-int steps_per_period() {
-  const sim::Derived d = sim::derive(bench_params(100, 1));
-  return int(std::lround(d.T / dt));
 }
 
 int default_steps(int n) {
@@ -92,15 +85,7 @@ double cpu_seconds() {
 // in bytes over the baseline.
 int child(int n, int threads, int steps, int reps) {
   const std::int64_t baseline = status_bytes("VmRSS");
-  const sim::Params prm = bench_params(n, threads);
-  const sim::Derived d = sim::derive(prm);
-  sim::System s = sim::initial_system(prm, d);
-  s.vessel.vibrating = false;
-  for (int i = 0; i < int(std::lround(10 / dt)); ++i) sim::step(s, sim::Integrator::verlet, dt);
-  s.t = 0;
-  s.vessel.vibrating = true;
-  s.forces_current = false;
-  for (int i = 0; i < steps_per_period(); ++i) sim::step(s, sim::Integrator::verlet, dt);
+  sim::System s = bench::settled_bed(n, threads);
   const std::int64_t builds0 = s.neighbors.builds();
   for (int r = 0; r < reps; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -112,6 +97,22 @@ int child(int n, int threads, int steps, int reps) {
   std::cout << double(s.neighbors.builds() - builds0) * steps_per_period() / (double(steps) * reps) << ' '
             << status_bytes("VmHWM") - baseline << '\n';
   return 0;
+}
+
+// A service job's way through sim::run (above): PERIODS periods after the settling.
+int run_job(int n, int periods) {
+  sim::Params prm = bench_params(n, 1);
+  prm.settle_time_max = 10;
+  prm.periods_transient = 0;
+  prm.periods_measure = periods;
+  prm.snapshot_every = 0;
+  prm.checkpoint_every = 0;
+  std::atomic<bool> cancel{false};
+  int reports = 0;
+  sim::RunControl control;
+  control.cancel = &cancel;
+  control.on_progress = [&](const sim::Progress&) { ++reports; };
+  return sim::run(prm, control).status == sim::RunStatus::completed && reports > periods ? 0 : 1;
 }
 
 std::vector<int> int_list(const std::string& s) {
@@ -159,6 +160,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.size() == 5 && args[0] == "--child")
     return child(std::stoi(args[1]), std::stoi(args[2]), std::stoi(args[3]), std::stoi(args[4]));
+  if (args.size() == 3 && args[0] == "--run") return run_job(std::stoi(args[1]), std::stoi(args[2]));
 
   const char* usage = "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R] [--rounds C]\n";
   std::vector<int> ns = {100, 1000, 10000, 100000}, threads = {1, 2};

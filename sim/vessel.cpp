@@ -1,6 +1,7 @@
 #include "sim/vessel.hpp"
 
 #include "sim/contact.hpp"
+#include "sim/dispatch.hpp"
 
 #include <cmath>
 
@@ -30,7 +31,10 @@ Vessel::Bottom Vessel::bottom(double t) const {
   return {b * std::cos(phase), -b * omega0 * std::sin(phase)};
 }
 
-void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p) {
+namespace {
+
+[[gnu::always_inline]] inline void wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo,
+                                               int hi, Particles& p) {
   const WallLaw w = law;  // a local copy: no store to a can change it
   const double W = v.W;
   double* __restrict ax = p.ax.data();
@@ -49,6 +53,12 @@ void add_wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, 
       ay[i] += f.fy;
     });
 }
+
+}  // namespace
+
+GRAINFLOW_VARIANTS(void, add_wall_forces, wall_forces,
+                   (const Vessel& v, const WallLaw& law, double yb, double vw, int lo, int hi, Particles& p),
+                   (v, law, yb, vw, lo, hi, p))
 
 double wall_potential_energy(const Vessel& v, const WallLaw& w, double t, const Particles& p) {
   const double yb = v.bottom_y(t);
