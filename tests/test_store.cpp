@@ -8,7 +8,6 @@
 #include <bit>
 #include <cstdlib>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <mutex>
@@ -18,33 +17,12 @@
 
 #include "store/job_store.hpp"
 #include "store/sqlite.hpp"
+#include "temp_dir.hpp"
 
 using namespace grainflow::store;
-namespace fs = std::filesystem;
+using grainflow::test::TempDir;
 
 namespace {
-
-// A fresh directory under the system temporary directory, removed with its contents.
-class TempDir {
- public:
-  TempDir() {
-    std::random_device random;
-    do {
-      path_ = fs::temp_directory_path() / ("grainflow-test-store-" + std::to_string(random()));
-    } while (!fs::create_directory(path_));
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
 
 // The database a test case runs on: a fresh SQLite file, or with GRAINFLOW_TEST_POSTGRES set
 // (tools/with_postgres.sh), a fresh database on that PostgreSQL server. The same cases run on
