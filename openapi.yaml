@@ -808,9 +808,11 @@ paths:
       operationId: listParams
       summary: Every run parameter with its type, default and help
       description: |
-        The parameters of `JobParams`, as the server knows them. A default that
-        is derived from other parameters ("from e, t_col") has `default` null
-        and says how in `default_text`.
+        The parameters of `JobParams`, as the server knows them, with the
+        same type, default and allowed values (a number's `minimum` or
+        `exclusiveMinimum` and `maximum` or `exclusiveMaximum`, a text's
+        `enum`). A default that is derived from other parameters ("from e,
+        t_col") has `default` null and says how in `default_text`.
 
         `curl http://127.0.0.1:8080/v1/params`
       responses:
@@ -1644,6 +1646,14 @@ components:
                 description: null when the default is derived from other parameters
               default_text: {type: string}
               help: {type: string}
+              minimum: {type: number, description: "numbers: the smallest allowed value"}
+              exclusiveMinimum: {type: number, description: "numbers: every allowed value is above it"}
+              maximum: {type: number, description: "numbers: the largest allowed value"}
+              exclusiveMaximum: {type: number, description: "numbers: every allowed value is below it"}
+              enum:
+                type: array
+                items: {type: string}
+                description: "text: the allowed values"
 
     SweepAxis:
       type: [array, object]

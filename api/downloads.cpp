@@ -14,14 +14,6 @@ namespace grainflow::api {
 using store::Job;
 using store::JobState;
 
-sim::Params job_params(const Job& job) {
-  const ParsedParams parsed = params_from_json(json::parse(job.params_json));
-  if (!parsed.errors.empty())
-    throw std::runtime_error("the stored parameters of job " + job.id + " are invalid: " + parsed.errors[0].field + " " +
-                             parsed.errors[0].message);
-  return sim::with_defaults(parsed.params);
-}
-
 sim::Snapshot to_sim(const store::Snapshot& s) {
   const std::size_t n = std::size_t(s.meta.particles);
   sim::Snapshot out{int(s.meta.index), int(s.meta.period), s.meta.time, s.meta.bottom_y, {}, {}, {}, {}};

@@ -40,8 +40,7 @@ class Downloads {
 // application/json (or a wildcard) not given a higher q.
 bool accepts_csv(std::string_view accept);
 
-// The stored forms as the writers take them.
-sim::Params job_params(const store::Job&);
+// The stored form as the writers take it.
 sim::Snapshot to_sim(const store::Snapshot&);
 
 }  // namespace grainflow::api

@@ -73,9 +73,7 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease
   };
 
   try {
-    const ParsedParams parsed = params_from_json(nlohmann::json::parse(job.params_json));
-    if (!parsed.errors.empty()) throw std::invalid_argument("stored parameters are invalid: " + parsed.errors[0].field +
-                                                            " " + parsed.errors[0].message);
+    const sim::Params params = job_params(job);
     sim::RunControl control;
     // A checkpoint left by an earlier attempt: go on from it, with the
     // snapshots it had taken (a checkpoint that does not decode is ignored).
@@ -108,8 +106,8 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease
       if (Clock::now() - last_write < progress_interval) return;
       renew([&] { return store.renew_lease(lease, now_ms(), lease_ms); });
     };
-    const sim::RunResult r = sim::run(parsed.params, control);
-    const std::int64_t particle_steps = r.steps * parsed.params.particles;
+    const sim::RunResult r = sim::run(params, control);
+    const std::int64_t particle_steps = r.steps * params.particles;
     const auto now = now_ms();
 
     const int resumed_from = resume ? resume->period : -1;

@@ -11,6 +11,7 @@
 #include <ctime>
 #include <random>
 #include <set>
+#include <stdexcept>
 
 namespace grainflow::api {
 
@@ -344,6 +345,14 @@ std::optional<FlowErrors> stored_flow_errors(store::JobStore& store, const std::
   return FlowErrors{sx->data, sy->data, rc->data};
 }
 
+sim::Params job_params(const Job& job) {
+  const ParsedParams parsed = params_from_json(json::parse(job.params_json));
+  if (!parsed.errors.empty())
+    throw std::invalid_argument("stored parameters are invalid: " + parsed.errors[0].field + " " +
+                                parsed.errors[0].message);
+  return sim::with_defaults(parsed.params);
+}
+
 Problem flow_missing(const std::string& id) {
   return {500, "Internal error", "the flow field of job " + id + " is missing from the store"};
 }
@@ -356,8 +365,7 @@ Reply JobService::flow(const std::string& id) {
   if (!stored || !rows) return Reply::of(flow_missing(id));
   const sim::FlowField& f = *stored;
   const std::optional<FlowErrors> errors = stored_flow_errors(store_, id);
-  const json params = json::parse(job->params_json);
-  json body = flow_to_json(f, rows->data, params.value("diameter", 2.0), errors ? &*errors : nullptr);
+  json body = flow_to_json(f, rows->data, job_params(*job).diameter, errors ? &*errors : nullptr);
   const json result = json::parse(job->result_json.value_or("{}"));
   body["id"] = id;
   body["Ybar"] = result.value("Ybar", 0);
@@ -410,18 +418,7 @@ Reply JobService::snapshot(const std::string& id, const std::string& index_text)
 
 Reply JobService::params() {
   json list = json::array();
-  for (const sim::ParamInfo& info : sim::param_table()) {
-    // A default derived from other parameters ("from e, t_col") has no value of its own.
-    const std::string text(info.default_text);
-    json value = nullptr;
-    if (info.type == sim::ParamType::text) value = text;
-    else if (auto i = parse_int(text); i && info.type == sim::ParamType::integer) value = *i;
-    else if (char* end = nullptr; !text.empty() && (std::strtod(text.c_str(), &end), *end == '\0')) value = std::strtod(text.c_str(), nullptr);
-    const char* type = info.type == sim::ParamType::text      ? "string"
-                       : info.type == sim::ParamType::integer ? "integer"
-                                                              : "number";
-    list.push_back({{"name", info.name}, {"type", type}, {"default", value}, {"default_text", text}, {"help", info.help}});
-  }
+  for (const sim::ParamInfo& info : sim::param_table()) list.push_back(param_to_json(info));
   return Reply::ok({{"params", std::move(list)}});
 }
 
@@ -434,13 +431,15 @@ Reply JobService::flow_svg(const std::string& id) {
   pic.rows = f["rows"];
   pic.cell_size = f["cell_size"];
   pic.Ybar = f["Ybar"];
-  const json params = body_params(id);
-  pic.width = params.value("width", 26.0);
+  const std::optional<Job> job = store_.get_job(id);
+  if (!job) return Reply::of(not_found("no job with id " + id));
+  const sim::Params params = job_params(*job);
+  pic.width = params.width;
   for (const json& cell : f["cells"]) {
     const double jx = cell["jx"], jy = cell["jy"];
     if (jx != 0 || jy != 0) pic.cells.push_back({cell["X"], cell["Y"], jx, jy, cell.value("significant", true)});
   }
-  pic.title = "Flow field J(X,Y), job " + id + ", Gamma = " + json(params.value("gamma", 0.0)).dump();
+  pic.title = "Flow field J(X,Y), job " + id + ", Gamma = " + json(params.gamma.value_or(0.0)).dump();
   return {200, nullptr, {}, "image/svg+xml", api::flow_svg(pic)};
 }
 
@@ -448,25 +447,22 @@ Reply JobService::snapshot_svg(const std::string& id, const std::string& index) 
   Reply snap = snapshot(id, index);
   if (snap.status != 200) return snap;
   const json& s = snap.body;
-  const json params = body_params(id);
+  const std::optional<Job> job = store_.get_job(id);
+  if (!job) return Reply::of(not_found("no job with id " + id));
+  const sim::Params params = job_params(*job);
   SnapshotPicture pic;
-  pic.width = params.value("width", 26.0);
-  pic.diameter = params.value("diameter", 2.0);
+  pic.width = params.width;
+  pic.diameter = params.diameter;
   pic.bottom_y = s["bottom_y"];
   pic.x = s["x"].get<std::vector<double>>();
   pic.y = s["y"].get<std::vector<double>>();
   // Frames of one job line up: the range covers the bed's height above the lowest bottom.
-  pic.y_range = Range{-params.value("amplitude", 1.1) - pic.diameter,
+  pic.y_range = Range{-params.amplitude - pic.diameter,
                       *std::max_element(pic.y.begin(), pic.y.end()) + 4 * pic.diameter};
   const int period = s["period"];
   pic.title = period < 0 ? "Job " + id + ": the settled bed"
                          : "Job " + id + ": period " + std::to_string(period) + ", t = " + json(s["time"]).dump();
   return {200, nullptr, {}, "image/svg+xml", api::snapshot_svg(pic)};
-}
-
-json JobService::body_params(const std::string& id) {
-  const std::optional<Job> job = store_.get_job(id);
-  return job ? json::parse(job->params_json) : json::object();
 }
 
 }  // namespace grainflow::api

@@ -75,6 +75,11 @@ bool valid_idempotency_key(const std::string& key);
 std::optional<Problem> parse_request(const std::string& body, const std::optional<std::string>& idempotency_key,
                                      nlohmann::json& doc);
 std::string rfc3339(std::int64_t ms_since_epoch);
+// A job's parameters as its run uses them: the stored params_json through
+// params_from_json, the one decoder, with the defaults filled in. Throws
+// std::invalid_argument naming the first bad field when they no longer
+// validate (the job runner fails the job with that message).
+sim::Params job_params(const store::Job&);
 // A succeeded job's flow field as the store keeps it, or nullopt when it is
 // missing (flow_missing() is then the problem to answer).
 std::optional<sim::FlowField> stored_flow(store::JobStore&, const std::string& id);
@@ -111,8 +116,6 @@ class JobService {
   static Reply params();
 
  private:
-  nlohmann::json body_params(const std::string& id);
-
   store::JobStore& store_;
   Limits limits_;
   std::function<void()> on_submit_;

@@ -73,6 +73,24 @@ json params_to_json(const sim::Params& p) {
   return j;
 }
 
+const char* schema_type(sim::ParamType type) {
+  return type == sim::ParamType::text ? "string" : type == sim::ParamType::integer ? "integer" : "number";
+}
+
+json param_to_json(const sim::ParamInfo& info) {
+  json p = {{"name", info.name}, {"type", schema_type(info.type)}, {"default", nullptr},
+            {"default_text", info.default_text}, {"help", info.help}};
+  if (info.default_value) std::visit([&](const auto& x) { p["default"] = x; }, *info.default_value);
+  if (info.type == sim::ParamType::text) {
+    p["enum"] = info.choices;
+    return p;
+  }
+  const auto bound = [&](double v) { return info.type == sim::ParamType::integer ? json(std::int64_t(v)) : json(v); };
+  p[info.range.lo_open ? "exclusiveMinimum" : "minimum"] = bound(info.range.lo);
+  p[info.range.hi_open ? "exclusiveMaximum" : "maximum"] = bound(info.range.hi);
+  return p;
+}
+
 json derived_to_json(const sim::Derived& d) {
   return {{"k", d.k},           {"eta", d.eta},       {"omega", d.omega},
           {"e", d.e},           {"t_col", d.t_col},   {"eta_side", d.eta_side},

@@ -24,6 +24,15 @@ ParsedParams params_from_json(const json& body);
 // Every parameter that is set, by name.
 json params_to_json(const sim::Params&);
 
+// The JSON Schema type of a parameter: "number", "integer" or "string".
+const char* schema_type(sim::ParamType);
+
+// One row of sim::param_table() as GET /v1/params serves it: name, type,
+// default (null where it follows from other parameters), default_text, help,
+// and the allowed values in JobParams' keywords: minimum or exclusiveMinimum
+// and maximum or exclusiveMaximum for a number, enum for text.
+json param_to_json(const sim::ParamInfo&);
+
 json derived_to_json(const sim::Derived&);
 
 // J, R, Ybar, surface_height, derived quantities, settling and counts, and

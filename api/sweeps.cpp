@@ -144,12 +144,14 @@ struct Curve {
 std::vector<Curve> curves_of(const std::vector<Job>& children) {
   std::vector<Curve> curves;
   for (const Job& j : children) {
-    const json p = json::parse(j.params_json);
-    const double e = p.value("restitution", 0.0), t = p.value("collision_time", 0.0);
+    // With (stiffness, damping) or omega0 in base the children have no
+    // restitution, collision_time or gamma: one curve, one point, keyed 0.
+    const sim::Params p = job_params(j);
+    const double e = p.restitution.value_or(0), t = p.collision_time.value_or(0);
     auto it = std::find_if(curves.begin(), curves.end(),
                            [&](const Curve& c) { return c.restitution == e && c.collision_time == t; });
     if (it == curves.end()) it = curves.insert(curves.end(), Curve{e, t, {}});
-    it->by_gamma[p.value("gamma", 0.0)].push_back(&j);
+    it->by_gamma[p.gamma.value_or(0)].push_back(&j);
   }
   return curves;
 }

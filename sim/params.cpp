@@ -27,95 +27,80 @@ constexpr double max_columns = 1e6;
 // Seeds stay below 2^53 so that every JSON client reads them back exactly.
 constexpr std::int64_t max_seed = (std::int64_t{1} << 53) - 1;
 
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << v;
+  return s.str();
+}
+
 using Field = std::variant<int Params::*, std::uint64_t Params::*, double Params::*,
                            std::optional<double> Params::*, Integrator Params::*>;
 
-// A closed or half-open interval: the allowed range of one parameter.
-struct Range {
-  double lo, hi;
-  bool lo_open = false;
-  bool hi_open = false;
-
-  bool contains(double v) const {
-    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  }
-  std::string text() const {
-    std::ostringstream s;
-    s.precision(12);
-    s << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
-    return s.str();
-  }
-};
-
 struct Entry {
-  ParamInfo info;
+  std::string_view name;
+  ParamType type;
+  std::string_view help;
   Field field;
-  Range range;  // unused for text parameters
+  ParamRange range;  // unused for text parameters
+  // How the default follows from other parameters; empty where it is a value.
+  std::string_view derived_default = {};
 };
 
 const std::vector<Entry>& entries() {
+  static const std::string dt_max_default = "t_col/" + fmt(dt_max_per_collision);
   static const std::vector<Entry> table = {
-      {{"particles", ParamType::integer, "100", "number of disks N"},
-       &Params::particles, {1, 1'000'000}},
-      {{"width", ParamType::real, "26", "vessel width W between the side walls"},
-       &Params::width, {0, 1e6, true}},
-      {{"diameter", ParamType::real, "2", "disk diameter d"}, &Params::diameter, {0, 1e3, true}},
-      {{"restitution", ParamType::real, "0.9", "restitution coefficient e of a head-on collision"},
-       &Params::restitution, {0, 1, true}},
-      {{"collision_time", ParamType::real, "0.1", "duration t_col of a head-on collision"},
-       &Params::collision_time, {0, 10, true}},
-      {{"stiffness", ParamType::real, "from e, t_col",
-        "contact stiffness k (give with damping, instead of restitution and collision_time)"},
-       &Params::stiffness, {0, 1e12, true}},
-      {{"damping", ParamType::real, "from e, t_col", "contact damping eta (give with stiffness)"},
-       &Params::damping, {0, 1e6}},
-      {{"side_damping", ParamType::real, "20", "damping eta_w of the side walls"},
-       &Params::side_damping, {0, 1e6}},
-      {{"bottom_damping", ParamType::real, "eta", "damping eta_w of the bottom"},
-       &Params::bottom_damping, {0, 1e6}},
-      {{"amplitude", ParamType::real, "1.1", "vibration amplitude b"},
-       &Params::amplitude, {0, 1e3, true}},
-      {{"gamma", ParamType::real, "1.44", "dimensionless acceleration Gamma = b omega0^2 / g"},
-       &Params::gamma, {0, 1e3, true}},
-      {{"omega0", ParamType::real, "from gamma", "angular frequency of the vibration (instead of gamma)"},
-       &Params::omega0, {0, 1e4, true}},
-      {{"gravity", ParamType::real, "1", "gravitational acceleration g"}, &Params::gravity, {0, 1e3}},
-      {{"alpha", ParamType::real, "0.01", "largest displacement of any particle in one step"},
-       &Params::alpha, {0, 10, true}},
-      {{"dt_max", ParamType::real, "t_col/50", "largest time step"}, &Params::dt_max, {0, 1, true}},
-      {{"integrator", ParamType::text, "verlet", "time integrator: verlet or euler"},
-       &Params::integrator, {0, 0}},
-      {{"periods_transient", ParamType::integer, "200", "vibration periods before measuring"},
-       &Params::periods_transient, {0, 100'000}},
-      {{"periods_measure", ParamType::integer, "400", "measured intervals M (one period each)"},
-       &Params::periods_measure, {1, 100'000}},
-      {{"snapshot_every", ParamType::integer, "10",
-        "periods between snapshots at the sampling phase; 0 keeps the settled state only"},
-       &Params::snapshot_every, {0, 100'000}},
-      {{"seed", ParamType::integer, "1", "seed of the initial random velocities"},
-       &Params::seed, {0, double(max_seed)}},
-      {{"threads", ParamType::integer, "1",
-        "threads that step the run (worth it from N ~ 1e4); results are bit-identical for a fixed count"},
+      {"particles", ParamType::integer, "number of disks N", &Params::particles, {1, 1'000'000}},
+      {"width", ParamType::real, "vessel width W between the side walls", &Params::width, {0, 1e6, true}},
+      {"diameter", ParamType::real, "disk diameter d", &Params::diameter, {0, 1e3, true}},
+      {"restitution", ParamType::real, "restitution coefficient e of a head-on collision", &Params::restitution,
+       {0, 1, true}},
+      {"collision_time", ParamType::real, "duration t_col of a head-on collision", &Params::collision_time,
+       {0, 10, true}},
+      {"stiffness", ParamType::real,
+       "contact stiffness k (give with damping, instead of restitution and collision_time)", &Params::stiffness,
+       {0, 1e12, true}, "from e, t_col"},
+      {"damping", ParamType::real, "contact damping eta (give with stiffness)", &Params::damping, {0, 1e6},
+       "from e, t_col"},
+      {"side_damping", ParamType::real, "damping eta_w of the side walls", &Params::side_damping, {0, 1e6}},
+      {"bottom_damping", ParamType::real, "damping eta_w of the bottom", &Params::bottom_damping, {0, 1e6}, "eta"},
+      {"amplitude", ParamType::real, "vibration amplitude b", &Params::amplitude, {0, 1e3, true}},
+      {"gamma", ParamType::real, "dimensionless acceleration Gamma = b omega0^2 / g", &Params::gamma,
+       {0, 1e3, true}},
+      {"omega0", ParamType::real, "angular frequency of the vibration (instead of gamma)", &Params::omega0,
+       {0, 1e4, true}, "from gamma"},
+      {"gravity", ParamType::real, "gravitational acceleration g", &Params::gravity, {0, 1e3}},
+      {"alpha", ParamType::real, "largest displacement of any particle in one step", &Params::alpha,
+       {0, 10, true}},
+      {"dt_max", ParamType::real, "largest time step", &Params::dt_max, {0, 1, true}, dt_max_default},
+      {"integrator", ParamType::text, "time integrator: verlet or euler", &Params::integrator, {}},
+      {"periods_transient", ParamType::integer, "vibration periods before measuring", &Params::periods_transient,
+       {0, 100'000}},
+      {"periods_measure", ParamType::integer, "measured intervals M (one period each)", &Params::periods_measure,
+       {1, 100'000}},
+      {"snapshot_every", ParamType::integer,
+       "periods between snapshots at the sampling phase; 0 keeps the settled state only", &Params::snapshot_every,
+       {0, 100'000}},
+      {"seed", ParamType::integer, "seed of the initial random velocities", &Params::seed, {0, double(max_seed)}},
+      {"threads", ParamType::integer,
+       "threads that step the run (worth it from N ~ 1e4); results are bit-identical for a fixed count",
        &Params::threads, {1, 64}},
-      {{"checkpoint_every", ParamType::integer, "20",
-        "periods between checkpoints a run can resume from bit-identically; 0: none"},
-       &Params::checkpoint_every, {0, 100'000}},
-      {{"lattice_spacing", ParamType::real, "2.2", "spacing of the initial square lattice"},
-       &Params::lattice_spacing, {0, 1e3, true}},
-      {{"initial_speed", ParamType::real, "0.1", "largest initial velocity component"},
-       &Params::initial_speed, {0, 1e3}},
-      {{"settle_energy", ParamType::real, "1e-6",
-        "settling ends when the kinetic energy per particle is below this"},
+      {"checkpoint_every", ParamType::integer,
+       "periods between checkpoints a run can resume from bit-identically; 0: none", &Params::checkpoint_every,
+       {0, 100'000}},
+      {"lattice_spacing", ParamType::real, "spacing of the initial square lattice", &Params::lattice_spacing,
+       {0, 1e3, true}},
+      {"initial_speed", ParamType::real, "largest initial velocity component", &Params::initial_speed, {0, 1e3}},
+      {"settle_energy", ParamType::real, "settling ends when the kinetic energy per particle is below this",
        &Params::settle_energy, {0, 1e3}},
-      {{"settle_time_max", ParamType::real, "300", "longest settling time"},
-       &Params::settle_time_max, {0, 1e6}},
+      {"settle_time_max", ParamType::real, "longest settling time", &Params::settle_time_max, {0, 1e6}},
   };
   return table;
 }
 
 const Entry* find_entry(std::string_view name) {
   for (const Entry& e : entries())
-    if (e.info.name == name) return &e;
+    if (e.name == name) return &e;
   return nullptr;
 }
 
@@ -130,34 +115,55 @@ std::optional<double> numeric(const Params& p, const Field& f) {
       f);
 }
 
-std::string fmt(double v) {
+}  // namespace
+
+bool ParamRange::contains(double v) const {
+  return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+}
+
+std::string ParamRange::text() const {
   std::ostringstream s;
   s.precision(12);
-  s << v;
+  s << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
   return s.str();
 }
 
-}  // namespace
-
 const std::vector<ParamInfo>& param_table() {
   static const std::vector<ParamInfo> infos = [] {
+    const Params defaults = with_defaults(Params{});
     std::vector<ParamInfo> v;
-    for (const Entry& e : entries()) v.push_back(e.info);
+    for (const Entry& e : entries()) {
+      ParamInfo info{e.name, e.type, std::nullopt, std::string(e.derived_default), e.help, e.range, {}};
+      if (e.type == ParamType::text) info.choices = {to_string(Integrator::verlet), to_string(Integrator::euler)};
+      if (e.derived_default.empty()) {
+        info.default_value = value_of(defaults, e.name);
+        info.default_text = std::visit(
+            [](const auto& x) {
+              using T = std::decay_t<decltype(x)>;
+              if constexpr (std::is_same_v<T, std::string>) return x;
+              else if constexpr (std::is_same_v<T, double>) return fmt(x);
+              else return std::to_string(x);
+            },
+            *info.default_value);
+      }
+      v.push_back(std::move(info));
+    }
     return v;
   }();
   return infos;
 }
 
 const ParamInfo* find_param(std::string_view name) {
-  const Entry* e = find_entry(name);
-  return e ? &e->info : nullptr;
+  for (const ParamInfo& info : param_table())
+    if (info.name == name) return &info;
+  return nullptr;
 }
 
 std::optional<FieldError> assign(Params& p, std::string_view name, const ParamValue& v) {
   const Entry* e = find_entry(name);
   if (!e) return FieldError{std::string(name), "unknown parameter"};
   const std::string field(name);
-  switch (e->info.type) {
+  switch (e->type) {
     case ParamType::text: {
       const auto* s = std::get_if<std::string>(&v);
       auto parsed = s ? parse_integrator(*s) : std::nullopt;
@@ -202,10 +208,10 @@ std::optional<FieldError> assign(Params& p, std::string_view name, const ParamVa
 std::optional<ParamValue> value_of(const Params& p, std::string_view name) {
   const Entry* e = find_entry(name);
   if (!e) return std::nullopt;
-  if (e->info.type == ParamType::text) return ParamValue{std::string(to_string(p.integrator))};
+  if (e->type == ParamType::text) return ParamValue{std::string(to_string(p.integrator))};
   auto v = numeric(p, e->field);
   if (!v) return std::nullopt;
-  if (e->info.type == ParamType::integer) return ParamValue{std::int64_t(*v)};
+  if (e->type == ParamType::integer) return ParamValue{std::int64_t(*v)};
   return ParamValue{*v};
 }
 
@@ -218,11 +224,11 @@ std::vector<FieldError> check(const Params& p) {
   };
 
   for (const Entry& e : entries()) {
-    if (e.info.type == ParamType::text) continue;
+    if (e.type == ParamType::text) continue;
     auto v = numeric(p, e.field);
     if (!v) continue;
     if (!std::isfinite(*v) || !e.range.contains(*v))
-      fail(e.info.name, "must be in " + e.range.text() + ", got " + fmt(*v));
+      fail(e.name, "must be in " + e.range.text() + ", got " + fmt(*v));
   }
   if (!errors.empty()) return errors;  // the cross-field checks below assume sane values
 

@@ -112,11 +112,28 @@ enum class ParamType { real, integer, text };
 // A parameter's value as given by a user.
 using ParamValue = std::variant<double, std::int64_t, std::string>;
 
+// The allowed values of a number: an interval, each end closed or open.
+struct ParamRange {
+  double lo = 0, hi = 0;
+  bool lo_open = false;
+  bool hi_open = false;
+
+  bool contains(double v) const;
+  std::string text() const;  // "(0, 1000]", as validation messages quote it
+};
+
+// One row of the table. The default is the one a run uses: Params' member
+// initialisers and derive()'s constants, read from with_defaults(Params{}).
 struct ParamInfo {
-  std::string_view name;      // JSON key; the CLI option is --name with '-' for '_'
+  std::string_view name;  // JSON key; the CLI option is --name with '-' for '_'
   ParamType type;
-  std::string_view default_text;
+  // nullopt where the default follows from other parameters; default_text
+  // then says how ("from e, t_col").
+  std::optional<ParamValue> default_value;
+  std::string default_text;  // the default as the CLI and /v1/params show it
   std::string_view help;
+  ParamRange range;                        // numbers only
+  std::vector<std::string_view> choices;  // text only: the allowed values
 };
 
 const std::vector<ParamInfo>& param_table();

@@ -11,7 +11,6 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
-#include <limits>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -251,15 +250,6 @@ json expect_documented(const std::string& method, const std::string& path, const
 const std::string short_run = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 2})";
 const std::string long_run = R"({"periods_transient": 10, "periods_measure": 20000, "snapshot_every": 0})";
 
-std::optional<double> number_text(std::string_view s) {
-  double v = 0;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || end != s.data() + s.size() || s.empty()) return std::nullopt;
-  return v;
-}
-
-bool close(double a, double b) { return std::abs(a - b) <= 1e-11 * std::max(std::abs(a), std::abs(b)); }
-
 }  // namespace
 
 TEST_CASE("openapi.yaml is the compiled-in document, OpenAPI 3.1, within the checked schema subset") {
@@ -358,7 +348,7 @@ TEST_CASE("every registered route is documented and every documented operation i
   CHECK(resolve(create["201"])["headers"].contains("Location"));
 }
 
-TEST_CASE("every run parameter is in JobParams with its type, default and range") {
+TEST_CASE("JobParams is the parameter table: every name with its type, default and allowed values") {
   const json& schema = component("JobParams");
   CHECK(schema["type"] == "object");
   CHECK(schema["additionalProperties"] == false);
@@ -372,59 +362,58 @@ TEST_CASE("every run parameter is in JobParams with its type, default and range"
     REQUIRE(props.contains(name));
     const json& p = props[name];
     CHECK_FALSE(p.value("description", "").empty());
-
-    const char* type = info.type == sim::ParamType::integer ? "integer"
-                       : info.type == sim::ParamType::real  ? "number"
-                                                            : "string";
-    CHECK(p["type"] == type);
+    CHECK(p["type"] == api::schema_type(info.type));
 
     // A default that depends on other parameters is described, not stated.
-    if (info.type == sim::ParamType::text) {
-      CHECK(p["default"] == std::string(info.default_text));
-    } else if (const auto d = number_text(info.default_text)) {
+    if (info.default_value) {
       REQUIRE(p.contains("default"));
-      CHECK(has_type(p["default"], type));
-      CHECK(p["default"].get<double>() == *d);
+      std::visit([&](const auto& v) { CHECK(p["default"] == json(v)); }, *info.default_value);
+      CHECK(schema_errors(p, p["default"]).empty());
     } else {
       CHECK_FALSE(p.contains("default"));
-      CHECK_MESSAGE(p["description"].get<std::string>().find("Default: ") != std::string::npos,
+      CHECK_MESSAGE(p["description"].get<std::string>().find("Default: " + info.default_text) != std::string::npos,
                     "the derived default '" << info.default_text << "' is not described");
     }
 
     if (info.type == sim::ParamType::text) {
-      CHECK(p["enum"] == json::array({"verlet", "euler"}));
-      for (const char* good : {"verlet", "euler"}) {
-        sim::Params params;
-        CHECK_FALSE(sim::assign(params, info.name, std::string(good)));
-      }
+      CHECK(p["enum"] == json(info.choices));
+      for (const char* key : {"minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"}) CHECK_FALSE(p.contains(key));
       continue;
     }
-    // The range as validation reports it: "must be in (0, 1000], got ...".
-    sim::Params params;
-    std::string message;
-    if (info.type == sim::ParamType::integer) {
-      const auto err = sim::assign(params, info.name, std::numeric_limits<std::int64_t>::min());
-      REQUIRE(err);
-      message = err->message;
-    } else {
-      REQUIRE_FALSE(sim::assign(params, info.name, std::numeric_limits<double>::quiet_NaN()));
-      for (const sim::FieldError& e : sim::validate(params))
-        if (e.field == name) message = e.message;
-    }
-    static const std::regex range(R"(must be in ([\[(])([^,]+), ([^\])]+)([\])]))");
-    std::smatch m;
-    REQUIRE_MESSAGE(std::regex_search(message, m, range), message);
-    const double lo = std::stod(m[2]), hi = std::stod(m[3]);
-    const bool lo_open = m[1] == "(", hi_open = m[4] == ")";
-    const char* lo_key = lo_open ? "exclusiveMinimum" : "minimum";
-    const char* hi_key = hi_open ? "exclusiveMaximum" : "maximum";
+    CHECK_FALSE(p.contains("enum"));
+    const sim::ParamRange& range = info.range;
+    const char* lo_key = range.lo_open ? "exclusiveMinimum" : "minimum";
+    const char* hi_key = range.hi_open ? "exclusiveMaximum" : "maximum";
     REQUIRE(p.contains(lo_key));
     REQUIRE(p.contains(hi_key));
-    CHECK(close(p[lo_key].get<double>(), lo));
-    CHECK(close(p[hi_key].get<double>(), hi));
-    CHECK_FALSE(p.contains(lo_open ? "minimum" : "exclusiveMinimum"));
-    CHECK_FALSE(p.contains(hi_open ? "maximum" : "exclusiveMaximum"));
-    if (p.contains("default")) CHECK(schema_errors(p, p["default"]).empty());
+    CHECK(p[lo_key].get<double>() == range.lo);
+    CHECK(p[hi_key].get<double>() == range.hi);
+    CHECK_FALSE(p.contains(range.lo_open ? "minimum" : "exclusiveMinimum"));
+    CHECK_FALSE(p.contains(range.hi_open ? "maximum" : "exclusiveMaximum"));
+  }
+}
+
+TEST_CASE("validation refuses a value just outside the documented range, naming the range") {
+  for (const sim::ParamInfo& info : sim::param_table()) {
+    if (info.type == sim::ParamType::text) continue;
+    const std::string name(info.name);
+    INFO(name);
+    const json& p = component("JobParams")["properties"][name];
+    const bool lo_open = p.contains("exclusiveMinimum"), hi_open = p.contains("exclusiveMaximum");
+    const double lo = p[lo_open ? "exclusiveMinimum" : "minimum"], hi = p[hi_open ? "exclusiveMaximum" : "maximum"];
+    // The nearest value outside: the open end itself, or one step past a
+    // closed one (an integer step for integers).
+    const double below = lo_open ? lo : info.type == sim::ParamType::integer ? lo - 1 : std::nextafter(lo, -INFINITY);
+    const double above = hi_open ? hi : info.type == sim::ParamType::integer ? hi + 1 : std::nextafter(hi, INFINITY);
+    for (const double outside : {below, above}) {
+      CAPTURE(outside);
+      const json value = info.type == sim::ParamType::integer ? json(std::int64_t(outside)) : json(outside);
+      CHECK_FALSE(schema_errors(p, value).empty());
+      const api::ParsedParams out = api::params_from_json({{name, value}});
+      REQUIRE_FALSE(out.errors.empty());
+      CHECK(out.errors[0].field == name);
+      CHECK(out.errors[0].message.find("must be in " + info.range.text()) != std::string::npos);
+    }
   }
 }
 
@@ -505,6 +494,10 @@ TEST_CASE("the server's responses carry exactly the documented fields") {
     const json& documented = component("JobParams")["properties"][p["name"].get<std::string>()];
     CHECK(p["type"] == documented["type"]);
     CHECK(p["default"] == documented.value("default", json(nullptr)));
+    for (const char* key : {"minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum", "enum"}) {
+      CHECK_MESSAGE(p.contains(key) == documented.contains(key), key);
+      if (p.contains(key)) CHECK_MESSAGE(p[key] == documented[key], key);
+    }
   }
 
   // Problems, each as documented for its route and status.
