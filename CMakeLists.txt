@@ -56,11 +56,12 @@ if(GRAINFLOW_TSAN)
   add_link_options(-fsanitize=thread)
 endif()
 
+# The service needs these alone; the tests' own libraries are found in
+# tests/CMakeLists.txt, only when they are built.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(PostgreSQL REQUIRED)  # libpq (Debian libpq-dev)
-find_package(doctest REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
@@ -132,49 +133,8 @@ target_link_libraries(grainflow_server PUBLIC grainflow_api PkgConfig::HTTPLIB T
 add_executable(grainflow cli/main.cpp cli/serve.cpp cli/progress.cpp)
 target_link_libraries(grainflow PRIVATE grainflow_server)
 
-enable_testing()
-add_executable(test_sim
-  tests/main.cpp
-  tests/test_params.cpp
-  tests/test_collision.cpp
-  tests/test_energy.cpp
-  tests/test_flow.cpp
-  tests/test_run.cpp
-  tests/test_checkpoint.cpp
-  tests/test_statistics.cpp)
-target_link_libraries(test_sim PRIVATE grainflow_sim doctest::doctest)
-add_test(NAME sim COMMAND test_sim)
-
-add_executable(test_store tests/main.cpp tests/test_store.cpp)
-target_link_libraries(test_store PRIVATE grainflow_store doctest::doctest)
-add_test(NAME store COMMAND test_store)
-# The same contract cases on a throw-away PostgreSQL server (tools/with_postgres.sh); the
-# "sqlite" suite looks at SQLite's files and runs above only.
-add_test(NAME store_postgres COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
-         $<TARGET_FILE:test_store> -tse=sqlite)
-set_tests_properties(store_postgres PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
-# Separate processes on one PostgreSQL: an API-only node and three workers through kill -9,
-# SIGSTOP past the lease, and the database stopped for 10 s (tests/multi_node.py).
-add_test(NAME multi_node COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
-         python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/multi_node.py $<TARGET_FILE:grainflow>)
-set_tests_properties(multi_node PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
-
-add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp)
-target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)
-add_test(NAME api COMMAND test_api)
-add_test(NAME e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh $<TARGET_FILE:grainflow>)
-set_tests_properties(e2e PROPERTIES TIMEOUT 300)
-# The README's `grainflow run` example prints every key the README names.
-add_test(NAME readme COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/readme_run.py $<TARGET_FILE:grainflow>
-                             ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
-set_tests_properties(readme PROPERTIES TIMEOUT 300)
-add_test(NAME resume COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/resume_after_kill.py $<TARGET_FILE:grainflow>)
-set_tests_properties(resume PROPERTIES TIMEOUT 300)
-add_test(NAME two_serves COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/two_serves_sqlite.py $<TARGET_FILE:grainflow>)
-set_tests_properties(two_serves PROPERTIES TIMEOUT 120)
-
 # performance (docs/performance.md): the threads of the DEM core, sqrt() as
-# one instruction (errno is never read), the benchmark, the force tests.
+# one instruction (errno is never read), the benchmark.
 target_link_libraries(grainflow_sim PUBLIC Threads::Threads)
 target_compile_options(grainflow_sim PRIVATE -fno-math-errno)
 add_executable(grainflow_bench bench/grainflow_bench.cpp)
@@ -185,27 +145,8 @@ target_link_libraries(doc_figures PRIVATE grainflow_sim)
 # The job store's claims + finishes per second on SQLite and PostgreSQL (bench/queue_throughput.sh).
 add_executable(queue_throughput bench/queue_throughput.cpp)
 target_link_libraries(queue_throughput PRIVATE grainflow_store Threads::Threads)
-target_sources(test_sim PRIVATE tests/test_forces.cpp)
 
-add_executable(test_pictures tests/main.cpp tests/test_onset.cpp tests/test_svg.cpp)
-target_link_libraries(test_pictures PRIVATE grainflow_api doctest::doctest)
-add_test(NAME pictures COMMAND test_pictures)
-
-# Reliability: fault tests (a corrupt, read-only or locked database; a run that
-# throws), and the libFuzzer targets of the GRAINFLOW_FUZZ build (fuzz/run.sh).
-add_executable(test_faults tests/main.cpp tests/test_faults.cpp)
-target_link_libraries(test_faults PRIVATE grainflow_server doctest::doctest)
-add_test(NAME faults COMMAND test_faults)
-add_executable(test_connections tests/main.cpp tests/test_connections.cpp)
-target_link_libraries(test_connections PRIVATE grainflow_server doctest::doctest)
-add_test(NAME connections COMMAND test_connections)
-set_tests_properties(connections PROPERTIES TIMEOUT 120)
-add_test(NAME nginx_front COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/nginx_front.py $<TARGET_FILE:grainflow>)
-set_tests_properties(nginx_front PROPERTIES TIMEOUT 120)
-add_test(NAME process_faults COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/process_faults.py $<TARGET_FILE:grainflow>)
-# Alone: its stop-deadline case times a run's periods, which other tests'
-# load would change between the measurement and the stop.
-set_tests_properties(process_faults PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+# The libFuzzer targets of the GRAINFLOW_FUZZ build (fuzz/run.sh).
 if(GRAINFLOW_FUZZ)
   foreach(fuzz_target fuzz_params fuzz_create fuzz_route)
     add_executable(${fuzz_target} fuzz/${fuzz_target}.cpp)
@@ -214,19 +155,9 @@ if(GRAINFLOW_FUZZ)
   endforeach()
 endif()
 
-# openapi.yaml against the routes, the served bodies and the parameter table.
-find_package(yaml-cpp REQUIRED)
-add_executable(test_openapi tests/main.cpp tests/test_openapi.cpp)
-target_link_libraries(test_openapi PRIVATE grainflow_server doctest::doctest yaml-cpp)
-target_compile_definitions(test_openapi PRIVATE GRAINFLOW_OPENAPI_FILE="${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml")
-add_test(NAME openapi COMMAND test_openapi)
-
-# The file formats (api/formats.hpp): the writers on hand-made frames, and the
-# served files read by LAMMPS, VTK, pandas and ASE (Debian's Python modules
-# import under /usr/bin/python3 only).
-add_executable(test_formats tests/main.cpp tests/test_formats.cpp)
-target_link_libraries(test_formats PRIVATE grainflow_server doctest::doctest)
-add_test(NAME formats_writers COMMAND test_formats)
-add_test(NAME formats_readers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/formats_readers.py $<TARGET_FILE:grainflow>)
-set_tests_properties(formats_readers PROPERTIES TIMEOUT 300)
-add_test(NAME cli_run COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_run.sh $<TARGET_FILE:grainflow>)
+# The test suites (tests/CMakeLists.txt), with doctest and yaml-cpp.
+option(GRAINFLOW_BUILD_TESTS "Build the tests and register them with ctest (needs doctest and yaml-cpp)" ON)
+if(GRAINFLOW_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
