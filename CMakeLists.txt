@@ -155,8 +155,8 @@ if(GRAINFLOW_FUZZ)
   endforeach()
 endif()
 
-# The test suites (tests/CMakeLists.txt), with doctest and yaml-cpp.
-option(GRAINFLOW_BUILD_TESTS "Build the tests and register them with ctest (needs doctest and yaml-cpp)" ON)
+# The test suites (tests/CMakeLists.txt), with doctest, yaml-cpp and valijson.
+option(GRAINFLOW_BUILD_TESTS "Build the tests and register them with ctest (needs doctest, yaml-cpp, valijson)" ON)
 if(GRAINFLOW_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -3,6 +3,7 @@
 # service builds without them.
 find_package(doctest REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(valijson REQUIRED)
 
 # The binaries sit in the build directory itself, where tools/test.sh, the
 # docs and the scripts name them (build/test_store).
@@ -68,10 +69,16 @@ add_test(NAME process_faults COMMAND python3 ${src}/tests/process_faults.py $<TA
 # load would change between the measurement and the stop.
 set_tests_properties(process_faults PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 
-# openapi.yaml against the routes, the served bodies and the parameter table.
+# openapi.yaml against the routes, the served bodies (valijson, JSON Schema
+# draft 7) and the parameter table.
 add_executable(test_openapi main.cpp test_openapi.cpp)
-target_link_libraries(test_openapi PRIVATE grainflow_server doctest::doctest yaml-cpp)
+target_link_libraries(test_openapi PRIVATE grainflow_server doctest::doctest yaml-cpp valijson)
 target_compile_definitions(test_openapi PRIVATE GRAINFLOW_OPENAPI_FILE="${src}/openapi.yaml")
+# GCC 12 warns of an overlapping memcpy in std::string::replace where
+# valijson's JSON pointers inline it, for sizes no string has (GCC bug 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(test_openapi PRIVATE -Wno-restrict)
+endif()
 add_test(NAME openapi COMMAND test_openapi)
 
 # The file formats (api/formats.hpp): the writers on hand-made frames, and the

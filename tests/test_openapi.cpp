@@ -6,11 +6,18 @@
 #include "sim/params.hpp"
 
 #include <doctest/doctest.h>
+#include <valijson/adapters/nlohmann_json_adapter.hpp>
+#include <valijson/schema.hpp>
+#include <valijson/schema_parser.hpp>
+#include <valijson/validation_results.hpp>
+#include <valijson/validator.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <memory>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -93,7 +100,29 @@ std::string upper(std::string s) {
 
 const std::vector<std::string> http_methods = {"get", "put", "post", "delete", "patch", "head", "options", "trace"};
 
-// --- the subset of JSON Schema openapi.yaml uses ----------------------------
+// --- JSON Schema validation ------------------------------------------------
+//
+// OpenAPI 3.1's Schema Object is JSON Schema 2020-12 with a few annotations of
+// its own; valijson implements draft 7. openapi.yaml keeps to the keywords
+// that mean the same in both (schema_keywords, checked by the first test
+// case), so that draft 7 validates what the document says:
+// - a value that may be null says so by a type list, [number, "null"], in
+//   both dialects; OpenAPI 3.0's `nullable` is not a keyword of either (draft
+//   7 would ignore it and refuse the nulls), so it is outside the list;
+// - exclusiveMinimum/exclusiveMaximum are numbers and `const` exists, as from
+//   draft 6 on;
+// - a $ref stands alone but for a description: draft 7 ignores the siblings
+//   of a $ref, 2020-12 applies them;
+// - 2020-12's own keywords ($defs, prefixItems, dependentRequired,
+//   unevaluatedProperties) and OpenAPI's (discriminator, xml, externalDocs)
+//   are outside the list, as draft 7 would skip them unchecked;
+// - description, default, title, example(s) are annotations; of the formats
+//   valijson checks date-time (RFC 3339) and passes others, such as uri.
+//   valijson 1.0 applies `format` to any value, where JSON Schema applies it
+//   to strings only ([string, "null"] with format: date-time refuses null),
+//   so for_valijson() puts each format under "if": {"type": "string"}.
+// Integers are checked strictly: 10.0 in a body where an integer is
+// documented fails (the server writes integers as integers).
 
 const std::set<std::string> schema_keywords = {
     "$ref",    "type",    "properties", "required",         "additionalProperties", "items",
@@ -101,76 +130,51 @@ const std::set<std::string> schema_keywords = {
     "minLength", "maxLength", "pattern", "format",          "description",          "default",
     "examples", "example", "title"};
 
-bool has_type(const json& value, const std::string& type) {
-  if (type == "null") return value.is_null();
-  if (type == "boolean") return value.is_boolean();
-  if (type == "string") return value.is_string();
-  if (type == "object") return value.is_object();
-  if (type == "array") return value.is_array();
-  if (type == "number") return value.is_number();
-  if (type == "integer")
-    return value.is_number_integer() ||
-           (value.is_number_float() && std::floor(value.get<double>()) == value.get<double>());
-  throw std::runtime_error("unknown type " + type);
+// The document's schemas as valijson reads them alike (see above).
+json for_valijson(const json& node) {
+  if (node.is_array()) {
+    json out = json::array();
+    for (const json& item : node) out.push_back(for_valijson(item));
+    return out;
+  }
+  if (!node.is_object()) return node;
+  json out = json::object();
+  for (const auto& [key, child] : node.items()) out[key] = for_valijson(child);
+  if (out.contains("format") && out["format"].is_string()) {
+    out["if"] = {{"type", "string"}};
+    out["then"] = {{"format", out["format"]}};
+    out.erase("format");
+  }
+  return out;
 }
 
-// Appends to `errors` every way `value` breaks `schema`; `where` is a JSON path.
-void check_schema(const json& schema_in, const json& value, const std::string& where, std::vector<std::string>& errors) {
-  const json& schema = resolve(schema_in);
-  const auto fail = [&](const std::string& what) { errors.push_back(where + ": " + what); };
-  for (const auto& [key, _] : schema.items())
-    if (!schema_keywords.count(key)) fail("schema keyword '" + key + "' is outside the checked subset");
-
-  if (schema.contains("type")) {
-    const json types = schema["type"].is_array() ? schema["type"] : json::array({schema["type"]});
-    bool ok = false;
-    for (const json& t : types) ok = ok || has_type(value, t.get<std::string>());
-    if (!ok) return fail("is " + std::string(value.type_name()) + " " + value.dump().substr(0, 80) + ", not " + types.dump());
+// A schema of the document, parsed by valijson with the document's
+// components beside it, so that its "#/components/..." references resolve
+// as in the document (a draft 7 validator ignores the unknown key).
+const valijson::Schema& compiled(const json& schema) {
+  static std::map<std::string, std::unique_ptr<valijson::Schema>> cache;
+  std::unique_ptr<valijson::Schema>& slot = cache[schema.dump()];
+  if (!slot) {
+    json root = for_valijson(schema);
+    root["components"] = for_valijson(spec()["components"]);
+    slot = std::make_unique<valijson::Schema>();
+    valijson::SchemaParser(valijson::SchemaParser::kDraft7)
+        .populateSchema(valijson::adapters::NlohmannJsonAdapter(root), *slot);
   }
-  if (schema.contains("enum")) {
-    bool ok = false;
-    for (const json& e : schema["enum"]) ok = ok || e == value;
-    if (!ok) fail(value.dump() + " is not one of " + schema["enum"].dump());
-  }
-  if (schema.contains("const") && schema["const"] != value) fail(value.dump() + " is not " + schema["const"].dump());
-  if (value.is_number()) {
-    const double v = value.get<double>();
-    if (schema.contains("minimum") && !(v >= schema["minimum"].get<double>())) fail(value.dump() + " < minimum");
-    if (schema.contains("maximum") && !(v <= schema["maximum"].get<double>())) fail(value.dump() + " > maximum");
-    if (schema.contains("exclusiveMinimum") && !(v > schema["exclusiveMinimum"].get<double>()))
-      fail(value.dump() + " <= exclusiveMinimum");
-    if (schema.contains("exclusiveMaximum") && !(v < schema["exclusiveMaximum"].get<double>()))
-      fail(value.dump() + " >= exclusiveMaximum");
-  }
-  if (value.is_string()) {
-    const std::string& s = value.get_ref<const std::string&>();
-    if (schema.contains("minLength") && s.size() < schema["minLength"].get<std::size_t>()) fail("shorter than minLength");
-    if (schema.contains("maxLength") && s.size() > schema["maxLength"].get<std::size_t>()) fail("longer than maxLength");
-    if (schema.contains("pattern") && !std::regex_search(s, std::regex(schema["pattern"].get<std::string>())))
-      fail(value.dump() + " does not match " + schema["pattern"].get<std::string>());
-  }
-  if (value.is_object()) {
-    const json properties = schema.value("properties", json::object());
-    for (const json& name : schema.value("required", json::array()))
-      if (!value.contains(name.get<std::string>())) fail("lacks required '" + name.get<std::string>() + "'");
-    for (const auto& [name, member] : value.items()) {
-      if (properties.contains(name)) {
-        check_schema(properties[name], member, where + "." + name, errors);
-      } else if (schema.contains("additionalProperties")) {
-        const json& extra = schema["additionalProperties"];
-        if (extra == false) fail("has undocumented '" + name + "'");
-        else if (extra.is_object()) check_schema(extra, member, where + "." + name, errors);
-      }
-    }
-  }
-  if (value.is_array() && schema.contains("items"))
-    for (std::size_t i = 0; i < value.size(); ++i)
-      check_schema(schema["items"], value[i], where + "[" + std::to_string(i) + "]", errors);
+  return *slot;
 }
 
+// Every way `value` breaks `schema`, each as "<root>.path: what".
 std::vector<std::string> schema_errors(const json& schema, const json& value) {
+  valijson::Validator validator(valijson::Validator::kStrongTypes);
+  valijson::ValidationResults results;
+  validator.validate(compiled(schema), valijson::adapters::NlohmannJsonAdapter(value), &results);
   std::vector<std::string> errors;
-  check_schema(schema, value, "$", errors);
+  for (const valijson::ValidationResults::Error& e : results) {
+    std::string where;
+    for (const std::string& part : e.context) where += part;
+    errors.push_back(where + ": " + e.description + " (" + value.dump().substr(0, 80) + ")");
+  }
   return errors;
 }
 
@@ -239,7 +243,7 @@ json expect_documented(const std::string& method, const std::string& path, const
   REQUIRE_MESSAGE(response["content"].contains(type), "content type " << type << " is not documented");
   const json& media = response["content"][type];
   if (!type.ends_with("json")) {
-    CHECK(has_type(json(r->body), resolve(media["schema"]).value("type", "string")));
+    for (const std::string& e : schema_errors(media["schema"], json(r->body))) FAIL_CHECK(e);
     return r->body;
   }
   const json body = json::parse(r->body);
@@ -252,7 +256,7 @@ const std::string long_run = R"({"periods_transient": 10, "periods_measure": 200
 
 }  // namespace
 
-TEST_CASE("openapi.yaml is the compiled-in document, OpenAPI 3.1, within the checked schema subset") {
+TEST_CASE("openapi.yaml is the compiled-in document, OpenAPI 3.1, its schemas in the keywords draft 7 reads alike") {
   std::ifstream file(GRAINFLOW_OPENAPI_FILE);
   REQUIRE(file);
   std::stringstream text;
@@ -273,16 +277,20 @@ TEST_CASE("openapi.yaml is the compiled-in document, OpenAPI 3.1, within the che
       INFO(at);
       REQUIRE(s.is_object());
       for (const auto& [key, _] : s.items()) CHECK_MESSAGE(schema_keywords.count(key), "keyword " << key);
-      if (s.contains("$ref")) CHECK_NOTHROW(resolve(s));
+      if (s.contains("$ref")) {
+        CHECK_NOTHROW(resolve(s));
+        for (const auto& [key, _] : s.items())
+          CHECK_MESSAGE((key == "$ref" || key == "description"), "keyword " << key << " beside a $ref");
+      }
       if (s.contains("required"))
         for (const json& name : s["required"])
           CHECK_MESSAGE(s.value("properties", json::object()).contains(name.get<std::string>()),
                         "required " << name << " is not a property");
-      if (s.contains("type")) {
-        const json types = s["type"].is_array() ? s["type"] : json::array({s["type"]});
-        for (const json& t : types) CHECK_NOTHROW(has_type(nullptr, t.get<std::string>()));
-      }
     });
+    // valijson refuses what is no draft 7 schema: an unknown type name, a
+    // minimum that is no number, a $ref to nowhere.
+    INFO(where);
+    CHECK_NOTHROW(compiled(root));
   }
 }
 

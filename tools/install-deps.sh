@@ -3,9 +3,9 @@
 # Run as root on Debian bookworm. Quick when everything is there already.
 set -euo pipefail
 packages=(cmake g++ make pkg-config curl python3
-          libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev doctest-dev
-          libyaml-cpp-dev
-          postgresql postgresql-common libpq-dev  # the PostgreSQL store and its tests (pg_virtualenv)
+          libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev libpq-dev  # the service
+          doctest-dev libyaml-cpp-dev libvalijson-dev  # the tests alone (tests/CMakeLists.txt)
+          postgresql postgresql-common  # the PostgreSQL store's tests (pg_virtualenv)
           nginx-light               # the deployment test behind nginx (tests/nginx_front.py)
           clang libclang-rt-14-dev  # clang: the libFuzzer build (fuzz/run.sh)
           chromium                  # the browser test of the web page (tests/browser)
