@@ -8,6 +8,7 @@ packages=(cmake g++ make pkg-config curl python3
           postgresql postgresql-common  # the PostgreSQL store's tests (pg_virtualenv)
           nginx-light               # the deployment test behind nginx (tests/nginx_front.py)
           clang libclang-rt-14-dev  # clang: the libFuzzer build (fuzz/run.sh)
+          clang-format-14           # the format check (tools/check-format.sh)
           chromium                  # the browser test of the web page (tests/browser)
           lammps python3-vtk9 python3-pandas python3-ase)  # the readers of the file formats (tests/formats)
 missing=()
