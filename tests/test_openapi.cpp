@@ -6,12 +6,18 @@
 #include "sim/params.hpp"
 
 #include <doctest/doctest.h>
+#include <valijson/adapters/nlohmann_json_adapter.hpp>
+#include <valijson/schema.hpp>
+#include <valijson/schema_parser.hpp>
+#include <valijson/validation_results.hpp>
+#include <valijson/validator.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
 #include <cmath>
 #include <fstream>
-#include <limits>
+#include <map>
+#include <memory>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -94,7 +100,29 @@ std::string upper(std::string s) {
 
 const std::vector<std::string> http_methods = {"get", "put", "post", "delete", "patch", "head", "options", "trace"};
 
-// --- the subset of JSON Schema openapi.yaml uses ----------------------------
+// --- JSON Schema validation ------------------------------------------------
+//
+// OpenAPI 3.1's Schema Object is JSON Schema 2020-12 with a few annotations of
+// its own; valijson implements draft 7. openapi.yaml keeps to the keywords
+// that mean the same in both (schema_keywords, checked by the first test
+// case), so that draft 7 validates what the document says:
+// - a value that may be null says so by a type list, [number, "null"], in
+//   both dialects; OpenAPI 3.0's `nullable` is not a keyword of either (draft
+//   7 would ignore it and refuse the nulls), so it is outside the list;
+// - exclusiveMinimum/exclusiveMaximum are numbers and `const` exists, as from
+//   draft 6 on;
+// - a $ref stands alone but for a description: draft 7 ignores the siblings
+//   of a $ref, 2020-12 applies them;
+// - 2020-12's own keywords ($defs, prefixItems, dependentRequired,
+//   unevaluatedProperties) and OpenAPI's (discriminator, xml, externalDocs)
+//   are outside the list, as draft 7 would skip them unchecked;
+// - description, default, title, example(s) are annotations; of the formats
+//   valijson checks date-time (RFC 3339) and passes others, such as uri.
+//   valijson 1.0 applies `format` to any value, where JSON Schema applies it
+//   to strings only ([string, "null"] with format: date-time refuses null),
+//   so for_valijson() puts each format under "if": {"type": "string"}.
+// Integers are checked strictly: 10.0 in a body where an integer is
+// documented fails (the server writes integers as integers).
 
 const std::set<std::string> schema_keywords = {
     "$ref",    "type",    "properties", "required",         "additionalProperties", "items",
@@ -102,76 +130,51 @@ const std::set<std::string> schema_keywords = {
     "minLength", "maxLength", "pattern", "format",          "description",          "default",
     "examples", "example", "title"};
 
-bool has_type(const json& value, const std::string& type) {
-  if (type == "null") return value.is_null();
-  if (type == "boolean") return value.is_boolean();
-  if (type == "string") return value.is_string();
-  if (type == "object") return value.is_object();
-  if (type == "array") return value.is_array();
-  if (type == "number") return value.is_number();
-  if (type == "integer")
-    return value.is_number_integer() ||
-           (value.is_number_float() && std::floor(value.get<double>()) == value.get<double>());
-  throw std::runtime_error("unknown type " + type);
+// The document's schemas as valijson reads them alike (see above).
+json for_valijson(const json& node) {
+  if (node.is_array()) {
+    json out = json::array();
+    for (const json& item : node) out.push_back(for_valijson(item));
+    return out;
+  }
+  if (!node.is_object()) return node;
+  json out = json::object();
+  for (const auto& [key, child] : node.items()) out[key] = for_valijson(child);
+  if (out.contains("format") && out["format"].is_string()) {
+    out["if"] = {{"type", "string"}};
+    out["then"] = {{"format", out["format"]}};
+    out.erase("format");
+  }
+  return out;
 }
 
-// Appends to `errors` every way `value` breaks `schema`; `where` is a JSON path.
-void check_schema(const json& schema_in, const json& value, const std::string& where, std::vector<std::string>& errors) {
-  const json& schema = resolve(schema_in);
-  const auto fail = [&](const std::string& what) { errors.push_back(where + ": " + what); };
-  for (const auto& [key, _] : schema.items())
-    if (!schema_keywords.count(key)) fail("schema keyword '" + key + "' is outside the checked subset");
-
-  if (schema.contains("type")) {
-    const json types = schema["type"].is_array() ? schema["type"] : json::array({schema["type"]});
-    bool ok = false;
-    for (const json& t : types) ok = ok || has_type(value, t.get<std::string>());
-    if (!ok) return fail("is " + std::string(value.type_name()) + " " + value.dump().substr(0, 80) + ", not " + types.dump());
+// A schema of the document, parsed by valijson with the document's
+// components beside it, so that its "#/components/..." references resolve
+// as in the document (a draft 7 validator ignores the unknown key).
+const valijson::Schema& compiled(const json& schema) {
+  static std::map<std::string, std::unique_ptr<valijson::Schema>> cache;
+  std::unique_ptr<valijson::Schema>& slot = cache[schema.dump()];
+  if (!slot) {
+    json root = for_valijson(schema);
+    root["components"] = for_valijson(spec()["components"]);
+    slot = std::make_unique<valijson::Schema>();
+    valijson::SchemaParser(valijson::SchemaParser::kDraft7)
+        .populateSchema(valijson::adapters::NlohmannJsonAdapter(root), *slot);
   }
-  if (schema.contains("enum")) {
-    bool ok = false;
-    for (const json& e : schema["enum"]) ok = ok || e == value;
-    if (!ok) fail(value.dump() + " is not one of " + schema["enum"].dump());
-  }
-  if (schema.contains("const") && schema["const"] != value) fail(value.dump() + " is not " + schema["const"].dump());
-  if (value.is_number()) {
-    const double v = value.get<double>();
-    if (schema.contains("minimum") && !(v >= schema["minimum"].get<double>())) fail(value.dump() + " < minimum");
-    if (schema.contains("maximum") && !(v <= schema["maximum"].get<double>())) fail(value.dump() + " > maximum");
-    if (schema.contains("exclusiveMinimum") && !(v > schema["exclusiveMinimum"].get<double>()))
-      fail(value.dump() + " <= exclusiveMinimum");
-    if (schema.contains("exclusiveMaximum") && !(v < schema["exclusiveMaximum"].get<double>()))
-      fail(value.dump() + " >= exclusiveMaximum");
-  }
-  if (value.is_string()) {
-    const std::string& s = value.get_ref<const std::string&>();
-    if (schema.contains("minLength") && s.size() < schema["minLength"].get<std::size_t>()) fail("shorter than minLength");
-    if (schema.contains("maxLength") && s.size() > schema["maxLength"].get<std::size_t>()) fail("longer than maxLength");
-    if (schema.contains("pattern") && !std::regex_search(s, std::regex(schema["pattern"].get<std::string>())))
-      fail(value.dump() + " does not match " + schema["pattern"].get<std::string>());
-  }
-  if (value.is_object()) {
-    const json properties = schema.value("properties", json::object());
-    for (const json& name : schema.value("required", json::array()))
-      if (!value.contains(name.get<std::string>())) fail("lacks required '" + name.get<std::string>() + "'");
-    for (const auto& [name, member] : value.items()) {
-      if (properties.contains(name)) {
-        check_schema(properties[name], member, where + "." + name, errors);
-      } else if (schema.contains("additionalProperties")) {
-        const json& extra = schema["additionalProperties"];
-        if (extra == false) fail("has undocumented '" + name + "'");
-        else if (extra.is_object()) check_schema(extra, member, where + "." + name, errors);
-      }
-    }
-  }
-  if (value.is_array() && schema.contains("items"))
-    for (std::size_t i = 0; i < value.size(); ++i)
-      check_schema(schema["items"], value[i], where + "[" + std::to_string(i) + "]", errors);
+  return *slot;
 }
 
+// Every way `value` breaks `schema`, each as "<root>.path: what".
 std::vector<std::string> schema_errors(const json& schema, const json& value) {
+  valijson::Validator validator(valijson::Validator::kStrongTypes);
+  valijson::ValidationResults results;
+  validator.validate(compiled(schema), valijson::adapters::NlohmannJsonAdapter(value), &results);
   std::vector<std::string> errors;
-  check_schema(schema, value, "$", errors);
+  for (const valijson::ValidationResults::Error& e : results) {
+    std::string where;
+    for (const std::string& part : e.context) where += part;
+    errors.push_back(where + ": " + e.description + " (" + value.dump().substr(0, 80) + ")");
+  }
   return errors;
 }
 
@@ -240,7 +243,7 @@ json expect_documented(const std::string& method, const std::string& path, const
   REQUIRE_MESSAGE(response["content"].contains(type), "content type " << type << " is not documented");
   const json& media = response["content"][type];
   if (!type.ends_with("json")) {
-    CHECK(has_type(json(r->body), resolve(media["schema"]).value("type", "string")));
+    for (const std::string& e : schema_errors(media["schema"], json(r->body))) FAIL_CHECK(e);
     return r->body;
   }
   const json body = json::parse(r->body);
@@ -251,18 +254,9 @@ json expect_documented(const std::string& method, const std::string& path, const
 const std::string short_run = R"({"periods_transient": 2, "periods_measure": 4, "snapshot_every": 2})";
 const std::string long_run = R"({"periods_transient": 10, "periods_measure": 20000, "snapshot_every": 0})";
 
-std::optional<double> number_text(std::string_view s) {
-  double v = 0;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || end != s.data() + s.size() || s.empty()) return std::nullopt;
-  return v;
-}
-
-bool close(double a, double b) { return std::abs(a - b) <= 1e-11 * std::max(std::abs(a), std::abs(b)); }
-
 }  // namespace
 
-TEST_CASE("openapi.yaml is the compiled-in document, OpenAPI 3.1, within the checked schema subset") {
+TEST_CASE("openapi.yaml is the compiled-in document, OpenAPI 3.1, its schemas in the keywords draft 7 reads alike") {
   std::ifstream file(GRAINFLOW_OPENAPI_FILE);
   REQUIRE(file);
   std::stringstream text;
@@ -283,16 +277,20 @@ TEST_CASE("openapi.yaml is the compiled-in document, OpenAPI 3.1, within the che
       INFO(at);
       REQUIRE(s.is_object());
       for (const auto& [key, _] : s.items()) CHECK_MESSAGE(schema_keywords.count(key), "keyword " << key);
-      if (s.contains("$ref")) CHECK_NOTHROW(resolve(s));
+      if (s.contains("$ref")) {
+        CHECK_NOTHROW(resolve(s));
+        for (const auto& [key, _] : s.items())
+          CHECK_MESSAGE((key == "$ref" || key == "description"), "keyword " << key << " beside a $ref");
+      }
       if (s.contains("required"))
         for (const json& name : s["required"])
           CHECK_MESSAGE(s.value("properties", json::object()).contains(name.get<std::string>()),
                         "required " << name << " is not a property");
-      if (s.contains("type")) {
-        const json types = s["type"].is_array() ? s["type"] : json::array({s["type"]});
-        for (const json& t : types) CHECK_NOTHROW(has_type(nullptr, t.get<std::string>()));
-      }
     });
+    // valijson refuses what is no draft 7 schema: an unknown type name, a
+    // minimum that is no number, a $ref to nowhere.
+    INFO(where);
+    CHECK_NOTHROW(compiled(root));
   }
 }
 
@@ -360,7 +358,7 @@ TEST_CASE("every registered route is documented and every documented operation i
   CHECK(resolve(create["201"])["headers"].contains("Location"));
 }
 
-TEST_CASE("every run parameter is in JobParams with its type, default and range") {
+TEST_CASE("JobParams is the parameter table: every name with its type, default and allowed values") {
   const json& schema = component("JobParams");
   CHECK(schema["type"] == "object");
   CHECK(schema["additionalProperties"] == false);
@@ -374,59 +372,58 @@ TEST_CASE("every run parameter is in JobParams with its type, default and range"
     REQUIRE(props.contains(name));
     const json& p = props[name];
     CHECK_FALSE(p.value("description", "").empty());
-
-    const char* type = info.type == sim::ParamType::integer ? "integer"
-                       : info.type == sim::ParamType::real  ? "number"
-                                                            : "string";
-    CHECK(p["type"] == type);
+    CHECK(p["type"] == api::schema_type(info.type));
 
     // A default that depends on other parameters is described, not stated.
-    if (info.type == sim::ParamType::text) {
-      CHECK(p["default"] == std::string(info.default_text));
-    } else if (const auto d = number_text(info.default_text)) {
+    if (info.default_value) {
       REQUIRE(p.contains("default"));
-      CHECK(has_type(p["default"], type));
-      CHECK(p["default"].get<double>() == *d);
+      std::visit([&](const auto& v) { CHECK(p["default"] == json(v)); }, *info.default_value);
+      CHECK(schema_errors(p, p["default"]).empty());
     } else {
       CHECK_FALSE(p.contains("default"));
-      CHECK_MESSAGE(p["description"].get<std::string>().find("Default: ") != std::string::npos,
+      CHECK_MESSAGE(p["description"].get<std::string>().find("Default: " + info.default_text) != std::string::npos,
                     "the derived default '" << info.default_text << "' is not described");
     }
 
     if (info.type == sim::ParamType::text) {
-      CHECK(p["enum"] == json::array({"verlet", "euler"}));
-      for (const char* good : {"verlet", "euler"}) {
-        sim::Params params;
-        CHECK_FALSE(sim::assign(params, info.name, std::string(good)));
-      }
+      CHECK(p["enum"] == json(info.choices));
+      for (const char* key : {"minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"}) CHECK_FALSE(p.contains(key));
       continue;
     }
-    // The range as validation reports it: "must be in (0, 1000], got ...".
-    sim::Params params;
-    std::string message;
-    if (info.type == sim::ParamType::integer) {
-      const auto err = sim::assign(params, info.name, std::numeric_limits<std::int64_t>::min());
-      REQUIRE(err);
-      message = err->message;
-    } else {
-      REQUIRE_FALSE(sim::assign(params, info.name, std::numeric_limits<double>::quiet_NaN()));
-      for (const sim::FieldError& e : sim::validate(params))
-        if (e.field == name) message = e.message;
-    }
-    static const std::regex range(R"(must be in ([\[(])([^,]+), ([^\])]+)([\])]))");
-    std::smatch m;
-    REQUIRE_MESSAGE(std::regex_search(message, m, range), message);
-    const double lo = std::stod(m[2]), hi = std::stod(m[3]);
-    const bool lo_open = m[1] == "(", hi_open = m[4] == ")";
-    const char* lo_key = lo_open ? "exclusiveMinimum" : "minimum";
-    const char* hi_key = hi_open ? "exclusiveMaximum" : "maximum";
+    CHECK_FALSE(p.contains("enum"));
+    const sim::ParamRange& range = info.range;
+    const char* lo_key = range.lo_open ? "exclusiveMinimum" : "minimum";
+    const char* hi_key = range.hi_open ? "exclusiveMaximum" : "maximum";
     REQUIRE(p.contains(lo_key));
     REQUIRE(p.contains(hi_key));
-    CHECK(close(p[lo_key].get<double>(), lo));
-    CHECK(close(p[hi_key].get<double>(), hi));
-    CHECK_FALSE(p.contains(lo_open ? "minimum" : "exclusiveMinimum"));
-    CHECK_FALSE(p.contains(hi_open ? "maximum" : "exclusiveMaximum"));
-    if (p.contains("default")) CHECK(schema_errors(p, p["default"]).empty());
+    CHECK(p[lo_key].get<double>() == range.lo);
+    CHECK(p[hi_key].get<double>() == range.hi);
+    CHECK_FALSE(p.contains(range.lo_open ? "minimum" : "exclusiveMinimum"));
+    CHECK_FALSE(p.contains(range.hi_open ? "maximum" : "exclusiveMaximum"));
+  }
+}
+
+TEST_CASE("validation refuses a value just outside the documented range, naming the range") {
+  for (const sim::ParamInfo& info : sim::param_table()) {
+    if (info.type == sim::ParamType::text) continue;
+    const std::string name(info.name);
+    INFO(name);
+    const json& p = component("JobParams")["properties"][name];
+    const bool lo_open = p.contains("exclusiveMinimum"), hi_open = p.contains("exclusiveMaximum");
+    const double lo = p[lo_open ? "exclusiveMinimum" : "minimum"], hi = p[hi_open ? "exclusiveMaximum" : "maximum"];
+    // The nearest value outside: the open end itself, or one step past a
+    // closed one (an integer step for integers).
+    const double below = lo_open ? lo : info.type == sim::ParamType::integer ? lo - 1 : std::nextafter(lo, -INFINITY);
+    const double above = hi_open ? hi : info.type == sim::ParamType::integer ? hi + 1 : std::nextafter(hi, INFINITY);
+    for (const double outside : {below, above}) {
+      CAPTURE(outside);
+      const json value = info.type == sim::ParamType::integer ? json(std::int64_t(outside)) : json(outside);
+      CHECK_FALSE(schema_errors(p, value).empty());
+      const api::ParsedParams out = api::params_from_json({{name, value}});
+      REQUIRE_FALSE(out.errors.empty());
+      CHECK(out.errors[0].field == name);
+      CHECK(out.errors[0].message.find("must be in " + info.range.text()) != std::string::npos);
+    }
   }
 }
 
@@ -510,6 +507,10 @@ TEST_CASE("the server's responses carry exactly the documented fields") {
     const json& documented = component("JobParams")["properties"][p["name"].get<std::string>()];
     CHECK(p["type"] == documented["type"]);
     CHECK(p["default"] == documented.value("default", json(nullptr)));
+    for (const char* key : {"minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum", "enum"}) {
+      CHECK_MESSAGE(p.contains(key) == documented.contains(key), key);
+      if (p.contains(key)) CHECK_MESSAGE(p[key] == documented[key], key);
+    }
   }
 
   // Problems, each as documented for its route and status.
