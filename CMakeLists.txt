@@ -77,6 +77,7 @@ add_library(grainflow_sim
   sim/surface.cpp
   sim/run.cpp
   sim/onset.cpp
+  sim/onset_study.cpp
   sim/thread_pool.cpp
   sim/checkpoint.cpp
   sim/statistics.cpp)
@@ -101,6 +102,7 @@ add_library(grainflow_api
   api/jobs.cpp
   api/job_runner.cpp
   api/sweeps.cpp
+  api/onsets.cpp
   api/formats.cpp
   api/downloads.cpp)
 target_include_directories(grainflow_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -159,7 +161,7 @@ add_test(NAME multi_node COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_pos
          python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/multi_node.py $<TARGET_FILE:grainflow>)
 set_tests_properties(multi_node PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
 
-add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp)
+add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp tests/test_onsets.cpp)
 target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)
 add_test(NAME api COMMAND test_api)
 add_test(NAME e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh $<TARGET_FILE:grainflow>)

@@ -69,50 +69,7 @@ std::vector<json> axis_values(const json& v, const std::string& name, bool integ
   return out;
 }
 
-// The seed mean with its sample standard deviation, and with errors its
-// standard error (sim::seed_mean).
-json stats_json(const std::vector<double>& values, const std::vector<double>* errors = nullptr) {
-  const sim::PointStats s = sim::aggregate(sim::SweepPoint{0, values});
-  json j = {{"mean", s.mean}, {"std", s.std}, {"count", s.count}};
-  if (errors) {
-    const sim::SeedMean m = sim::seed_mean(values, *errors);
-    j["stderr"] = m.stderr_of_mean;
-    j["stderr_between"] = m.between;
-    j["stderr_within"] = m.within;
-  }
-  return j;
-}
-
-// J_corrected of a point: sqrt of the seed mean of J2_corrected (the signed
-// values, so the mean is unbiased), with the band's upper half-width as its
-// error, as for one run (docs/statistics.md).
-json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2_stderr) {
-  const sim::SeedMean m = sim::seed_mean(J2, J2_stderr);
-  const double Jc = std::sqrt(std::max(m.mean, 0.0));
-  return {{"mean", Jc}, {"stderr", std::sqrt(std::max(m.mean, 0.0) + m.stderr_of_mean) - Jc}, {"count", m.count}};
-}
-
 constexpr const char* onset_methods[] = {"hinge_J2_corrected", "hinge_J"};
-
-json onset_json(const sim::OnsetEstimate& est, const std::string& method) {
-  json g = {{"found", est.found}, {"method", method}, {"reason", est.reason}};
-  if (method == "hinge_J")
-    g["description"] = "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means of J, unweighted; bootstrap over seeds. "
-                       "J carries the finite-run noise, so this Gamma_c moves with the run length";
-  else
-    g["description"] = "hinge fit J2_corrected = J0 + A max(0, Gamma - Gamma_c) to the seed means of the noise-corrected J^2, "
-                       "weighted by 1/stderr^2; band: 16th-84th percentiles of a parametric bootstrap of the point means "
-                       "from their standard errors (docs/statistics.md)";
-  if (est.found) {
-    g["value"] = est.fit.gamma_c;
-    g["std"] = est.gamma_c_std;
-    g["p16"] = est.gamma_c_p16;
-    g["p84"] = est.gamma_c_p84;
-    g["J0"] = est.fit.j0;
-    g["slope"] = est.fit.slope;
-  }
-  return g;
-}
 
 // The method a sweep's gamma_c follows; sweeps from before the choice
 // existed take the default.
@@ -154,6 +111,51 @@ std::vector<Curve> curves_of(const std::vector<Job>& children) {
   return curves;
 }
 
+}  // namespace
+
+// The seed mean with its sample standard deviation, and with errors its
+// standard error (sim::seed_mean).
+json stats_json(const std::vector<double>& values, const std::vector<double>* errors) {
+  const sim::PointStats s = sim::aggregate(sim::SweepPoint{0, values});
+  json j = {{"mean", s.mean}, {"std", s.std}, {"count", s.count}};
+  if (errors) {
+    const sim::SeedMean m = sim::seed_mean(values, *errors);
+    j["stderr"] = m.stderr_of_mean;
+    j["stderr_between"] = m.between;
+    j["stderr_within"] = m.within;
+  }
+  return j;
+}
+
+// J_corrected of a point: sqrt of the seed mean of J2_corrected (the signed
+// values, so the mean is unbiased), with the band's upper half-width as its
+// error, as for one run (docs/statistics.md).
+json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2_stderr) {
+  const sim::SeedMean m = sim::seed_mean(J2, J2_stderr);
+  const double Jc = std::sqrt(std::max(m.mean, 0.0));
+  return {{"mean", Jc}, {"stderr", std::sqrt(std::max(m.mean, 0.0) + m.stderr_of_mean) - Jc}, {"count", m.count}};
+}
+
+json onset_json(const sim::OnsetEstimate& est, const std::string& method) {
+  json g = {{"found", est.found}, {"method", method}, {"reason", est.reason}};
+  if (method == "hinge_J")
+    g["description"] = "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means of J, unweighted; bootstrap over seeds. "
+                       "J carries the finite-run noise, so this Gamma_c moves with the run length";
+  else
+    g["description"] = "hinge fit J2_corrected = J0 + A max(0, Gamma - Gamma_c) to the seed means of the noise-corrected J^2, "
+                       "weighted by 1/stderr^2; band: 16th-84th percentiles of a parametric bootstrap of the point means "
+                       "from their standard errors (docs/statistics.md)";
+  if (est.found) {
+    g["value"] = est.fit.gamma_c;
+    g["std"] = est.gamma_c_std;
+    g["p16"] = est.gamma_c_p16;
+    g["p84"] = est.gamma_c_p84;
+    g["J0"] = est.fit.j0;
+    g["slope"] = est.fit.slope;
+  }
+  return g;
+}
+
 // One value per succeeded child; a null or absent value (a run too short
 // for error bars, or one from before they existed) reads as 0.
 std::vector<double> results(const std::vector<const Job*>& jobs, const char* key) {
@@ -165,8 +167,6 @@ std::vector<double> results(const std::vector<const Job*>& jobs, const char* key
     }
   return v;
 }
-
-}  // namespace
 
 SweepService::SweepService(store::JobStore& store, Limits limits, SweepLimits sweep_limits,
                            std::function<void()> on_submit, std::function<void(const std::string&)> on_cancel)
@@ -362,19 +362,24 @@ Reply SweepService::get(const std::string& id) {
   return Reply::ok(sweep_to_json(*sweep, true));
 }
 
-Reply SweepService::list(const ListQuery& q) {
-  std::int64_t limit = 20;
+std::optional<Problem> page_query(const ListQuery& q, std::int64_t& limit, std::optional<std::int64_t>& before) {
+  limit = 20;
   if (q.limit) {
     const auto v = parse_int(*q.limit);
-    if (!v || *v < 1 || *v > 100)
-      return Reply::of(validation_failed({{"limit", "must be an integer from 1 to 100"}}));
+    if (!v || *v < 1 || *v > 100) return validation_failed({{"limit", "must be an integer from 1 to 100"}});
     limit = *v;
   }
-  std::optional<std::int64_t> before;
   if (q.page_token) {
     before = parse_page_token(*q.page_token);
-    if (!before) return Reply::of(validation_failed({{"page_token", "must be a next_page_token from an earlier page"}}));
+    if (!before) return validation_failed({{"page_token", "must be a next_page_token from an earlier page"}});
   }
+  return std::nullopt;
+}
+
+Reply SweepService::list(const ListQuery& q) {
+  std::int64_t limit = 0;
+  std::optional<std::int64_t> before;
+  if (auto problem = page_query(q, limit, before)) return Reply::of(*problem);
   const store::SweepPage page = store_.list_sweeps(limit, before);
   json sweeps = json::array();
   for (const store::Sweep& s : page.sweeps) sweeps.push_back(sweep_to_json(s, false));

@@ -5,11 +5,27 @@
 // computed from the children's results whenever it is read.
 
 #include "api/jobs.hpp"
+#include "sim/onset.hpp"
 
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace grainflow::api {
+
+// The tables of sweeps and onset studies, shared.
+// A point's seed mean with its sample standard deviation, and with errors
+// its standard error (sim::seed_mean).
+nlohmann::json stats_json(const std::vector<double>& values, const std::vector<double>* errors = nullptr);
+// J_corrected of a point from its seeds' J2_corrected and their errors.
+nlohmann::json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2_stderr);
+// A Gamma_c estimate of `method` ("hinge_J2_corrected" or "hinge_J") as the documents show it.
+nlohmann::json onset_json(const sim::OnsetEstimate&, const std::string& method);
+// The result value `key` of each succeeded job; a null or absent one reads as 0.
+std::vector<double> results(const std::vector<const store::Job*>& jobs, const char* key);
+
+// The limit (1-100, default 20) and page token of a list query, or the problem with them.
+std::optional<Problem> page_query(const ListQuery&, std::int64_t& limit, std::optional<std::int64_t>& before);
 
 struct SweepLimits {
   int max_children = 2'000;

@@ -298,7 +298,9 @@ int serve_command(const std::vector<std::string>& args) {
     api::JobService jobs(store, o.limits, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
     api::SweepService sweeps(store, o.limits, {}, [&] { queue.notify(); },
                              [&](const std::string& id) { queue.cancel(id); });
-    server::HttpServer http(jobs, sweeps, store, metrics, o.http);
+    api::OnsetService onsets(store, o.limits, {}, [&] { queue.notify(); },
+                             [&](const std::string& id) { queue.cancel(id); });
+    server::HttpServer http(jobs, sweeps, onsets, store, metrics, o.http);
     const int port = http.bind();
     queue.start();
     std::thread listener([&] { http.listen(); });

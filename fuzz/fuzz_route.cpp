@@ -47,6 +47,7 @@ struct World {
   }();
   api::JobService jobs{store, limits, [] {}, [](const std::string&) {}};
   api::SweepService sweeps{store, limits, api::SweepLimits{10}, [] {}, [](const std::string&) {}};
+  api::OnsetService onsets{store, limits, api::OnsetLimits{10}, [] {}, [](const std::string&) {}};
   server::Metrics metrics;
   std::unique_ptr<server::HttpServer> http;
   int port = 0;
@@ -62,7 +63,7 @@ struct World {
     o.write_timeout_seconds = 1;
     o.keep_alive_timeout_seconds = 1;
     o.connection_threads = 4;
-    http = std::make_unique<server::HttpServer>(jobs, sweeps, store, metrics, o);
+    http = std::make_unique<server::HttpServer>(jobs, sweeps, onsets, store, metrics, o);
     port = http->bind();
     std::thread([this] { http->listen(); }).detach();
     for (int i = 0; i < 1000 && !http->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));

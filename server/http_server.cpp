@@ -98,9 +98,9 @@ std::string bearer_token(const std::string& authorization) {
 
 const std::vector<Route>& HttpServer::routes() { return route_table(); }
 
-HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, store::JobStore& store, Metrics& metrics,
-                       ServerOptions options)
-    : jobs_(jobs), sweeps_(sweeps), store_(store), metrics_(metrics), options_(std::move(options)),
+HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, api::OnsetService& onsets, store::JobStore& store,
+                       Metrics& metrics, ServerOptions options)
+    : jobs_(jobs), sweeps_(sweeps), onsets_(onsets), store_(store), metrics_(metrics), options_(std::move(options)),
       http_(std::make_unique<Processor>()) {
   http_->set_payload_max_length(options_.max_body_bytes);
   // Named in its Keep-Alive response header; the guard applies both.

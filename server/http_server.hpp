@@ -4,6 +4,7 @@
 // request.
 
 #include "api/jobs.hpp"
+#include "api/onsets.hpp"
 #include "api/sweeps.hpp"
 #include "server/metrics.hpp"
 #include "server/routes.hpp"
@@ -41,7 +42,7 @@ struct ServerOptions {
 
 class HttpServer {
  public:
-  HttpServer(api::JobService&, api::SweepService&, store::JobStore&, Metrics&, ServerOptions);
+  HttpServer(api::JobService&, api::SweepService&, api::OnsetService&, store::JobStore&, Metrics&, ServerOptions);
   ~HttpServer();
 
   // Binds the socket and returns the port; throws std::runtime_error with
@@ -62,13 +63,14 @@ class HttpServer {
 
   api::JobService& jobs_;
   api::SweepService& sweeps_;
+  api::OnsetService& onsets_;
   store::JobStore& store_;
   Metrics& metrics_;
   ServerOptions options_;
   std::unique_ptr<Processor> http_;  // httplib's request processing, fed by guard_
   std::unique_ptr<RequestGuard> guard_;
   api::Downloads downloads_{store_, jobs_};
-  Services services_{jobs_, sweeps_, downloads_, store_, metrics_};
+  Services services_{jobs_, sweeps_, onsets_, downloads_, store_, metrics_};
 };
 
 // Compiled in from openapi.yaml and web/.

@@ -2,6 +2,7 @@
 
 #include "api/job_runner.hpp"
 #include "api/jobs.hpp"
+#include "api/onsets.hpp"
 #include "server/log.hpp"
 
 #include <chrono>
@@ -46,6 +47,7 @@ JobQueue::~JobQueue() { stop(); }
 void JobQueue::start() {
   // Before the workers: a job whose worker died is queued again at once if its lease has ended.
   rescue();
+  advance_onsets();
   housekeeper_ = std::thread([this] { housekeep(); });
   for (int i = 0; i < worker_count_; ++i) workers_.emplace_back([this, i] { work(i); });
 }
@@ -60,6 +62,14 @@ void JobQueue::rescue() {
     if (r.requeued > 0) notify();
   } catch (const std::exception& e) {
     log("cannot rescue expired leases: %s", e.what());
+  }
+}
+
+void JobQueue::advance_onsets(const std::optional<std::string>& onset_id) {
+  try {
+    if (api::advance_onsets(store_, onset_id) > 0) notify();
+  } catch (const std::exception& e) {
+    log("cannot advance the onset studies: %s", e.what());
   }
 }
 
@@ -99,6 +109,8 @@ void JobQueue::housekeep() {
     if (rescue_now) {
       next_rescue = Clock::now() + rescue_every;
       rescue();
+      // A study whose last run finished on a node that stopped before deciding its next round.
+      advance_onsets();
     }
   }
 }
@@ -182,6 +194,8 @@ void JobQueue::work(int index) {
       std::lock_guard lock(mutex_);
       running_.erase(job->id);
     }
+    if (job->onset_id && run.outcome != api::JobOutcome::released && run.outcome != api::JobOutcome::lost)
+      advance_onsets(job->onset_id);
     const std::string resumed =
         run.resumed_from >= 0 ? " (resumed from its checkpoint at period " + std::to_string(run.resumed_from) + ")" : "";
     if (run.outcome == api::JobOutcome::failed)

@@ -4,7 +4,8 @@
 // table, so it survives restarts and is shared by every process on the same
 // database; this class wakes and stops the workers, and its housekeeping
 // thread (also with no workers) renews this node's leases, rescues expired
-// ones of any node, and turns the database's notices into wake-ups.
+// ones of any node, decides the next rounds of onset studies (api/onsets.hpp) whose last run
+// finished elsewhere, and turns the database's notices into wake-ups.
 
 #include "server/metrics.hpp"
 #include "store/job_store.hpp"
@@ -14,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -51,6 +53,8 @@ class JobQueue {
   void housekeep();
   void renew_own_leases();
   void rescue();
+  // Decides the next round of onset studies whose runs have all finished (all, or one).
+  void advance_onsets(const std::optional<std::string>& onset_id = std::nullopt);
 
   store::JobStore& store_;
   Metrics& metrics_;

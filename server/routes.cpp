@@ -132,6 +132,15 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/sweeps/{id}/J.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "J"); }},
       {"GET", "/v1/sweeps/{id}/R.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "R"); }},
       {"GET", "/v1/sweeps/{id}/table.csv", [](S s, Req req) { return s.downloads.sweep_table(req.matches[1]); }},
+      {"POST", "/v1/onsets",
+       [](S s, Req req) {
+         if (!json_content_type(req)) return not_json("the onset study");
+         return s.onsets.create(req.body, header(req, "Idempotency-Key"));
+       }},
+      {"GET", "/v1/onsets",
+       [](S s, Req req) { return s.onsets.list({std::nullopt, param(req, "limit"), param(req, "page_token")}); }},
+      {"GET", "/v1/onsets/{id}", [](S s, Req req) { return s.onsets.get(req.matches[1]); }},
+      {"POST", "/v1/onsets/{id}:cancel", [](S s, Req req) { return s.onsets.cancel(req.matches[1]); }},
       {"GET", "/", [](S, Req) { return text("text/html; charset=utf-8", web_index_html); }},
       {"GET", "/app.js", [](S, Req) { return text("text/javascript; charset=utf-8", web_app_js); }},
       {"GET", "/style.css", [](S, Req) { return text("text/css; charset=utf-8", web_style_css); }},

@@ -6,6 +6,7 @@
 
 #include "api/downloads.hpp"
 #include "api/jobs.hpp"
+#include "api/onsets.hpp"
 #include "api/sweeps.hpp"
 #include "server/metrics.hpp"
 
@@ -24,6 +25,7 @@ namespace grainflow::server {
 struct Services {
   api::JobService& jobs;
   api::SweepService& sweeps;
+  api::OnsetService& onsets;
   api::Downloads& downloads;
   store::JobStore& store;
   Metrics& metrics;

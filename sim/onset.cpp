@@ -221,6 +221,7 @@ void fit_and_bootstrap(OnsetEstimate& est, const std::vector<double>& gamma, con
     est.gamma_c_p16 = percentile(gamma_cs, 0.16);
     est.gamma_c_p84 = percentile(gamma_cs, 0.84);
   }
+  est.gamma_c_samples = std::move(gamma_cs);
 
   // The least-squares standard error of A at the fitted Gamma_c, with three
   // fitted parameters (J0, A, Gamma_c).

@@ -121,6 +121,9 @@ struct OnsetEstimate {
   double gamma_c_p84 = 0;
   double slope_sigma = 0;   // sigma_A of step 3
   int resamples_with_rise = 0;  // the resamples behind the spread of Gamma_c
+  // Their Gamma_c values, sorted: the bootstrap distribution the adaptive
+  // onset study (sim/onset_study.hpp) places its next points from.
+  std::vector<double> gamma_c_samples;
 };
 
 // Points without values are ignored. Deterministic: the same points and

@@ -18,7 +18,7 @@ constexpr std::array<std::string_view, 5> kStateNames = {"queued", "running", "s
 
 // Step i takes the schema from user_version i to i + 1. Released steps are never edited: a
 // change to the schema is a new step appended here.
-constexpr std::array<std::string_view, 3> kSqliteMigrations = {
+constexpr std::array<std::string_view, 4> kSqliteMigrations = {
     R"sql(
 CREATE TABLE jobs (
   seq INTEGER PRIMARY KEY,
@@ -93,11 +93,30 @@ ALTER TABLE jobs ADD COLUMN worker_id TEXT;
 ALTER TABLE jobs ADD COLUMN lease_until_ms INTEGER;
 UPDATE jobs SET attempt = attempts;
 )sql",
+    R"sql(
+-- Adaptive onset studies (api/onsets.hpp): their children are jobs, created round by round;
+-- rounds counts the rounds created and is what advance_onset compares and sets.
+CREATE TABLE onsets (
+  seq INTEGER PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  spec_json TEXT NOT NULL,
+  idempotency_key TEXT UNIQUE,
+  request_fingerprint TEXT NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  cancel_requested INTEGER NOT NULL CHECK (cancel_requested IN (0, 1)),
+  rounds INTEGER NOT NULL,
+  history_json TEXT NOT NULL,
+  finished_state TEXT CHECK (finished_state IN ('succeeded', 'failed')),
+  finished_at_ms INTEGER
+) STRICT;
+ALTER TABLE jobs ADD COLUMN onset_id TEXT REFERENCES onsets (id) ON DELETE CASCADE;
+CREATE INDEX jobs_by_onset ON jobs (onset_id, seq);
+)sql",
 };
 
 // The same schema on PostgreSQL (which started at the third SQLite step), with the same
 // rule: append steps, never edit a released one.
-constexpr std::array<std::string_view, 1> kPostgresMigrations = {
+constexpr std::array<std::string_view, 2> kPostgresMigrations = {
     R"sql(
 CREATE TABLE sweeps (
   seq bigint GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
@@ -157,12 +176,29 @@ CREATE TABLE job_checkpoints (
   data bytea NOT NULL
 );
 )sql",
+    R"sql(
+CREATE TABLE onsets (
+  seq bigint GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
+  id text NOT NULL UNIQUE,
+  spec_json text NOT NULL,
+  idempotency_key text UNIQUE,
+  request_fingerprint text NOT NULL,
+  created_at_ms bigint NOT NULL,
+  cancel_requested bigint NOT NULL CHECK (cancel_requested IN (0, 1)),
+  rounds bigint NOT NULL,
+  history_json text NOT NULL,
+  finished_state text CHECK (finished_state IN ('succeeded', 'failed')),
+  finished_at_ms bigint
+);
+ALTER TABLE jobs ADD COLUMN onset_id text REFERENCES onsets (id) ON DELETE CASCADE;
+CREATE INDEX jobs_by_onset ON jobs (onset_id, seq);
+)sql",
 };
 
 constexpr std::string_view kJobColumns =
     "seq, id, state, params_json, idempotency_key, request_fingerprint, progress, periods_done, "
     "periods_total, created_at_ms, started_at_ms, finished_at_ms, error, attempts, "
-    "cancel_requested, result_json, sweep_id, attempt, worker_id, lease_until_ms";
+    "cancel_requested, result_json, sweep_id, attempt, worker_id, lease_until_ms, onset_id";
 
 std::string select_jobs(std::string_view tail) {
   return std::string("SELECT ").append(kJobColumns).append(" FROM jobs ").append(tail);
@@ -193,6 +229,7 @@ Job job_from_row(const Row& st) {
   job.attempt = st.column_int64(17);
   job.worker_id = st.column_optional_text(18);
   job.lease_until_ms = st.column_optional_int64(19);
+  job.onset_id = st.column_optional_text(20);
   return job;
 }
 
@@ -258,10 +295,10 @@ SnapshotMeta snapshot_meta_from_row(const Row& st) {
 void insert_job(Session& db, const Job& job) {
   db.run(
         "INSERT INTO jobs (id, state, params_json, idempotency_key, request_fingerprint, progress, "
-        "periods_done, periods_total, created_at_ms, attempts, cancel_requested, sweep_id) "
-        "VALUES (?1, 'queued', ?2, ?3, ?4, 0, 0, ?5, ?6, 0, 0, ?7)",
+        "periods_done, periods_total, created_at_ms, attempts, cancel_requested, sweep_id, onset_id) "
+        "VALUES (?1, 'queued', ?2, ?3, ?4, 0, 0, ?5, ?6, 0, 0, ?7, ?8)",
         job.id, job.params_json, job.idempotency_key, job.request_fingerprint, job.periods_total,
-        job.created_at_ms, job.sweep_id);
+        job.created_at_ms, job.sweep_id, job.onset_id);
 }
 
 constexpr std::string_view kSweepColumns =
@@ -278,6 +315,49 @@ std::optional<Sweep> find_sweep(Session& db, std::string_view condition, const s
       db.run(std::string("SELECT ").append(kSweepColumns).append(" FROM sweeps WHERE ").append(condition), value);
   if (r.rows.empty()) return std::nullopt;
   return sweep_from_row(r.rows[0]);
+}
+
+constexpr std::string_view kOnsetColumns =
+    "seq, id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested, rounds, "
+    "history_json, finished_state, finished_at_ms";
+
+Onset onset_from_row(const Row& st) {
+  return Onset{st.column_int64(0),         st.column_text(1),          st.column_text(2),
+               st.column_optional_text(3), st.column_text(4),          st.column_int64(5),
+               st.column_int64(6) != 0,    st.column_int64(7),         st.column_text(8),
+               st.column_optional_text(9), st.column_optional_int64(10)};
+}
+
+std::optional<Onset> find_onset(Session& db, std::string_view condition, const std::string& value) {
+  const Result r =
+      db.run(std::string("SELECT ").append(kOnsetColumns).append(" FROM onsets WHERE ").append(condition), value);
+  if (r.rows.empty()) return std::nullopt;
+  return onset_from_row(r.rows[0]);
+}
+
+// A sweep's or study's children; `parent` is the fixed column "sweep_id" or "onset_id".
+std::vector<Job> children_of(Session& s, std::string_view parent, const std::string& id) {
+  std::vector<Job> jobs;
+  for (const Row& row : s.run(select_jobs(std::string("WHERE ").append(parent).append(" = ?1 ORDER BY seq")), id).rows)
+    jobs.push_back(job_from_row(row));
+  return jobs;
+}
+
+// Cancels the queued children at once and flags the running ones; their ids.
+std::vector<std::string> cancel_children(Session& s, std::string_view parent, const std::string& id,
+                                         std::int64_t now_ms) {
+  s.run(std::string("UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 WHERE ")
+            .append(parent)
+            .append(" = ?2 AND state = 'queued'"),
+        now_ms, id);
+  std::vector<std::string> running;
+  for (const Row& row : s.run(std::string("UPDATE jobs SET cancel_requested = 1 WHERE ")
+                                  .append(parent)
+                                  .append(" = ?1 AND state = 'running' RETURNING id"),
+                              id)
+                            .rows)
+    running.push_back(row.column_text(0));
+  return running;
 }
 
 // The row lock a claim or a fenced write takes so that concurrent transactions (PostgreSQL)
@@ -628,26 +708,104 @@ SweepPage JobStore::list_sweeps(std::int64_t limit, std::optional<std::int64_t> 
 }
 
 std::vector<Job> JobStore::sweep_children(const std::string& sweep_id) {
-  return read([&](Session& s) {
-    std::vector<Job> jobs;
-    for (const Row& row : s.run(select_jobs("WHERE sweep_id = ?1 ORDER BY seq"), sweep_id).rows)
-      jobs.push_back(job_from_row(row));
-    return jobs;
-  });
+  return read([&](Session& s) { return children_of(s, "sweep_id", sweep_id); });
 }
 
 std::vector<std::string> JobStore::request_sweep_cancel(const std::string& sweep_id, std::int64_t now_ms) {
   return write([&](Session& s) {
     s.run("UPDATE sweeps SET cancel_requested = 1 WHERE id = ?1", sweep_id);
-    s.run("UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
-          "WHERE sweep_id = ?2 AND state = 'queued'",
-          now_ms, sweep_id);
-    std::vector<std::string> running;
+    return cancel_children(s, "sweep_id", sweep_id, now_ms);
+  });
+}
+
+CreateOnsetOutcome JobStore::create_onset(const Onset& onset, const std::vector<Job>& children) {
+  return write([&](Session& s) -> CreateOnsetOutcome {
+    if (onset.idempotency_key) {
+      if (std::optional<Onset> existing = find_onset(s, "idempotency_key = ?1", *onset.idempotency_key)) {
+        if (existing->request_fingerprint != onset.request_fingerprint) {
+          throw IdempotencyConflict("idempotency key '" + *onset.idempotency_key +
+                                    "' was already used for onset study " + existing->id + " with a different request");
+        }
+        return {std::move(*existing), false};
+      }
+    }
+    s.run("INSERT INTO onsets (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested, "
+          "rounds, history_json) VALUES (?1, ?2, ?3, ?4, ?5, 0, 1, '[]')",
+          onset.id, onset.spec_json, onset.idempotency_key, onset.request_fingerprint, onset.created_at_ms);
+    for (Job child : children) {
+      child.onset_id = onset.id;
+      child.idempotency_key.reset();
+      insert_job(s, child);
+    }
+    if (!children.empty()) db_->notify_queued(s);
+    return {*find_onset(s, "id = ?1", onset.id), true};
+  });
+}
+
+std::optional<Onset> JobStore::get_onset(const std::string& id) {
+  return read([&](Session& s) { return find_onset(s, "id = ?1", id); });
+}
+
+std::optional<Onset> JobStore::get_onset_by_key(const std::string& idempotency_key) {
+  return read([&](Session& s) { return find_onset(s, "idempotency_key = ?1", idempotency_key); });
+}
+
+OnsetPage JobStore::list_onsets(std::int64_t limit, std::optional<std::int64_t> before_seq) {
+  if (limit < 1) throw std::invalid_argument("list_onsets: limit must be at least 1");
+  const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());
+  return read([&](Session& s) {
+    const Result r = s.run(std::string("SELECT ").append(kOnsetColumns).append(
+                               " FROM onsets WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
+                           before, limit + 1);
+    OnsetPage page;
+    for (const Row& row : r.rows) {
+      if (static_cast<std::int64_t>(page.onsets.size()) == limit) {
+        page.next_before_seq = page.onsets.back().seq;
+        break;
+      }
+      page.onsets.push_back(onset_from_row(row));
+    }
+    return page;
+  });
+}
+
+std::vector<Job> JobStore::onset_children(const std::string& onset_id) {
+  return read([&](Session& s) { return children_of(s, "onset_id", onset_id); });
+}
+
+std::vector<std::string> JobStore::unfinished_onsets() {
+  return read([&](Session& s) {
+    std::vector<std::string> ids;
     for (const Row& row :
-         s.run("UPDATE jobs SET cancel_requested = 1 WHERE sweep_id = ?1 AND state = 'running' RETURNING id", sweep_id)
-             .rows)
-      running.push_back(row.column_text(0));
-    return running;
+         s.run("SELECT id FROM onsets WHERE finished_state IS NULL AND cancel_requested = 0 ORDER BY seq").rows)
+      ids.push_back(row.column_text(0));
+    return ids;
+  });
+}
+
+bool JobStore::advance_onset(const std::string& onset_id, const OnsetRound& round, std::int64_t now_ms) {
+  return write([&](Session& s) {
+    const bool won =
+        s.run("UPDATE onsets SET rounds = rounds + 1, history_json = ?1, finished_state = ?2, finished_at_ms = ?3 "
+              "WHERE id = ?4 AND rounds = ?5 AND finished_state IS NULL AND cancel_requested = 0",
+              round.history_json, round.finished_state,
+              round.finished_state ? std::optional<std::int64_t>(now_ms) : std::nullopt, onset_id, round.after_rounds)
+            .changes == 1;
+    if (!won) return false;
+    for (Job child : round.children) {
+      child.onset_id = onset_id;
+      child.idempotency_key.reset();
+      insert_job(s, child);
+    }
+    if (!round.children.empty()) db_->notify_queued(s);
+    return true;
+  });
+}
+
+std::vector<std::string> JobStore::request_onset_cancel(const std::string& onset_id, std::int64_t now_ms) {
+  return write([&](Session& s) {
+    s.run("UPDATE onsets SET cancel_requested = 1 WHERE id = ?1", onset_id);
+    return cancel_children(s, "onset_id", onset_id, now_ms);
   });
 }
 

@@ -46,6 +46,7 @@ struct Job {
   bool cancel_requested = false;
   std::optional<std::string> result_json;  // opaque JSON text when succeeded
   std::optional<std::string> sweep_id;     // the sweep that created it
+  std::optional<std::string> onset_id;     // the onset study that created it
 
   friend bool operator==(const Job&, const Job&) = default;
 };
@@ -101,6 +102,39 @@ struct CreateSweepOutcome {
 struct SweepPage {
   std::vector<Sweep> sweeps;
   std::optional<std::int64_t> next_before_seq;
+};
+
+// An adaptive onset study (api/onsets.hpp): child jobs created round by round, each round
+// decided from the results of the ones before.
+struct Onset {
+  std::int64_t seq = 0;
+  std::string id;
+  std::string spec_json;  // opaque JSON text: the request as understood
+  std::optional<std::string> idempotency_key;
+  std::string request_fingerprint;
+  std::int64_t created_at_ms = 0;
+  bool cancel_requested = false;
+  std::int64_t rounds = 0;              // rounds of children created so far
+  std::string history_json = "[]";      // opaque JSON text: what each finished round gave
+  std::optional<std::string> finished_state;  // "succeeded" or "failed" once it stopped placing runs
+  std::optional<std::int64_t> finished_at_ms;
+
+  friend bool operator==(const Onset&, const Onset&) = default;
+};
+struct CreateOnsetOutcome {
+  Onset onset;
+  bool created;
+};
+struct OnsetPage {
+  std::vector<Onset> onsets;
+  std::optional<std::int64_t> next_before_seq;
+};
+// The next round of a study as advance_onset writes it.
+struct OnsetRound {
+  std::int64_t after_rounds = 0;  // the study's rounds when the round was decided
+  std::string history_json;
+  std::vector<Job> children;      // the next round's jobs; none when the study stops
+  std::optional<std::string> finished_state;  // set when the study stops
 };
 
 // A running job's state, opaque to the store, and the period it was taken at.
@@ -220,6 +254,22 @@ class JobStore {
   std::vector<Job> sweep_children(const std::string& sweep_id);  // in creation order
   // Cancels the queued children at once and flags the running ones; returns the running ones' ids.
   std::vector<std::string> request_sweep_cancel(const std::string& sweep_id, std::int64_t now_ms);
+
+  // An onset study with the children of its first round (rounds = 1), in one transaction, as
+  // create_sweep.
+  CreateOnsetOutcome create_onset(const Onset& onset, const std::vector<Job>& children);
+  std::optional<Onset> get_onset(const std::string& id);
+  std::optional<Onset> get_onset_by_key(const std::string& idempotency_key);
+  OnsetPage list_onsets(std::int64_t limit, std::optional<std::int64_t> before_seq);  // newest first
+  std::vector<Job> onset_children(const std::string& onset_id);  // in creation order
+  // The ids of the studies that have neither stopped nor been cancelled.
+  std::vector<std::string> unfinished_onsets();
+  // Compare-and-set: writes the round (history, children, finished state; rounds + 1) only if
+  // the study still has round.after_rounds rounds, has not stopped and has no cancel requested.
+  // False, writing nothing, otherwise: another node decided the round first, or it was cancelled.
+  bool advance_onset(const std::string& onset_id, const OnsetRound& round, std::int64_t now_ms);
+  // As request_sweep_cancel, for a study's children.
+  std::vector<std::string> request_onset_cancel(const std::string& onset_id, std::int64_t now_ms);
 
   // Replaces the job's checkpoint; false, writing nothing, unless the lease holds the job.
   // finish_job removes it. claim_next keeps the snapshots of a job that has one, so that its run

@@ -60,7 +60,9 @@ class Service {
               [this](const std::string& id) { queue_.cancel(id); }),
         sweeps_(store_, config.limits, {}, [this] { queue_.notify(); },
                 [this](const std::string& id) { queue_.cancel(id); }),
-        http_(jobs_, sweeps_, store_, metrics_, with_test_defaults(config.http)) {
+        onsets_(store_, config.limits, {}, [this] { queue_.notify(); },
+                [this](const std::string& id) { queue_.cancel(id); }),
+        http_(jobs_, sweeps_, onsets_, store_, metrics_, with_test_defaults(config.http)) {
     port_ = http_.bind();
     queue_.start();
     listener_ = std::thread([this] { http_.listen(); });
@@ -95,6 +97,7 @@ class Service {
   server::JobQueue queue_;
   api::JobService jobs_;
   api::SweepService sweeps_;
+  api::OnsetService onsets_;
   server::HttpServer http_;
   int port_ = 0;
   std::thread listener_;

@@ -212,10 +212,11 @@ TEST_CASE("a burst of 300 connections waits in the listen backlog, and each is t
   server::Metrics metrics;
   api::JobService jobs(store, {}, {}, {});
   api::SweepService sweeps(store, {}, {}, {}, {});
+  api::OnsetService onsets(store, {}, {}, {}, {});
   server::ServerOptions o;
   o.port = 0;
   o.log_requests = false;
-  server::HttpServer http(jobs, sweeps, store, metrics, o);
+  server::HttpServer http(jobs, sweeps, onsets, store, metrics, o);
   const int port = http.bind();
   // Nothing accepts yet: every connection must find room in the backlog
   // (httplib's was 5).
@@ -315,9 +316,10 @@ TEST_CASE("control characters from a client are escaped in the log") {
     server::Metrics metrics;
     api::JobService jobs(store, {}, {}, {});
     api::SweepService sweeps(store, {}, {}, {}, {});
+    api::OnsetService onsets(store, {}, {}, {}, {});
     server::ServerOptions o;
     o.port = 0;  // log_requests is on by default (the test fixture turns it off)
-    server::HttpServer http(jobs, sweeps, store, metrics, o);
+    server::HttpServer http(jobs, sweeps, onsets, store, metrics, o);
     const int port = http.bind();
     std::thread listener([&] { http.listen(); });
     exchange(port, "GET /x%0A2026-01-01T00:00:00.000Z%20forged HTTP/1.1\r\nHost: t\r\nConnection: close\r\n\r\n");

@@ -1,0 +1,107 @@
+#include "sim/onset_study.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace grainflow::sim {
+
+namespace {
+
+// Grid values to nine decimals, so that 1.0 + 3 * 0.015 reads 1.045 and a
+// point placed twice is the same Gamma both times.
+double tidy(double x) { return std::round(x * 1e9) / 1e9; }
+
+// Type-7 percentile of sorted, non-empty values (as sim/onset.cpp's bands).
+double quantile(const std::vector<double>& sorted, double p) {
+  const double h = p * double(sorted.size() - 1);
+  const std::size_t lo = std::size_t(std::floor(h));
+  if (lo + 1 >= sorted.size()) return sorted.back();
+  return sorted[lo] + (h - double(lo)) * (sorted[lo + 1] - sorted[lo]);
+}
+
+}  // namespace
+
+const char* to_string(StudyStop s) {
+  switch (s) {
+    case StudyStop::none: return "none";
+    case StudyStop::tolerance: return "tolerance";
+    case StudyStop::budget: return "budget";
+    case StudyStop::no_onset: return "no_onset";
+  }
+  return "none";
+}
+
+std::vector<double> coarse_grid(double gamma_from, double gamma_to, int points) {
+  std::vector<double> g;
+  for (int i = 0; i < points; ++i) g.push_back(tidy(gamma_from + (gamma_to - gamma_from) * i / (points - 1)));
+  return g;
+}
+
+StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const StudySettings& s, int runs_left,
+                              const OnsetOptions& opt) {
+  StudyDecision d;
+  d.estimate = estimate_onset_corrected(points, opt);
+  const CorrectedOnsetEstimate& e = d.estimate;
+  const double tol = s.tolerance, gc = e.fit.gamma_c;
+  std::vector<double> measured;
+  for (const CorrectedPoint& p : points)
+    if (!p.J2.empty()) measured.push_back(p.gamma);
+  const auto near = [&](double lo, double hi) {
+    return std::any_of(measured.begin(), measured.end(), [&](double g) { return g >= lo && g <= hi; });
+  };
+  if (e.found) {
+    d.band_width = e.gamma_c_p84 - e.gamma_c_p16;
+    d.bracketed = near(gc - tol, gc) && near(gc, gc + tol);
+    if (d.band_width <= tol && d.bracketed) {
+      d.stop = StudyStop::tolerance;
+      d.reason = "the band is within the tolerance, with points within it on both sides of Gamma_c";
+      return d;
+    }
+  }
+  if (runs_left < 1) {
+    d.stop = StudyStop::budget;
+    d.reason = "the budget is spent";
+    return d;
+  }
+  if (e.gamma_c_samples.empty()) {
+    d.stop = StudyStop::no_onset;
+    d.reason = "no bootstrap resample rises (" + e.reason +
+               "): no flow these runs can see in the range; widen the range or lengthen the runs";
+    return d;
+  }
+
+  // The missing sides of the bracket first, then the quantiles; k slots in all.
+  std::vector<double> targets;
+  if (e.found && !d.bracketed) {
+    if (!near(gc - tol, gc)) targets.push_back(gc - tol / 2);
+    if (!near(gc, gc + tol)) targets.push_back(gc + tol / 2);
+  }
+  const int k = std::max(1, s.runs_per_round / std::max(1, s.seeds));
+  for (int i = 0; i < k; ++i) targets.push_back(quantile(e.gamma_c_samples, (i + 0.5) / k));
+  targets.resize(std::size_t(k));
+
+  const double resolution = tol / 2;
+  int left = runs_left;
+  for (double t : targets) {
+    t = std::clamp(t, s.gamma_from, s.gamma_to);
+    double g = tidy(s.gamma_from + std::round((t - s.gamma_from) / resolution) * resolution);
+    g = std::clamp(g, s.gamma_from, s.gamma_to);
+    // The nearest measured Gamma when it is within half the resolution: more
+    // seeds there rather than a point beside it.
+    double nearest = resolution / 2;
+    for (double m : measured)
+      if (std::abs(m - t) <= nearest) g = m, nearest = std::abs(m - t);
+    const int runs = std::min(s.seeds, left);
+    if (runs < 1) break;
+    left -= runs;
+    auto same = std::find_if(d.next.begin(), d.next.end(), [&](const Placement& p) { return p.gamma == g; });
+    if (same != d.next.end()) same->runs += runs;
+    else d.next.push_back({g, runs});
+  }
+  d.reason = !e.found ? "no significant onset yet (" + e.reason + "): sampling where the rising resamples put Gamma_c"
+             : !d.bracketed ? "placing points within the tolerance on both sides of Gamma_c"
+                            : "the band is wider than the tolerance: sampling its bootstrap distribution";
+  return d;
+}
+
+}  // namespace grainflow::sim
