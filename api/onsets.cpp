@@ -283,7 +283,8 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
   const std::vector<double> grid = sim::coarse_grid(spec.from, spec.to, spec.points);
   for (std::size_t i = 0; i < grid.size(); ++i)
     for (int seed = 1; seed <= spec.seeds; ++seed) {
-      const std::string field = i == 0 ? "gamma.from" : i + 1 == grid.size() ? "gamma.to" : "gamma";
+      // A Gamma inside the range is bad only when an end is: named by the lower one.
+      const std::string field = i + 1 == grid.size() ? "gamma.to" : "gamma.from";
       if (auto job = child_job(spec.base, grid[i], seed, now, errors, field)) children.push_back(std::move(*job));
     }
   if (!errors.empty()) return Reply::of(validation_failed(errors));

@@ -786,9 +786,9 @@ std::vector<std::string> JobStore::unfinished_onsets() {
 bool JobStore::advance_onset(const std::string& onset_id, const OnsetRound& round, std::int64_t now_ms) {
   return write([&](Session& s) {
     const bool won =
-        s.run("UPDATE onsets SET rounds = rounds + 1, history_json = ?1, finished_state = ?2, finished_at_ms = ?3 "
-              "WHERE id = ?4 AND rounds = ?5 AND finished_state IS NULL AND cancel_requested = 0",
-              round.history_json, round.finished_state,
+        s.run("UPDATE onsets SET rounds = rounds + ?1, history_json = ?2, finished_state = ?3, finished_at_ms = ?4 "
+              "WHERE id = ?5 AND rounds = ?6 AND finished_state IS NULL AND cancel_requested = 0",
+              std::int64_t(round.children.empty() ? 0 : 1), round.history_json, round.finished_state,
               round.finished_state ? std::optional<std::int64_t>(now_ms) : std::nullopt, onset_id, round.after_rounds)
             .changes == 1;
     if (!won) return false;

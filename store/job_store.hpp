@@ -264,7 +264,8 @@ class JobStore {
   std::vector<Job> onset_children(const std::string& onset_id);  // in creation order
   // The ids of the studies that have neither stopped nor been cancelled.
   std::vector<std::string> unfinished_onsets();
-  // Compare-and-set: writes the round (history, children, finished state; rounds + 1) only if
+  // Compare-and-set: writes the round (history, children, finished state; rounds + 1 when
+  // there are children) only if
   // the study still has round.after_rounds rounds, has not stopped and has no cancel requested.
   // False, writing nothing, otherwise: another node decided the round first, or it was cancelled.
   bool advance_onset(const std::string& onset_id, const OnsetRound& round, std::int64_t now_ms);
