@@ -164,6 +164,10 @@ set_tests_properties(multi_node PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
 add_executable(test_api tests/main.cpp tests/test_api.cpp tests/test_sweeps.cpp tests/test_onsets.cpp)
 target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)
 add_test(NAME api COMMAND test_api)
+# An onset study resumed after a restart, on a throw-away PostgreSQL server (the case above on SQLite).
+add_test(NAME onsets_postgres COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/with_postgres.sh
+         $<TARGET_FILE:test_api> -tc=*resumes*after*restart*)
+set_tests_properties(onsets_postgres PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
 add_test(NAME e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh $<TARGET_FILE:grainflow>)
 set_tests_properties(e2e PROPERTIES TIMEOUT 300)
 # The README's `grainflow run` example prints every key the README names.

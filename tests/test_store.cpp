@@ -137,7 +137,7 @@ std::vector<double> awkward_doubles(std::size_t n) {
 
 }  // namespace
 
-TEST_CASE("migrations from an empty file set user_version 3 and reopening is a no-op" * doctest::test_suite("sqlite")) {
+TEST_CASE("migrations from an empty file set user_version 4 and reopening is a no-op" * doctest::test_suite("sqlite")) {
   TestDb db;
   const std::string path = db.uri();
   std::string schema_before;
@@ -145,7 +145,7 @@ TEST_CASE("migrations from an empty file set user_version 3 and reopening is a n
     JobStore store(path);
     store.create_job(new_job("a"));
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 3);
+  CHECK(query_int(path, "PRAGMA user_version") == 4);
   {
     Connection db(path);
     Statement st = db.prepare("PRAGMA journal_mode");
@@ -164,7 +164,7 @@ TEST_CASE("migrations from an empty file set user_version 3 and reopening is a n
     JobStore store(path);
     CHECK(store.get_job("a").has_value());
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 3);
+  CHECK(query_int(path, "PRAGMA user_version") == 4);
   CHECK(schema() == schema_before);
   CHECK(query_int(path, "SELECT count(*) FROM jobs") == 1);
 }
@@ -172,7 +172,7 @@ TEST_CASE("migrations from an empty file set user_version 3 and reopening is a n
 TEST_CASE("a database with a newer user_version than the code knows is refused" * doctest::test_suite("sqlite")) {
   TempDir dir;
   const std::string path = dir.file("future.db");
-  Connection(path).exec("PRAGMA user_version = 4");
+  Connection(path).exec("PRAGMA user_version = 5");
   try {
     JobStore store(path);
     FAIL("opening a newer schema succeeded");
@@ -180,7 +180,7 @@ TEST_CASE("a database with a newer user_version than the code knows is refused" 
     CHECK(std::string(e.what()).find("newer") != std::string::npos);
     CHECK(std::string(e.what()).find(path) != std::string::npos);
   }
-  CHECK(query_int(path, "PRAGMA user_version") == 4);
+  CHECK(query_int(path, "PRAGMA user_version") == 5);
 }
 
 TEST_CASE("create_job and get_job round-trip every field") {
@@ -955,6 +955,63 @@ TEST_CASE("cancelling a sweep cancels queued children and flags running ones") {
   CHECK(store.get_job("c1")->state == JobState::running);
   CHECK(store.get_job("c1")->cancel_requested);
   CHECK(store.get_job("c2")->state == JobState::cancelled);
+}
+
+TEST_CASE("an onset study is created with its first round and advances by compare-and-set, across a reopen") {
+  TestDb db;
+  const std::string path = db.uri();
+  {
+    JobStore store(path);
+    const Onset onset{0, "o1", R"({"tolerance":0.02})", "onset-key", "fp", 5, false, 0, "[]", std::nullopt, std::nullopt};
+    const CreateOnsetOutcome out = store.create_onset(onset, {new_job("c1", "ignored-key"), new_job("c2")});
+    CHECK(out.created);
+    CHECK(out.onset.rounds == 1);
+    CHECK(out.onset.history_json == "[]");
+    CHECK_FALSE(store.create_onset({0, "o2", "{}", "onset-key", "fp", 6, false, 0, "[]", std::nullopt, std::nullopt}, {}).created);
+    CHECK_THROWS_AS(store.create_onset({0, "o3", "{}", "onset-key", "other", 6, false, 0, "[]", std::nullopt, std::nullopt}, {}),
+                    IdempotencyConflict);
+    const std::vector<Job> children = store.onset_children("o1");
+    CHECK(ids(children) == std::vector<std::string>{"c1", "c2"});
+    CHECK(children[0].onset_id == "o1");
+    CHECK(children[0].sweep_id == std::nullopt);
+    CHECK(children[0].idempotency_key == std::nullopt);
+    CHECK(store.unfinished_onsets() == std::vector<std::string>{"o1"});
+  }
+  // Reopened (a restart): the second round is written once, by the first of two deciders.
+  JobStore store(path);
+  const OnsetRound round{1, R"([{"round":1}])", {new_job("c3")}, std::nullopt};
+  CHECK(store.advance_onset("o1", round, 10));
+  CHECK_FALSE(store.advance_onset("o1", {1, R"([{"round":1,"late":true}])", {new_job("c4")}, std::nullopt}, 11));
+  CHECK_FALSE(store.get_job("c4"));
+  std::optional<Onset> o = store.get_onset("o1");
+  CHECK(o->rounds == 2);
+  CHECK(o->history_json == R"([{"round":1}])");
+  CHECK(store.onset_children("o1").back().onset_id == "o1");
+  // The stop: no children, rounds unchanged, the finished state and time set; nothing after it.
+  CHECK(store.advance_onset("o1", {2, "[1,2]", {}, "succeeded"}, 20));
+  o = store.get_onset("o1");
+  CHECK(o->rounds == 2);
+  CHECK(o->finished_state == "succeeded");
+  CHECK(o->finished_at_ms == 20);
+  CHECK_FALSE(store.advance_onset("o1", {2, "[1,2,3]", {new_job("c5")}, std::nullopt}, 30));
+  CHECK(store.unfinished_onsets().empty());
+  const OnsetPage page = store.list_onsets(5, std::nullopt);
+  REQUIRE(page.onsets.size() == 1);
+  CHECK(page.onsets[0] == *o);
+}
+
+TEST_CASE("cancelling an onset study cancels queued children, flags running ones and stops its rounds") {
+  TestDb db;
+  JobStore store(db.uri());
+  store.create_onset({0, "o1", "{}", std::nullopt, "fp", 5, false, 0, "[]", std::nullopt, std::nullopt},
+                     {new_job("c1"), new_job("c2")});
+  store.claim_next(10);  // c1 runs
+  CHECK(store.request_onset_cancel("o1", 20) == std::vector<std::string>{"c1"});
+  CHECK(store.get_onset("o1")->cancel_requested);
+  CHECK(store.get_job("c1")->cancel_requested);
+  CHECK(store.get_job("c2")->state == JobState::cancelled);
+  CHECK_FALSE(store.advance_onset("o1", {1, "[]", {new_job("c3")}, std::nullopt}, 30));
+  CHECK(store.unfinished_onsets().empty());
 }
 
 TEST_CASE("a checkpoint is kept for a running job, survives a restart and goes with its end") {
