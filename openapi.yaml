@@ -61,6 +61,8 @@ tags:
     description: Simulation runs and their data.
   - name: sweeps
     description: Many jobs over a range of Gamma, seeds and contact parameters, and the onset of convection.
+  - name: onsets
+    description: Adaptive onset studies that place their runs until Gamma_c is known to a tolerance.
   - name: web
     description: The web page.
   - name: service
@@ -1048,6 +1050,157 @@ paths:
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "503": {$ref: "#/components/responses/ServiceUnavailable"}
 
+  /v1/onsets:
+    post:
+      tags: [onsets]
+      operationId: createOnset
+      summary: Start an adaptive onset study
+      description: |
+        Looks for Gamma_c in the range `gamma.from`-`gamma.to`: queues a coarse
+        sweep (`gamma.points` values, `seeds` seeds each), then, each time
+        all its runs have finished, places the next round of runs where
+        they shrink the Gamma_c band most (at quantiles of the bootstrap
+        distribution of Gamma_c; a quantile on a measured Gamma adds seeds
+        there), until the band (16th-84th percentiles, method
+        hinge_J2_corrected) is at most `tolerance` wide with measured points
+        within `tolerance` on both sides of Gamma_c, or the budget is spent
+        (docs/statistics.md, "The adaptive onset study"). Each run is an
+        ordinary job of `base` with its gamma and seed, checked against the
+        same limits; the study and every decision are kept in the database,
+        so it goes on after a restart.
+
+        ```sh
+        curl --json '{"base": {"periods_measure": 400}, "gamma": {"from": 1.0, "to": 2.0}, "tolerance": 0.03, "budget": {"max_runs": 100}}' http://127.0.0.1:8080/v1/onsets
+        ```
+      parameters:
+        - $ref: "#/components/parameters/IdempotencyKey"
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/OnsetRequest"}
+            example: {base: {periods_transient: 200, periods_measure: 400}, gamma: {from: 1.0, to: 2.0, points: 6}, seeds: 2, tolerance: 0.03, budget: {max_runs: 120}}
+      responses:
+        "201":
+          description: The study and its coarse round were queued.
+          headers:
+            Location:
+              description: The study's path, `/v1/onsets/{id}`.
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Onset"}
+        "200":
+          description: The Idempotency-Key was used before with the same study; that study.
+          headers:
+            Location:
+              description: The study's path, `/v1/onsets/{id}`.
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Onset"}
+        "400":
+          description: |
+            The body is not JSON; a member is unknown or out of its range
+            ("Validation failed", fields as `gamma.from`, `gamma.points`,
+            `seeds`, `tolerance`, `runs_per_round`, `budget.max_runs`,
+            `budget.max_particle_steps` or `base.particles`, each message with
+            the allowed range); the coarse round is larger than the budget or
+            the queue; a run is beyond this server's limits ("Limit
+            exceeded"); or the Idempotency-Key is not 1 to 255 visible ASCII
+            characters.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/IdempotencyKeyReused"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+    get:
+      tags: [onsets]
+      operationId: listOnsets
+      summary: List onset studies, newest first
+      description: |
+        Pages like `GET /v1/jobs`; the studies listed carry no `points` or `history`.
+
+        `curl 'http://127.0.0.1:8080/v1/onsets?limit=10'`
+      parameters:
+        - name: limit
+          in: query
+          description: Studies on one page.
+          schema: {type: integer, minimum: 1, maximum: 100, default: 20}
+        - name: page_token
+          in: query
+          description: The `next_page_token` of the page before; opaque.
+          schema: {type: string}
+      responses:
+        "200":
+          description: One page of studies.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/OnsetList"}
+        "400":
+          description: "`limit` or `page_token` is not a valid value (\"Validation failed\")."
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/onsets/{id}:
+    parameters:
+      - $ref: "#/components/parameters/OnsetId"
+    get:
+      tags: [onsets]
+      operationId: getOnset
+      summary: An onset study with its progress, points, current Gamma_c and the band of every round
+      description: |
+        `curl http://127.0.0.1:8080/v1/onsets/28d8daeb98ce306b157f`
+      responses:
+        "200":
+          description: The study.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Onset"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/OnsetNotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
+  /v1/onsets/{id}:cancel:
+    parameters:
+      - $ref: "#/components/parameters/OnsetId"
+    post:
+      tags: [onsets]
+      operationId: cancelOnset
+      summary: Cancel an onset study
+      description: |
+        As a sweep's cancel: queued runs are cancelled at once, running ones
+        within about a period, finished ones keep their results; no further
+        round is placed. Cancelling a finished study changes nothing (200).
+
+        `curl -X POST http://127.0.0.1:8080/v1/onsets/28d8daeb98ce306b157f:cancel`
+      responses:
+        "200":
+          description: The study after the request.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Onset"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/OnsetNotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/ServiceUnavailable"}
+
   /:
     get:
       tags: [web]
@@ -1134,6 +1287,13 @@ components:
       description: The sweep's id, as returned when it was created.
       schema: {type: string, pattern: "^[A-Za-z0-9_-]{1,64}$"}
       example: 9b1e0c7d2a4f6e8b3c5d
+    OnsetId:
+      name: id
+      in: path
+      required: true
+      description: The onset study's id, as returned when it was created.
+      schema: {type: string, pattern: "^[A-Za-z0-9_-]{1,64}$"}
+      example: 28d8daeb98ce306b157f
     IdempotencyKey:
       name: Idempotency-Key
       in: header
@@ -1174,6 +1334,11 @@ components:
           schema: {$ref: "#/components/schemas/Problem"}
     SweepNotFound:
       description: No sweep with this id.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    OnsetNotFound:
+      description: No onset study with this id.
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
@@ -1837,6 +2002,198 @@ components:
         sweeps:
           type: array
           items: {$ref: "#/components/schemas/Sweep"}
+        next_page_token: {type: [string, "null"]}
+
+    OnsetRequest:
+      type: object
+      additionalProperties: false
+      required: [gamma]
+      properties:
+        base:
+          $ref: "#/components/schemas/JobParams"
+          description: The parameters every run shares; gamma and seed are set by the study.
+        gamma:
+          type: object
+          description: The range Gamma_c is looked for in, and the coarse grid over it (both ends included).
+          required: [from, to]
+          additionalProperties: false
+          properties:
+            from: {type: number}
+            to: {type: number, description: "greater than from"}
+            points: {type: integer, minimum: 3, maximum: 50, default: 6}
+        seeds: {type: integer, minimum: 1, maximum: 20, default: 2, description: "runs at each coarse and each new point, and added at a measured one"}
+        tolerance:
+          type: number
+          minimum: 0.001
+          default: 0.02
+          description: The widest band (p84 - p16) of Gamma_c that ends the study; at most gamma.to - gamma.from.
+        runs_per_round: {type: integer, minimum: 1, maximum: 100, description: "runs placed per round, at least seeds; default 3 x seeds"}
+        budget:
+          type: object
+          additionalProperties: false
+          properties:
+            max_runs: {type: integer, minimum: 1, maximum: 2000, default: 200, description: "at least gamma.points x seeds"}
+            max_particle_steps: {type: number, exclusiveMinimum: 0, maximum: 1.0e+18, description: "particles x steps of all runs; a round is cut to what the mean run so far leaves room for"}
+
+    Onset:
+      type: object
+      required: [id, state, created_at, finished_at, cancel_requested, spec, progress, gamma_c, outcome, links]
+      additionalProperties: false
+      properties:
+        id: {type: string}
+        state:
+          $ref: "#/components/schemas/JobState"
+          description: |
+            queued until a run starts; running while rounds are placed and run;
+            succeeded once it stopped (by tolerance, budget or no_onset, see
+            `outcome`); failed if a run failed; cancelled once cancelled and
+            every run has ended.
+        created_at: {type: string, format: date-time}
+        finished_at: {type: [string, "null"], format: date-time}
+        cancel_requested: {type: boolean}
+        spec:
+          type: object
+          description: The study as understood, defaults filled in.
+          required: [base, gamma, seeds, tolerance, runs_per_round, budget, method]
+          additionalProperties: false
+          properties:
+            base: {$ref: "#/components/schemas/JobParams"}
+            gamma:
+              type: object
+              required: [from, to, points]
+              additionalProperties: false
+              properties:
+                from: {type: number}
+                to: {type: number}
+                points: {type: integer}
+            seeds: {type: integer}
+            tolerance: {type: number}
+            runs_per_round: {type: integer}
+            budget:
+              type: object
+              required: [max_runs, max_particle_steps]
+              additionalProperties: false
+              properties:
+                max_runs: {type: integer}
+                max_particle_steps: {type: [number, "null"]}
+            method: {type: string, enum: [hinge_J2_corrected]}
+        progress:
+          type: object
+          required: [rounds, runs_total, runs_finished, runs_by_state, max_runs, particle_steps, max_particle_steps]
+          additionalProperties: false
+          properties:
+            rounds: {type: integer, minimum: 1, description: "rounds of runs placed so far, the coarse one included"}
+            runs_total: {type: integer, minimum: 0}
+            runs_finished: {type: integer, minimum: 0}
+            runs_by_state:
+              type: object
+              required: [queued, running, succeeded, failed, cancelled]
+              additionalProperties: false
+              properties:
+                queued: {type: integer, minimum: 0}
+                running: {type: integer, minimum: 0}
+                succeeded: {type: integer, minimum: 0}
+                failed: {type: integer, minimum: 0}
+                cancelled: {type: integer, minimum: 0}
+            max_runs: {type: integer}
+            particle_steps: {type: number, description: "particles x steps of the succeeded runs"}
+            max_particle_steps: {type: [number, "null"]}
+        gamma_c:
+          $ref: "#/components/schemas/OnsetEstimate"
+          description: The estimate after the last finished round; null until the coarse round has finished.
+        outcome:
+          type: [object, "null"]
+          description: Why the study stopped; null while it goes on.
+          required: [stop, reason, converged]
+          additionalProperties: false
+          properties:
+            stop: {type: string, enum: [tolerance, budget, no_onset, failed]}
+            reason: {type: string}
+            converged: {type: boolean, description: "stop is tolerance"}
+        links:
+          type: object
+          required: [self]
+          additionalProperties: false
+          properties:
+            self: {type: string}
+        points:
+          type: array
+          description: Every Gamma measured so far, increasing; absent in the list.
+          items:
+            type: object
+            required: [gamma, seeds, J, J_corrected, J2_corrected, jobs]
+            additionalProperties: false
+            properties:
+              gamma: {type: number}
+              seeds: {type: array, items: {type: integer}}
+              J: {$ref: "#/components/schemas/SeedStats"}
+              J_corrected:
+                type: object
+                required: [mean, stderr, count]
+                additionalProperties: false
+                properties:
+                  mean: {type: number}
+                  stderr: {type: number}
+                  count: {type: integer, minimum: 0}
+              J2_corrected: {$ref: "#/components/schemas/SeedStats"}
+              jobs: {type: array, items: {type: string}, description: "the ids of the point's runs, finished or not"}
+        history:
+          type: array
+          description: One entry per finished round, in order; absent in the list.
+          items: {$ref: "#/components/schemas/OnsetRound"}
+
+    OnsetRound:
+      type: object
+      description: What the study decided when a round's runs had all finished.
+      required: [round, runs, particle_steps, reason, stop]
+      additionalProperties: false
+      properties:
+        round: {type: integer, minimum: 1}
+        runs: {type: integer, description: "runs of the study up to this round"}
+        particle_steps: {type: number}
+        gamma_c: {$ref: "#/components/schemas/OnsetEstimate"}
+        stop: {type: [string, "null"], description: "tolerance, budget, no_onset or failed; null when it placed a next round"}
+        reason: {type: string}
+        next:
+          type: array
+          description: The next round's runs (new seeds at a measured Gamma)
+          items:
+            type: object
+            required: [gamma, runs]
+            additionalProperties: false
+            properties:
+              gamma: {type: number}
+              runs: {type: integer, minimum: 1}
+
+    OnsetEstimate:
+      type: [object, "null"]
+      description: |
+        Gamma_c by hinge_J2_corrected (as GammaC) over the points so far;
+        `width` = p84 - p16 when found; `bracketed`: measured points lie
+        within the tolerance of Gamma_c on both sides.
+      required: [found, method, reason, bracketed]
+      additionalProperties: false
+      properties:
+        found: {type: boolean}
+        method: {type: string, enum: [hinge_J2_corrected]}
+        reason: {type: string}
+        value: {type: number}
+        std: {type: number}
+        p16: {type: number}
+        p84: {type: number}
+        width: {type: number}
+        J0: {type: number}
+        slope: {type: number}
+        bracketed: {type: boolean}
+
+    OnsetList:
+      type: object
+      required: [onsets, next_page_token]
+      additionalProperties: false
+      properties:
+        onsets:
+          type: array
+          items: {$ref: "#/components/schemas/Onset"}
         next_page_token: {type: [string, "null"]}
 
     FieldError:

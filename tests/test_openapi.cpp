@@ -613,3 +613,33 @@ TEST_CASE("a sweep, its list, its pictures and its cancel carry exactly the docu
   CHECK(expect_documented("POST", "/v1/sweeps/{id}:cancel", c.Post("/v1/sweeps/feedbeef:cancel"))["status"] == 404);
   CHECK(expect_documented("GET", "/v1/sweeps/{id}/J.svg", c.Get("/v1/sweeps/feedbeef/J.svg"))["status"] == 404);
 }
+
+TEST_CASE("an onset study, its list and its cancel carry exactly the documented fields") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const std::string body = R"({"base": {"periods_transient": 2, "periods_measure": 20, "snapshot_every": 0},
+                               "gamma": {"from": 1.0, "to": 2.5, "points": 3}, "seeds": 1, "runs_per_round": 1,
+                               "tolerance": 0.1, "budget": {"max_runs": 5, "max_particle_steps": 1e12}})";
+  const json created = expect_documented("POST", "/v1/onsets", post_json(c, "/v1/onsets", body));
+  REQUIRE(created["id"].is_string());
+  const std::string base = "/v1/onsets/" + created["id"].get<std::string>();
+  json onset;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    onset = body_of(c.Get(base.c_str()));
+  } while ((onset["state"] == "queued" || onset["state"] == "running") && std::chrono::steady_clock::now() < deadline);
+  REQUIRE(onset["state"] == "succeeded");
+  onset = expect_documented("GET", "/v1/onsets/{id}", c.Get(base.c_str()));
+  CHECK_FALSE(onset["history"].empty());
+  const json list = expect_documented("GET", "/v1/onsets", c.Get("/v1/onsets"));
+  REQUIRE(list["onsets"].size() == 1);
+  CHECK(expect_documented("GET", "/v1/onsets", c.Get("/v1/onsets?limit=0"))["status"] == 400);
+  expect_documented("POST", "/v1/onsets/{id}:cancel", c.Post((base + ":cancel").c_str()));
+
+  CHECK(expect_documented("POST", "/v1/onsets", post_json(c, "/v1/onsets", R"({"gamma": {"from": 2, "to": 1}})"))["status"] == 400);
+  CHECK(expect_documented("POST", "/v1/onsets", c.Post("/v1/onsets", "seeds=2", "application/x-www-form-urlencoded"))["status"] == 415);
+  CHECK(expect_documented("GET", "/v1/onsets/{id}", c.Get("/v1/onsets/feedbeef"))["status"] == 404);
+  CHECK(expect_documented("POST", "/v1/onsets/{id}:cancel", c.Post("/v1/onsets/feedbeef:cancel"))["status"] == 404);
+}
