@@ -114,8 +114,9 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml GRAINFLOW_OPENAPI_YAML)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/index.html GRAINFLOW_WEB_INDEX_HTML)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/app.js GRAINFLOW_WEB_APP_JS)
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/style.css GRAINFLOW_WEB_STYLE_CSS)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/views/onsets.js GRAINFLOW_WEB_VIEWS_ONSETS_JS)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
-  openapi.yaml web/index.html web/app.js web/style.css)
+  openapi.yaml web/index.html web/app.js web/style.css web/views/onsets.js)
 configure_file(server/openapi_yaml.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_yaml.cpp @ONLY)
 configure_file(server/web_assets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp @ONLY)
 add_library(grainflow_server

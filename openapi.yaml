@@ -1239,6 +1239,25 @@ paths:
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
 
+  /views/onsets.js:
+    get:
+      tags: [web]
+      operationId: getWebOnsetsView
+      summary: The web page's onset study view, an ES module
+      description: |
+        `curl http://127.0.0.1:8080/views/onsets.js`. Needs no token. The page
+        imports it for `#/onsets/{id}`.
+      security: []
+      responses:
+        "200":
+          description: The module.
+          content:
+            text/javascript:
+              schema: {type: string}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+
   /style.css:
     get:
       tags: [web]

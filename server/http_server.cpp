@@ -171,7 +171,8 @@ void HttpServer::install_routes() {
       const_cast<httplib::Request&>(req).set_header("Content-Length", "0");
     // The page and its files hold no data, and a browser cannot send a token
     // to load them; the page then asks for the token and sends it itself.
-    const bool open_path = req.path == "/healthz" || req.path == "/" || req.path == "/app.js" || req.path == "/style.css";
+    const bool open_path = req.path == "/healthz" || req.path == "/" || req.path == "/app.js" || req.path == "/style.css" ||
+                           req.path == "/views/onsets.js";
     if (options_.token && !open_path) {
       if (!same_secret(bearer_token(req.get_header_value("Authorization")), *options_.token)) {
         send_problem(req, res, {401, "Unauthorized", "this server needs an Authorization: Bearer <token> header"});

@@ -78,5 +78,6 @@ extern const char* const openapi_yaml;
 extern const char* const web_index_html;
 extern const char* const web_app_js;
 extern const char* const web_style_css;
+extern const char* const web_views_onsets_js;
 
 }  // namespace grainflow::server

@@ -144,6 +144,7 @@ const std::vector<Route>& route_table() {
       {"GET", "/", [](S, Req) { return text("text/html; charset=utf-8", web_index_html); }},
       {"GET", "/app.js", [](S, Req) { return text("text/javascript; charset=utf-8", web_app_js); }},
       {"GET", "/style.css", [](S, Req) { return text("text/css; charset=utf-8", web_style_css); }},
+      {"GET", "/views/onsets.js", [](S, Req) { return text("text/javascript; charset=utf-8", web_views_onsets_js); }},
   };
   return all;
 }

@@ -329,7 +329,7 @@ TEST_CASE("every registered route is documented and every documented operation i
     // Errors every route can give: the pre-routing checks and the 405 of the path.
     const json& responses = op["responses"];
     for (const char* status : {"405", "411", "413"}) CHECK_MESSAGE(responses.contains(status), status);
-    static const std::set<std::string> open_paths = {"/healthz", "/", "/app.js", "/style.css"};
+    static const std::set<std::string> open_paths = {"/healthz", "/", "/app.js", "/style.css", "/views/onsets.js"};
     if (open_paths.count(path)) {
       CHECK(op["security"] == json::array());
       CHECK_FALSE(responses.contains("401"));
@@ -338,7 +338,8 @@ TEST_CASE("every registered route is documented and every documented operation i
       CHECK(responses.contains("401"));
     }
     // Every route that reads the store may find it failing.
-    static const std::set<std::string> storeless = {"/openapi.yaml", "/v1/params", "/", "/app.js", "/style.css"};
+    static const std::set<std::string> storeless = {"/openapi.yaml", "/v1/params", "/", "/app.js", "/style.css",
+                                                    "/views/onsets.js"};
     CHECK(responses.contains("503") != bool(storeless.count(path)));
     if (path.starts_with("/v1/jobs/")) CHECK(responses.contains("404"));
     for (const auto& [status, response_ref] : responses.items()) {

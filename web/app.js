@@ -1316,6 +1316,11 @@
     else if (path === '/new-sweep') { ctx.focus = 'new-sweep'; go = () => overview(ctx); }
     else if ((m = /^\/jobs\/([A-Za-z0-9_-]{1,64})$/.exec(path))) go = () => jobPage(ctx, m[1]);
     else if ((m = /^\/sweeps\/([A-Za-z0-9_-]{1,64})$/.exec(path))) go = () => sweepPage(ctx, m[1]);
+    else if ((m = /^\/onsets\/([A-Za-z0-9_-]{1,64})$/.exec(path))) {
+      go = () => import('/views/onsets.js').then((v) => {
+        if (!ctx.gone) ctx.cleanup.push(v.renderOnsets(view(), m[1], { token: () => memoryToken || getToken() }));
+      });
+    }
     else go = () => { clear(view()).append(h('h1', null, 'Not found'), h('p', null, 'No page ', h('code', null, path), ' here. ', h('a', { href: '#/' }, 'Back to the overview'))); };
     for (const a of document.querySelectorAll('.site-header nav a')) {
       if (a.getAttribute('href') === `#${path}`) a.setAttribute('aria-current', 'page'); else a.removeAttribute('aria-current');

@@ -186,6 +186,25 @@ async function main() {
       await shot(page, 'sweep');
     });
 
+    await step('an onset study page shows its points with error bars and the band of each round', async () => {
+      const body = { base: { periods_transient: 2, periods_measure: 20, snapshot_every: 0 }, gamma: { from: 1.0, to: 2.5, points: 3 },
+        seeds: 1, runs_per_round: 1, tolerance: 0.1, budget: { max_runs: 5 } };
+      const id = await page.evaluate(async (b) => {
+        const r = await fetch('/v1/onsets', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(b) });
+        return (await r.json()).id;
+      }, body);
+      await page.goto(`${base}/#/onsets/${id}`);
+      await page.locator('.onset-summary li', { hasText: 'State: succeeded' }).waitFor({ timeout: JOB_TIMEOUT });
+      const study = await page.evaluate(async (i) => (await fetch(`/v1/onsets/${i}`)).json(), id);
+      const points = await page.locator('.onset-chart .point').count();
+      const bands = await page.locator('.onset-chart .band').count();
+      const found = study.history.filter((r) => r.gamma_c && r.gamma_c.found).length;
+      expect(points === study.points.length, `${points} points drawn for ${study.points.length}`);
+      expect(bands === found, `${bands} bands drawn for ${found} rounds with a Gamma_c`);
+      expect(await page.locator('.onset-rounds tbody tr').count() === study.history.length, 'one table row per round');
+      await shot(page, 'onset');
+    });
+
     expect(pageErrors.length === 0, `errors in the page: ${pageErrors.join('; ')}`);
     ok('no uncaught error in the page');
   } finally {
