@@ -151,16 +151,14 @@ double sample_std(const std::vector<double>& v) {
   return std::sqrt(ss / double(v.size() - 1));
 }
 
-// Linear interpolation between order statistics (Hyndman-Fan type 7, the
-// default of R and numpy). sorted must not be empty.
+}  // namespace
+
 double percentile(const std::vector<double>& sorted, double p) {
   const double h = p * double(sorted.size() - 1);
   const std::size_t lo = std::size_t(std::floor(h));
   if (lo + 1 >= sorted.size()) return sorted.back();
   return sorted[lo] + (h - double(lo)) * (sorted[lo + 1] - sorted[lo]);
 }
-
-}  // namespace
 
 HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J, int grid_points,
                    const std::vector<double>& w) {

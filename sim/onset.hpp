@@ -88,6 +88,10 @@ struct SeedMean {
 // errors[i] is the standard error of values[i]; both the same length.
 SeedMean seed_mean(const std::vector<double>& values, const std::vector<double>& errors);
 
+// The p-quantile of sorted, non-empty values: linear interpolation between
+// order statistics (Hyndman-Fan type 7, the default of R and numpy).
+double percentile(const std::vector<double>& sorted, double p);
+
 // J = j0 + slope * max(0, Gamma - gamma_c), with its residual sum of squares.
 struct HingeFit {
   double gamma_c = 0;

@@ -11,14 +11,6 @@ namespace {
 // point placed twice is the same Gamma both times.
 double tidy(double x) { return std::round(x * 1e9) / 1e9; }
 
-// Type-7 percentile of sorted, non-empty values (as sim/onset.cpp's bands).
-double quantile(const std::vector<double>& sorted, double p) {
-  const double h = p * double(sorted.size() - 1);
-  const std::size_t lo = std::size_t(std::floor(h));
-  if (lo + 1 >= sorted.size()) return sorted.back();
-  return sorted[lo] + (h - double(lo)) * (sorted[lo + 1] - sorted[lo]);
-}
-
 }  // namespace
 
 const char* to_string(StudyStop s) {
@@ -77,7 +69,7 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     if (!near(gc, gc + tol)) targets.push_back(gc + tol / 2);
   }
   const int k = std::max(1, s.runs_per_round / std::max(1, s.seeds));
-  for (int i = 0; i < k; ++i) targets.push_back(quantile(e.gamma_c_samples, (i + 0.5) / k));
+  for (int i = 0; i < k; ++i) targets.push_back(percentile(e.gamma_c_samples, (i + 0.5) / k));
   targets.resize(std::size_t(k));
 
   const double resolution = tol / 2;

@@ -335,6 +335,42 @@ std::optional<Onset> find_onset(Session& db, std::string_view condition, const s
   return onset_from_row(r.rows[0]);
 }
 
+// One page, newest first, of the limit + 1 rows read: the extra row tells that there is another.
+template <class Item, class Page>
+Page page_of(const Result& r, std::int64_t limit, Item (*from_row)(const Row&), std::vector<Item> Page::*items) {
+  Page page;
+  std::vector<Item>& out = page.*items;
+  for (const Row& row : r.rows) {
+    if (static_cast<std::int64_t>(out.size()) == limit) {
+      page.next_before_seq = out.back().seq;
+      break;
+    }
+    out.push_back(from_row(row));
+  }
+  return page;
+}
+
+// The sweep or study created before under the same idempotency key, if any; throws
+// IdempotencyConflict when it was made by another request.
+template <class T>
+std::optional<T> same_request(std::optional<T> existing, const std::string& key, const std::string& fingerprint,
+                              const char* what) {
+  if (existing && existing->request_fingerprint != fingerprint)
+    throw IdempotencyConflict("idempotency key '" + key + "' was already used for " + what + " " + existing->id +
+                              " with a different request");
+  return existing;
+}
+
+// Queued children of a sweep or study, without idempotency keys of their own.
+void insert_children(Session& s, const std::vector<Job>& children, std::optional<std::string> Job::*parent,
+                     const std::string& id) {
+  for (Job child : children) {
+    child.*parent = id;
+    child.idempotency_key.reset();
+    insert_job(s, child);
+  }
+}
+
 // A sweep's or study's children; `parent` is the fixed column "sweep_id" or "onset_id".
 std::vector<Job> children_of(Session& s, std::string_view parent, const std::string& id) {
   std::vector<Job> jobs;
@@ -425,15 +461,10 @@ bool JobStore::fenced(const Lease& lease, Fn&& fn) {
 
 CreateOutcome JobStore::create_job(const Job& job) {
   return write([&](Session& s) -> CreateOutcome {
-    if (job.idempotency_key) {
-      if (std::optional<Job> existing = find_job(s, "idempotency_key = ?1", *job.idempotency_key)) {
-        if (existing->request_fingerprint != job.request_fingerprint) {
-          throw IdempotencyConflict("idempotency key '" + *job.idempotency_key + "' was already used for job " +
-                                    existing->id + " with a different request");
-        }
+    if (job.idempotency_key)
+      if (std::optional<Job> existing = same_request(find_job(s, "idempotency_key = ?1", *job.idempotency_key),
+                                                     *job.idempotency_key, job.request_fingerprint, "job"))
         return {std::move(*existing), false};
-      }
-    }
     insert_job(s, job);
     db_->notify_queued(s);
     return {*find_job(s, "id = ?1", job.id), true};
@@ -457,15 +488,7 @@ JobPage JobStore::list_jobs(std::optional<JobState> state, std::int64_t limit,
     const Result r = state ? s.run(select_jobs("WHERE state = ?1 AND seq < ?2 ORDER BY seq DESC LIMIT ?3"),
                                    to_string(*state), before, limit + 1)
                            : s.run(select_jobs("WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"), before, limit + 1);
-    JobPage page;
-    for (const Row& row : r.rows) {
-      if (static_cast<std::int64_t>(page.jobs.size()) == limit) {
-        page.next_before_seq = page.jobs.back().seq;
-        break;
-      }
-      page.jobs.push_back(job_from_row(row));
-    }
-    return page;
+    return page_of(r, limit, job_from_row, &JobPage::jobs);
   });
 }
 
@@ -658,23 +681,14 @@ Rescued JobStore::rescue_expired(std::int64_t now_ms, std::int64_t max_attempts)
 
 CreateSweepOutcome JobStore::create_sweep(const Sweep& sweep, const std::vector<Job>& children) {
   return write([&](Session& s) -> CreateSweepOutcome {
-    if (sweep.idempotency_key) {
-      if (std::optional<Sweep> existing = find_sweep(s, "idempotency_key = ?1", *sweep.idempotency_key)) {
-        if (existing->request_fingerprint != sweep.request_fingerprint) {
-          throw IdempotencyConflict("idempotency key '" + *sweep.idempotency_key + "' was already used for sweep " +
-                                    existing->id + " with a different request");
-        }
+    if (sweep.idempotency_key)
+      if (std::optional<Sweep> existing = same_request(find_sweep(s, "idempotency_key = ?1", *sweep.idempotency_key),
+                                                       *sweep.idempotency_key, sweep.request_fingerprint, "sweep"))
         return {std::move(*existing), false};
-      }
-    }
     s.run("INSERT INTO sweeps (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested) "
           "VALUES (?1, ?2, ?3, ?4, ?5, 0)",
           sweep.id, sweep.spec_json, sweep.idempotency_key, sweep.request_fingerprint, sweep.created_at_ms);
-    for (Job child : children) {
-      child.sweep_id = sweep.id;
-      child.idempotency_key.reset();
-      insert_job(s, child);
-    }
+    insert_children(s, children, &Job::sweep_id, sweep.id);
     if (!children.empty()) db_->notify_queued(s);
     return {*find_sweep(s, "id = ?1", sweep.id), true};
   });
@@ -695,15 +709,7 @@ SweepPage JobStore::list_sweeps(std::int64_t limit, std::optional<std::int64_t> 
     const Result r = s.run(std::string("SELECT ").append(kSweepColumns).append(
                                " FROM sweeps WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
                            before, limit + 1);
-    SweepPage page;
-    for (const Row& row : r.rows) {
-      if (static_cast<std::int64_t>(page.sweeps.size()) == limit) {
-        page.next_before_seq = page.sweeps.back().seq;
-        break;
-      }
-      page.sweeps.push_back(sweep_from_row(row));
-    }
-    return page;
+    return page_of(r, limit, sweep_from_row, &SweepPage::sweeps);
   });
 }
 
@@ -720,23 +726,14 @@ std::vector<std::string> JobStore::request_sweep_cancel(const std::string& sweep
 
 CreateOnsetOutcome JobStore::create_onset(const Onset& onset, const std::vector<Job>& children) {
   return write([&](Session& s) -> CreateOnsetOutcome {
-    if (onset.idempotency_key) {
-      if (std::optional<Onset> existing = find_onset(s, "idempotency_key = ?1", *onset.idempotency_key)) {
-        if (existing->request_fingerprint != onset.request_fingerprint) {
-          throw IdempotencyConflict("idempotency key '" + *onset.idempotency_key +
-                                    "' was already used for onset study " + existing->id + " with a different request");
-        }
+    if (onset.idempotency_key)
+      if (std::optional<Onset> existing = same_request(find_onset(s, "idempotency_key = ?1", *onset.idempotency_key),
+                                                       *onset.idempotency_key, onset.request_fingerprint, "onset study"))
         return {std::move(*existing), false};
-      }
-    }
     s.run("INSERT INTO onsets (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested, "
           "rounds, history_json) VALUES (?1, ?2, ?3, ?4, ?5, 0, 1, '[]')",
           onset.id, onset.spec_json, onset.idempotency_key, onset.request_fingerprint, onset.created_at_ms);
-    for (Job child : children) {
-      child.onset_id = onset.id;
-      child.idempotency_key.reset();
-      insert_job(s, child);
-    }
+    insert_children(s, children, &Job::onset_id, onset.id);
     if (!children.empty()) db_->notify_queued(s);
     return {*find_onset(s, "id = ?1", onset.id), true};
   });
@@ -757,15 +754,7 @@ OnsetPage JobStore::list_onsets(std::int64_t limit, std::optional<std::int64_t> 
     const Result r = s.run(std::string("SELECT ").append(kOnsetColumns).append(
                                " FROM onsets WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
                            before, limit + 1);
-    OnsetPage page;
-    for (const Row& row : r.rows) {
-      if (static_cast<std::int64_t>(page.onsets.size()) == limit) {
-        page.next_before_seq = page.onsets.back().seq;
-        break;
-      }
-      page.onsets.push_back(onset_from_row(row));
-    }
-    return page;
+    return page_of(r, limit, onset_from_row, &OnsetPage::onsets);
   });
 }
 
@@ -792,11 +781,7 @@ bool JobStore::advance_onset(const std::string& onset_id, const OnsetRound& roun
               round.finished_state ? std::optional<std::int64_t>(now_ms) : std::nullopt, onset_id, round.after_rounds)
             .changes == 1;
     if (!won) return false;
-    for (Job child : round.children) {
-      child.onset_id = onset_id;
-      child.idempotency_key.reset();
-      insert_job(s, child);
-    }
+    insert_children(s, round.children, &Job::onset_id, onset_id);
     if (!round.children.empty()) db_->notify_queued(s);
     return true;
   });
