@@ -79,6 +79,7 @@ add_library(grainflow_sim
   sim/surface.cpp
   sim/run.cpp
   sim/onset.cpp
+  sim/onset_study.cpp
   sim/thread_pool.cpp
   sim/checkpoint.cpp
   sim/statistics.cpp)
@@ -103,6 +104,7 @@ add_library(grainflow_api
   api/jobs.cpp
   api/job_runner.cpp
   api/sweeps.cpp
+  api/onsets.cpp
   api/formats.cpp
   api/downloads.cpp)
 target_include_directories(grainflow_api PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -140,6 +140,15 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/sweeps/{id}/J.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "J"); }},
       {"GET", "/v1/sweeps/{id}/R.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "R"); }},
       {"GET", "/v1/sweeps/{id}/table.csv", [](S s, Req req) { return s.downloads.sweep_table(req.matches[1]); }},
+      {"POST", "/v1/onsets",
+       [](S s, Req req) {
+         if (!json_content_type(req)) return not_json("the onset study");
+         return s.onsets.create(req.body, header(req, "Idempotency-Key"));
+       }},
+      {"GET", "/v1/onsets",
+       [](S s, Req req) { return s.onsets.list({std::nullopt, param(req, "limit"), param(req, "page_token")}); }},
+      {"GET", "/v1/onsets/{id}", [](S s, Req req) { return s.onsets.get(req.matches[1]); }},
+      {"POST", "/v1/onsets/{id}:cancel", [](S s, Req req) { return s.onsets.cancel(req.matches[1]); }},
       // The page (web/): the entry module /app.js imports the others by
       // relative paths, so they are served at their paths under web/.
       {"GET", "/", web_file, Access::open},

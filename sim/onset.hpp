@@ -88,6 +88,10 @@ struct SeedMean {
 // errors[i] is the standard error of values[i]; both the same length.
 SeedMean seed_mean(const std::vector<double>& values, const std::vector<double>& errors);
 
+// The p-quantile of sorted, non-empty values: linear interpolation between
+// order statistics (Hyndman-Fan type 7, the default of R and numpy).
+double percentile(const std::vector<double>& sorted, double p);
+
 // J = j0 + slope * max(0, Gamma - gamma_c), with its residual sum of squares.
 struct HingeFit {
   double gamma_c = 0;
@@ -121,6 +125,9 @@ struct OnsetEstimate {
   double gamma_c_p84 = 0;
   double slope_sigma = 0;   // sigma_A of step 3
   int resamples_with_rise = 0;  // the resamples behind the spread of Gamma_c
+  // Their Gamma_c values, sorted: the bootstrap distribution the adaptive
+  // onset study (sim/onset_study.hpp) places its next points from.
+  std::vector<double> gamma_c_samples;
 };
 
 // Points without values are ignored. Deterministic: the same points and

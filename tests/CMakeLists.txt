@@ -37,9 +37,12 @@ add_test(NAME multi_node COMMAND bash ${src}/tools/with_postgres.sh
          python3 ${src}/tests/multi_node.py $<TARGET_FILE:grainflow>)
 set_tests_properties(multi_node PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
 
-add_executable(test_api main.cpp test_api.cpp test_sweeps.cpp)
+add_executable(test_api main.cpp test_api.cpp test_sweeps.cpp test_onsets.cpp)
 target_link_libraries(test_api PRIVATE grainflow_server doctest::doctest)
 add_test(NAME api COMMAND test_api)
+# An onset study resumed after a restart, on a throw-away PostgreSQL server (the case above on SQLite).
+add_test(NAME onsets_postgres COMMAND bash ${src}/tools/with_postgres.sh $<TARGET_FILE:test_api> -tc=*resumes*after*restart*)
+set_tests_properties(onsets_postgres PROPERTIES TIMEOUT 300 RESOURCE_LOCK postgres)
 add_test(NAME e2e COMMAND bash ${src}/tests/e2e.sh $<TARGET_FILE:grainflow>)
 set_tests_properties(e2e PROPERTIES TIMEOUT 300)
 # The README's `grainflow run` example prints every key the README names.

@@ -9,6 +9,7 @@ import { getToken, hasToken, problemText, setToken, whenUnauthorized } from './a
 import { banner, clear, h, view } from './dom.js';
 import { revokeAll } from './svg.js';
 import * as job from './views/job.js';
+import * as onsets from './views/onsets.js';
 import * as overview from './views/overview.js';
 import * as sweep from './views/sweep.js';
 
@@ -21,6 +22,7 @@ const VIEWS = [
   [/^\/new-sweep$/, overview, 'new-sweep'],
   [/^\/jobs\/([A-Za-z0-9_-]{1,64})$/, job],
   [/^\/sweeps\/([A-Za-z0-9_-]{1,64})$/, sweep],
+  [/^\/onsets\/([A-Za-z0-9_-]{1,64})$/, onsets],
 ];
 
 function notFound(path) {
