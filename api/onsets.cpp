@@ -3,6 +3,7 @@
 #include "api/json_codec.hpp"
 #include "api/sweeps.hpp"
 #include "sim/onset_study.hpp"
+#include "store/clock.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +14,8 @@ namespace grainflow::api {
 using nlohmann::json;
 using store::Job;
 using store::JobState;
+using store::now_ms;
+using store::rfc3339;
 
 namespace {
 

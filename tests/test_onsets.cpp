@@ -7,6 +7,7 @@
 
 #include "api/onsets.hpp"
 #include "sim/onset_study.hpp"
+#include "store/clock.hpp"
 
 #include <doctest/doctest.h>
 
@@ -311,13 +312,13 @@ TEST_CASE("an onset study resumes after a restart: the next round is decided fro
     // at 1.5625), and that node stops before it decides the next round.
     store::JobStore& store = api_node.store();
     for (int i = 0; i < 3; ++i) {
-      const std::optional<store::Job> job = store.claim_next(api::now_ms(), "elsewhere");
+      const std::optional<store::Job> job = store.claim_next(store::now_ms(), "elsewhere");
       REQUIRE(job);
       REQUIRE(job->onset_id == id);
       first_round.push_back(job->id);
       const double gamma = json::parse(job->params_json)["gamma"];
       const json result = {{"J2_corrected", gamma > 2 ? 1.5 : gamma > 1.5 ? 0.3 : 0.0}, {"J2_corrected_stderr", 0.05}, {"J", 1.0}, {"steps", 1000}};
-      REQUIRE(store.finish_job(store::lease_of(*job), store::JobState::succeeded, api::now_ms(), result.dump(), std::nullopt, {}));
+      REQUIRE(store.finish_job(store::lease_of(*job), store::JobState::succeeded, store::now_ms(), result.dump(), std::nullopt, {}));
     }
     CHECK(body_of(c.Get(("/v1/onsets/" + id).c_str()))["progress"]["rounds"] == 1);
   }
