@@ -12,9 +12,9 @@
 
 namespace grainflow::api {
 
+using nlohmann::json;
 using store::Job;
 using store::JobState;
-using nlohmann::json;
 using store::rfc3339;
 
 sim::Snapshot to_sim(const store::Snapshot& s) {
@@ -33,8 +33,11 @@ sim::Snapshot to_sim(const store::Snapshot& s) {
 namespace {
 
 Reply file(const Writer& w, std::string body, const std::string& filename) {
-  Reply r{200, nullptr, {{"Content-Disposition", "attachment; filename=\"" + filename + "\""}},
-          std::string(w.media_type()), std::move(body)};
+  Reply r{200,
+          nullptr,
+          {{"Content-Disposition", "attachment; filename=\"" + filename + "\""}},
+          std::string(w.media_type()),
+          std::move(body)};
   return r;
 }
 
@@ -239,7 +242,8 @@ Reply Downloads::jobs_table(const std::optional<std::string>& state_text) {
   for (const char* c : {"id", "state", "created_at", "finished_at", "sweep_id"}) t.columns.emplace_back(c);
   std::vector<std::string> names;  // the parameters any job has
   for (const sim::ParamInfo& info : sim::param_table())
-    if (std::any_of(params.begin(), params.end(), [&](const sim::Params& p) { return sim::value_of(p, info.name).has_value(); }))
+    if (std::any_of(params.begin(), params.end(),
+                    [&](const sim::Params& p) { return sim::value_of(p, info.name).has_value(); }))
       names.emplace_back(info.name);
   t.columns.insert(t.columns.end(), names.begin(), names.end());
   const char* results[] = {"J", "R", "Ybar", "surface_height"};

@@ -102,8 +102,8 @@ class LegacyVtk final : public Writer {
   void particles(std::string& out, const Frame& f) const override {
     const sim::Snapshot& s = f.snapshot;
     const std::int64_t n = std::int64_t(s.x.size());
-    header(out, "grainflow snapshot " + std::to_string(s.index) + ", period " + std::to_string(s.period) + ", t = " +
-                    number(s.time) + ", y above the bottom y_b = " + number(s.bottom_y));
+    header(out, "grainflow snapshot " + std::to_string(s.index) + ", period " + std::to_string(s.period) +
+                    ", t = " + number(s.time) + ", y above the bottom y_b = " + number(s.bottom_y));
     out += "DATASET POLYDATA\nPOINTS " + std::to_string(n) + " double\n";
     for (std::int64_t i = 0; i < n; ++i) line(out, s.x[std::size_t(i)], s.y[std::size_t(i)] - s.bottom_y, 0.0);
     out += "VERTICES " + std::to_string(n) + " " + std::to_string(2 * n) + "\n";

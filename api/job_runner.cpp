@@ -66,9 +66,8 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease
   };
   const auto poll = [&](const sim::Progress& p) {
     if (Clock::now() - last_write < progress_interval && p.fraction < 1) return;
-    renew([&] {
-      return store.update_progress(lease, p.fraction, p.periods_done, p.periods_total, now_ms(), lease_ms);
-    });
+    renew(
+        [&] { return store.update_progress(lease, p.fraction, p.periods_done, p.periods_total, now_ms(), lease_ms); });
   };
   const auto lost_run = [&](std::int64_t particle_steps, int resumed_from) {
     return JobRun{JobOutcome::lost, "its lease ran out and another attempt holds it", particle_steps, seconds(),
@@ -126,8 +125,8 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease
     }
     const std::int64_t rows = r.flow.rows, columns = r.flow.columns;
     std::vector<std::pair<std::string, store::DoubleArray>> fields{{"flow_jx", {{rows, columns}, r.flow.jx}},
-                                                                 {"flow_jy", {{rows, columns}, r.flow.jy}},
-                                                                 {"row_flow", {{rows}, r.row_flow}}};
+                                                                   {"flow_jy", {{rows, columns}, r.flow.jy}},
+                                                                   {"row_flow", {{rows}, r.row_flow}}};
     // A run too short for error bars has none to store; its flow document
     // then has no per-cell errors, as a job from before they existed.
     if (r.stats.valid) {

@@ -17,7 +17,7 @@ enum class JobOutcome { succeeded, failed, cancelled, released, lost };
 
 struct JobRun {
   JobOutcome outcome;
-  std::string message;            // the error when failed
+  std::string message;              // the error when failed
   std::int64_t particle_steps = 0;  // particles x steps simulated
   double wall_seconds = 0;
   int resumed_from = -1;  // the checkpoint's period when the run went on from one

@@ -80,8 +80,8 @@ std::string links_base(const std::string& id) { return "/v1/jobs/" + id; }
 Problem validation_failed(const std::vector<sim::FieldError>& errors) {
   std::string detail = "the request is invalid: ";
   for (std::size_t i = 0; i < errors.size(); ++i)
-    detail += (i ? "; " : "") + (errors[i].field.empty() ? std::string("body") : errors[i].field) + " " +
-              errors[i].message;
+    detail +=
+        (i ? "; " : "") + (errors[i].field.empty() ? std::string("body") : errors[i].field) + " " + errors[i].message;
   return {400, "Validation failed", detail, field_errors_to_json(errors)};
 }
 
@@ -108,19 +108,19 @@ JobService::JobService(store::JobStore& store, Limits limits, std::function<void
 
 json JobService::job_to_json(const Job& job) {
   const std::string base = links_base(job.id);
-  json j = {{"id", job.id},
-            {"state", state_text(job.state)},
-            {"params", json::parse(job.params_json)},
-            {"progress",
-             {{"fraction", job.progress}, {"periods_done", job.periods_done}, {"periods_total", job.periods_total}}},
-            {"created_at", rfc3339(job.created_at_ms)},
-            {"started_at", job.started_at_ms ? json(rfc3339(*job.started_at_ms)) : json(nullptr)},
-            {"finished_at", job.finished_at_ms ? json(rfc3339(*job.finished_at_ms)) : json(nullptr)},
-            {"attempts", job.attempts},
-            {"cancel_requested", job.cancel_requested},
-            {"links",
-             {{"self", base}, {"result", base + "/result"}, {"flow", base + "/flow"},
-              {"snapshots", base + "/snapshots"}}}};
+  json j = {
+      {"id", job.id},
+      {"state", state_text(job.state)},
+      {"params", json::parse(job.params_json)},
+      {"progress",
+       {{"fraction", job.progress}, {"periods_done", job.periods_done}, {"periods_total", job.periods_total}}},
+      {"created_at", rfc3339(job.created_at_ms)},
+      {"started_at", job.started_at_ms ? json(rfc3339(*job.started_at_ms)) : json(nullptr)},
+      {"finished_at", job.finished_at_ms ? json(rfc3339(*job.finished_at_ms)) : json(nullptr)},
+      {"attempts", job.attempts},
+      {"cancel_requested", job.cancel_requested},
+      {"links",
+       {{"self", base}, {"result", base + "/result"}, {"flow", base + "/flow"}, {"snapshots", base + "/snapshots"}}}};
   j["sweep_id"] = job.sweep_id ? json(*job.sweep_id) : json(nullptr);
   if (job.state == JobState::failed) j["error"] = job.error.value_or("");
   return j;
@@ -176,9 +176,10 @@ std::optional<Problem> check_limits(const Limits& limits, const sim::Params& p) 
                                                  std::to_string(limits.max_periods) + ", got " +
                                                  std::to_string(std::int64_t(periods)));
   if (p.particles * periods > limits.max_work)
-    return limit_exceeded("particles", "the work of one job, particles x (periods_transient + periods_measure), "
-                                       "must be at most " + json(limits.max_work).dump() + ", got " +
-                                           json(p.particles * periods).dump());
+    return limit_exceeded("particles",
+                          "the work of one job, particles x (periods_transient + periods_measure), "
+                          "must be at most " +
+                              json(limits.max_work).dump() + ", got " + json(p.particles * periods).dump());
   const double steps = sim::derive(p).min_steps;
   const auto steps_text = [&] {
     return "these parameters take at least " + json(steps).dump() +
@@ -249,8 +250,10 @@ Reply JobService::list(const ListQuery& q) {
     state = store::parse_job_state(*q.state);
     if (!state)
       return Reply::of({400, "Validation failed", "state must be one of queued, running, succeeded, failed, cancelled",
-                        json::array({{{"field", "state"}, {"message", "must be one of queued, running, succeeded, "
-                                                                      "failed, cancelled"}}})});
+                        json::array({{{"field", "state"},
+                                      {"message",
+                                       "must be one of queued, running, succeeded, "
+                                       "failed, cancelled"}}})});
   }
   std::int64_t limit = 20;
   if (q.limit) {
@@ -265,8 +268,10 @@ Reply JobService::list(const ListQuery& q) {
     before = parse_page_token(*q.page_token);
     if (!before)
       return Reply::of({400, "Validation failed", "page_token is not one this server gave out",
-                        json::array({{{"field", "page_token"}, {"message", "must be a next_page_token from an "
-                                                                           "earlier page"}}})});
+                        json::array({{{"field", "page_token"},
+                                      {"message",
+                                       "must be a next_page_token from an "
+                                       "earlier page"}}})});
   }
   const store::JobPage page = store_.list_jobs(state, limit, before);
   json jobs = json::array();
@@ -280,7 +285,8 @@ Reply JobService::cancel(const std::string& id) {
   const std::optional<Job> before = store_.get_job(id);
   if (!before) return Reply::of(not_found("no job with id " + id));
   if (before->state == JobState::succeeded || before->state == JobState::failed)
-    return Reply::of(conflict("job " + id + " has " + state_text(before->state) + "; only a queued or running job can be cancelled"));
+    return Reply::of(conflict("job " + id + " has " + state_text(before->state) +
+                              "; only a queued or running job can be cancelled"));
   const std::optional<Job> after = store_.request_cancel(id, now_ms());
   if (!after) return Reply::of(not_found("no job with id " + id));
   if (after->state == JobState::running && on_cancel_) on_cancel_(id);
@@ -302,7 +308,8 @@ std::pair<std::optional<Job>, std::optional<Reply>> JobService::finished(const s
   if (!job) return {std::nullopt, Reply::of(not_found("no job with id " + id))};
   if (job->state == JobState::succeeded) return {std::move(job), std::nullopt};
   std::string detail = "job " + id + " is " + state_text(job->state);
-  if (job->state == JobState::queued || job->state == JobState::running) detail += "; its results exist once it has succeeded";
+  if (job->state == JobState::queued || job->state == JobState::running)
+    detail += "; its results exist once it has succeeded";
   else if (job->state == JobState::failed) detail += ": " + job->error.value_or("") + "; it has no results";
   else detail += "; it has no results";
   return {std::nullopt, Reply::of(conflict(detail))};
@@ -447,8 +454,8 @@ Reply JobService::snapshot_svg(const std::string& id, const std::string& index) 
   pic.x = s["x"].get<std::vector<double>>();
   pic.y = s["y"].get<std::vector<double>>();
   // Frames of one job line up: the range covers the bed's height above the lowest bottom.
-  pic.y_range = Range{-params.amplitude - pic.diameter,
-                      *std::max_element(pic.y.begin(), pic.y.end()) + 4 * pic.diameter};
+  pic.y_range =
+      Range{-params.amplitude - pic.diameter, *std::max_element(pic.y.begin(), pic.y.end()) + 4 * pic.diameter};
   const int period = s["period"];
   pic.title = period < 0 ? "Job " + id + ": the settled bed"
                          : "Job " + id + ": period " + std::to_string(period) + ", t = " + json(s["time"]).dump();

@@ -24,15 +24,15 @@ namespace grainflow::api {
 // of `grainflow serve`; a request beyond one is refused with the limit named.
 struct Limits {
   int max_particles = 100'000;
-  int max_periods = 100'000;                  // periods_transient + periods_measure
-  double max_work = 2e8;                      // particles x periods
+  int max_periods = 100'000;  // periods_transient + periods_measure
+  double max_work = 2e8;      // particles x periods
   // The fewest time steps the parameters imply (sim::Derived::min_steps),
   // alone and times particles: a tiny dt_max makes a period endless.
   double max_steps = 1e9;
   double max_particle_steps = 1e12;
-  int max_snapshots = 1'000;                  // per job
-  double max_snapshot_values = 2e7;           // particles x 4 x snapshots (8 bytes each)
-  std::int64_t max_queued = 1'000;            // jobs waiting; beyond: 503 with Retry-After
+  int max_snapshots = 1'000;         // per job
+  double max_snapshot_values = 2e7;  // particles x 4 x snapshots (8 bytes each)
+  std::int64_t max_queued = 1'000;   // jobs waiting; beyond: 503 with Retry-After
   int retry_after_seconds = 30;
 };
 

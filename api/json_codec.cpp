@@ -80,8 +80,11 @@ const char* schema_type(sim::ParamType type) {
 }
 
 json param_to_json(const sim::ParamInfo& info) {
-  json p = {{"name", info.name}, {"type", schema_type(info.type)}, {"default", nullptr},
-            {"default_text", info.default_text}, {"help", info.help}};
+  json p = {{"name", info.name},
+            {"type", schema_type(info.type)},
+            {"default", nullptr},
+            {"default_text", info.default_text},
+            {"help", info.help}};
   if (info.default_value) std::visit([&](const auto& x) { p["default"] = x; }, *info.default_value);
   if (info.type == sim::ParamType::text) {
     p["enum"] = info.choices;
@@ -94,10 +97,18 @@ json param_to_json(const sim::ParamInfo& info) {
 }
 
 json derived_to_json(const sim::Derived& d) {
-  return {{"k", d.k},           {"eta", d.eta},       {"omega", d.omega},
-          {"e", d.e},           {"t_col", d.t_col},   {"eta_side", d.eta_side},
-          {"eta_bottom", d.eta_bottom}, {"b", d.b},   {"Gamma", d.Gamma},
-          {"omega0", d.omega0}, {"T", d.T},           {"dt_max", d.dt_max},
+  return {{"k", d.k},
+          {"eta", d.eta},
+          {"omega", d.omega},
+          {"e", d.e},
+          {"t_col", d.t_col},
+          {"eta_side", d.eta_side},
+          {"eta_bottom", d.eta_bottom},
+          {"b", d.b},
+          {"Gamma", d.Gamma},
+          {"omega0", d.omega0},
+          {"T", d.T},
+          {"dt_max", d.dt_max},
           {"columns", d.columns}};
 }
 
@@ -151,13 +162,21 @@ json flow_to_json(const sim::FlowField& f, const std::vector<double>& row_flow, 
               {"rows", f.rows},
               {"cells", std::move(cells)},
               {"row_flow", row_flow}};
-  if (errors && errors->row_flow_corrected.size() == row_flow.size()) out["row_flow_corrected"] = errors->row_flow_corrected;
+  if (errors && errors->row_flow_corrected.size() == row_flow.size())
+    out["row_flow_corrected"] = errors->row_flow_corrected;
   return out;
 }
 
 json snapshot_to_json(const sim::Snapshot& s) {
-  return {{"index", s.index}, {"period", s.period}, {"time", s.time}, {"bottom_y", s.bottom_y},
-          {"particles", s.x.size()}, {"x", s.x}, {"y", s.y}, {"vx", s.vx}, {"vy", s.vy}};
+  return {{"index", s.index},
+          {"period", s.period},
+          {"time", s.time},
+          {"bottom_y", s.bottom_y},
+          {"particles", s.x.size()},
+          {"x", s.x},
+          {"y", s.y},
+          {"vx", s.vx},
+          {"vy", s.vy}};
 }
 
 json field_errors_to_json(const std::vector<sim::FieldError>& errors) {

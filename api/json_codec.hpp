@@ -48,7 +48,7 @@ struct FlowErrors {
 // with errors, per cell jx_stderr, jy_stderr and significant
 // (sim::significant), and row_flow_corrected.
 nlohmann::json flow_to_json(const sim::FlowField&, const std::vector<double>& row_flow, double cell_size,
-                  const FlowErrors* errors = nullptr);
+                            const FlowErrors* errors = nullptr);
 
 nlohmann::json snapshot_to_json(const sim::Snapshot&);
 

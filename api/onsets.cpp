@@ -37,7 +37,9 @@ struct Spec {
             {"seeds", seeds},
             {"tolerance", tolerance},
             {"runs_per_round", runs_per_round},
-            {"budget", {{"max_runs", max_runs}, {"max_particle_steps", max_particle_steps ? json(*max_particle_steps) : json(nullptr)}}},
+            {"budget",
+             {{"max_runs", max_runs},
+              {"max_particle_steps", max_particle_steps ? json(*max_particle_steps) : json(nullptr)}}},
             {"method", "hinge_J2_corrected"}};
   }
   static Spec from_json(const json& j) {
@@ -50,7 +52,8 @@ struct Spec {
     s.tolerance = j["tolerance"];
     s.runs_per_round = j["runs_per_round"];
     s.max_runs = j["budget"]["max_runs"];
-    if (j["budget"]["max_particle_steps"].is_number()) s.max_particle_steps = j["budget"]["max_particle_steps"].get<double>();
+    if (j["budget"]["max_particle_steps"].is_number())
+      s.max_particle_steps = j["budget"]["max_particle_steps"].get<double>();
     return s;
   }
 };
@@ -63,7 +66,8 @@ std::optional<Job> child_job(const json& base, double gamma, int seed, std::int6
   p["gamma"] = gamma;
   p["seed"] = seed;
   ParsedParams parsed = params_from_json(p);
-  for (sim::FieldError& e : parsed.errors) e.field = e.field == "gamma" ? gamma_field : e.field.empty() ? "base" : "base." + e.field;
+  for (sim::FieldError& e : parsed.errors)
+    e.field = e.field == "gamma" ? gamma_field : e.field.empty() ? "base" : "base." + e.field;
   if (!parsed.errors.empty()) {
     sim::merge_errors(errors, parsed.errors);
     return std::nullopt;
@@ -85,8 +89,7 @@ void integer_member(const json& doc, const char* key, const std::string& field, 
   const json& v = doc[key];
   if (!v.is_number_integer() || v.get<std::int64_t>() < lo || v.get<std::int64_t>() > hi)
     errors.push_back({field, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi)});
-  else
-    out = v.get<int>();
+  else out = v.get<int>();
 }
 
 void unknown_members(const json& doc, const std::string& prefix, const std::vector<std::string>& known,
@@ -153,14 +156,16 @@ int advance_one(store::JobStore& store, const std::string& id) {
 
   store::OnsetRound round;
   round.after_rounds = onset->rounds;
-  const auto failed_child = std::find_if(children.begin(), children.end(), [](const Job& j) { return j.state == JobState::failed; });
+  const auto failed_child =
+      std::find_if(children.begin(), children.end(), [](const Job& j) { return j.state == JobState::failed; });
   if (failed_child != children.end()) {
     entry["stop"] = "failed";
     entry["reason"] = "run " + failed_child->id + " failed: " + failed_child->error.value_or("");
     round.finished_state = "failed";
   } else {
     const std::map<double, std::vector<const Job*>> points = by_gamma(children);
-    const sim::StudyDecision d = sim::plan_next_round(corrected_points(points), spec.settings(), runs_left(spec, children, spent));
+    const sim::StudyDecision d =
+        sim::plan_next_round(corrected_points(points), spec.settings(), runs_left(spec, children, spent));
     entry["gamma_c"] = estimate_json(d);
     entry["reason"] = d.reason;
     entry["stop"] = d.stop == sim::StudyStop::none ? json(nullptr) : json(sim::to_string(d.stop));
@@ -174,7 +179,8 @@ int advance_one(store::JobStore& store, const std::string& id) {
       if (auto it = points.find(p.gamma); it != points.end())
         for (const Job* j : it->second) seed = std::max(seed, json::parse(j->params_json).value("seed", 0));
       for (int k = 0; k < p.runs; ++k)
-        if (auto job = child_job(spec.base, p.gamma, seed + 1 + k, now, errors, "gamma")) round.children.push_back(std::move(*job));
+        if (auto job = child_job(spec.base, p.gamma, seed + 1 + k, now, errors, "gamma"))
+          round.children.push_back(std::move(*job));
     }
     entry["next"] = next;
     if (!errors.empty()) {
@@ -194,9 +200,11 @@ int advance_one(store::JobStore& store, const std::string& id) {
 
 std::string onset_state(const store::Onset& onset, const std::vector<Job>& children) {
   if (onset.finished_state) return *onset.finished_state;
-  const bool all_terminal = std::all_of(children.begin(), children.end(), [](const Job& j) { return store::is_terminal(j.state); });
+  const bool all_terminal =
+      std::all_of(children.begin(), children.end(), [](const Job& j) { return store::is_terminal(j.state); });
   if (onset.cancel_requested) return all_terminal ? "cancelled" : "running";
-  const bool started = onset.rounds > 1 || std::any_of(children.begin(), children.end(), [](const Job& j) { return j.state != JobState::queued; });
+  const bool started = onset.rounds > 1 || std::any_of(children.begin(), children.end(),
+                                                       [](const Job& j) { return j.state != JobState::queued; });
   return started ? "running" : "queued";
 }
 
@@ -211,15 +219,19 @@ int advance_onsets(store::JobStore& store, const std::optional<std::string>& ons
 
 OnsetService::OnsetService(store::JobStore& store, Limits limits, OnsetLimits onset_limits,
                            std::function<void()> on_submit, std::function<void(const std::string&)> on_cancel)
-    : store_(store), limits_(limits), onset_limits_(onset_limits), on_submit_(std::move(on_submit)),
+    : store_(store),
+      limits_(limits),
+      onset_limits_(onset_limits),
+      on_submit_(std::move(on_submit)),
       on_cancel_(std::move(on_cancel)) {}
 
 Reply OnsetService::create(const std::string& body, const std::optional<std::string>& idempotency_key) {
   json doc;
   if (auto problem = parse_request(body, idempotency_key, doc)) return Reply::of(*problem);
   if (!doc.is_object())
-    return Reply::of(validation_failed({{"", "the body must be a JSON object: {\"base\": {...}, \"gamma\": {\"from\": 1.0, "
-                                             "\"to\": 2.0}, \"tolerance\": 0.02, \"budget\": {\"max_runs\": 100}}"}}));
+    return Reply::of(validation_failed({{"",
+                                         "the body must be a JSON object: {\"base\": {...}, \"gamma\": {\"from\": 1.0, "
+                                         "\"to\": 2.0}, \"tolerance\": 0.02, \"budget\": {\"max_runs\": 100}}"}}));
   std::vector<sim::FieldError> errors;
   unknown_members(doc, "", {"base", "gamma", "seeds", "tolerance", "budget", "runs_per_round"}, errors);
   Spec spec;
@@ -230,12 +242,15 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
 
   const json gamma = doc.value("gamma", json(nullptr));
   if (!gamma.is_object()) {
-    errors.push_back({"gamma", "must be {\"from\": number, \"to\": number} with optional \"points\" (the coarse grid, "
-                               "3 to " + std::to_string(max_points) + ")"});
+    errors.push_back({"gamma",
+                      "must be {\"from\": number, \"to\": number} with optional \"points\" (the coarse grid, "
+                      "3 to " +
+                          std::to_string(max_points) + ")"});
   } else {
     unknown_members(gamma, "gamma.", {"from", "to", "points"}, errors);
     for (const char* key : {"from", "to"})
-      if (!gamma.contains(key) || !gamma[key].is_number()) errors.push_back({std::string("gamma.") + key, "must be a number"});
+      if (!gamma.contains(key) || !gamma[key].is_number())
+        errors.push_back({std::string("gamma.") + key, "must be a number"});
     if (gamma.value("from", json()).is_number() && gamma.value("to", json()).is_number()) {
       spec.from = gamma["from"];
       spec.to = gamma["to"];
@@ -253,8 +268,7 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
     if (!t.is_number() || !(t.get<double>() >= min_tolerance) || (width > 0 && !(t.get<double>() <= width)))
       errors.push_back({"tolerance", "must be a number from " + json(min_tolerance).dump() + " to the range's width" +
                                          (width > 0 ? " (gamma.to - gamma.from = " + json(width).dump() + ")" : "")});
-    else
-      spec.tolerance = t;
+    else spec.tolerance = t;
   }
   const int max_runs = onset_limits_.max_runs;
   if (doc.contains("budget")) {
@@ -267,9 +281,9 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
       if (b.contains("max_particle_steps")) {
         const json& ps = b["max_particle_steps"];
         if (!ps.is_number() || !(ps.get<double>() > 0) || !(ps.get<double>() <= max_particle_steps_budget))
-          errors.push_back({"budget.max_particle_steps", "must be a number above 0 and at most " + json(max_particle_steps_budget).dump()});
-        else
-          spec.max_particle_steps = ps.get<double>();
+          errors.push_back({"budget.max_particle_steps",
+                            "must be a number above 0 and at most " + json(max_particle_steps_budget).dump()});
+        else spec.max_particle_steps = ps.get<double>();
       }
     }
   }
@@ -277,8 +291,9 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
     errors.push_back({"budget.max_runs", "must be at least the coarse round's gamma.points x seeds = " +
                                              std::to_string(spec.points * spec.seeds) + " runs"});
   if (errors.empty() && spec.points * spec.seeds > limits_.max_queued)
-    errors.push_back({"gamma.points", "the coarse round of gamma.points x seeds = " + std::to_string(spec.points * spec.seeds) +
-                                          " runs is more than this server queues (" + std::to_string(limits_.max_queued) + ")"});
+    errors.push_back(
+        {"gamma.points", "the coarse round of gamma.points x seeds = " + std::to_string(spec.points * spec.seeds) +
+                             " runs is more than this server queues (" + std::to_string(limits_.max_queued) + ")"});
   if (!errors.empty()) return Reply::of(validation_failed(errors));
 
   std::vector<Job> children;
@@ -292,7 +307,8 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
     }
   if (!errors.empty()) return Reply::of(validation_failed(errors));
   for (const Job& child : children)
-    if (auto problem = check_limits(limits_, sim::with_defaults(params_from_json(json::parse(child.params_json)).params)))
+    if (auto problem =
+            check_limits(limits_, sim::with_defaults(params_from_json(json::parse(child.params_json)).params)))
       return Reply::of(*problem);
 
   // The spec as understood, defaults filled in: what a reader needs to repeat it.
@@ -335,23 +351,24 @@ json OnsetService::onset_to_json(const store::Onset& onset, bool with_points) {
   const double spent = particle_steps(children);
   const json history = json::parse(onset.history_json);
   const std::string base = "/v1/onsets/" + onset.id;
-  json j = {{"id", onset.id},
-            {"state", onset_state(onset, children)},
-            {"created_at", rfc3339(onset.created_at_ms)},
-            {"finished_at", onset.finished_at_ms ? json(rfc3339(*onset.finished_at_ms)) : json(nullptr)},
-            {"cancel_requested", onset.cancel_requested},
-            {"spec", spec.to_json()},
-            {"progress",
-             {{"rounds", onset.rounds},
-              {"runs_total", children.size()},
-              {"runs_finished", finished},
-              {"runs_by_state", by_state},
-              {"max_runs", spec.max_runs},
-              {"particle_steps", spent},
-              {"max_particle_steps", spec.max_particle_steps ? json(*spec.max_particle_steps) : json(nullptr)}}},
-            {"gamma_c", history.empty() || !history.back().contains("gamma_c") ? json(nullptr) : history.back()["gamma_c"]},
-            {"outcome", nullptr},
-            {"links", {{"self", base}}}};
+  json j = {
+      {"id", onset.id},
+      {"state", onset_state(onset, children)},
+      {"created_at", rfc3339(onset.created_at_ms)},
+      {"finished_at", onset.finished_at_ms ? json(rfc3339(*onset.finished_at_ms)) : json(nullptr)},
+      {"cancel_requested", onset.cancel_requested},
+      {"spec", spec.to_json()},
+      {"progress",
+       {{"rounds", onset.rounds},
+        {"runs_total", children.size()},
+        {"runs_finished", finished},
+        {"runs_by_state", by_state},
+        {"max_runs", spec.max_runs},
+        {"particle_steps", spent},
+        {"max_particle_steps", spec.max_particle_steps ? json(*spec.max_particle_steps) : json(nullptr)}}},
+      {"gamma_c", history.empty() || !history.back().contains("gamma_c") ? json(nullptr) : history.back()["gamma_c"]},
+      {"outcome", nullptr},
+      {"links", {{"self", base}}}};
   if (onset.finished_state) {
     const json& last = history.back();
     j["outcome"] = {{"stop", last["stop"]}, {"reason", last["reason"]}, {"converged", last["stop"] == "tolerance"}};
@@ -364,8 +381,8 @@ json OnsetService::onset_to_json(const store::Onset& onset, bool with_points) {
       ids.push_back(job->id);
       seeds.push_back(json::parse(job->params_json).value("seed", 0));
     }
-    const std::vector<double> J = results(jobs, "J"), J_se = results(jobs, "J_stderr"), J2c = results(jobs, "J2_corrected"),
-                              J2c_se = results(jobs, "J2_corrected_stderr");
+    const std::vector<double> J = results(jobs, "J"), J_se = results(jobs, "J_stderr"),
+                              J2c = results(jobs, "J2_corrected"), J2c_se = results(jobs, "J2_corrected_stderr");
     points.push_back({{"gamma", gamma},
                       {"seeds", seeds},
                       {"J", stats_json(J, &J_se)},
@@ -391,8 +408,9 @@ Reply OnsetService::list(const ListQuery& q) {
   const store::OnsetPage page = store_.list_onsets(limit, before);
   json onsets = json::array();
   for (const store::Onset& o : page.onsets) onsets.push_back(onset_to_json(o, false));
-  return Reply::ok({{"onsets", std::move(onsets)},
-                    {"next_page_token", page.next_before_seq ? json(page_token(*page.next_before_seq)) : json(nullptr)}});
+  return Reply::ok(
+      {{"onsets", std::move(onsets)},
+       {"next_page_token", page.next_before_seq ? json(page_token(*page.next_before_seq)) : json(nullptr)}});
 }
 
 Reply OnsetService::cancel(const std::string& id) {

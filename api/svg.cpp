@@ -77,7 +77,8 @@ std::vector<Tick> nice_ticks(Range r, int target) {
   const int decimals = std::max(0, -int(std::floor(std::log10(step) + 1e-9)));
   std::vector<Tick> ticks;
   // Multiples of the step rather than a running sum, which drifts.
-  for (double k = std::ceil(r.lo / step - 1e-9); k * step <= r.hi + 1e-9 * step; ++k) ticks.push_back({k * step, num(k * step, decimals)});
+  for (double k = std::ceil(r.lo / step - 1e-9); k * step <= r.hi + 1e-9 * step; ++k)
+    ticks.push_back({k * step, num(k * step, decimals)});
   return ticks;
 }
 
@@ -155,7 +156,8 @@ class Svg {
   // margin keeps a point that sits on an axis whole.
   void begin_clip(const Frame& f) {
     out_ += "<clipPath id=\"plot-area\"><rect x=\"" + num(f.left - 5) + "\" y=\"" + num(f.top - 5) + "\" width=\"" +
-            num(f.width + 10) + "\" height=\"" + num(f.height + 10) + "\"/></clipPath>\n<g clip-path=\"url(#plot-area)\">\n";
+            num(f.width + 10) + "\" height=\"" + num(f.height + 10) +
+            "\"/></clipPath>\n<g clip-path=\"url(#plot-area)\">\n";
   }
   void end_clip() { out_ += "</g>\n"; }
 
@@ -187,7 +189,8 @@ void y_axis(Svg& svg, const Frame& f, const std::vector<Tick>& ticks, std::strin
     if (!t.label.empty()) svg.text(f.left - 9, y + 4, t.label, "text-anchor=\"end\"");
   }
   const double x = f.left - 48, y = f.top + f.height / 2;
-  svg.text(x, y, label, "class=\"axis-label\" text-anchor=\"middle\" transform=\"rotate(-90 " + num(x) + " " + num(y) + ")\"");
+  svg.text(x, y, label,
+           "class=\"axis-label\" text-anchor=\"middle\" transform=\"rotate(-90 " + num(x) + " " + num(y) + ")\"");
 }
 
 // Ticks at every multiple of unit in r, labelled at every `every`.
@@ -244,8 +247,7 @@ std::string snapshot_svg(const SnapshotPicture& p) {
   const double every = label_every(d, scale, 28);
   x_axis(svg, f, unit_ticks({0, W}, d, every), "x (units of length; cells of d = " + num(d) + " marked)");
   y_axis(svg, f, unit_ticks(yr, d, every), "y (units of length)");
-  svg.text(f.right(), f.bottom() + 58,
-           std::to_string(n) + " particles, bottom at y_b = " + num(p.bottom_y, 3),
+  svg.text(f.right(), f.bottom() + 58, std::to_string(n) + " particles, bottom at y_b = " + num(p.bottom_y, 3),
            "class=\"note\" text-anchor=\"end\"");
   return svg.finish();
 }
@@ -307,10 +309,11 @@ std::string flow_svg(const FlowPicture& p) {
   const double ly = f.bottom() + 68;
   if (J_max > 0) {
     svg.line(f.left, ly, f.left + 0.9 * cell_px, ly, "class=\"legend-arrow\" marker-end=\"url(#head)\"");
-    svg.text(f.left + 0.9 * cell_px + 8, ly + 4,
-             "|J(X,Y)| = " + sig(J_max) + " cells per period (the largest)", "class=\"note\"");
+    svg.text(f.left + 0.9 * cell_px + 8, ly + 4, "|J(X,Y)| = " + sig(J_max) + " cells per period (the largest)",
+             "class=\"note\"");
     if (faint > 0)
-      svg.text(f.left, ly + 20, "faint: " + std::to_string(faint) + " cells whose flow is within 2 standard errors of 0",
+      svg.text(f.left, ly + 20,
+               "faint: " + std::to_string(faint) + " cells whose flow is within 2 standard errors of 0",
                "class=\"note\"");
   } else {
     svg.text(f.left, ly + 4, "no flow: J(X,Y) = 0 in every cell", "class=\"note\"");
@@ -349,7 +352,9 @@ std::string curve_svg(const CurvePicture& p) {
   svg.path(grid, "grid");
 
   svg.begin_clip(f);
-  if (p.gamma_c) svg.rect(f.px(p.gamma_c->low), f.top, f.px(p.gamma_c->high) - f.px(p.gamma_c->low), f.height, "class=\"gamma-c-band\"");
+  if (p.gamma_c)
+    svg.rect(f.px(p.gamma_c->low), f.top, f.px(p.gamma_c->high) - f.px(p.gamma_c->low), f.height,
+             "class=\"gamma-c-band\"");
   if (!p.fit.empty()) {
     std::string points;
     for (const XY& q : p.fit) {
@@ -391,7 +396,8 @@ std::string curve_svg(const CurvePicture& p) {
   x_axis(svg, f, xt, p.x_label);
   y_axis(svg, f, yt, p.y_label);
   svg.text(f.right(), f.bottom() + 62,
-           std::string(p.stderr_bars ? "error bars: ±1 standard error of the seed mean" : "error bars: ±1 standard deviation over seeds") +
+           std::string(p.stderr_bars ? "error bars: ±1 standard error of the seed mean"
+                                     : "error bars: ±1 standard deviation over seeds") +
                (second.empty() ? "" : "; open: " + p.second_label) + (p.gamma_c ? "; band: 16–84% of Γc" : ""),
            "class=\"note\" text-anchor=\"end\"");
   return svg.finish();

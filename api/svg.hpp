@@ -26,9 +26,9 @@ struct Range {
 // Fig. 2: the particles in the vessel at one moment, in the lab frame
 // (length units, y up, the bottom's rest position at y = 0).
 struct SnapshotPicture {
-  double width = 26;     // W, between the inner faces of the side walls
-  double diameter = 2;   // d
-  double bottom_y = 0;   // y_b at that moment
+  double width = 26;             // W, between the inner faces of the side walls
+  double diameter = 2;           // d
+  double bottom_y = 0;           // y_b at that moment
   std::vector<double> x{}, y{};  // particle centres, same length
   std::string title{};
   // The vertical extent drawn. A snapshot player passes the same range for
@@ -53,10 +53,10 @@ struct FlowCell {
 // Fig. 3: the flow field on the cell grid (vessel frame).
 struct FlowPicture {
   int columns = 13, rows = 0;
-  double cell_size = 2;  // d, in length units
+  double cell_size = 2;           // d, in length units
   std::vector<FlowCell> cells{};  // cells with zero flow may be left out
-  int Ybar = 0;          // floor(h_s / d), the row of the static surface
-  double width = 26;     // W, where the right wall is drawn
+  int Ybar = 0;                   // floor(h_s / d), the row of the static surface
+  double width = 26;              // W, where the right wall is drawn
   std::string title{};
 };
 
@@ -97,7 +97,7 @@ struct CurvePicture {
   std::string second_label{};
   std::optional<Critical> gamma_c{};
   std::string gamma_c_label{};  // the method, shown beside the value
-  std::vector<XY> fit{};  // an optional model curve, e.g. the hinge fit
+  std::vector<XY> fit{};        // an optional model curve, e.g. the hinge fit
   std::string title{};
 };
 

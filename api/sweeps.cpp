@@ -55,18 +55,21 @@ std::vector<json> axis_values(const json& v, const std::string& name, bool integ
   } else if (v.is_object() && !integers) {
     const std::size_t before = errors.size();
     for (const auto& [key, value] : v.items())
-      if (key != "from" && key != "to" && key != "step") errors.push_back({name + "." + key, "unknown member; use from, to, step"});
+      if (key != "from" && key != "to" && key != "step")
+        errors.push_back({name + "." + key, "unknown member; use from, to, step"});
     for (const char* key : {"from", "to", "step"})
       if (!v.contains(key) || !v[key].is_number()) errors.push_back({name + "." + key, "must be a number"});
     if (errors.size() > before) return {};
     const double from = v["from"], to = v["to"], step = v["step"];
     if (!(step > 0)) errors.push_back({name + ".step", "must be > 0"});
     else if (!(to >= from)) errors.push_back({name + ".to", "must be >= from"});
-    else if ((to - from) / step + 1 > max_values) errors.push_back({name, "gives more than " + std::to_string(max_values) + " values"});
+    else if ((to - from) / step + 1 > max_values)
+      errors.push_back({name, "gives more than " + std::to_string(max_values) + " values"});
     else
       for (double x : range_values(from, to, step)) out.emplace_back(x);
   } else {
-    errors.push_back({name, integers ? "must be a count or a list of integers" : "must be a list of numbers or {\"from\", \"to\", \"step\"}"});
+    errors.push_back({name, integers ? "must be a count or a list of integers"
+                                     : "must be a list of numbers or {\"from\", \"to\", \"step\"}"});
   }
   if (int(out.size()) > max_values) errors.push_back({name, "has more than " + std::to_string(max_values) + " values"});
   return out;
@@ -144,12 +147,14 @@ json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2
 json onset_json(const sim::OnsetEstimate& est, const std::string& method) {
   json g = {{"found", est.found}, {"method", method}, {"reason", est.reason}};
   if (method == "hinge_J")
-    g["description"] = "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means of J, unweighted; bootstrap over seeds. "
-                       "J carries the finite-run noise, so this Gamma_c moves with the run length";
+    g["description"] =
+        "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means of J, unweighted; bootstrap over seeds. "
+        "J carries the finite-run noise, so this Gamma_c moves with the run length";
   else
-    g["description"] = "hinge fit J2_corrected = J0 + A max(0, Gamma - Gamma_c) to the seed means of the noise-corrected J^2, "
-                       "weighted by 1/stderr^2; band: 16th-84th percentiles of a parametric bootstrap of the point means "
-                       "from their standard errors (docs/statistics.md)";
+    g["description"] =
+        "hinge fit J2_corrected = J0 + A max(0, Gamma - Gamma_c) to the seed means of the noise-corrected J^2, "
+        "weighted by 1/stderr^2; band: 16th-84th percentiles of a parametric bootstrap of the point means "
+        "from their standard errors (docs/statistics.md)";
   if (est.found) {
     g["value"] = est.fit.gamma_c;
     g["std"] = est.gamma_c_std;
@@ -175,19 +180,27 @@ std::vector<double> results(const std::vector<const Job*>& jobs, const char* key
 
 SweepService::SweepService(store::JobStore& store, Limits limits, SweepLimits sweep_limits,
                            std::function<void()> on_submit, std::function<void(const std::string&)> on_cancel)
-    : store_(store), limits_(limits), sweep_limits_(sweep_limits), on_submit_(std::move(on_submit)),
+    : store_(store),
+      limits_(limits),
+      sweep_limits_(sweep_limits),
+      on_submit_(std::move(on_submit)),
       on_cancel_(std::move(on_cancel)) {}
 
 Reply SweepService::create(const std::string& body, const std::optional<std::string>& idempotency_key) {
   json doc;
   if (auto problem = parse_request(body, idempotency_key, doc)) return Reply::of(*problem);
   std::vector<sim::FieldError> errors;
-  if (!doc.is_object()) return Reply::of(validation_failed({{"", "the body must be a JSON object: {\"base\": {...}, \"gamma\": [...], \"seeds\": N}"}}));
+  if (!doc.is_object())
+    return Reply::of(
+        validation_failed({{"", "the body must be a JSON object: {\"base\": {...}, \"gamma\": [...], \"seeds\": N}"}}));
   for (const auto& [key, value] : doc.items())
-    if (key != "base" && key != "onset_method" && std::find(std::begin(axis_names), std::end(axis_names), key) == std::end(axis_names))
-      errors.push_back({key, "unknown member; a sweep has base, gamma, seeds, restitution, collision_time, onset_method"});
+    if (key != "base" && key != "onset_method" &&
+        std::find(std::begin(axis_names), std::end(axis_names), key) == std::end(axis_names))
+      errors.push_back(
+          {key, "unknown member; a sweep has base, gamma, seeds, restitution, collision_time, onset_method"});
   const json method = doc.value("onset_method", json(onset_methods[0]));
-  if (!method.is_string() || std::find(std::begin(onset_methods), std::end(onset_methods), method.get<std::string>()) == std::end(onset_methods))
+  if (!method.is_string() || std::find(std::begin(onset_methods), std::end(onset_methods), method.get<std::string>()) ==
+                                 std::end(onset_methods))
     errors.push_back({"onset_method", "must be \"hinge_J2_corrected\" (the default) or \"hinge_J\""});
   const json base = doc.value("base", json::object());
   if (!base.is_object()) errors.push_back({"base", "must be an object of run parameters"});
@@ -200,12 +213,15 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
                                   : "";
   Axes axes;
   if (doc.contains("gamma")) axes.gamma = axis_values(doc["gamma"], "gamma", false, errors, max);
-  if (doc.contains("restitution")) axes.restitution = axis_values(doc["restitution"], "restitution", false, errors, max);
-  if (doc.contains("collision_time")) axes.collision_time = axis_values(doc["collision_time"], "collision_time", false, errors, max);
+  if (doc.contains("restitution"))
+    axes.restitution = axis_values(doc["restitution"], "restitution", false, errors, max);
+  if (doc.contains("collision_time"))
+    axes.collision_time = axis_values(doc["collision_time"], "collision_time", false, errors, max);
   if (doc.contains("seeds")) {
     const json& s = doc["seeds"];
     if (s.is_number_integer()) {
-      if (s.get<std::int64_t>() < 1 || s.get<std::int64_t>() > max) errors.push_back({"seeds", "a count must be from 1 to " + std::to_string(max) + max_why});
+      if (s.get<std::int64_t>() < 1 || s.get<std::int64_t>() > max)
+        errors.push_back({"seeds", "a count must be from 1 to " + std::to_string(max) + max_why});
       else
         for (int i = 1; i <= s.get<int>(); ++i) axes.seeds.emplace_back(i);
     } else {
@@ -215,14 +231,17 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   if (!errors.empty()) return Reply::of(validation_failed(errors));
 
   const auto or_base = [&](const std::vector<json>& axis, const char* name) {
-    return axis.empty() ? std::vector<json>{base.is_object() && base.contains(name) ? base[name] : json(nullptr)} : axis;
+    return axis.empty() ? std::vector<json>{base.is_object() && base.contains(name) ? base[name] : json(nullptr)}
+                        : axis;
   };
   const std::vector<json> gammas = or_base(axes.gamma, "gamma"), seeds = or_base(axes.seeds, "seed"),
-                          es = or_base(axes.restitution, "restitution"), ts = or_base(axes.collision_time, "collision_time");
+                          es = or_base(axes.restitution, "restitution"),
+                          ts = or_base(axes.collision_time, "collision_time");
   const double combinations = double(gammas.size()) * seeds.size() * es.size() * ts.size();
   if (combinations > max)
-    return Reply::of(validation_failed({{"gamma", "the sweep has " + json(combinations).dump() + " combinations; at most " +
-                                                      std::to_string(max) + " are allowed" + max_why}}));
+    return Reply::of(
+        validation_failed({{"gamma", "the sweep has " + json(combinations).dump() + " combinations; at most " +
+                                         std::to_string(max) + " are allowed" + max_why}}));
 
   std::vector<Job> children;
   std::vector<sim::FieldError> child_errors;  // each field once, from the first child that has it
@@ -232,13 +251,15 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
       for (const json& g : gammas)
         for (const json& seed : seeds) {
           json p = base;
-          for (const auto& [name, value] : {std::pair{"gamma", g}, {"seed", seed}, {"restitution", e}, {"collision_time", t}})
+          for (const auto& [name, value] :
+               {std::pair{"gamma", g}, {"seed", seed}, {"restitution", e}, {"collision_time", t}})
             if (!value.is_null()) p[name] = value;
           ParsedParams parsed = params_from_json(p);
           if (!parsed.errors.empty()) {
             // A bad swept value is named by its axis, anything else by its place in base.
             for (sim::FieldError& err : parsed.errors) {
-              const bool swept = (err.field == "gamma" && !axes.gamma.empty()) || (err.field == "seed" && !axes.seeds.empty()) ||
+              const bool swept = (err.field == "gamma" && !axes.gamma.empty()) ||
+                                 (err.field == "seed" && !axes.seeds.empty()) ||
                                  (err.field == "restitution" && !axes.restitution.empty()) ||
                                  (err.field == "collision_time" && !axes.collision_time.empty());
               if (err.field == "seed" && swept) err.field = "seeds";
@@ -354,8 +375,11 @@ json SweepService::sweep_to_json(const store::Sweep& sweep, bool with_curves) {
           corrected.has_first_significant ? json(corrected.first_significant) : json(nullptr);
       gamma_c = methods[spec_method(sweep)];
     }
-    curves.push_back({{"restitution", c.restitution}, {"collision_time", c.collision_time}, {"points", points},
-                      {"gamma_c", gamma_c}, {"gamma_c_methods", methods}});
+    curves.push_back({{"restitution", c.restitution},
+                      {"collision_time", c.collision_time},
+                      {"points", points},
+                      {"gamma_c", gamma_c},
+                      {"gamma_c_methods", methods}});
   }
   j["curves"] = std::move(curves);
   return j;
@@ -388,8 +412,9 @@ Reply SweepService::list(const ListQuery& q) {
   const store::SweepPage page = store_.list_sweeps(limit, before);
   json sweeps = json::array();
   for (const store::Sweep& s : page.sweeps) sweeps.push_back(sweep_to_json(s, false));
-  return Reply::ok({{"sweeps", std::move(sweeps)},
-                    {"next_page_token", page.next_before_seq ? json(page_token(*page.next_before_seq)) : json(nullptr)}});
+  return Reply::ok(
+      {{"sweeps", std::move(sweeps)},
+       {"next_page_token", page.next_before_seq ? json(page_token(*page.next_before_seq)) : json(nullptr)}});
 }
 
 Reply SweepService::cancel(const std::string& id) {
@@ -417,7 +442,8 @@ Reply SweepService::curve_svg(const std::string& id, const std::string& quantity
     pic.points.push_back({p["gamma"], p[quantity]["mean"], p[quantity]["stderr"], p[quantity]["count"]});
   if (quantity == "J")
     for (const json& p : curve["points"])
-      pic.second.push_back({p["gamma"], p["J_corrected"]["mean"], p["J_corrected"]["stderr"], p["J_corrected"]["count"]});
+      pic.second.push_back(
+          {p["gamma"], p["J_corrected"]["mean"], p["J_corrected"]["stderr"], p["J_corrected"]["count"]});
   const json& gc = curve["gamma_c"];
   if (gc.is_object() && gc.value("found", false)) {
     pic.gamma_c = Critical{gc["value"], gc["p16"], gc["p84"]};

@@ -64,11 +64,11 @@ GRAINFLOW_VARIANTS(std::int64_t, test_pairs, test_body,
 struct PairArrays {
   std::vector<double> xi, xj, yi, yj, vxi, vxj, vyi, vyj, axi, axj, ayi, ayj;
 };
-#define GRAINFLOW_PAIR_PARAMS                                                                                  \
-  (const double* __restrict xi, const double* __restrict xj, const double* __restrict yi,                     \
-   const double* __restrict yj, const double* __restrict vxi, const double* __restrict vxj,                   \
-   const double* __restrict vyi, const double* __restrict vyj, double* __restrict axi, double* __restrict axj, \
-   double* __restrict ayi, double* __restrict ayj, double k, double eta, double d, int n)
+#define GRAINFLOW_PAIR_PARAMS                                                                                          \
+  (const double* __restrict xi, const double* __restrict xj, const double* __restrict yi, const double* __restrict yj, \
+   const double* __restrict vxi, const double* __restrict vxj, const double* __restrict vyi,                           \
+   const double* __restrict vyj, double* __restrict axi, double* __restrict axj, double* __restrict ayi,               \
+   double* __restrict ayj, double k, double eta, double d, int n)
 [[gnu::always_inline]] inline void force_body GRAINFLOW_PAIR_PARAMS {
   for (int m = 0; m < n; ++m) {
     const double rx = xi[m] - xj[m], ry = yi[m] - yj[m];
@@ -172,8 +172,8 @@ void one(int n, int rounds) {
   const int nl = int(std::lround(L * n)), nt = std::max(1, int(std::lround(T * n)));
   std::vector<double> xi(static_cast<std::size_t>(nl)), xj(xi), yi(xi), yj(xi);
   PairArrays pa;
-  for (auto* v : {&pa.xi, &pa.xj, &pa.yi, &pa.yj, &pa.vxi, &pa.vxj, &pa.vyi, &pa.vyj, &pa.axi, &pa.axj, &pa.ayi,
-                  &pa.ayj})
+  for (auto* v :
+       {&pa.xi, &pa.xj, &pa.yi, &pa.yj, &pa.vxi, &pa.vxj, &pa.vyi, &pa.vyj, &pa.axi, &pa.axj, &pa.ayi, &pa.ayj})
     v->assign(std::size_t(nt), 0.0);
   {
     const auto& q = s.neighbors.part(0).pairs;
@@ -198,24 +198,29 @@ void one(int n, int rounds) {
   }
   SlotArrays sa;
   using Copy = std::pair<std::vector<double>*, const Eigen::ArrayXd*>;
-  for (auto [v, src] : std::initializer_list<Copy>{{&sa.x, &s.p.x}, {&sa.y, &s.p.y}, {&sa.vx, &s.p.vx},
-                                                   {&sa.vy, &s.p.vy}, {&sa.ax, &s.p.ax}, {&sa.ay, &s.p.ay},
-                                                   {&sa.xb, &s.p.x}, {&sa.yb, &s.p.y}})
+  for (auto [v, src] : std::initializer_list<Copy>{{&sa.x, &s.p.x},
+                                                   {&sa.y, &s.p.y},
+                                                   {&sa.vx, &s.p.vx},
+                                                   {&sa.vy, &s.p.vy},
+                                                   {&sa.ax, &s.p.ax},
+                                                   {&sa.ay, &s.p.ay},
+                                                   {&sa.xb, &s.p.x},
+                                                   {&sa.yb, &s.p.y}})
     v->assign(src->data(), src->data() + n);
 
   std::printf("%7d %6s %6.2f %6.2f", n, sim::isa_name(sim::isa()), L, T);
   const double k = s.contact.k, eta = s.contact.eta, d = s.contact.d;
   std::vector<double> limit, ours, test_ns, force_ns, slot_ns;
   for (int r = 0; r < rounds; ++r) {
-    const double t_test = per_call([&] { sink = double(test_pairs(xi.data(), xj.data(), yi.data(), yj.data(), d2, nl)); });
+    const double t_test =
+        per_call([&] { sink = double(test_pairs(xi.data(), xj.data(), yi.data(), yj.data(), d2, nl)); });
     const double t_force = per_call([&] {
-      force_pairs(pa.xi.data(), pa.xj.data(), pa.yi.data(), pa.yj.data(), pa.vxi.data(), pa.vxj.data(),
-                  pa.vyi.data(), pa.vyj.data(), pa.axi.data(), pa.axj.data(), pa.ayi.data(), pa.ayj.data(), k, eta,
-                  d, nt);
+      force_pairs(pa.xi.data(), pa.xj.data(), pa.yi.data(), pa.yj.data(), pa.vxi.data(), pa.vxj.data(), pa.vyi.data(),
+                  pa.vyj.data(), pa.axi.data(), pa.axj.data(), pa.ayi.data(), pa.ayj.data(), k, eta, d, nt);
     });
     const double t_slot = per_call([&] {
-      sink = slot_pass(sa.x.data(), sa.y.data(), sa.vx.data(), sa.vy.data(), sa.ax.data(), sa.ay.data(),
-                       sa.xb.data(), sa.yb.data(), 1e-12, 0.0, n);
+      sink = slot_pass(sa.x.data(), sa.y.data(), sa.vx.data(), sa.vy.data(), sa.ax.data(), sa.ay.data(), sa.xb.data(),
+                       sa.yb.data(), 1e-12, 0.0, n);
     });
     limit.push_back(n / (t_test + t_force + t_slot));
     test_ns.push_back(1e9 * t_test / n);
@@ -262,9 +267,11 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::printf("# L, T: listed and touching pairs per particle-step; limit: particle-steps/s of the same arithmetic\n"
-              "# on contiguous arrays (ns-*: its parts per particle-step); grainflow: its steps in the same process,\n"
-              "# per CPU second; median of %d rounds\n", rounds);
+  std::printf(
+      "# L, T: listed and touching pairs per particle-step; limit: particle-steps/s of the same arithmetic\n"
+      "# on contiguous arrays (ns-*: its parts per particle-step); grainflow: its steps in the same process,\n"
+      "# per CPU second; median of %d rounds\n",
+      rounds);
   std::printf("%7s %6s %6s %6s %7s %7s %7s %7s %7s %11s %11s %7s %11s\n", "N", "isa", "L", "T", "flops", "bytes",
               "ns-test", "ns-force", "ns-slot", "limit", "grainflow", "ratio", "flop/s@lim");
   for (int n : ns) one(n, rounds);

@@ -119,35 +119,44 @@ void checks() {
     if (s.period >= 0) vy_lo = std::min(vy_lo, test::mean(s.vy)), vy_hi = std::max(vy_hi, test::mean(s.vy));
 
   std::printf("| check of the specification | test | measured |\n|---|---|---|\n");
-  std::printf("| head-on collision: restitution within 1%% of e, duration within 2%% of t_col | `test_collision.cpp` | "
-              "%+.2f%% and %+.2f%% (e = 0.9, t_col = 0.1); %+.2f%% and %+.2f%% (e = 0.7, t_col = 0.05); the errors are "
-              "first order in dt (above) |\n",
-              100 * (c1.restitution / 0.9 - 1), 100 * (c1.duration / 0.1 - 1), 100 * (c2.restitution / 0.7 - 1),
-              100 * (c2.duration / 0.05 - 1));
-  std::printf("| eta = 0, no gravity, no walls: energy drift < 1e-4 over 1e5 verlet steps | `test_energy.cpp` | %.3g "
-              "(36 disks colliding from a lattice of spacing 2.2); the error comes from the kinks of the force where "
-              "contacts begin and end and scales as dt^2 |\n",
-              drift);
-  std::printf("| free fall y0 - t^2/2 | `test_energy.cpp` | exact to rounding with verlet (%.1g relative at t = 10) |\n",
-              fall_error);
-  std::printf("| 100 settled particles: overlap < 2%% of d, none outside | `test_run.cpp` | largest overlap %.2f%% of "
-              "d; settled at t = %.1f (%s steps) |\n",
-              100 * overlap, st.time, grouped(st.steps).c_str());
+  std::printf(
+      "| head-on collision: restitution within 1%% of e, duration within 2%% of t_col | `test_collision.cpp` | "
+      "%+.2f%% and %+.2f%% (e = 0.9, t_col = 0.1); %+.2f%% and %+.2f%% (e = 0.7, t_col = 0.05); the errors are "
+      "first order in dt (above) |\n",
+      100 * (c1.restitution / 0.9 - 1), 100 * (c1.duration / 0.1 - 1), 100 * (c2.restitution / 0.7 - 1),
+      100 * (c2.duration / 0.05 - 1));
+  std::printf(
+      "| eta = 0, no gravity, no walls: energy drift < 1e-4 over 1e5 verlet steps | `test_energy.cpp` | %.3g "
+      "(36 disks colliding from a lattice of spacing 2.2); the error comes from the kinks of the force where "
+      "contacts begin and end and scales as dt^2 |\n",
+      drift);
+  std::printf(
+      "| free fall y0 - t^2/2 | `test_energy.cpp` | exact to rounding with verlet (%.1g relative at t = 10) |\n",
+      fall_error);
+  std::printf(
+      "| 100 settled particles: overlap < 2%% of d, none outside | `test_run.cpp` | largest overlap %.2f%% of "
+      "d; settled at t = %.1f (%s steps) |\n",
+      100 * overlap, st.time, grouped(st.steps).c_str());
   std::printf("| bit-identical J, R, snapshots for the same seed | `test_run.cpp` | |\n");
   std::printf("| flow measurement on hand-made sequences | `test_flow.cpp` | |\n");
-  std::printf("| short runs: J(Gamma = 0.5) far below J(Gamma = 2.0) | `test_run.cpp` | J(0.5) = %.3g, J(2.0) = %.4g "
-              "(10 + 30 periods) |\n",
-              J_low, J_high);
-  std::printf("| `integrator` is used: one particle's free fall in a run to t = 3T/4 | `test_run.cpp` | verlet exact; euler "
-              "%.5f lower, against g t dt_max / 2 = %.5f |\n",
-              euler_ahead, t * d.dt_max / 2);
-  std::printf("| J(X,Y) averages exactly periods_measure intervals | `test_run.cpp` | recomputed from the snapshots, equal "
-              "to the last bit |\n");
-  std::printf("| samples at 3T/4, the vessel moving up | `test_run.cpp` | a bed riding the bottom at Gamma = 0.5: mean vy "
-              "%.3f-%.3f against b omega0 = %.3f |\n",
-              vy_lo, vy_hi, dr.b * dr.omega0);
-  std::printf("| rolls up in the centre, down at the walls (Gamma = 2.71); J and R of a default run there | "
-              "`test_run.cpp` | the seeds table below |\n");
+  std::printf(
+      "| short runs: J(Gamma = 0.5) far below J(Gamma = 2.0) | `test_run.cpp` | J(0.5) = %.3g, J(2.0) = %.4g "
+      "(10 + 30 periods) |\n",
+      J_low, J_high);
+  std::printf(
+      "| `integrator` is used: one particle's free fall in a run to t = 3T/4 | `test_run.cpp` | verlet exact; euler "
+      "%.5f lower, against g t dt_max / 2 = %.5f |\n",
+      euler_ahead, t * d.dt_max / 2);
+  std::printf(
+      "| J(X,Y) averages exactly periods_measure intervals | `test_run.cpp` | recomputed from the snapshots, equal "
+      "to the last bit |\n");
+  std::printf(
+      "| samples at 3T/4, the vessel moving up | `test_run.cpp` | a bed riding the bottom at Gamma = 0.5: mean vy "
+      "%.3f-%.3f against b omega0 = %.3f |\n",
+      vy_lo, vy_hi, dr.b * dr.omega0);
+  std::printf(
+      "| rolls up in the centre, down at the walls (Gamma = 2.71); J and R of a default run there | "
+      "`test_run.cpp` | the seeds table below |\n");
 }
 
 void dashpot() {
@@ -162,13 +171,15 @@ void dashpot() {
 
 void defaults() {
   const int seeds = 8;
-  std::printf("| periods_transient | periods_measure | mean J | sd | sd/mean | sd/mean of the %d-seed mean | CPU s per "
-              "run |\n|---|---|---|---|---|---|---|\n",
-              seeds);
+  std::printf(
+      "| periods_transient | periods_measure | mean J | sd | sd/mean | sd/mean of the %d-seed mean | CPU s per "
+      "run |\n|---|---|---|---|---|---|---|\n",
+      seeds);
   for (auto [transient, measure] : {std::pair{50, 200}, {100, 400}, {200, 400}, {100, 800}}) {
     std::vector<double> J;
     const double cpu0 = cpu_seconds();
-    for (int seed = 1; seed <= seeds; ++seed) J.push_back(sim::run(at(1.44, std::uint64_t(seed), transient, measure)).J);
+    for (int seed = 1; seed <= seeds; ++seed)
+      J.push_back(sim::run(at(1.44, std::uint64_t(seed), transient, measure)).J);
     const double cpu = (cpu_seconds() - cpu0) / seeds;
     const Spread s = spread(J);
     std::printf("| %d | %d | %.3f | %.3f | %.0f%% | %.0f%% | %.1f |\n", transient, measure, s.mean, s.sd,
@@ -178,8 +189,9 @@ void defaults() {
 }
 
 void seeds(const std::vector<double>& gammas, int n, int transient, int measure) {
-  std::printf("| Gamma | seed | J | R | J_y centre (columns 5-7) | J_y walls (columns 0, 12) |\n"
-              "|---|---|---|---|---|---|\n");
+  std::printf(
+      "| Gamma | seed | J | R | J_y centre (columns 5-7) | J_y walls (columns 0, 12) |\n"
+      "|---|---|---|---|---|---|\n");
   for (double gamma : gammas) {
     std::vector<double> J, R, up, down;
     for (int seed = 1; seed <= n; ++seed) {
@@ -193,8 +205,8 @@ void seeds(const std::vector<double>& gammas, int n, int transient, int measure)
     const Spread j = spread(J), q = spread(R), u = spread(up), w = spread(down);
     std::printf("| %.2f | mean +- sd | %.3f +- %.3f | %.3f +- %.3f | %+.3f +- %.3f | %+.3f +- %.3f |\n", gamma, j.mean,
                 j.sd, q.mean, q.sd, u.mean, u.sd, w.mean, w.sd);
-    std::printf("| %.2f | range | %.3f-%.3f | %.3f-%.3f | %+.3f to %+.3f | %+.3f to %+.3f |\n", gamma, j.lo, j.hi,
-                q.lo, q.hi, u.lo, u.hi, w.lo, w.hi);
+    std::printf("| %.2f | range | %.3f-%.3f | %.3f-%.3f | %+.3f to %+.3f | %+.3f to %+.3f |\n", gamma, j.lo, j.hi, q.lo,
+                q.hi, u.lo, u.hi, w.lo, w.hi);
   }
 }
 
@@ -202,19 +214,21 @@ void readme() {
   sim::Params prm;
   const sim::RunResult r = sim::run(prm);
   const sim::Derived& d = r.derived;
-  std::printf("{\"J\":%.3f,\"R\":%.3f,\"Ybar\":%d,\"surface_height\":%.2f,\"derived\":{\"k\":%.2f,\"eta\":%.4f,"
-              "\"omega0\":%.4f,\"T\":%.2f,...},\n \"steps\":%lld,\"sim_time\":%.1f,\"wall_seconds\":%.1f,...}\n",
-              r.J, r.R, r.Ybar, r.surface_height, d.k, d.eta, d.omega0, d.T, (long long)r.steps, r.sim_time,
-              r.wall_seconds);
-  std::printf("{\"cell_size\":%.1f,\"columns\":%d,\"rows\":%d,\"cells\":[{\"X\":0,\"Y\":0,\"jx\":%.1f,\"jy\":%.1f},...],"
-              "\"row_flow\":[...],\"Ybar\":%d,\"J\":%.3f}\n",
-              prm.diameter, r.flow.columns, r.flow.rows, r.flow.Jx(0, 0), r.flow.Jy(0, 0), r.Ybar, r.J);
+  std::printf(
+      "{\"J\":%.3f,\"R\":%.3f,\"Ybar\":%d,\"surface_height\":%.2f,\"derived\":{\"k\":%.2f,\"eta\":%.4f,"
+      "\"omega0\":%.4f,\"T\":%.2f,...},\n \"steps\":%lld,\"sim_time\":%.1f,\"wall_seconds\":%.1f,...}\n",
+      r.J, r.R, r.Ybar, r.surface_height, d.k, d.eta, d.omega0, d.T, (long long)r.steps, r.sim_time, r.wall_seconds);
+  std::printf(
+      "{\"cell_size\":%.1f,\"columns\":%d,\"rows\":%d,\"cells\":[{\"X\":0,\"Y\":0,\"jx\":%.1f,\"jy\":%.1f},...],"
+      "\"row_flow\":[...],\"Ybar\":%d,\"J\":%.3f}\n",
+      prm.diameter, r.flow.columns, r.flow.rows, r.flow.Jx(0, 0), r.flow.Jy(0, 0), r.Ybar, r.J);
   std::printf("steps %s, snapshots %d\n", grouped(r.steps).c_str(), r.snapshots);
 }
 
 int usage() {
-  std::fprintf(stderr, "usage: doc_figures checks | dashpot | defaults | seeds [--gamma G,G] [--seeds N] "
-                       "[--periods T,M] | readme\n");
+  std::fprintf(stderr,
+               "usage: doc_figures checks | dashpot | defaults | seeds [--gamma G,G] [--seeds N] "
+               "[--periods T,M] | readme\n");
   return 2;
 }
 

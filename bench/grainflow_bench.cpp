@@ -138,8 +138,8 @@ struct Runs {
 };
 
 void run_child(const std::string& self, int n, int threads, int steps, int reps, Runs& into) {
-  const std::string cmd = "'" + self + "' --child " + std::to_string(n) + " " + std::to_string(threads) +
-                          " " + std::to_string(steps) + " " + std::to_string(reps);
+  const std::string cmd = "'" + self + "' --child " + std::to_string(n) + " " + std::to_string(threads) + " " +
+                          std::to_string(steps) + " " + std::to_string(reps);
   FILE* f = popen(cmd.c_str(), "r");
   if (!f) throw std::runtime_error("cannot run " + cmd);
   std::vector<std::pair<double, double>> runs(static_cast<std::size_t>(reps));

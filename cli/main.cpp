@@ -168,8 +168,9 @@ int run_command(const std::vector<std::string>& args) {
     const sim::ParamInfo* info = sim::find_param(name);
     if (!info) return fail("unknown option '" + a + "'");
     auto v = parse_value(*info, value);
-    if (!v) return fail("option " + option_name(name) + ": '" + value + "' is not " +
-                        (info->type == sim::ParamType::integer ? "an integer" : "a number"));
+    if (!v)
+      return fail("option " + option_name(name) + ": '" + value + "' is not " +
+                  (info->type == sim::ParamType::integer ? "an integer" : "a number"));
     if (auto err = sim::assign(params, name, *v)) errors.push_back(*err);
   }
   sim::merge_errors(errors, sim::validate(params));

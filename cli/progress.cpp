@@ -18,8 +18,13 @@ std::string clock_text(double seconds) {
 }
 
 ProgressReport::ProgressReport(std::FILE* out, bool terminal, int particles, int periods_transient)
-    : out_(out), terminal_(terminal), particles_(particles), periods_transient_(periods_transient),
-      started_(Clock::now()), vibration_started_(started_), last_drawn_(started_) {
+    : out_(out),
+      terminal_(terminal),
+      particles_(particles),
+      periods_transient_(periods_transient),
+      started_(Clock::now()),
+      vibration_started_(started_),
+      last_drawn_(started_) {
   if (terminal_) std::fprintf(out_, "\r%s\x1b[K", line(nullptr).c_str());
   std::fflush(out_);
 }
@@ -37,11 +42,12 @@ std::string ProgressReport::line(const sim::Progress* p) const {
   if (terminal_) {
     constexpr int width = 24;
     const int filled = int(p->fraction * width);
-    std::snprintf(buf, sizeof buf, " [%s%s] %d/%d periods, %.3g particle-steps/s, %s left", std::string(filled, '#').c_str(),
-                  std::string(width - filled, '.').c_str(), p->periods_done, p->periods_total, rate, left.c_str());
+    std::snprintf(buf, sizeof buf, " [%s%s] %d/%d periods, %.3g particle-steps/s, %s left",
+                  std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), p->periods_done,
+                  p->periods_total, rate, left.c_str());
   } else {
-    std::snprintf(buf, sizeof buf, " %3d%%: %d/%d periods, %.3g particle-steps/s, %s left", int(p->fraction * 100 + 1e-9),
-                  p->periods_done, p->periods_total, rate, left.c_str());
+    std::snprintf(buf, sizeof buf, " %3d%%: %d/%d periods, %.3g particle-steps/s, %s left",
+                  int(p->fraction * 100 + 1e-9), p->periods_done, p->periods_total, rate, left.c_str());
   }
   return (terminal_ ? text : "grainflow run: " + text) + buf;
 }

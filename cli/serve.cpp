@@ -41,7 +41,7 @@ struct ServeOptions {
 struct Option {
   const char* name;
   const char* help;
-  std::function<std::string(ServeOptions&)> show;               // the default
+  std::function<std::string(ServeOptions&)> show;              // the default
   std::function<bool(ServeOptions&, const std::string&)> set;  // false: not a valid value
 };
 
@@ -61,38 +61,55 @@ bool to_double(const std::string& s, double lo, double& out) {
   return true;
 }
 
-#define INT_OPTION(NAME, HELP, FIELD, LO, HI)                                                  \
-  Option {                                                                                     \
+#define INT_OPTION(NAME, HELP, FIELD, LO, HI)                                                    \
+  Option {                                                                                       \
     NAME, HELP " (" #LO " to " #HI ")", [](ServeOptions& o) { return std::to_string(o.FIELD); }, \
-        [](ServeOptions& o, const std::string& v) { return to_int(v, LO, HI, o.FIELD); }       \
+        [](ServeOptions& o, const std::string& v) { return to_int(v, LO, HI, o.FIELD); }         \
   }
 
 const std::vector<Option>& options() {
   static const std::vector<Option> all = {
       {"host", "address to listen on; keep the loopback default unless a proxy or token guards it",
        [](ServeOptions& o) { return o.http.host; },
-       [](ServeOptions& o, const std::string& v) { o.http.host = v; return !v.empty(); }},
+       [](ServeOptions& o, const std::string& v) {
+         o.http.host = v;
+         return !v.empty();
+       }},
       INT_OPTION("port", "TCP port; 0 picks a free one", http.port, 0, 65535),
-      {"db", "SQLite database file, created with its folder if missing, or a PostgreSQL URI "
-             "(postgresql://user@host/dbname) shared by any number of nodes",
+      {"db",
+       "SQLite database file, created with its folder if missing, or a PostgreSQL URI "
+       "(postgresql://user@host/dbname) shared by any number of nodes",
        [](ServeOptions& o) { return o.db; },
-       [](ServeOptions& o, const std::string& v) { o.db = v; return !v.empty(); }},
+       [](ServeOptions& o, const std::string& v) {
+         o.db = v;
+         return !v.empty();
+       }},
       INT_OPTION("workers", "simulations run at once; serve --workers 0 is an API node only", workers, 0, 256),
-      INT_OPTION("lease-seconds", "a running job's lease, renewed by its worker; after it ends any node rescues "
-                 "the job", lease_seconds, 2, 86400),
-      {"token-file", "file holding a bearer token every route but /healthz requires "
-                     "(or set GRAINFLOW_TOKEN)",
+      INT_OPTION("lease-seconds",
+                 "a running job's lease, renewed by its worker; after it ends any node rescues "
+                 "the job",
+                 lease_seconds, 2, 86400),
+      {"token-file",
+       "file holding a bearer token every route but /healthz requires "
+       "(or set GRAINFLOW_TOKEN)",
        [](ServeOptions&) { return std::string("none"); },
-       [](ServeOptions& o, const std::string& v) { o.token_file = v; return !v.empty(); }},
+       [](ServeOptions& o, const std::string& v) {
+         o.token_file = v;
+         return !v.empty();
+       }},
       INT_OPTION("max-attempts", "runs of a job whose lease ran out before it fails", max_attempts, 1, 100),
-      INT_OPTION("max-seconds", "grainflow worker only: hand back running jobs and exit after this long "
-                 "(a Slurm allocation); 0 never", max_seconds, 0, 100'000'000),
-      INT_OPTION("stop-deadline", "seconds a stop may take; then running jobs go back to the queue without "
-                                  "a checkpoint and the process exits (status 1)",
+      INT_OPTION("max-seconds",
+                 "grainflow worker only: hand back running jobs and exit after this long "
+                 "(a Slurm allocation); 0 never",
+                 max_seconds, 0, 100'000'000),
+      INT_OPTION("stop-deadline",
+                 "seconds a stop may take; then running jobs go back to the queue without "
+                 "a checkpoint and the process exits (status 1)",
                  stop_deadline_seconds, 1, 3600),
       INT_OPTION("max-particles", "largest particles of one job", limits.max_particles, 1, 10'000'000),
       INT_OPTION("max-periods", "largest periods_transient + periods_measure", limits.max_periods, 1, 100'000'000),
-      {"max-work", "largest particles x periods of one job", [](ServeOptions& o) { return nlohmann::json(o.limits.max_work).dump(); },
+      {"max-work", "largest particles x periods of one job",
+       [](ServeOptions& o) { return nlohmann::json(o.limits.max_work).dump(); },
        [](ServeOptions& o, const std::string& v) { return to_double(v, 1, o.limits.max_work); }},
       {"max-steps", "most time steps of one job, (settle_time_max + periods T) / dt_max",
        [](ServeOptions& o) { return nlohmann::json(o.limits.max_steps).dump(); },
@@ -123,8 +140,10 @@ const std::vector<Option>& options() {
                  http.connection_threads, 1, 1024),
       INT_OPTION("max-connections", "connections open at once; beyond, new ones wait in the listen backlog",
                  http.max_connections, 1, 1'000'000),
-      INT_OPTION("listen-backlog", "connections the kernel queues before they are accepted (capped by "
-                                   "net.core.somaxconn)", http.listen_backlog, 1, 1'000'000),
+      INT_OPTION("listen-backlog",
+                 "connections the kernel queues before they are accepted (capped by "
+                 "net.core.somaxconn)",
+                 http.listen_backlog, 1, 1'000'000),
       INT_OPTION("request-timeout", "seconds a request's line, headers and body may take to arrive; then 408",
                  http.request_timeout_seconds, 1, 3600),
       INT_OPTION("max-header-count", "most request header lines; beyond, 431", http.max_header_count, 1, 10'000),
@@ -136,8 +155,10 @@ const std::vector<Option>& options() {
          o.http.max_header_bytes = std::size_t(n);
          return true;
        }},
-      INT_OPTION("write-timeout", "seconds to wait for a client to take a response", http.write_timeout_seconds, 1, 3600),
-      INT_OPTION("keep-alive-timeout", "seconds an idle connection stays open", http.keep_alive_timeout_seconds, 1, 3600),
+      INT_OPTION("write-timeout", "seconds to wait for a client to take a response", http.write_timeout_seconds, 1,
+                 3600),
+      INT_OPTION("keep-alive-timeout", "seconds an idle connection stays open", http.keep_alive_timeout_seconds, 1,
+                 3600),
   };
   return all;
 }
@@ -295,11 +316,12 @@ int serve_command(const std::vector<std::string>& args) {
     store::JobStore& store = *opened;
     server::Metrics metrics;
     server::JobQueue queue(store, metrics, o.workers, queue_options(o));
-    api::JobService jobs(store, o.limits, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
-    api::SweepService sweeps(store, o.limits, {}, [&] { queue.notify(); },
-                             [&](const std::string& id) { queue.cancel(id); });
-    api::OnsetService onsets(store, o.limits, {}, [&] { queue.notify(); },
-                             [&](const std::string& id) { queue.cancel(id); });
+    api::JobService jobs(
+        store, o.limits, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
+    api::SweepService sweeps(
+        store, o.limits, {}, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
+    api::OnsetService onsets(
+        store, o.limits, {}, [&] { queue.notify(); }, [&](const std::string& id) { queue.cancel(id); });
     server::HttpServer http(jobs, sweeps, onsets, store, metrics, o.http);
     const int port = http.bind();
     queue.start();
@@ -357,8 +379,7 @@ int worker_command(const std::vector<std::string>& args) {
     server::JobQueue queue(*store, metrics, o.workers, queue_options(o));
     queue.start();
     log("grainflow worker with %d workers, lease %d s, database %s%s", o.workers, o.lease_seconds,
-        shown_db(o.db).c_str(),
-        o.max_seconds > 0 ? (", for " + std::to_string(o.max_seconds) + " s").c_str() : "");
+        shown_db(o.db).c_str(), o.max_seconds > 0 ? (", for " + std::to_string(o.max_seconds) + " s").c_str() : "");
     int sig = 0;
     if (o.max_seconds > 0) {
       const timespec limit{o.max_seconds, 0};
@@ -366,8 +387,10 @@ int worker_command(const std::vector<std::string>& args) {
     } else {
       sigwait(&signals, &sig);
     }
-    log("%s: stopping; running jobs save a checkpoint and go back to the queue",
-        sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : "--max-seconds reached");
+    log("%s: stopping; running jobs save a checkpoint and go back to the queue", sig == SIGTERM ? "SIGTERM"
+                                                                                 : sig == SIGINT
+                                                                                     ? "SIGINT"
+                                                                                     : "--max-seconds reached");
     queue.stop();
     log("stopped");
     return 0;

@@ -23,15 +23,16 @@ namespace grainflow::fuzz {
   std::abort();
 }
 
-#define FUZZ_CHECK(cond, what)                                              \
-  do {                                                                      \
+#define FUZZ_CHECK(cond, what)                                                \
+  do {                                                                        \
     if (!(cond)) ::grainflow::fuzz::fail(std::string(#cond) + ": " + (what)); \
   } while (0)
 
 // A directory for the database, on tmpfs when there is one: SQLite syncs
 // every commit, which on a disk would make a run of creates crawl.
 inline std::string fresh_dir(const char* name) {
-  std::filesystem::path base = std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
+  std::filesystem::path base =
+      std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
   const std::filesystem::path dir = base / (std::string("grainflow-") + name + "-" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);

@@ -69,7 +69,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       break;
     }
     case 2: key = "shared-key-" + std::to_string((mode >> 2) & 3); break;
-    case 3: key = "fresh-" + std::to_string(++w.counter); twice = true; break;
+    case 3:
+      key = "fresh-" + std::to_string(++w.counter);
+      twice = true;
+      break;
   }
   const std::string context = "create(" + json(rest).dump(-1, ' ', false, json::error_handler_t::replace) + ")";
 
@@ -89,12 +92,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (twice && r.status == 201) {
     const api::Reply again = create();
     fuzz::check_reply(again, allowed, context + " again");
-    FUZZ_CHECK(again.status == 200 && again.body["id"] == r.body["id"], context + ": the same key and body made another job");
+    FUZZ_CHECK(again.status == 200 && again.body["id"] == r.body["id"],
+               context + ": the same key and body made another job");
   }
   // Keep the queue short (default max_queued 1000) so later inputs still
   // reach the insert; jobs with a shared key stay for the next inputs.
   if (r.status == 201 && (mode & 3) != 2) {
-    if (sweep) fuzz::check_reply(w.sweeps.cancel(r.body["id"]), {200}, context + ": cancel");  // children leave the queue
+    if (sweep)
+      fuzz::check_reply(w.sweeps.cancel(r.body["id"]), {200}, context + ": cancel");  // children leave the queue
     else w.store.delete_job(r.body["id"]);
   }
   return 0;

@@ -42,8 +42,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // What the store keeps and the worker reads back.
   const std::string stored = api::params_to_json(full).dump();
   const api::ParsedParams again = api::params_from_json(json::parse(stored));
-  FUZZ_CHECK(again.errors.empty(), "stored parameters " + stored + " do not parse back: " +
-                                       (again.errors.empty() ? "" : again.errors[0].field + " " + again.errors[0].message));
+  FUZZ_CHECK(again.errors.empty(),
+             "stored parameters " + stored + " do not parse back: " +
+                 (again.errors.empty() ? "" : again.errors[0].field + " " + again.errors[0].message));
   FUZZ_CHECK(api::params_to_json(again.params).dump() == stored, "the round trip changed " + stored);
   return 0;
 }

@@ -81,8 +81,8 @@ struct World {
     const store::Lease lease = store::lease_of(*store.claim_next(store::now_ms()));
     if (final_state == store::JobState::succeeded) {
       for (std::int64_t i = 0; i < 3; ++i)
-        store.add_snapshot(lease, {{i, i - 1, double(i), 0.0, 2, i == 0 ? "settled" : "sample"},
-                                   {{2, 4}, {1, 2, 3, 4, 5, 6, 7, 8}}});
+        store.add_snapshot(
+            lease, {{i, i - 1, double(i), 0.0, 2, i == 0 ? "settled" : "sample"}, {{2, 4}, {1, 2, 3, 4, 5, 6, 7, 8}}});
       store.finish_job(lease, final_state, store::now_ms(), R"({"J": 1.5, "R": 2.0, "Ybar": 3})", std::nullopt,
                        {{"flow_jx", {{2, 3}, {1, 2, 3, 4, 5, 6}}},
                         {"flow_jy", {{2, 3}, {6, 5, 4, 3, 2, 1}}},
@@ -215,7 +215,8 @@ void http_route(World& w, std::uint8_t flags, std::string target) {
   if (response.empty()) response = exchange(w.port, request);
   const std::string ctx = method + " " + json(target).dump(-1, ' ', false, json::error_handler_t::replace);
 
-  FUZZ_CHECK(response.starts_with("HTTP/1.1 ") && response.size() >= 12, ctx + ": no HTTP response: " + response.substr(0, 200));
+  FUZZ_CHECK(response.starts_with("HTTP/1.1 ") && response.size() >= 12,
+             ctx + ": no HTTP response: " + response.substr(0, 200));
   const int status = std::atoi(response.substr(9, 3).c_str());
   const auto head_end = response.find("\r\n\r\n");
   FUZZ_CHECK(head_end != std::string::npos, ctx + ": incomplete response");

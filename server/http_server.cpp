@@ -98,9 +98,14 @@ std::string bearer_token(const std::string& authorization) {
 
 const std::vector<Route>& HttpServer::routes() { return route_table(); }
 
-HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, api::OnsetService& onsets, store::JobStore& store,
-                       Metrics& metrics, ServerOptions options)
-    : jobs_(jobs), sweeps_(sweeps), onsets_(onsets), store_(store), metrics_(metrics), options_(std::move(options)),
+HttpServer::HttpServer(api::JobService& jobs, api::SweepService& sweeps, api::OnsetService& onsets,
+                       store::JobStore& store, Metrics& metrics, ServerOptions options)
+    : jobs_(jobs),
+      sweeps_(sweeps),
+      onsets_(onsets),
+      store_(store),
+      metrics_(metrics),
+      options_(std::move(options)),
       http_(std::make_unique<Processor>()) {
   http_->set_payload_max_length(options_.max_body_bytes);
   // Named in its Keep-Alive response header; the guard applies both.
@@ -229,7 +234,8 @@ void HttpServer::install_routes() {
       // service's trouble, not the request's, and nothing was acknowledged.
       api::Problem p{503, "Service unavailable",
                      "the database could not complete the request (busy, locked, out of space or read-only); "
-                     "nothing was changed; retry later (request id " + id + ")"};
+                     "nothing was changed; retry later (request id " +
+                         id + ")"};
       p.retry_after = 5;
       p.request_id = id;
       send_problem(req, res, p);
@@ -240,7 +246,8 @@ void HttpServer::install_routes() {
     }
   });
 
-  s.set_logger([this](Req req, const httplib::Response& res) { observe(req.method, req.path, res.status, request_started); });
+  s.set_logger(
+      [this](Req req, const httplib::Response& res) { observe(req.method, req.path, res.status, request_started); });
 
   for (const Route& r : route_table()) {
     const auto serve = [this, &r](Req req, Res res) {

@@ -24,20 +24,20 @@ class RequestGuard;
 
 struct ServerOptions {
   std::string host = "127.0.0.1";
-  int port = 8080;                        // 0: any free port
+  int port = 8080;  // 0: any free port
   std::size_t max_body_bytes = 64 * 1024;
   // Connections are read by one thread (server/request_guard.hpp); a
   // connection thread serves a request only once it has arrived in full.
-  int connection_threads = 8;             // requests served at once
-  int max_connections = 4096;             // open at once; beyond, new ones wait in the listen backlog
+  int connection_threads = 8;  // requests served at once
+  int max_connections = 4096;  // open at once; beyond, new ones wait in the listen backlog
   int listen_backlog = 1024;
-  int request_timeout_seconds = 10;       // a request's line, headers and body, in total; then 408
-  int max_header_count = 100;             // beyond: 431
+  int request_timeout_seconds = 10;          // a request's line, headers and body, in total; then 408
+  int max_header_count = 100;                // beyond: 431
   std::size_t max_header_bytes = 32 * 1024;  // request line and headers; beyond: 431
   int write_timeout_seconds = 5;
-  int keep_alive_timeout_seconds = 2;     // also how long stop() may wait for idle connections
+  int keep_alive_timeout_seconds = 2;  // also how long stop() may wait for idle connections
   int keep_alive_max_requests = 1000;
-  std::optional<std::string> token;       // bearer token every route but /healthz requires
+  std::optional<std::string> token;  // bearer token every route but /healthz requires
   bool log_requests = true;
 };
 

@@ -198,7 +198,8 @@ void JobQueue::work(int index) {
     if (job->onset_id && run.outcome != api::JobOutcome::released && run.outcome != api::JobOutcome::lost)
       advance_onsets(job->onset_id);
     const std::string resumed =
-        run.resumed_from >= 0 ? " (resumed from its checkpoint at period " + std::to_string(run.resumed_from) + ")" : "";
+        run.resumed_from >= 0 ? " (resumed from its checkpoint at period " + std::to_string(run.resumed_from) + ")"
+                              : "";
     if (run.outcome == api::JobOutcome::failed)
       log("job %s failed after %.2f s: %s", job->id.c_str(), run.wall_seconds, run.message.c_str());
     else if (run.outcome == api::JobOutcome::released)
@@ -207,8 +208,7 @@ void JobQueue::work(int index) {
     else if (run.outcome == api::JobOutcome::lost)
       log("job %s attempt %lld: write refused, %s; this run stopped after %.2f s", job->id.c_str(),
           static_cast<long long>(job->attempt), run.message.c_str(), run.wall_seconds);
-    else
-      log("job %s %s after %.2f s%s", job->id.c_str(), outcome_name(run.outcome), run.wall_seconds, resumed.c_str());
+    else log("job %s %s after %.2f s%s", job->id.c_str(), outcome_name(run.outcome), run.wall_seconds, resumed.c_str());
   }
 }
 

@@ -24,8 +24,8 @@ namespace grainflow::server {
 
 struct QueueOptions {
   std::int64_t lease_ms = store::kDefaultLeaseMs;
-  int max_attempts = 3;   // claims of a job whose leases ran out before it fails
-  std::string node_id;    // names this process in worker ids; empty: host:pid
+  int max_attempts = 3;  // claims of a job whose leases ran out before it fails
+  std::string node_id;   // names this process in worker ids; empty: host:pid
 };
 
 class JobQueue {

@@ -11,7 +11,10 @@ std::string label(const std::string& v) {
   std::string out;
   for (char c : v) {
     if (c == '\\' || c == '"') out += '\\';
-    if (c == '\n') { out += "\\n"; continue; }
+    if (c == '\n') {
+      out += "\\n";
+      continue;
+    }
     out += c;
   }
   return out;
@@ -63,13 +66,14 @@ std::string Metrics::render(store::JobStore& store) const {
   std::lock_guard lock(mutex_);
   o << "# HELP grainflow_job_runs_total Runs ended by this process, by outcome.\n"
     << "# TYPE grainflow_job_runs_total counter\n";
-  for (const auto& [outcome, n] : finished_) o << "grainflow_job_runs_total{outcome=\"" << outcome << "\"} " << n << "\n";
+  for (const auto& [outcome, n] : finished_)
+    o << "grainflow_job_runs_total{outcome=\"" << outcome << "\"} " << n << "\n";
   o << "# HELP grainflow_http_requests_total HTTP requests by method, route and status.\n"
     << "# TYPE grainflow_http_requests_total counter\n";
   for (const auto& [key, n] : requests_) {
     const auto& [method, route, status] = key;
-    o << "grainflow_http_requests_total{method=\"" << label(method) << "\",route=\"" << label(route)
-      << "\",status=\"" << status << "\"} " << n << "\n";
+    o << "grainflow_http_requests_total{method=\"" << label(method) << "\",route=\"" << label(route) << "\",status=\""
+      << status << "\"} " << n << "\n";
   }
   o << "# HELP grainflow_http_request_duration_seconds HTTP request latency by route.\n"
     << "# TYPE grainflow_http_request_duration_seconds histogram\n";

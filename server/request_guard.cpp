@@ -63,8 +63,8 @@ void send_now(int fd, const std::string& bytes) {
 
 std::string problem_response(int status, const std::string& detail, const std::string& path) {
   const std::string title = api::status_title(status);
-  const std::string body =
-      api::problem_to_json({status, title, detail}, path).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  const std::string body = api::problem_to_json({status, title, detail}, path)
+                               .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   return "HTTP/1.1 " + std::to_string(status) + " " + title +
          "\r\nContent-Type: application/problem+json\r\nContent-Length: " + std::to_string(body.size()) +
          "\r\nConnection: close\r\n\r\n" + body;
@@ -112,8 +112,11 @@ struct RequestGuard::Loop {
 };
 
 RequestGuard::RequestGuard(GuardOptions options, ServeRequest serve, std::function<void(const Refusal&)> refused)
-    : options_(std::move(options)), serve_(std::move(serve)), refused_(std::move(refused)),
-      wake_fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)), loop_(std::make_unique<Loop>()) {
+    : options_(std::move(options)),
+      serve_(std::move(serve)),
+      refused_(std::move(refused)),
+      wake_fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)),
+      loop_(std::make_unique<Loop>()) {
   loop_->epoll_fd = ::epoll_create1(EPOLL_CLOEXEC);
   if (wake_fd_ < 0 || loop_->epoll_fd < 0) throw std::runtime_error(std::string("epoll: ") + std::strerror(errno));
 }
@@ -228,8 +231,8 @@ void RequestGuard::run() {
         if (c.lines == 0 && partial > max_line_bytes)
           return refuse(fd, c, 414, "the request line is longer than " + std::to_string(max_line_bytes) + " bytes");
         if (partial > max_line_bytes || c.buf.size() > options_.max_header_bytes)
-          return refuse(fd, c, 431, "the request headers are larger than " +
-                                        std::to_string(options_.max_header_bytes) + " bytes");
+          return refuse(fd, c, 431,
+                        "the request headers are larger than " + std::to_string(options_.max_header_bytes) + " bytes");
         return;
       }
       const std::string_view line(c.buf.data() + c.scanned, nl + 1 - c.scanned);
@@ -254,8 +257,9 @@ void RequestGuard::run() {
       }
       if (line.size() > max_line_bytes || c.lines - 1 > options_.max_header_count ||
           c.scanned > options_.max_header_bytes)
-        return refuse(fd, c, 431, "at most " + std::to_string(options_.max_header_count) + " header lines and " +
-                                      std::to_string(options_.max_header_bytes) + " bytes of request head");
+        return refuse(fd, c, 431,
+                      "at most " + std::to_string(options_.max_header_count) + " header lines and " +
+                          std::to_string(options_.max_header_bytes) + " bytes of request head");
       const std::size_t colon = line.find(':');
       if (colon == std::string_view::npos) continue;  // httplib's to judge
       const std::string_view name = line.substr(0, colon), value = trim(line.substr(colon + 1));
@@ -275,11 +279,13 @@ void RequestGuard::run() {
     // The head is complete: decide on the body (RFC 9112, 6.3).
     if (c.chunked) return refuse(fd, c, 411, "send the body with a Content-Length, not chunked");
     if (c.bad_length || c.content_lengths > 1)
-      return refuse(fd, c, 400, c.content_lengths > 1 ? "more than one Content-Length header"
-                                                      : "Content-Length must be a decimal number of bytes");
+      return refuse(fd, c, 400,
+                    c.content_lengths > 1 ? "more than one Content-Length header"
+                                          : "Content-Length must be a decimal number of bytes");
     if (c.body_bytes > options_.max_body_bytes)
-      return refuse(fd, c, 413, "the body is larger than this server's limit of " +
-                                    std::to_string(options_.max_body_bytes) + " bytes");
+      return refuse(
+          fd, c, 413,
+          "the body is larger than this server's limit of " + std::to_string(options_.max_body_bytes) + " bytes");
     if (c.expect_end > 0) {
       // The guard reads the body, so it says continue, and httplib must not say it again.
       c.buf.erase(c.expect_begin, c.expect_end - c.expect_begin);
@@ -363,8 +369,9 @@ void RequestGuard::run() {
       Conn& c = L.conns[fd];
       if (c.lingering || (!c.in_request && c.served > 0)) close_conn(fd);
       else
-        refuse(fd, c, 408, "the request did not arrive in full within " +
-                               nlohmann::json(options_.request_timeout.count() / 1000.0).dump() + " s");
+        refuse(fd, c, 408,
+               "the request did not arrive in full within " +
+                   nlohmann::json(options_.request_timeout.count() / 1000.0).dump() + " s");
     }
     if (!L.accepting && !stopping_ && int(L.conns.size()) < options_.max_connections && now >= L.accept_resume)
       set_accepting(true);

@@ -27,15 +27,15 @@ using Clock = std::chrono::steady_clock;
 
 struct GuardOptions {
   std::string host = "127.0.0.1";
-  int port = 8080;                            // 0: any free port
-  int backlog = 1024;                         // the kernel caps it at net.core.somaxconn
-  int max_connections = 4096;                 // open at once; beyond, new ones wait in the backlog
-  int threads = 8;                            // connection threads: complete requests served at once
-  std::chrono::milliseconds request_timeout{10'000};  // a request's line, headers and body, in total
+  int port = 8080;                                      // 0: any free port
+  int backlog = 1024;                                   // the kernel caps it at net.core.somaxconn
+  int max_connections = 4096;                           // open at once; beyond, new ones wait in the backlog
+  int threads = 8;                                      // connection threads: complete requests served at once
+  std::chrono::milliseconds request_timeout{10'000};    // a request's line, headers and body, in total
   std::chrono::milliseconds keep_alive_timeout{2'000};  // idle between two requests
   int keep_alive_max_requests = 1000;
   int max_header_count = 100;
-  std::size_t max_header_bytes = 32 * 1024;   // the request line and the headers
+  std::size_t max_header_bytes = 32 * 1024;  // the request line and the headers
   std::size_t max_body_bytes = 64 * 1024;
 };
 
@@ -43,14 +43,13 @@ struct GuardOptions {
 // the log and the metrics.
 struct Refusal {
   int status;
-  std::string method, path;  // empty when the request line did not arrive
+  std::string method, path;   // empty when the request line did not arrive
   Clock::time_point started;  // the request's first byte, or the accept
 };
 
 // One request read in full, served on a connection thread. `last` asks for
 // `Connection: close`. Returns whether the connection stays open.
-using ServeRequest =
-    std::function<bool(int fd, const std::string& request, Clock::time_point started, bool last)>;
+using ServeRequest = std::function<bool(int fd, const std::string& request, Clock::time_point started, bool last)>;
 
 class RequestGuard {
  public:

@@ -36,8 +36,9 @@ bool json_content_type(Req req) {
 }
 
 Reply not_json(const char* what) {
-  return Reply::of({415, "Unsupported media type",
-                    std::string("send ") + what + " as JSON with Content-Type: application/json (curl --json '{...}')"});
+  return Reply::of(
+      {415, "Unsupported media type",
+       std::string("send ") + what + " as JSON with Content-Type: application/json (curl --json '{...}')"});
 }
 
 Reply text(const char* content_type, std::string body) { return {200, nullptr, {}, content_type, std::move(body)}; }
@@ -61,8 +62,12 @@ Reply negotiated(Req req, Json as_json, Csv as_csv) {
 }  // namespace
 
 Route::Route(std::string method, std::string path, Handler handler, Access access)
-    : method(std::move(method)), path(std::move(path)), handler(handler), access(access),
-      regex(path_regex(this->path)), compiled(regex) {}
+    : method(std::move(method)),
+      path(std::move(path)),
+      handler(handler),
+      access(access),
+      regex(path_regex(this->path)),
+      compiled(regex) {}
 
 std::string path_regex(std::string_view path) {
   std::string out;
@@ -98,7 +103,9 @@ const std::vector<Route>& route_table() {
          return s.jobs.create(req.body, header(req, "Idempotency-Key"));
        }},
       {"GET", "/v1/jobs",
-       [](S s, Req req) { return s.jobs.list({param(req, "state"), param(req, "limit"), param(req, "page_token")}); }},
+       [](S s, Req req) {
+         return s.jobs.list({param(req, "state"), param(req, "limit"), param(req, "page_token")});
+       }},
       {"GET", "/v1/jobs/{id}", [](S s, Req req) { return s.jobs.get(req.matches[1]); }},
       {"DELETE", "/v1/jobs/{id}", [](S s, Req req) { return s.jobs.remove(req.matches[1]); }},
       {"POST", "/v1/jobs/{id}:cancel", [](S s, Req req) { return s.jobs.cancel(req.matches[1]); }},
@@ -107,7 +114,8 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/jobs/{id}/flow",
        [](S s, Req req) {
          const std::string id = req.matches[1];
-         return negotiated(req, [&] { return s.jobs.flow(id); }, [&] { return s.downloads.flow(id, "csv"); });
+         return negotiated(
+             req, [&] { return s.jobs.flow(id); }, [&] { return s.downloads.flow(id, "csv"); });
        }},
       {"GET", "/v1/jobs/{id}/flow.csv", [](S s, Req req) { return s.downloads.flow(req.matches[1], "csv"); }},
       {"GET", "/v1/jobs/{id}/flow.vtk", [](S s, Req req) { return s.downloads.flow(req.matches[1], "vtk"); }},
@@ -125,7 +133,8 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/jobs/{id}/snapshots/{n}",
        [](S s, Req req) {
          const std::string id = req.matches[1], n = req.matches[2];
-         return negotiated(req, [&] { return s.jobs.snapshot(id, n); }, [&] { return s.downloads.snapshot(id, n, "csv"); });
+         return negotiated(
+             req, [&] { return s.jobs.snapshot(id, n); }, [&] { return s.downloads.snapshot(id, n, "csv"); });
        }},
       {"GET", "/v1/params", [](S, Req) { return api::JobService::params(); }},
       {"POST", "/v1/sweeps",
@@ -134,7 +143,9 @@ const std::vector<Route>& route_table() {
          return s.sweeps.create(req.body, header(req, "Idempotency-Key"));
        }},
       {"GET", "/v1/sweeps",
-       [](S s, Req req) { return s.sweeps.list({std::nullopt, param(req, "limit"), param(req, "page_token")}); }},
+       [](S s, Req req) {
+         return s.sweeps.list({std::nullopt, param(req, "limit"), param(req, "page_token")});
+       }},
       {"GET", "/v1/sweeps/{id}", [](S s, Req req) { return s.sweeps.get(req.matches[1]); }},
       {"POST", "/v1/sweeps/{id}:cancel", [](S s, Req req) { return s.sweeps.cancel(req.matches[1]); }},
       {"GET", "/v1/sweeps/{id}/J.svg", [](S s, Req req) { return s.sweeps.curve_svg(req.matches[1], "J"); }},
@@ -146,7 +157,9 @@ const std::vector<Route>& route_table() {
          return s.onsets.create(req.body, header(req, "Idempotency-Key"));
        }},
       {"GET", "/v1/onsets",
-       [](S s, Req req) { return s.onsets.list({std::nullopt, param(req, "limit"), param(req, "page_token")}); }},
+       [](S s, Req req) {
+         return s.onsets.list({std::nullopt, param(req, "limit"), param(req, "page_token")});
+       }},
       {"GET", "/v1/onsets/{id}", [](S s, Req req) { return s.onsets.get(req.matches[1]); }},
       {"POST", "/v1/onsets/{id}:cancel", [](S s, Req req) { return s.onsets.cancel(req.matches[1]); }},
       // The page (web/): the entry module /app.js imports the others by

@@ -42,11 +42,11 @@ struct Route {
   Route(std::string method, std::string path, Handler handler, Access access = Access::token);
 
   std::string method;
-  std::string path;      // "/v1/jobs/{id}/snapshots/{n}.svg"
+  std::string path;  // "/v1/jobs/{id}/snapshots/{n}.svg"
   Handler handler;
   Access access;
-  std::string regex;     // path_regex(path)
-  std::regex compiled;   // for the 405 check of unmatched requests
+  std::string regex;    // path_regex(path)
+  std::regex compiled;  // for the 405 check of unmatched requests
 };
 
 // In matching order: cpp-httplib serves a request with the first route of

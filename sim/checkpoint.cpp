@@ -67,8 +67,8 @@ class Reader {
   }
   // A field whose arrays hold columns x rows values.
   bool field(FlowField& f, std::uint64_t max) {
-    return i32(f.columns) && i32(f.rows) && doubles(f.jx, max) && doubles(f.jy, max) && f.columns >= 0 &&
-           f.rows >= 0 && f.jx.size() == std::size_t(f.columns) * std::size_t(f.rows) && f.jy.size() == f.jx.size();
+    return i32(f.columns) && i32(f.rows) && doubles(f.jx, max) && doubles(f.jy, max) && f.columns >= 0 && f.rows >= 0 &&
+           f.jx.size() == std::size_t(f.columns) * std::size_t(f.rows) && f.jy.size() == f.jx.size();
   }
   bool done() const { return pos_ == in_.size(); }
 
@@ -127,10 +127,9 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
   std::uint64_t m = 0, cells = 0;
   std::int64_t converged = 0;
   constexpr std::uint64_t max_values = std::uint64_t(1) << 32;
-  bool ok = r.u64(m) && m == magic && r.i32(c.period) && r.f64(c.t) && r.i64(c.steps) &&
-            r.i64(c.speed_limited_steps) && r.i64(c.neighbor_builds) && r.f64(c.settling_time) &&
-            r.f64(c.settling_energy) && r.i64(converged) && r.i64(c.settling_steps) && r.f64(c.surface_height) &&
-            r.i32(c.Ybar) && r.i32(c.snapshots);
+  bool ok = r.u64(m) && m == magic && r.i32(c.period) && r.f64(c.t) && r.i64(c.steps) && r.i64(c.speed_limited_steps) &&
+            r.i64(c.neighbor_builds) && r.f64(c.settling_time) && r.f64(c.settling_energy) && r.i64(converged) &&
+            r.i64(c.settling_steps) && r.f64(c.surface_height) && r.i32(c.Ybar) && r.i32(c.snapshots);
   for_each_array(
       [&](const char*, auto& a) {
         if constexpr (stored<decltype(a)>) ok = ok && r.doubles(a, max_values);

@@ -64,13 +64,12 @@ F* pick(F* baseline, F* avx2, F* avx512) {
 // Defines name(PARAMS) that calls body(ARGS) in the variant in use: body is
 // an inline function (marked always_inline) compiled into each of the three
 // variants. PARAMS and ARGS are parenthesised lists.
-#define GRAINFLOW_VARIANTS(ret, name, body, PARAMS, ARGS)                                 \
-  namespace name##_variants {                                                           \
-  ret baseline PARAMS { return body ARGS; }                                             \
-  [[gnu::target("avx2")]] ret avx2 PARAMS { return body ARGS; }                         \
-  [[gnu::target(GRAINFLOW_TARGET_AVX512)]] ret avx512 PARAMS { return body ARGS; }      \
-  }                                                                                     \
-  ret name PARAMS {                                                                     \
-    return ::grainflow::sim::pick(&name##_variants::baseline, &name##_variants::avx2,  \
-                                  &name##_variants::avx512) ARGS;                       \
+#define GRAINFLOW_VARIANTS(ret, name, body, PARAMS, ARGS)                                                             \
+  namespace name##_variants {                                                                                         \
+    ret baseline PARAMS { return body ARGS; }                                                                         \
+    [[gnu::target("avx2")]] ret avx2 PARAMS { return body ARGS; }                                                     \
+    [[gnu::target(GRAINFLOW_TARGET_AVX512)]] ret avx512 PARAMS { return body ARGS; }                                  \
+  }                                                                                                                   \
+  ret name PARAMS {                                                                                                   \
+    return ::grainflow::sim::pick(&name##_variants::baseline, &name##_variants::avx2, &name##_variants::avx512) ARGS; \
   }

@@ -111,8 +111,7 @@ double convection_radius(const std::vector<double>& J_Y, int Ybar) {
   if (w <= 0) return 0;
   const double mean = wY / w;
   double var = 0;
-  for (int Y = std::max(Ybar, 0); Y < int(J_Y.size()); ++Y)
-    var += J_Y[std::size_t(Y)] * (Y - mean) * (Y - mean);
+  for (int Y = std::max(Ybar, 0); Y < int(J_Y.size()); ++Y) var += J_Y[std::size_t(Y)] * (Y - mean) * (Y - mean);
   return std::sqrt(var / w);
 }
 

@@ -61,8 +61,7 @@ class FlowAccumulator {
   const std::vector<FlowField>& blocks() const { return blocks_; }  // complete blocks' sums
   const FlowField& open_block() const { return open_; }             // the block being filled
   int block_periods() const { return block_periods_; }
-  void restore(FlowField sum, int intervals, std::vector<FlowField> blocks, FlowField open_block,
-               int block_periods);
+  void restore(FlowField sum, int intervals, std::vector<FlowField> blocks, FlowField open_block, int block_periods);
   // The sum divided by the number of intervals M (zero when M = 0).
   FlowField field() const;
 

@@ -15,19 +15,17 @@ namespace {
 
 // One pass over the slots [lo, hi) per kick and drift. Restrict parameters
 // let the compiler vectorise: no store to x or v changes a.
-[[gnu::always_inline]] inline void kick_body(double* __restrict vx, double* __restrict vy,
-                                             const double* __restrict ax, const double* __restrict ay, double h,
-                                             int lo, int hi) {
+[[gnu::always_inline]] inline void kick_body(double* __restrict vx, double* __restrict vy, const double* __restrict ax,
+                                             const double* __restrict ay, double h, int lo, int hi) {
   for (int i = lo; i < hi; ++i) {
     vx[i] += h * ax[i];
     vy[i] += h * ay[i];
   }
 }
 
-[[gnu::always_inline]] inline void kick_drift_body(double* __restrict x, double* __restrict y,
-                                                   double* __restrict vx, double* __restrict vy,
-                                                   const double* __restrict ax, const double* __restrict ay,
-                                                   double h, double dt, int lo, int hi) {
+[[gnu::always_inline]] inline void kick_drift_body(double* __restrict x, double* __restrict y, double* __restrict vx,
+                                                   double* __restrict vy, const double* __restrict ax,
+                                                   const double* __restrict ay, double h, double dt, int lo, int hi) {
   for (int i = lo; i < hi; ++i) {
     vx[i] += h * ax[i];
     vy[i] += h * ay[i];

@@ -24,8 +24,8 @@ auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segm
 // every variant vectorises. (A NaN, from a bed already blown up, reads as
 // beyond, as it could in the maximum this replaces.)
 [[gnu::always_inline]] inline bool any_beyond_body(const double* __restrict x, const double* __restrict xb,
-                                                   const double* __restrict y, const double* __restrict yb,
-                                                   double cx, double cy, double limit, int lo, int hi) {
+                                                   const double* __restrict y, const double* __restrict yb, double cx,
+                                                   double cy, double limit, int lo, int hi) {
   const std::int64_t limit_bits = std::bit_cast<std::int64_t>(limit);
   std::int64_t beyond = 0;
   for (int i = lo; i < hi; ++i) {
@@ -69,8 +69,9 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
     box_[std::size_t(t)] = {dx.minCoeff(), dx.maxCoeff(), dy.minCoeff(), dy.maxCoeff()};
   });
   Box all = box_[0];
-  for (const Box& b : box_) all = {std::min(all.x_lo, b.x_lo), std::max(all.x_hi, b.x_hi),
-                                   std::min(all.y_lo, b.y_lo), std::max(all.y_hi, b.y_hi)};
+  for (const Box& b : box_)
+    all = {std::min(all.x_lo, b.x_lo), std::max(all.x_hi, b.x_hi), std::min(all.y_lo, b.y_lo),
+           std::max(all.y_hi, b.y_hi)};
   const double cx = 0.5 * (all.x_lo + all.x_hi), cy = 0.5 * (all.y_lo + all.y_hi);
   if (beyond(p, pool, cx, cy, limit)) return true;
   shift_x_ = cx - d0x;
@@ -81,15 +82,14 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
 bool NeighborList::beyond(const Particles& p, ThreadPool* pool, double cx, double cy, double limit) {
   if (!pool) {  // one thread: the parts in turn, done at the first beyond
     for (const Part& q : parts_)
-      if (any_beyond(p.x.data(), x_built_.data(), p.y.data(), y_built_.data(), cx, cy, limit, q.lo, q.hi))
-        return true;
+      if (any_beyond(p.x.data(), x_built_.data(), p.y.data(), y_built_.data(), cx, cy, limit, q.lo, q.hi)) return true;
     return false;
   }
   beyond_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
-    beyond_[std::size_t(t)] = any_beyond(p.x.data(), x_built_.data(), p.y.data(), y_built_.data(), cx, cy, limit,
-                                         q.lo, q.hi);
+    beyond_[std::size_t(t)] =
+        any_beyond(p.x.data(), x_built_.data(), p.y.data(), y_built_.data(), cx, cy, limit, q.lo, q.hi);
   });
   return std::find(beyond_.begin(), beyond_.end(), 1) != beyond_.end();
 }

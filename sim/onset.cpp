@@ -177,8 +177,8 @@ HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& 
     if (f.rss < best.rss) best = f, best_k = k;  // strict: ties keep the smaller Gamma_c
   }
   // The minimum lies within one grid step of the best candidate.
-  const HingeFit refined = golden(gamma, J, lo + std::max(best_k - 1, 0) * step,
-                                  lo + std::min(best_k + 1, grid - 1) * step, w);
+  const HingeFit refined =
+      golden(gamma, J, lo + std::max(best_k - 1, 0) * step, lo + std::min(best_k + 1, grid - 1) * step, w);
   return refined.rss < best.rss ? refined : best;
 }
 

@@ -104,26 +104,26 @@ struct HingeFit {
 // least one point; gamma and J have the same length.
 // With weights w (empty: all 1), the weighted least squares
 // sum w_i (J_i - model_i)^2, rss being that weighted sum.
-HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J,
-                   int grid_points = 400, const std::vector<double>& w = {});
+HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& J, int grid_points = 400,
+                   const std::vector<double>& w = {});
 
 struct OnsetOptions {
-  int resamples = 200;           // bootstrap resamples
+  int resamples = 200;            // bootstrap resamples
   std::uint64_t seed = 20260101;  // of the bootstrap's std::mt19937_64
-  double z = 3.0;                // significance of the rise, in sigma_A
-  int grid_points = 400;         // Gamma_c candidates before the golden-section search
+  double z = 3.0;                 // significance of the rise, in sigma_A
+  int grid_points = 400;          // Gamma_c candidates before the golden-section search
 };
 
 struct OnsetEstimate {
   bool found = false;
-  std::string reason;       // why no onset was found; empty when found
-  HingeFit fit;             // on the seed means; fit.gamma_c is meaningful when found
-  double gamma_c_std = 0;   // bootstrap standard deviation of Gamma_c
+  std::string reason;      // why no onset was found; empty when found
+  HingeFit fit;            // on the seed means; fit.gamma_c is meaningful when found
+  double gamma_c_std = 0;  // bootstrap standard deviation of Gamma_c
   // Bootstrap 16th and 84th percentiles of Gamma_c; both fit.gamma_c when
   // no resample rises.
   double gamma_c_p16 = 0;
   double gamma_c_p84 = 0;
-  double slope_sigma = 0;   // sigma_A of step 3
+  double slope_sigma = 0;       // sigma_A of step 3
   int resamples_with_rise = 0;  // the resamples behind the spread of Gamma_c
   // Their Gamma_c values, sorted: the bootstrap distribution the adaptive
   // onset study (sim/onset_study.hpp) places its next points from.

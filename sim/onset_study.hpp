@@ -52,10 +52,10 @@ const char* to_string(StudyStop);
 
 struct StudyDecision {
   CorrectedOnsetEstimate estimate;
-  double band_width = 0;  // p84 - p16, when found
-  bool bracketed = false; // measured points within tolerance of Gamma_c on both sides
+  double band_width = 0;   // p84 - p16, when found
+  bool bracketed = false;  // measured points within tolerance of Gamma_c on both sides
   StudyStop stop = StudyStop::none;
-  std::string reason;     // why it stops, or what the next round is for
+  std::string reason;           // why it stops, or what the next round is for
   std::vector<Placement> next;  // empty when it stops
 };
 

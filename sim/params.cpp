@@ -9,9 +9,7 @@
 
 namespace grainflow::sim {
 
-std::string_view to_string(Integrator i) {
-  return i == Integrator::verlet ? "verlet" : "euler";
-}
+std::string_view to_string(Integrator i) { return i == Integrator::verlet ? "verlet" : "euler"; }
 
 std::optional<Integrator> parse_integrator(std::string_view s) {
   if (s == "verlet") return Integrator::verlet;
@@ -34,8 +32,8 @@ std::string fmt(double v) {
   return s.str();
 }
 
-using Field = std::variant<int Params::*, std::uint64_t Params::*, double Params::*,
-                           std::optional<double> Params::*, Integrator Params::*>;
+using Field = std::variant<int Params::*, std::uint64_t Params::*, double Params::*, std::optional<double> Params::*,
+                           Integrator Params::*>;
 
 struct Entry {
   std::string_view name;
@@ -53,46 +51,79 @@ const std::vector<Entry>& entries() {
       {"particles", ParamType::integer, "number of disks N", &Params::particles, {1, 1'000'000}},
       {"width", ParamType::real, "vessel width W between the side walls", &Params::width, {0, 1e6, true}},
       {"diameter", ParamType::real, "disk diameter d", &Params::diameter, {0, 1e3, true}},
-      {"restitution", ParamType::real, "restitution coefficient e of a head-on collision", &Params::restitution,
+      {"restitution",
+       ParamType::real,
+       "restitution coefficient e of a head-on collision",
+       &Params::restitution,
        {0, 1, true}},
-      {"collision_time", ParamType::real, "duration t_col of a head-on collision", &Params::collision_time,
+      {"collision_time",
+       ParamType::real,
+       "duration t_col of a head-on collision",
+       &Params::collision_time,
        {0, 10, true}},
-      {"stiffness", ParamType::real,
-       "contact stiffness k (give with damping, instead of restitution and collision_time)", &Params::stiffness,
-       {0, 1e12, true}, "from e, t_col"},
-      {"damping", ParamType::real, "contact damping eta (give with stiffness)", &Params::damping, {0, 1e6},
+      {"stiffness",
+       ParamType::real,
+       "contact stiffness k (give with damping, instead of restitution and collision_time)",
+       &Params::stiffness,
+       {0, 1e12, true},
+       "from e, t_col"},
+      {"damping",
+       ParamType::real,
+       "contact damping eta (give with stiffness)",
+       &Params::damping,
+       {0, 1e6},
        "from e, t_col"},
       {"side_damping", ParamType::real, "damping eta_w of the side walls", &Params::side_damping, {0, 1e6}},
       {"bottom_damping", ParamType::real, "damping eta_w of the bottom", &Params::bottom_damping, {0, 1e6}, "eta"},
       {"amplitude", ParamType::real, "vibration amplitude b", &Params::amplitude, {0, 1e3, true}},
-      {"gamma", ParamType::real, "dimensionless acceleration Gamma = b omega0^2 / g", &Params::gamma,
-       {0, 1e3, true}},
-      {"omega0", ParamType::real, "angular frequency of the vibration (instead of gamma)", &Params::omega0,
-       {0, 1e4, true}, "from gamma"},
+      {"gamma", ParamType::real, "dimensionless acceleration Gamma = b omega0^2 / g", &Params::gamma, {0, 1e3, true}},
+      {"omega0",
+       ParamType::real,
+       "angular frequency of the vibration (instead of gamma)",
+       &Params::omega0,
+       {0, 1e4, true},
+       "from gamma"},
       {"gravity", ParamType::real, "gravitational acceleration g", &Params::gravity, {0, 1e3}},
-      {"alpha", ParamType::real, "largest displacement of any particle in one step", &Params::alpha,
-       {0, 10, true}},
+      {"alpha", ParamType::real, "largest displacement of any particle in one step", &Params::alpha, {0, 10, true}},
       {"dt_max", ParamType::real, "largest time step", &Params::dt_max, {0, 1, true}, dt_max_default},
       {"integrator", ParamType::text, "time integrator: verlet or euler", &Params::integrator, {}},
-      {"periods_transient", ParamType::integer, "vibration periods before measuring", &Params::periods_transient,
+      {"periods_transient",
+       ParamType::integer,
+       "vibration periods before measuring",
+       &Params::periods_transient,
        {0, 100'000}},
-      {"periods_measure", ParamType::integer, "measured intervals M (one period each)", &Params::periods_measure,
+      {"periods_measure",
+       ParamType::integer,
+       "measured intervals M (one period each)",
+       &Params::periods_measure,
        {1, 100'000}},
-      {"snapshot_every", ParamType::integer,
-       "periods between snapshots at the sampling phase; 0 keeps the settled state only", &Params::snapshot_every,
+      {"snapshot_every",
+       ParamType::integer,
+       "periods between snapshots at the sampling phase; 0 keeps the settled state only",
+       &Params::snapshot_every,
        {0, 100'000}},
       {"seed", ParamType::integer, "seed of the initial random velocities", &Params::seed, {0, double(max_seed)}},
-      {"threads", ParamType::integer,
+      {"threads",
+       ParamType::integer,
        "threads that step the run (worth it from N ~ 1e4); results are bit-identical for a fixed count",
-       &Params::threads, {1, 64}},
-      {"checkpoint_every", ParamType::integer,
-       "periods between checkpoints a run can resume from bit-identically; 0: none", &Params::checkpoint_every,
+       &Params::threads,
+       {1, 64}},
+      {"checkpoint_every",
+       ParamType::integer,
+       "periods between checkpoints a run can resume from bit-identically; 0: none",
+       &Params::checkpoint_every,
        {0, 100'000}},
-      {"lattice_spacing", ParamType::real, "spacing of the initial square lattice", &Params::lattice_spacing,
+      {"lattice_spacing",
+       ParamType::real,
+       "spacing of the initial square lattice",
+       &Params::lattice_spacing,
        {0, 1e3, true}},
       {"initial_speed", ParamType::real, "largest initial velocity component", &Params::initial_speed, {0, 1e3}},
-      {"settle_energy", ParamType::real, "settling ends when the kinetic energy per particle is below this",
-       &Params::settle_energy, {0, 1e3}},
+      {"settle_energy",
+       ParamType::real,
+       "settling ends when the kinetic energy per particle is below this",
+       &Params::settle_energy,
+       {0, 1e3}},
       {"settle_time_max", ParamType::real, "longest settling time", &Params::settle_time_max, {0, 1e6}},
   };
   return table;
@@ -117,9 +148,7 @@ std::optional<double> numeric(const Params& p, const Field& f) {
 
 }  // namespace
 
-bool ParamRange::contains(double v) const {
-  return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-}
+bool ParamRange::contains(double v) const { return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi); }
 
 std::string ParamRange::text() const {
   std::ostringstream s;
@@ -181,8 +210,7 @@ std::optional<FieldError> assign(Params& p, std::string_view name, const ParamVa
       std::visit(
           [&](auto member) {
             using T = std::decay_t<decltype(p.*member)>;
-            if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::uint64_t>)
-              p.*member = T(*i);
+            if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::uint64_t>) p.*member = T(*i);
           },
           e->field);
       return std::nullopt;
@@ -195,8 +223,7 @@ std::optional<FieldError> assign(Params& p, std::string_view name, const ParamVa
       std::visit(
           [&](auto member) {
             using T = std::decay_t<decltype(p.*member)>;
-            if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::optional<double>>)
-              p.*member = d;
+            if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::optional<double>>) p.*member = d;
           },
           e->field);
       return std::nullopt;
@@ -227,8 +254,7 @@ std::vector<FieldError> check(const Params& p) {
     if (e.type == ParamType::text) continue;
     auto v = numeric(p, e.field);
     if (!v) continue;
-    if (!std::isfinite(*v) || !e.range.contains(*v))
-      fail(e.name, "must be in " + e.range.text() + ", got " + fmt(*v));
+    if (!std::isfinite(*v) || !e.range.contains(*v)) fail(e.name, "must be in " + e.range.text() + ", got " + fmt(*v));
   }
   if (!errors.empty()) return errors;  // the cross-field checks below assume sane values
 
@@ -236,24 +262,20 @@ std::vector<FieldError> check(const Params& p) {
   if (contact_direct && (p.restitution || p.collision_time))
     fail(p.stiffness ? "stiffness" : "damping",
          "give either restitution and collision_time or stiffness and damping, not both");
-  else if (contact_direct && !p.stiffness)
-    fail("stiffness", "is required together with damping");
-  else if (contact_direct && !p.damping)
-    fail("damping", "is required together with stiffness");
+  else if (contact_direct && !p.stiffness) fail("stiffness", "is required together with damping");
+  else if (contact_direct && !p.damping) fail("damping", "is required together with stiffness");
   else if (contact_direct && *p.damping * *p.damping >= 2 * *p.stiffness)
-    fail("damping", "must satisfy damping^2 < 2 stiffness (an underdamped contact), got " +
-                        fmt(*p.damping) + " with stiffness " + fmt(*p.stiffness));
+    fail("damping", "must satisfy damping^2 < 2 stiffness (an underdamped contact), got " + fmt(*p.damping) +
+                        " with stiffness " + fmt(*p.stiffness));
   if (p.gamma && p.omega0) fail("omega0", "give either gamma or omega0, not both");
   if (p.gravity == 0 && !p.omega0)
     fail("omega0", "is required when gravity is 0 (Gamma = b omega0^2 / g is then undefined)");
-  if (p.width < p.diameter)
-    fail("width", "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.width));
+  if (p.width < p.diameter) fail("width", "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.width));
   else if (p.width / p.diameter > max_columns)
     fail("width", "must be at most " + fmt(max_columns) + " diameters (the flow field's columns), got " +
                       fmt(p.width / p.diameter));
   if (p.lattice_spacing < p.diameter)
-    fail("lattice_spacing",
-         "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.lattice_spacing));
+    fail("lattice_spacing", "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.lattice_spacing));
   if (!errors.empty()) return errors;
 
   const Derived d = derive(p);
@@ -262,11 +284,9 @@ std::vector<FieldError> check(const Params& p) {
                        " so that a contact spans at least 10 steps, got " + fmt(d.dt_max));
   // An explicit step damps a velocity by eta_w dt per step; past 1 it overshoots.
   if (d.eta_side * d.dt_max >= 1)
-    fail("side_damping", "must be below 1/dt_max = " + fmt(1 / d.dt_max) + ", got " +
-                             fmt(d.eta_side));
+    fail("side_damping", "must be below 1/dt_max = " + fmt(1 / d.dt_max) + ", got " + fmt(d.eta_side));
   if (d.eta_bottom * d.dt_max >= 1)
-    fail("bottom_damping", "must be below 1/dt_max = " + fmt(1 / d.dt_max) + ", got " +
-                               fmt(d.eta_bottom));
+    fail("bottom_damping", "must be below 1/dt_max = " + fmt(1 / d.dt_max) + ", got " + fmt(d.eta_bottom));
   return errors;
 }
 
@@ -316,8 +336,7 @@ Derived derive(const Params& p) {
   d.b = p.amplitude;
   if (p.omega0) {
     d.omega0 = *p.omega0;
-    d.Gamma = p.gravity > 0 ? d.b * d.omega0 * d.omega0 / p.gravity
-                            : std::numeric_limits<double>::infinity();
+    d.Gamma = p.gravity > 0 ? d.b * d.omega0 * d.omega0 / p.gravity : std::numeric_limits<double>::infinity();
   } else {
     d.Gamma = p.gamma.value_or(default_gamma);
     d.omega0 = std::sqrt(d.Gamma * p.gravity / d.b);

@@ -22,25 +22,25 @@ std::optional<Integrator> parse_integrator(std::string_view);
 // Optional fields have defaults that depend on other fields; with_defaults()
 // fills them in.
 struct Params {
-  int particles = 100;                    // N
-  double width = 26;                      // W, between the side walls' inner faces
-  double diameter = 2;                    // d
-  std::optional<double> restitution;      // e, default 0.9
-  std::optional<double> collision_time;   // t_col, default 0.1
-  std::optional<double> stiffness;        // k, given together with damping instead of (e, t_col)
-  std::optional<double> damping;          // eta
-  double side_damping = 20;               // eta_w of the side walls (paper)
-  std::optional<double> bottom_damping;   // eta_w of the bottom, default eta [choice]
-  double amplitude = 1.1;                 // b
-  std::optional<double> gamma;            // Gamma = b omega0^2 / g, default 1.44
-  std::optional<double> omega0;           // instead of gamma
-  double gravity = 1;                     // g
-  double alpha = 0.01;                    // largest displacement per step
-  std::optional<double> dt_max;           // default t_col / 50 [choice]
+  int particles = 100;                   // N
+  double width = 26;                     // W, between the side walls' inner faces
+  double diameter = 2;                   // d
+  std::optional<double> restitution;     // e, default 0.9
+  std::optional<double> collision_time;  // t_col, default 0.1
+  std::optional<double> stiffness;       // k, given together with damping instead of (e, t_col)
+  std::optional<double> damping;         // eta
+  double side_damping = 20;              // eta_w of the side walls (paper)
+  std::optional<double> bottom_damping;  // eta_w of the bottom, default eta [choice]
+  double amplitude = 1.1;                // b
+  std::optional<double> gamma;           // Gamma = b omega0^2 / g, default 1.44
+  std::optional<double> omega0;          // instead of gamma
+  double gravity = 1;                    // g
+  double alpha = 0.01;                   // largest displacement per step
+  std::optional<double> dt_max;          // default t_col / 50 [choice]
   Integrator integrator = Integrator::verlet;
   int periods_transient = 200;  // docs/model.md: how these defaults were chosen
-  int periods_measure = 400;              // M, the number of averaged intervals
-  int snapshot_every = 10;                // K periods between snapshots; 0: settled state only
+  int periods_measure = 400;    // M, the number of averaged intervals
+  int snapshot_every = 10;      // K periods between snapshots; 0: settled state only
   std::uint64_t seed = 1;
   // Threads that step one run. The forces are summed in an order that
   // depends on it, so results are bit-identical for a fixed count only.
@@ -83,13 +83,13 @@ void merge_errors(std::vector<FieldError>& into, const std::vector<FieldError>& 
 // Quantities derived from valid parameters (docs/model.md, "Particles and contacts"
 // and "The vessel").
 struct Derived {
-  double k, eta;            // contact stiffness and damping
-  double omega;             // sqrt(2k - eta^2), head-on collision frequency
-  double e, t_col;          // restitution and collision time, both forms reported
+  double k, eta;    // contact stiffness and damping
+  double omega;     // sqrt(2k - eta^2), head-on collision frequency
+  double e, t_col;  // restitution and collision time, both forms reported
   double eta_side, eta_bottom;
   double b, Gamma, omega0, T;
   double dt_max;
-  int columns;              // cells across the vessel: floor(W/d)
+  int columns;  // cells across the vessel: floor(W/d)
   // The fewest time steps the run can take: its simulated time, settling
   // (at most settle_time_max) and vibration up to the last sample
   // t = 3T/4 + (periods_transient + periods_measure) T, over the largest
@@ -132,7 +132,7 @@ struct ParamInfo {
   std::optional<ParamValue> default_value;
   std::string default_text;  // the default as the CLI and /v1/params show it
   std::string_view help;
-  ParamRange range;                        // numbers only
+  ParamRange range;                       // numbers only
   std::vector<std::string_view> choices;  // text only: the allowed values
 };
 

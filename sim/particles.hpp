@@ -16,8 +16,7 @@ struct Particles {
   Eigen::ArrayXd ax, ay;  // acceleration = force, as m = 1
   std::vector<std::int32_t> id;
 
-  explicit Particles(int n = 0)
-      : x(Eigen::ArrayXd::Zero(n)), y(x), vx(x), vy(x), ax(x), ay(x), id(std::size_t(n)) {
+  explicit Particles(int n = 0) : x(Eigen::ArrayXd::Zero(n)), y(x), vx(x), vy(x), ax(x), ay(x), id(std::size_t(n)) {
     for (int i = 0; i < n; ++i) id[std::size_t(i)] = i;
   }
   int size() const { return int(x.size()); }
@@ -48,11 +47,9 @@ static_assert(sizeof(Particles) == 6 * sizeof(Eigen::ArrayXd) + sizeof(std::vect
 // Every array equal, value by value (as == on doubles: 0.0 == -0.0).
 inline bool operator==(const Particles& a, const Particles& b) {
   bool equal = true;
-  for_each_array(
-      [&](const char*, const auto& u, const auto& v) {
-        equal = equal && std::equal(u.begin(), u.end(), v.begin(), v.end());
-      },
-      a, b);
+  for_each_array([&](const char*, const auto& u,
+                     const auto& v) { equal = equal && std::equal(u.begin(), u.end(), v.begin(), v.end()); },
+                 a, b);
   return equal;
 }
 

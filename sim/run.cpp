@@ -55,13 +55,13 @@ void check_stable(const System& s) {
   const Particles& p = s.p;
   const double yb = s.vessel.bottom_y(s.t), d = s.contact.d;
   for (int i = 0; i < p.size(); ++i) {
-    const bool finite = std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.vx[i]) &&
-                        std::isfinite(p.vy[i]);
+    const bool finite =
+        std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.vx[i]) && std::isfinite(p.vy[i]);
     const bool inside = p.x[i] > -d && p.x[i] < s.vessel.W + d && p.y[i] > yb - d;
     if (!finite || !inside) {
       std::ostringstream m;
-      m << "the integration became unstable at t = " << s.t << ": particle " << p.id[std::size_t(i)]
-        << " is at (" << p.x[i] << ", " << p.y[i] << ") with velocity (" << p.vx[i] << ", " << p.vy[i]
+      m << "the integration became unstable at t = " << s.t << ": particle " << p.id[std::size_t(i)] << " is at ("
+        << p.x[i] << ", " << p.y[i] << ") with velocity (" << p.vx[i] << ", " << p.vy[i]
         << "); try a smaller dt_max or alpha";
       throw std::runtime_error(m.str());
     }
@@ -193,8 +193,13 @@ namespace {
 class Runner {
  public:
   Runner(const Params& prm, const RunControl& control)
-      : prm_(prm), control_(control), d_(derive(prm)), total_(prm.periods_transient + prm.periods_measure),
-        watch_(control, prm.particles), s_(initial_system(prm, d_)), flow_(d_.columns) {
+      : prm_(prm),
+        control_(control),
+        d_(derive(prm)),
+        total_(prm.periods_transient + prm.periods_measure),
+        watch_(control, prm.particles),
+        s_(initial_system(prm, d_)),
+        flow_(d_.columns) {
     res_.derived = d_;
   }
   Runner(const Runner&) = delete;
@@ -310,8 +315,8 @@ class Runner {
   const std::function<bool()> stop_step_ = [this] { return !finishing_ && watch_(); };
   System s_;
   FlowAccumulator flow_;
-  CellSample before_;  // the cells at the last sample
-  int first_ = 0;      // the first period to run
+  CellSample before_;               // the cells at the last sample
+  int first_ = 0;                   // the first period to run
   std::int64_t builds_before_ = 0;  // neighbour builds before the checkpoint resumed from
 };
 
@@ -324,10 +329,8 @@ RunResult run(const Params& prm, const RunControl& control) {
   if (auto errors = validate(prm); !errors.empty())
     throw std::invalid_argument("invalid parameter " + errors.front().field + ": " + errors.front().message);
   Runner r(prm, control);
-  if (control.resume)
-    r.resume(*control.resume);
-  else if (!r.settle())
-    return r.finish(RunStatus::cancelled);
+  if (control.resume) r.resume(*control.resume);
+  else if (!r.settle()) return r.finish(RunStatus::cancelled);
   int n = r.first_period();
   for (; n <= prm.periods_transient; ++n)
     if (!r.period(n, false)) return r.finish(RunStatus::cancelled);

@@ -27,9 +27,9 @@ struct Snapshot {
 };
 
 struct Progress {
-  double fraction;    // of the vibrated periods
-  int periods_done;   // samples taken after the first: n of t_n
-  int periods_total;  // periods_transient + periods_measure
+  double fraction;         // of the vibrated periods
+  int periods_done;        // samples taken after the first: n of t_n
+  int periods_total;       // periods_transient + periods_measure
   std::int64_t steps = 0;  // integration steps so far, settling included
 };
 
@@ -60,8 +60,8 @@ inline constexpr std::chrono::milliseconds tick_interval{100};
 enum class RunStatus { completed, cancelled };
 
 struct Settling {
-  double time = 0;       // how long it took
-  double energy = 0;     // kinetic energy per particle at its end
+  double time = 0;         // how long it took
+  double energy = 0;       // kinetic energy per particle at its end
   bool converged = false;  // energy fell below settle_energy before settle_time_max
   std::int64_t steps = 0;
 };
@@ -72,16 +72,16 @@ struct RunResult {
   Settling settling;
   double surface_height = 0;  // h_s
   int Ybar = 0;
-  FlowField flow;             // J(X,Y)
+  FlowField flow;                // J(X,Y)
   std::vector<double> row_flow;  // J(Y)
   double J = 0, R = 0;
-  FlowStatistics stats;           // error bars and the noise-corrected J, J(Y), R
-  std::int64_t steps = 0;         // all steps, settling included
+  FlowStatistics stats;                  // error bars and the noise-corrected J, J(Y), R
+  std::int64_t steps = 0;                // all steps, settling included
   std::int64_t speed_limited_steps = 0;  // steps where alpha / max|v| < dt_max
   std::int64_t neighbor_builds = 0;
-  double sim_time = 0;            // vibration time simulated
+  double sim_time = 0;  // vibration time simulated
   int snapshots = 0;
-  double wall_seconds = 0;        // not part of the deterministic result
+  double wall_seconds = 0;  // not part of the deterministic result
 };
 
 // The particles on a loose square lattice above the bottom (at rest at

@@ -31,10 +31,10 @@ struct Blocking {
   bool valid = false;    // at least min_blocks values
   bool plateau = false;  // the level was chosen by the plateau rule
   double mean = 0;
-  double sigma = 0;     // the standard error of the mean at the chosen level
+  double sigma = 0;        // the standard error of the mean at the chosen level
   double sigma_error = 0;  // its own uncertainty, sigma / sqrt(2 (n_l - 1))
   int level = 0;
-  int blocks = 0;         // n_l at the chosen level
+  int blocks = 0;  // n_l at the chosen level
 };
 
 // The level of the plateau from the variances of the mean at every level,
@@ -64,9 +64,9 @@ Blocking blocking(const std::vector<double>& series);
 // block length, which the plateau rule would read as noise (it overstates
 // the noise sum by ~40% on a random walk, docs/statistics.md).
 struct FlowStatistics {
-  bool valid = false;           // enough blocks for error bars (see Blocking)
-  int block_periods = 0;        // periods per block at level 0
-  int blocks = 0;               // complete blocks at level 0
+  bool valid = false;     // enough blocks for error bars (see Blocking)
+  int block_periods = 0;  // periods per block at level 0
+  int blocks = 0;         // complete blocks at level 0
   double J_stderr = 0;
   bool J_plateau = false;
   double noise = 0;             // the sum of per-cell variances subtracted from J^2
@@ -74,12 +74,12 @@ struct FlowStatistics {
   int noise_block_periods = 0;  // and their length
   double J2_corrected = 0;      // signed
   double J2_corrected_stderr = 0;
-  double J_corrected = 0;       // sqrt(max(J2_corrected, 0))
+  double J_corrected = 0;         // sqrt(max(J2_corrected, 0))
   double J_corrected_stderr = 0;  // sqrt(max(J2_corrected, 0) + J2_corrected_stderr) - J_corrected
   double R_stderr = 0;
   bool R_plateau = false;
-  double R_corrected = 0;       // R with the weights row_flow_corrected
-  std::vector<double> row_flow_corrected;  // J(Y)_corrected, clipped at 0
+  double R_corrected = 0;                    // R with the weights row_flow_corrected
+  std::vector<double> row_flow_corrected;    // J(Y)_corrected, clipped at 0
   std::vector<double> jx_stderr, jy_stderr;  // per cell, row-major as FlowField
 };
 

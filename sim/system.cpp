@@ -25,9 +25,7 @@ namespace {
 
 namespace max_speed2_variants {
 double baseline(const Particles& p) { return p.size() ? (p.vx.square() + p.vy.square()).maxCoeff() : 0.0; }
-[[gnu::target("avx2")]] double avx2(const Particles& p) {
-  return max_speed2_body(p.vx.data(), p.vy.data(), p.size());
-}
+[[gnu::target("avx2")]] double avx2(const Particles& p) { return max_speed2_body(p.vx.data(), p.vy.data(), p.size()); }
 [[gnu::target(GRAINFLOW_TARGET_AVX512)]] double avx512(const Particles& p) {
   return max_speed2_body(p.vx.data(), p.vy.data(), p.size());
 }
@@ -35,8 +33,7 @@ double baseline(const Particles& p) { return p.size() ? (p.vx.square() + p.vy.sq
 
 }  // namespace
 
-System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w, double g,
-               bool walls_on)
+System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w, double g, bool walls_on)
     : p(std::move(particles)),
       contact(contact_law),
       vessel(v),

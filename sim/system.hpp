@@ -18,8 +18,7 @@ namespace grainflow::sim {
 inline constexpr double neighbor_skin_per_diameter = 0.2;
 
 struct System {
-  System(Particles particles, ContactLaw contact, Vessel vessel, WallLaw walls, double gravity,
-         bool has_walls = true);
+  System(Particles particles, ContactLaw contact, Vessel vessel, WallLaw walls, double gravity, bool has_walls = true);
 
   Particles p;
   ContactLaw contact;
@@ -31,8 +30,8 @@ struct System {
   double t = 0;
   std::int64_t steps = 0;
   std::int64_t speed_limited_steps = 0;  // steps shortened by alpha / max|v|
-  bool forces_current = false;  // whether p.ax, p.ay belong to the present x, v, t
-  std::unique_ptr<ThreadPool> pool;  // none for one thread
+  bool forces_current = false;           // whether p.ax, p.ay belong to the present x, v, t
+  std::unique_ptr<ThreadPool> pool;      // none for one thread
 
   // dv_i/dt = sum_j F_ij + F_walls,i - g e_y (docs/model.md), at the present state.
   void compute_forces();

@@ -8,10 +8,10 @@
 namespace grainflow::sim {
 
 struct Vessel {
-  double W;           // width
-  double b;           // amplitude
-  double omega0;      // angular frequency
-  bool vibrating;     // false while settling: at rest with the bottom at y = b
+  double W;        // width
+  double b;        // amplitude
+  double omega0;   // angular frequency
+  bool vibrating;  // false while settling: at rest with the bottom at y = b
 
   double bottom_y(double t) const;
   // y_b and the y component of v_w (the x component is 0) at t, from one

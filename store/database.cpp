@@ -18,10 +18,8 @@ bool Error::transient() const noexcept {
     case SQLITE_FULL:
     case SQLITE_IOERR:
     case SQLITE_READONLY:
-    case SQLITE_CANTOPEN:
-      return true;
-    default:
-      return false;
+    case SQLITE_CANTOPEN: return true;
+    default: return false;
   }
 }
 
@@ -50,8 +48,7 @@ std::vector<double> decode_doubles(std::span<const std::byte> bytes) {
 
 const Value& Row::at(int column) const {
   if (column < 0 || static_cast<std::size_t>(column) >= cells_.size()) {
-    throw Error(SQLITE_RANGE, "no column " + std::to_string(column) + " in a row of " +
-                                  std::to_string(cells_.size()));
+    throw Error(SQLITE_RANGE, "no column " + std::to_string(column) + " in a row of " + std::to_string(cells_.size()));
   }
   return cells_[static_cast<std::size_t>(column)];
 }
@@ -101,9 +98,7 @@ std::optional<std::string> Row::column_optional_text(int column) const {
   return column_text(column);
 }
 
-bool is_postgres_uri(std::string_view db) {
-  return db.starts_with("postgresql://") || db.starts_with("postgres://");
-}
+bool is_postgres_uri(std::string_view db) { return db.starts_with("postgresql://") || db.starts_with("postgres://"); }
 
 std::unique_ptr<Database> open_database(const std::string& db) {
   if (is_postgres_uri(db)) return std::make_unique<PgDatabase>(db);

@@ -13,8 +13,7 @@ namespace grainflow::store {
 namespace {
 
 // In the order of the JobState enumerators.
-constexpr std::array<std::string_view, 5> kStateNames = {"queued", "running", "succeeded",
-                                                         "failed", "cancelled"};
+constexpr std::array<std::string_view, 5> kStateNames = {"queued", "running", "succeeded", "failed", "cancelled"};
 
 // Step i takes the schema from user_version i to i + 1. Released steps are never edited: a
 // change to the schema is a new step appended here.
@@ -255,8 +254,7 @@ std::optional<std::int64_t> element_count(const std::vector<std::int64_t>& shape
 // Rejects an array whose shape does not match its data, so that every stored array decodes.
 std::string shape_text(const DoubleArray& array) {
   if (element_count(array.shape) != static_cast<std::int64_t>(array.data.size())) {
-    throw std::invalid_argument("array shape does not match its " +
-                                std::to_string(array.data.size()) + " values");
+    throw std::invalid_argument("array shape does not match its " + std::to_string(array.data.size()) + " values");
   }
   std::string text;
   for (std::size_t i = 0; i < array.shape.size(); ++i) {
@@ -268,9 +266,7 @@ std::string shape_text(const DoubleArray& array) {
 
 DoubleArray array_from_row(const Row& st, int shape_column, int data_column) {
   const std::string text = st.column_text(shape_column);
-  const auto corrupt = [&] {
-    return Error(SQLITE_CORRUPT, "stored array with shape '" + text + "' does not decode");
-  };
+  const auto corrupt = [&] { return Error(SQLITE_CORRUPT, "stored array with shape '" + text + "' does not decode"); };
   DoubleArray array;
   for (std::size_t pos = 0; !text.empty() && pos <= text.size();) {
     std::size_t end = std::min(text.find(',', pos), text.size());
@@ -288,26 +284,25 @@ DoubleArray array_from_row(const Row& st, int shape_column, int data_column) {
 constexpr std::string_view kSnapshotMetaColumns = "idx, period, time, bottom_y, particles, kind";
 
 SnapshotMeta snapshot_meta_from_row(const Row& st) {
-  return SnapshotMeta{st.column_int64(0), st.column_int64(1), st.column_double(2),
+  return SnapshotMeta{st.column_int64(0),  st.column_int64(1), st.column_double(2),
                       st.column_double(3), st.column_int64(4), st.column_text(5)};
 }
 
 void insert_job(Session& db, const Job& job) {
   db.run(
-        "INSERT INTO jobs (id, state, params_json, idempotency_key, request_fingerprint, progress, "
-        "periods_done, periods_total, created_at_ms, attempts, cancel_requested, sweep_id, onset_id) "
-        "VALUES (?1, 'queued', ?2, ?3, ?4, 0, 0, ?5, ?6, 0, 0, ?7, ?8)",
-        job.id, job.params_json, job.idempotency_key, job.request_fingerprint, job.periods_total,
-        job.created_at_ms, job.sweep_id, job.onset_id);
+      "INSERT INTO jobs (id, state, params_json, idempotency_key, request_fingerprint, progress, "
+      "periods_done, periods_total, created_at_ms, attempts, cancel_requested, sweep_id, onset_id) "
+      "VALUES (?1, 'queued', ?2, ?3, ?4, 0, 0, ?5, ?6, 0, 0, ?7, ?8)",
+      job.id, job.params_json, job.idempotency_key, job.request_fingerprint, job.periods_total, job.created_at_ms,
+      job.sweep_id, job.onset_id);
 }
 
 constexpr std::string_view kSweepColumns =
     "seq, id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested";
 
 Sweep sweep_from_row(const Row& st) {
-  return Sweep{st.column_int64(0),          st.column_text(1),         st.column_text(2),
-               st.column_optional_text(3),  st.column_text(4),         st.column_int64(5),
-               st.column_int64(6) != 0};
+  return Sweep{st.column_int64(0), st.column_text(1),  st.column_text(2),      st.column_optional_text(3),
+               st.column_text(4),  st.column_int64(5), st.column_int64(6) != 0};
 }
 
 std::optional<Sweep> find_sweep(Session& db, std::string_view condition, const std::string& value) {
@@ -322,10 +317,9 @@ constexpr std::string_view kOnsetColumns =
     "history_json, finished_state, finished_at_ms";
 
 Onset onset_from_row(const Row& st) {
-  return Onset{st.column_int64(0),         st.column_text(1),          st.column_text(2),
-               st.column_optional_text(3), st.column_text(4),          st.column_int64(5),
-               st.column_int64(6) != 0,    st.column_int64(7),         st.column_text(8),
-               st.column_optional_text(9), st.column_optional_int64(10)};
+  return Onset{st.column_int64(0), st.column_text(1),          st.column_text(2),           st.column_optional_text(3),
+               st.column_text(4),  st.column_int64(5),         st.column_int64(6) != 0,     st.column_int64(7),
+               st.column_text(8),  st.column_optional_text(9), st.column_optional_int64(10)};
 }
 
 std::optional<Onset> find_onset(Session& db, std::string_view condition, const std::string& value) {
@@ -422,10 +416,8 @@ std::optional<JobState> parse_job_state(std::string_view text) {
 }
 
 bool is_terminal(JobState state) {
-  return state == JobState::succeeded || state == JobState::failed ||
-         state == JobState::cancelled;
+  return state == JobState::succeeded || state == JobState::failed || state == JobState::cancelled;
 }
-
 
 JobStore::JobStore(const std::string& db) : db_(open_and_migrate(db)) {}
 
@@ -479,8 +471,7 @@ std::optional<Job> JobStore::get_job_by_key(const std::string& idempotency_key) 
   return read([&](Session& s) { return find_job(s, "idempotency_key = ?1", idempotency_key); });
 }
 
-JobPage JobStore::list_jobs(std::optional<JobState> state, std::int64_t limit,
-                            std::optional<std::int64_t> before_seq) {
+JobPage JobStore::list_jobs(std::optional<JobState> state, std::int64_t limit, std::optional<std::int64_t> before_seq) {
   if (limit < 1) throw std::invalid_argument("list_jobs: limit must be at least 1");
   const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());
   return read([&](Session& s) {
@@ -509,18 +500,21 @@ std::optional<Job> JobStore::claim_next(std::int64_t now_ms, std::string_view wo
   // own (9 s instead of 5 s, issue 12). So a claim waits only briefly.
   constexpr std::chrono::milliseconds claim_lock_wait{100};
   std::optional<Job> claimed;
-  db_->brief_transaction([&](Session& s) {
-    const Result r = s.run(claim, now_ms, worker_id, now_ms + lease_ms);
-    if (r.rows.empty()) return;
-    Job job = job_from_row(r.rows[0]);
-    s.run("DELETE FROM job_arrays WHERE job_id = ?1", job.id);
-    // A job with a checkpoint resumes from it and keeps the snapshots taken before it; the runner
-    // removes the later ones.
-    s.run("DELETE FROM job_snapshots WHERE job_id = ?1 "
-          "AND NOT EXISTS (SELECT 1 FROM job_checkpoints WHERE job_id = ?1)",
-          job.id);
-    claimed = std::move(job);
-  }, claim_lock_wait);
+  db_->brief_transaction(
+      [&](Session& s) {
+        const Result r = s.run(claim, now_ms, worker_id, now_ms + lease_ms);
+        if (r.rows.empty()) return;
+        Job job = job_from_row(r.rows[0]);
+        s.run("DELETE FROM job_arrays WHERE job_id = ?1", job.id);
+        // A job with a checkpoint resumes from it and keeps the snapshots taken before it; the runner
+        // removes the later ones.
+        s.run(
+            "DELETE FROM job_snapshots WHERE job_id = ?1 "
+            "AND NOT EXISTS (SELECT 1 FROM job_checkpoints WHERE job_id = ?1)",
+            job.id);
+        claimed = std::move(job);
+      },
+      claim_lock_wait);
   return claimed;
 }
 
@@ -549,9 +543,10 @@ Renewal JobStore::update_progress(const Lease& lease, double progress, std::int6
 
 std::optional<Job> JobStore::request_cancel(const std::string& id, std::int64_t now_ms) {
   return write([&](Session& s) {
-    s.run("UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
-          "WHERE id = ?2 AND state = 'queued'",
-          now_ms, id);
+    s.run(
+        "UPDATE jobs SET state = 'cancelled', cancel_requested = 1, finished_at_ms = ?1 "
+        "WHERE id = ?2 AND state = 'queued'",
+        now_ms, id);
     s.run("UPDATE jobs SET cancel_requested = 1 WHERE id = ?1 AND state = 'running'", id);
     return find_job(s, "id = ?1", id);
   });
@@ -568,10 +563,11 @@ bool JobStore::add_snapshot(const Lease& lease, const Snapshot& snapshot) {
   const std::string shape = shape_text(snapshot.state);
   const SnapshotMeta& m = snapshot.meta;
   return fenced(lease, [&](Session& s) {
-    s.run("INSERT INTO job_snapshots (job_id, idx, period, time, bottom_y, particles, kind, shape, data) "
-          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
-          lease.job_id, m.index, m.period, m.time, m.bottom_y, m.particles, m.kind, shape,
-          std::span<const double>(snapshot.state.data));
+    s.run(
+        "INSERT INTO job_snapshots (job_id, idx, period, time, bottom_y, particles, kind, shape, data) "
+        "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+        lease.job_id, m.index, m.period, m.time, m.bottom_y, m.particles, m.kind, shape,
+        std::span<const double>(snapshot.state.data));
   });
 }
 
@@ -587,14 +583,15 @@ bool JobStore::finish_job(const Lease& lease, JobState final_state, std::int64_t
     for (const auto& [name, array] : arrays) shapes.push_back(shape_text(array));
   }
   return fenced(lease, [&](Session& s) {
-    s.run("UPDATE jobs SET state = ?1, finished_at_ms = ?2, result_json = ?3, error = ?4, "
-          "progress = CASE WHEN ?1 = 'succeeded' THEN 1.0 ELSE progress END, lease_until_ms = NULL "
-          "WHERE id = ?5",
-          to_string(final_state), now_ms, succeeded ? result_json : std::nullopt,
-          final_state == JobState::failed ? error : std::nullopt, lease.job_id);
+    s.run(
+        "UPDATE jobs SET state = ?1, finished_at_ms = ?2, result_json = ?3, error = ?4, "
+        "progress = CASE WHEN ?1 = 'succeeded' THEN 1.0 ELSE progress END, lease_until_ms = NULL "
+        "WHERE id = ?5",
+        to_string(final_state), now_ms, succeeded ? result_json : std::nullopt,
+        final_state == JobState::failed ? error : std::nullopt, lease.job_id);
     for (std::size_t i = 0; i < shapes.size(); ++i) {
-      s.run("INSERT INTO job_arrays (job_id, name, shape, data) VALUES (?1, ?2, ?3, ?4)", lease.job_id,
-            arrays[i].first, shapes[i], std::span<const double>(arrays[i].second.data));
+      s.run("INSERT INTO job_arrays (job_id, name, shape, data) VALUES (?1, ?2, ?3, ?4)", lease.job_id, arrays[i].first,
+            shapes[i], std::span<const double>(arrays[i].second.data));
     }
     s.run("DELETE FROM job_checkpoints WHERE job_id = ?1", lease.job_id);
   });
@@ -610,9 +607,10 @@ std::optional<DoubleArray> JobStore::get_array(const std::string& id, const std:
 
 std::vector<SnapshotMeta> JobStore::list_snapshots(const std::string& id) {
   return read([&](Session& s) {
-    const Result r = s.run(
-        std::string("SELECT ").append(kSnapshotMetaColumns).append(" FROM job_snapshots WHERE job_id = ?1 ORDER BY idx"),
-        id);
+    const Result r = s.run(std::string("SELECT ")
+                               .append(kSnapshotMetaColumns)
+                               .append(" FROM job_snapshots WHERE job_id = ?1 ORDER BY idx"),
+                           id);
     std::vector<SnapshotMeta> metas;
     for (const Row& row : r.rows) metas.push_back(snapshot_meta_from_row(row));
     return metas;
@@ -637,9 +635,10 @@ bool JobStore::delete_job(const std::string& id) {
 bool JobStore::release_job(const Lease& lease) {
   return write([&](Session& s) {
     const bool released =
-        s.run("UPDATE jobs SET state = 'queued', started_at_ms = NULL, progress = 0, periods_done = 0, "
-              "attempts = attempts - 1, lease_until_ms = NULL WHERE id = ?1 AND state = 'running' AND attempt = ?2",
-              lease.job_id, lease.attempt)
+        s.run(
+             "UPDATE jobs SET state = 'queued', started_at_ms = NULL, progress = 0, periods_done = 0, "
+             "attempts = attempts - 1, lease_until_ms = NULL WHERE id = ?1 AND state = 'running' AND attempt = ?2",
+             lease.job_id, lease.attempt)
             .changes == 1;
     if (released) db_->notify_queued(s);
     return released;
@@ -671,8 +670,9 @@ Rescued JobStore::rescue_expired(std::int64_t now_ms, std::int64_t max_attempts)
                              now_ms)
                            .changes;
     if (rescued.cancelled + rescued.failed > 0) {
-      s.run("DELETE FROM job_checkpoints WHERE job_id IN "
-            "(SELECT id FROM jobs WHERE state IN ('failed', 'cancelled'))");
+      s.run(
+          "DELETE FROM job_checkpoints WHERE job_id IN "
+          "(SELECT id FROM jobs WHERE state IN ('failed', 'cancelled'))");
     }
     if (rescued.requeued > 0) db_->notify_queued(s);
     return rescued;
@@ -685,9 +685,10 @@ CreateSweepOutcome JobStore::create_sweep(const Sweep& sweep, const std::vector<
       if (std::optional<Sweep> existing = same_request(find_sweep(s, "idempotency_key = ?1", *sweep.idempotency_key),
                                                        *sweep.idempotency_key, sweep.request_fingerprint, "sweep"))
         return {std::move(*existing), false};
-    s.run("INSERT INTO sweeps (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested) "
-          "VALUES (?1, ?2, ?3, ?4, ?5, 0)",
-          sweep.id, sweep.spec_json, sweep.idempotency_key, sweep.request_fingerprint, sweep.created_at_ms);
+    s.run(
+        "INSERT INTO sweeps (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested) "
+        "VALUES (?1, ?2, ?3, ?4, ?5, 0)",
+        sweep.id, sweep.spec_json, sweep.idempotency_key, sweep.request_fingerprint, sweep.created_at_ms);
     insert_children(s, children, &Job::sweep_id, sweep.id);
     if (!children.empty()) db_->notify_queued(s);
     return {*find_sweep(s, "id = ?1", sweep.id), true};
@@ -706,9 +707,9 @@ SweepPage JobStore::list_sweeps(std::int64_t limit, std::optional<std::int64_t> 
   if (limit < 1) throw std::invalid_argument("list_sweeps: limit must be at least 1");
   const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());
   return read([&](Session& s) {
-    const Result r = s.run(std::string("SELECT ").append(kSweepColumns).append(
-                               " FROM sweeps WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
-                           before, limit + 1);
+    const Result r = s.run(
+        std::string("SELECT ").append(kSweepColumns).append(" FROM sweeps WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
+        before, limit + 1);
     return page_of(r, limit, sweep_from_row, &SweepPage::sweeps);
   });
 }
@@ -727,12 +728,14 @@ std::vector<std::string> JobStore::request_sweep_cancel(const std::string& sweep
 CreateOnsetOutcome JobStore::create_onset(const Onset& onset, const std::vector<Job>& children) {
   return write([&](Session& s) -> CreateOnsetOutcome {
     if (onset.idempotency_key)
-      if (std::optional<Onset> existing = same_request(find_onset(s, "idempotency_key = ?1", *onset.idempotency_key),
-                                                       *onset.idempotency_key, onset.request_fingerprint, "onset study"))
+      if (std::optional<Onset> existing =
+              same_request(find_onset(s, "idempotency_key = ?1", *onset.idempotency_key), *onset.idempotency_key,
+                           onset.request_fingerprint, "onset study"))
         return {std::move(*existing), false};
-    s.run("INSERT INTO onsets (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested, "
-          "rounds, history_json) VALUES (?1, ?2, ?3, ?4, ?5, 0, 1, '[]')",
-          onset.id, onset.spec_json, onset.idempotency_key, onset.request_fingerprint, onset.created_at_ms);
+    s.run(
+        "INSERT INTO onsets (id, spec_json, idempotency_key, request_fingerprint, created_at_ms, cancel_requested, "
+        "rounds, history_json) VALUES (?1, ?2, ?3, ?4, ?5, 0, 1, '[]')",
+        onset.id, onset.spec_json, onset.idempotency_key, onset.request_fingerprint, onset.created_at_ms);
     insert_children(s, children, &Job::onset_id, onset.id);
     if (!children.empty()) db_->notify_queued(s);
     return {*find_onset(s, "id = ?1", onset.id), true};
@@ -751,9 +754,9 @@ OnsetPage JobStore::list_onsets(std::int64_t limit, std::optional<std::int64_t> 
   if (limit < 1) throw std::invalid_argument("list_onsets: limit must be at least 1");
   const std::int64_t before = before_seq.value_or(std::numeric_limits<std::int64_t>::max());
   return read([&](Session& s) {
-    const Result r = s.run(std::string("SELECT ").append(kOnsetColumns).append(
-                               " FROM onsets WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
-                           before, limit + 1);
+    const Result r = s.run(
+        std::string("SELECT ").append(kOnsetColumns).append(" FROM onsets WHERE seq < ?1 ORDER BY seq DESC LIMIT ?2"),
+        before, limit + 1);
     return page_of(r, limit, onset_from_row, &OnsetPage::onsets);
   });
 }
@@ -775,10 +778,11 @@ std::vector<std::string> JobStore::unfinished_onsets() {
 bool JobStore::advance_onset(const std::string& onset_id, const OnsetRound& round, std::int64_t now_ms) {
   return write([&](Session& s) {
     const bool won =
-        s.run("UPDATE onsets SET rounds = rounds + ?1, history_json = ?2, finished_state = ?3, finished_at_ms = ?4 "
-              "WHERE id = ?5 AND rounds = ?6 AND finished_state IS NULL AND cancel_requested = 0",
-              std::int64_t(round.children.empty() ? 0 : 1), round.history_json, round.finished_state,
-              round.finished_state ? std::optional<std::int64_t>(now_ms) : std::nullopt, onset_id, round.after_rounds)
+        s.run(
+             "UPDATE onsets SET rounds = rounds + ?1, history_json = ?2, finished_state = ?3, finished_at_ms = ?4 "
+             "WHERE id = ?5 AND rounds = ?6 AND finished_state IS NULL AND cancel_requested = 0",
+             std::int64_t(round.children.empty() ? 0 : 1), round.history_json, round.finished_state,
+             round.finished_state ? std::optional<std::int64_t>(now_ms) : std::nullopt, onset_id, round.after_rounds)
             .changes == 1;
     if (!won) return false;
     insert_children(s, round.children, &Job::onset_id, onset_id);
@@ -796,9 +800,10 @@ std::vector<std::string> JobStore::request_onset_cancel(const std::string& onset
 
 bool JobStore::save_checkpoint(const Lease& lease, std::int64_t period, std::span<const std::byte> data) {
   return fenced(lease, [&](Session& s) {
-    s.run("INSERT INTO job_checkpoints (job_id, period, data) VALUES (?1, ?2, ?3) "
-          "ON CONFLICT (job_id) DO UPDATE SET period = excluded.period, data = excluded.data",
-          lease.job_id, period, data);
+    s.run(
+        "INSERT INTO job_checkpoints (job_id, period, data) VALUES (?1, ?2, ?3) "
+        "ON CONFLICT (job_id) DO UPDATE SET period = excluded.period, data = excluded.data",
+        lease.job_id, period, data);
   });
 }
 
@@ -829,7 +834,8 @@ std::map<JobState, std::int64_t> JobStore::count_by_state() {
 }
 
 std::int64_t JobStore::queue_depth() {
-  return read([&](Session& s) { return s.run("SELECT count(*) FROM jobs WHERE state = 'queued'").rows[0].column_int64(0); });
+  return read(
+      [&](Session& s) { return s.run("SELECT count(*) FROM jobs WHERE state = 'queued'").rows[0].column_int64(0); });
 }
 
 bool JobStore::wait_for_queued(std::chrono::milliseconds timeout) { return db_->wait_for_queued(timeout); }

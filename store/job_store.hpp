@@ -22,26 +22,26 @@ namespace grainflow::store {
 enum class JobState { queued, running, succeeded, failed, cancelled };
 std::string_view to_string(JobState state);
 std::optional<JobState> parse_job_state(std::string_view text);  // "queued", "running", ...
-bool is_terminal(JobState state);                                 // succeeded, failed, cancelled
+bool is_terminal(JobState state);                                // succeeded, failed, cancelled
 
 struct Job {
-  std::string id;                      // chosen by caller (opaque text)
-  std::int64_t seq = 0;                // insertion order; set by create_job
+  std::string id;        // chosen by caller (opaque text)
+  std::int64_t seq = 0;  // insertion order; set by create_job
   JobState state = JobState::queued;
-  std::string params_json;             // opaque JSON text
+  std::string params_json;  // opaque JSON text
   std::optional<std::string> idempotency_key;
-  std::string request_fingerprint;     // opaque (hash of request body) for idempotency comparison
-  double progress = 0;                 // fraction 0..1
+  std::string request_fingerprint;  // opaque (hash of request body) for idempotency comparison
+  double progress = 0;              // fraction 0..1
   std::int64_t periods_done = 0, periods_total = 0;
-  std::int64_t created_at_ms = 0;      // ms since Unix epoch (caller supplies "now")
+  std::int64_t created_at_ms = 0;  // ms since Unix epoch (caller supplies "now")
   std::optional<std::int64_t> started_at_ms, finished_at_ms;
-  std::optional<std::string> error;    // message when failed
-  std::int64_t attempts = 0;           // claims that count towards max_attempts (not hand-backs)
+  std::optional<std::string> error;  // message when failed
+  std::int64_t attempts = 0;         // claims that count towards max_attempts (not hand-backs)
   // The fencing token: every claim increments it, hand-backs included, and every write of a
   // worker about the job names it (Lease), so the writes of an attempt that lost the job are
   // refused.
   std::int64_t attempt = 0;
-  std::optional<std::string> worker_id;     // who claimed it last
+  std::optional<std::string> worker_id;        // who claimed it last
   std::optional<std::int64_t> lease_until_ms;  // while running: rescued by any node after this
   bool cancel_requested = false;
   std::optional<std::string> result_json;  // opaque JSON text when succeeded
@@ -114,8 +114,8 @@ struct Onset {
   std::string request_fingerprint;
   std::int64_t created_at_ms = 0;
   bool cancel_requested = false;
-  std::int64_t rounds = 0;              // rounds of children created so far
-  std::string history_json = "[]";      // opaque JSON text: what each finished round gave
+  std::int64_t rounds = 0;                    // rounds of children created so far
+  std::string history_json = "[]";            // opaque JSON text: what each finished round gave
   std::optional<std::string> finished_state;  // "succeeded" or "failed" once it stopped placing runs
   std::optional<std::int64_t> finished_at_ms;
 
@@ -133,7 +133,7 @@ struct OnsetPage {
 struct OnsetRound {
   std::int64_t after_rounds = 0;  // the study's rounds when the round was decided
   std::string history_json;
-  std::vector<Job> children;      // the next round's jobs; none when the study stops
+  std::vector<Job> children;                  // the next round's jobs; none when the study stops
   std::optional<std::string> finished_state;  // set when the study stops
 };
 
@@ -201,8 +201,7 @@ class JobStore {
   std::optional<Job> get_job_by_key(const std::string& idempotency_key);
   // Newest first (seq descending); optional state filter; before_seq: only seq < before_seq.
   // limit >= 1. next_before_seq is set when more rows exist.
-  JobPage list_jobs(std::optional<JobState> state, std::int64_t limit,
-                    std::optional<std::int64_t> before_seq);
+  JobPage list_jobs(std::optional<JobState> state, std::int64_t limit, std::optional<std::int64_t> before_seq);
   // Atomically takes the oldest queued job that has not had cancel requested: state=running,
   // started_at=now, attempts+1, attempt+1, worker_id, lease_until=now+lease_ms, progress and
   // periods_done reset to 0, and any arrays or snapshots left from an earlier attempt deleted
@@ -212,8 +211,8 @@ class JobStore {
   // Extends the lease to now + lease_ms while the lease still holds the job.
   Renewal renew_lease(const Lease& lease, std::int64_t now_ms, std::int64_t lease_ms);
   // Records progress and renews the lease, as renew_lease.
-  Renewal update_progress(const Lease& lease, double progress, std::int64_t periods_done,
-                          std::int64_t periods_total, std::int64_t now_ms, std::int64_t lease_ms);
+  Renewal update_progress(const Lease& lease, double progress, std::int64_t periods_done, std::int64_t periods_total,
+                          std::int64_t now_ms, std::int64_t lease_ms);
   // Best effort cancel: queued -> cancelled immediately (finished_at=now); running ->
   // cancel_requested=1 (the worker notices via is_cancel_requested and finishes it as cancelled).
   // Terminal: unchanged. Returns the job after the change, nullopt if the id is unknown.
@@ -228,8 +227,7 @@ class JobStore {
   // error; cancelled: stores nothing extra. Arguments that do not belong to final_state are
   // ignored. Returns false, changing nothing, unless the lease holds the job.
   bool finish_job(const Lease& lease, JobState final_state, std::int64_t now_ms,
-                  const std::optional<std::string>& result_json,
-                  const std::optional<std::string>& error,
+                  const std::optional<std::string>& result_json, const std::optional<std::string>& error,
                   const std::vector<std::pair<std::string, DoubleArray>>& arrays);
   std::optional<DoubleArray> get_array(const std::string& id, const std::string& name);
   std::vector<SnapshotMeta> list_snapshots(const std::string& id);  // by index
@@ -251,7 +249,7 @@ class JobStore {
   std::optional<Sweep> get_sweep(const std::string& id);
   std::optional<Sweep> get_sweep_by_key(const std::string& idempotency_key);
   SweepPage list_sweeps(std::int64_t limit, std::optional<std::int64_t> before_seq);  // newest first
-  std::vector<Job> sweep_children(const std::string& sweep_id);  // in creation order
+  std::vector<Job> sweep_children(const std::string& sweep_id);                       // in creation order
   // Cancels the queued children at once and flags the running ones; returns the running ones' ids.
   std::vector<std::string> request_sweep_cancel(const std::string& sweep_id, std::int64_t now_ms);
 
@@ -261,7 +259,7 @@ class JobStore {
   std::optional<Onset> get_onset(const std::string& id);
   std::optional<Onset> get_onset_by_key(const std::string& idempotency_key);
   OnsetPage list_onsets(std::int64_t limit, std::optional<std::int64_t> before_seq);  // newest first
-  std::vector<Job> onset_children(const std::string& onset_id);  // in creation order
+  std::vector<Job> onset_children(const std::string& onset_id);                       // in creation order
   // The ids of the studies that have neither stopped nor been cancelled.
   std::vector<std::string> unfinished_onsets();
   // Compare-and-set: writes the round (history, children, finished state; rounds + 1 when
@@ -280,9 +278,9 @@ class JobStore {
   bool delete_snapshots_from(const Lease& lease, std::int64_t first_index);
 
   std::map<JobState, std::int64_t> count_by_state();  // every state, zero included
-  std::int64_t queue_depth();                          // queued jobs
+  std::int64_t queue_depth();                         // queued jobs
 
- // Waits up to `timeout` for a job to be queued by any process (PostgreSQL LISTEN/NOTIFY);
+  // Waits up to `timeout` for a job to be queued by any process (PostgreSQL LISTEN/NOTIFY);
   // false on timeout, and always after the timeout on SQLite, which has no such channel.
   bool wait_for_queued(std::chrono::milliseconds timeout);
   std::chrono::milliseconds idle_poll() const;  // how often idle workers look unprompted

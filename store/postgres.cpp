@@ -18,8 +18,8 @@ constexpr const char* kChannel = "grainflow_jobs";
 constexpr std::int64_t kMigrationLock = 0x6772'6169'6e66;  // "grainf"
 
 // PostgreSQL type OIDs (catalog/pg_type_d.h, stable across versions).
-constexpr Oid kBool = 16, kBytea = 17, kInt8 = 20, kInt2 = 21, kInt4 = 23, kText = 25, kFloat4 = 700,
-              kFloat8 = 701, kNumeric = 1700;
+constexpr Oid kBool = 16, kBytea = 17, kInt8 = 20, kInt2 = 21, kInt4 = 23, kText = 25, kFloat4 = 700, kFloat8 = 701,
+              kNumeric = 1700;
 
 struct ClearResult {
   void operator()(PGresult* r) const noexcept { PQclear(r); }
@@ -46,7 +46,7 @@ int code_of(const PGresult* r, const PGconn* c) {
   const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
   if (!state) return SQLITE_ERROR;
   const std::string_view s(state);
-  if (s.starts_with("23")) return SQLITE_CONSTRAINT;  // integrity constraint violation
+  if (s.starts_with("23")) return SQLITE_CONSTRAINT;                        // integrity constraint violation
   if (s.starts_with("08") || s.starts_with("57P")) return SQLITE_CANTOPEN;  // connection, shutdown
   return SQLITE_ERROR;
 }
@@ -123,7 +123,8 @@ PgConnection::PgConnection(const std::string& uri) {
                                      "': " + trimmed(conn_ ? PQerrorMessage(conn_.get()) : "out of memory"));
   }
   // The store's messages are its own; the server's notices (NOTICE: relation exists...) are not.
-  PQsetNoticeProcessor(conn_.get(), [](void*, const char*) {}, nullptr);
+  PQsetNoticeProcessor(
+      conn_.get(), [](void*, const char*) {}, nullptr);
 }
 
 bool PgConnection::healthy() const { return PQstatus(conn_.get()) == CONNECTION_OK; }
@@ -176,8 +177,8 @@ Result PgConnection::execute(std::string_view sql, const std::vector<Value>& par
   auto [it, added] = prepared_.try_emplace(key, std::move(name));
   const std::string pg_sql = dollar_parameters(sql);
   if (added) {
-    ResultPtr r(PQprepare(conn_.get(), it->second.c_str(), pg_sql.c_str(), static_cast<int>(types.size()),
-                          types.data()));
+    ResultPtr r(
+        PQprepare(conn_.get(), it->second.c_str(), pg_sql.c_str(), static_cast<int>(types.size()), types.data()));
     if (!r || PQresultStatus(r.get()) != PGRES_COMMAND_OK) {
       const int code = code_of(r.get(), conn_.get());
       prepared_.erase(it);

@@ -46,9 +46,8 @@ void Statement::bind(int index, std::string_view text) {
 
 void Statement::bind(int index, std::span<const std::byte> bytes) {
   // A null data pointer would bind SQL NULL instead of an empty BLOB.
-  int rc = bytes.empty()
-               ? sqlite3_bind_zeroblob(stmt_.get(), index, 0)
-               : sqlite3_bind_blob64(stmt_.get(), index, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
+  int rc = bytes.empty() ? sqlite3_bind_zeroblob(stmt_.get(), index, 0)
+                         : sqlite3_bind_blob64(stmt_.get(), index, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
   if (rc != SQLITE_OK) fail(rc);
 }
 
@@ -69,23 +68,16 @@ void Statement::reset() {
   sqlite3_clear_bindings(stmt_.get());
 }
 
-bool Statement::is_null(int column) const {
-  return sqlite3_column_type(stmt_.get(), column) == SQLITE_NULL;
-}
+bool Statement::is_null(int column) const { return sqlite3_column_type(stmt_.get(), column) == SQLITE_NULL; }
 
-std::int64_t Statement::column_int64(int column) const {
-  return sqlite3_column_int64(stmt_.get(), column);
-}
+std::int64_t Statement::column_int64(int column) const { return sqlite3_column_int64(stmt_.get(), column); }
 
-double Statement::column_double(int column) const {
-  return sqlite3_column_double(stmt_.get(), column);
-}
+double Statement::column_double(int column) const { return sqlite3_column_double(stmt_.get(), column); }
 
 std::string Statement::column_text(int column) const {
   const unsigned char* text = sqlite3_column_text(stmt_.get(), column);
   int size = sqlite3_column_bytes(stmt_.get(), column);  // after the text call, as the API requires
-  return text ? std::string(reinterpret_cast<const char*>(text), static_cast<std::size_t>(size))
-              : std::string();
+  return text ? std::string(reinterpret_cast<const char*>(text), static_cast<std::size_t>(size)) : std::string();
 }
 
 std::span<const std::byte> Statement::column_blob(int column) const {
@@ -135,9 +127,7 @@ bool Connection::read_only() const { return sqlite3_db_readonly(db_.get(), "main
 
 // ---- Transaction -------------------------------------------------------------------------
 
-Transaction::Transaction(Connection& connection) : connection_(connection) {
-  connection_.exec("BEGIN IMMEDIATE");
-}
+Transaction::Transaction(Connection& connection) : connection_(connection) { connection_.exec("BEGIN IMMEDIATE"); }
 
 Transaction::~Transaction() {
   if (committed_) return;
@@ -250,8 +240,7 @@ void SqliteDatabase::transaction(const std::function<void(Session&)>& fn) {
   tx.commit();
 }
 
-void SqliteDatabase::brief_transaction(const std::function<void(Session&)>& fn,
-                                       std::chrono::milliseconds lock_wait) {
+void SqliteDatabase::brief_transaction(const std::function<void(Session&)>& fn, std::chrono::milliseconds lock_wait) {
   check_file();
   std::lock_guard lock(write_mutex_);
   struct ShortWait {

@@ -79,10 +79,10 @@ class Connection {
   void exec(const std::string& sql);
   Statement prepare(std::string_view sql);
 
-  std::int64_t changes() const;            // rows changed by the last INSERT/UPDATE/DELETE
+  std::int64_t changes() const;  // rows changed by the last INSERT/UPDATE/DELETE
   std::int64_t last_insert_rowid() const;
-  bool read_only() const;                  // the file could only be opened for reading
-  void set_busy_timeout(int ms);           // how long a statement waits for a lock
+  bool read_only() const;         // the file could only be opened for reading
+  void set_busy_timeout(int ms);  // how long a statement waits for a lock
 
  private:
   struct Close {

@@ -35,12 +35,14 @@ class Service {
   explicit Service(const std::string& db, ServiceConfig config = {})
       : store_(db),
         queue_(store_, metrics_, config.workers),
-        jobs_(store_, config.limits, [this] { queue_.notify(); },
-              [this](const std::string& id) { queue_.cancel(id); }),
-        sweeps_(store_, config.limits, {}, [this] { queue_.notify(); },
-                [this](const std::string& id) { queue_.cancel(id); }),
-        onsets_(store_, config.limits, {}, [this] { queue_.notify(); },
-                [this](const std::string& id) { queue_.cancel(id); }),
+        jobs_(
+            store_, config.limits, [this] { queue_.notify(); }, [this](const std::string& id) { queue_.cancel(id); }),
+        sweeps_(
+            store_, config.limits, {}, [this] { queue_.notify(); },
+            [this](const std::string& id) { queue_.cancel(id); }),
+        onsets_(
+            store_, config.limits, {}, [this] { queue_.notify(); },
+            [this](const std::string& id) { queue_.cancel(id); }),
         http_(jobs_, sweeps_, onsets_, store_, metrics_, with_test_defaults(config.http)) {
     port_ = http_.bind();
     queue_.start();
@@ -124,8 +126,8 @@ inline nlohmann::json wait_for(httplib::Client& c, const std::string& job_id, co
   return wait_for_state(c, "/v1/jobs/" + job_id, states, seconds);
 }
 
-inline nlohmann::json wait_sweep(httplib::Client& c, const std::string& sweep_id,
-                                 const std::set<std::string>& states, double seconds = 90) {
+inline nlohmann::json wait_sweep(httplib::Client& c, const std::string& sweep_id, const std::set<std::string>& states,
+                                 double seconds = 90) {
   return wait_for_state(c, "/v1/sweeps/" + sweep_id, states, seconds);
 }
 

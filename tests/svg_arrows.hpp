@@ -40,7 +40,7 @@ struct ArrowCell {
 inline void check_flow_arrows(const std::string& svg, const std::vector<ArrowCell>& cells, int columns,
                               double wall_in_cells, int Ybar) {
   const std::vector<SvgLine> surface = svg_lines(svg, "surface"),
-                              arrows = svg_lines(svg, "arrow(?: faint)?");  // faint: not significant
+                             arrows = svg_lines(svg, "arrow(?: faint)?");  // faint: not significant
   REQUIRE(surface.size() == 1);
   REQUIRE(arrows.size() == cells.size());
   const double cell_px = (surface[0].x2 - surface[0].x1) / std::max(double(columns), wall_in_cells);

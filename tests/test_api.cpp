@@ -15,9 +15,9 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::error_fields;
 using test::post_json;
 using test::wait_for;
-using test::error_fields;
 
 namespace {
 
@@ -82,7 +82,8 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   CHECK(flow["row_flow"].size() == flow["rows"].get<std::size_t>());
   // J = sqrt(sum |J(X,Y)|^2) from the served cells reproduces the result's J.
   double sum = 0;
-  for (const json& cell : flow["cells"]) sum += std::pow(cell["jx"].get<double>(), 2) + std::pow(cell["jy"].get<double>(), 2);
+  for (const json& cell : flow["cells"])
+    sum += std::pow(cell["jx"].get<double>(), 2) + std::pow(cell["jy"].get<double>(), 2);
   // The same squares summed in the same order as sim::total_flow: rounding only.
   CHECK(std::sqrt(sum) == test::relative(result["J"].get<double>(), 1e-12));
 
@@ -143,7 +144,8 @@ TEST_CASE("a flow field with jx != jy reaches /flow and /flow.svg with both comp
   // bit-identical (same build, one thread), so every served cell must be the
   // one sim::run computed: a swap or a sign flip in the job runner's arrays,
   // the store, the route or the codec shows.
-  const std::string body = R"({"gamma": 2.71, "periods_transient": 5, "periods_measure": 20, "snapshot_every": 0, "seed": 2})";
+  const std::string body =
+      R"({"gamma": 2.71, "periods_transient": 5, "periods_measure": 20, "snapshot_every": 0, "seed": 2})";
   const api::ParsedParams parsed = api::params_from_json(json::parse(body));
   REQUIRE(parsed.errors.empty());
   const sim::RunResult here = sim::run(parsed.params);
@@ -167,11 +169,11 @@ TEST_CASE("a flow field with jx != jy reaches /flow and /flow.svg with both comp
     CHECK(jx == here.flow.Jx(X, Y));
     CHECK(jy == here.flow.Jy(X, Y));
     differ += jx != jy;
-    signs[0] += jx > 0.05, signs[1] += jx < -0.05, signs[2] += jy > 0.05, signs[3] += jy < -0.05;
+    signs[0] += jx > 0.05, signs[1] += jx<-0.05, signs[2] += jy> 0.05, signs[3] += jy < -0.05;
     if (jx != 0 || jy != 0) drawn.push_back({X, Y, jx, jy});
   }
-  MESSAGE(differ << " cells with jx != jy; |j| > 0.05: jx+ " << signs[0] << ", jx- " << signs[1] << ", jy+ "
-                 << signs[2] << ", jy- " << signs[3]);
+  MESSAGE(differ << " cells with jx != jy; |j| > 0.05: jx+ " << signs[0] << ", jx- " << signs[1] << ", jy+ " << signs[2]
+                 << ", jy- " << signs[3]);
   // The field must be able to show a swap and a sign flip of each component.
   CHECK(differ > 50);
   for (int k : signs) CHECK(k >= 5);
@@ -211,7 +213,8 @@ TEST_CASE("a chunked body is 411 and a body over the limit is 413") {
   auto c = service.client();
   // The body goes with the headers: the server answers before reading it and
   // closes, so a client still streaming chunks would see a broken pipe.
-  const auto chunked = c.Post("/v1/jobs", {{"Transfer-Encoding", "chunked"}}, "2\r\n{}\r\n0\r\n\r\n", "application/json");
+  const auto chunked =
+      c.Post("/v1/jobs", {{"Transfer-Encoding", "chunked"}}, "2\r\n{}\r\n0\r\n\r\n", "application/json");
   check_problem(chunked, 411, "/v1/jobs");
   check_problem(post_json(c, "/v1/jobs", "{\"seed\": 1" + std::string(2000, ' ') + "}"), 413, "/v1/jobs");
 }
@@ -400,7 +403,8 @@ TEST_CASE("results of an unfinished job are 409, unknown jobs and snapshots 404"
   test::Service service(dir.file("jobs.db"), config);
   auto c = service.client();
   const std::string id = submit(c, long_run);
-  for (const std::string tail : {"/result", "/flow"}) check_problem(c.Get(("/v1/jobs/" + id + tail).c_str()), 409, "/v1/jobs/" + id + tail);
+  for (const std::string tail : {"/result", "/flow"})
+    check_problem(c.Get(("/v1/jobs/" + id + tail).c_str()), 409, "/v1/jobs/" + id + tail);
   for (const std::string tail : {"", "/result", "/flow", "/snapshots", "/snapshots/0"})
     check_problem(c.Get(("/v1/jobs/feedbeef" + tail).c_str()), 404, "/v1/jobs/feedbeef" + tail);
   check_problem(c.Get(("/v1/jobs/" + id + "/snapshots/99").c_str()), 404, "/v1/jobs/" + id + "/snapshots/99");
@@ -431,10 +435,10 @@ TEST_CASE("healthz, metrics and the OpenAPI document are served") {
   const auto metrics = c.Get("/metrics");
   REQUIRE(metrics);
   CHECK(metrics->get_header_value("Content-Type").starts_with("text/plain"));
-  for (const char* line : {"grainflow_jobs{state=\"succeeded\"} 1", "grainflow_queue_depth 0",
-                           "grainflow_http_requests_total{method=\"POST\",route=\"/v1/jobs\",status=\"201\"} 1",
-                           "grainflow_http_request_duration_seconds_count{route=\"/v1/jobs/{id}\"}",
-                           "grainflow_particle_steps_total "})
+  for (const char* line :
+       {"grainflow_jobs{state=\"succeeded\"} 1", "grainflow_queue_depth 0",
+        "grainflow_http_requests_total{method=\"POST\",route=\"/v1/jobs\",status=\"201\"} 1",
+        "grainflow_http_request_duration_seconds_count{route=\"/v1/jobs/{id}\"}", "grainflow_particle_steps_total "})
     CHECK_MESSAGE(metrics->body.find(line) != std::string::npos, line);
   CHECK(metrics->body.find("grainflow_particle_steps_total 0\n") == std::string::npos);
   const auto yaml = c.Get("/openapi.yaml");
@@ -472,7 +476,7 @@ TEST_CASE("every file of web/ is served at its path with its media type, without
     const auto r = c.Get(std::string(f.path));
     REQUIRE(r);
     CHECK(r->status == 200);
-    const std::string type = f.path == "/"                ? "text/html; charset=utf-8"
+    const std::string type = f.path == "/"              ? "text/html; charset=utf-8"
                              : f.path.ends_with(".js")  ? "text/javascript; charset=utf-8"  // modules need it
                              : f.path.ends_with(".css") ? "text/css; charset=utf-8"
                                                         : "a suffix without a media type";
@@ -496,8 +500,8 @@ TEST_CASE("the bearer scheme is case-insensitive") {
   test::Service service(dir.file("jobs.db"), config);
   auto c = service.client();
   for (const char* scheme : {"bearer ", "BEARER ", "Bearer  "})
-    CHECK_MESSAGE(c.Get("/v1/jobs", {{"Authorization", std::string(scheme) + "s3cret-token-0123456789"}})->status == 200,
-                  scheme);
+    CHECK_MESSAGE(
+        c.Get("/v1/jobs", {{"Authorization", std::string(scheme) + "s3cret-token-0123456789"}})->status == 200, scheme);
   check_problem(c.Get("/v1/jobs", {{"Authorization", "Bearers3cret-token-0123456789"}}), 401, "/v1/jobs");
   check_problem(c.Get("/v1/jobs", {{"Authorization", "bearer"}}), 401, "/v1/jobs");
 }

@@ -53,7 +53,8 @@ Recorded record(const Params& prm, const Checkpoint* resume = nullptr) {
 
 void check_resume_is_identical(const Params& prm) {
   const Recorded whole = record(prm);
-  REQUIRE(whole.checkpoints.size() == std::size_t((prm.periods_transient + prm.periods_measure - 1) / prm.checkpoint_every + 1));
+  REQUIRE(whole.checkpoints.size() ==
+          std::size_t((prm.periods_transient + prm.periods_measure - 1) / prm.checkpoint_every + 1));
   for (const Checkpoint& cp : whole.checkpoints) {
     CAPTURE(cp.period);
     const Recorded resumed = record(prm, &cp);
@@ -203,7 +204,7 @@ TEST_CASE("a cancel between checkpoints may run on to the next one and save it")
   };
   const RunResult r = run(prm, control);
   CHECK(r.status == RunStatus::cancelled);
-  CHECK(asked == 3);  // from period 7 to 10
+  CHECK(asked == 3);           // from period 7 to 10
   REQUIRE(saved.size() == 3);  // 0, 5 and 10
   CHECK(saved.back().period == 10);
 }

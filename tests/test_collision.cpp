@@ -66,8 +66,7 @@ TEST_CASE("the head-on collision's restitution and duration errors are first ord
   const Collision fine = head_on(sim::Integrator::verlet, with_dt(0.9, 0.1, 5000));
   const double e_coarse = coarse.restitution / 0.9 - 1, e_fine = fine.restitution / 0.9 - 1;
   const double t_coarse = coarse.duration / 0.1 - 1, t_fine = fine.duration / 0.1 - 1;
-  MESSAGE("restitution errors " << e_coarse << ", " << e_fine << "; duration errors " << t_coarse << ", "
-                                << t_fine);
+  MESSAGE("restitution errors " << e_coarse << ", " << e_fine << "; duration errors " << t_coarse << ", " << t_fine);
   CHECK(e_coarse / e_fine == test::relative(10, 0.1));
   CHECK(t_coarse / t_fine == test::relative(10, 0.1));
   // The errors themselves are about -0.017 and -0.053 times dt / t_col.

@@ -178,8 +178,8 @@ TEST_CASE("more header lines than the cap are 431") {
   // 99 headers with Host: 100 lines, the cap.
   headers.clear();
   for (int i = 0; i < 98; ++i) headers += "X-H" + std::to_string(i) + ": 1\r\n";
-  CHECK(status_of(exchange(service.port(), "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" + headers +
-                                               "\r\n")) == 200);
+  CHECK(status_of(exchange(service.port(),
+                           "GET /healthz HTTP/1.1\r\nHost: t\r\nConnection: close\r\n" + headers + "\r\n")) == 200);
 }
 
 TEST_CASE("a header flood is 431 once it passes the byte cap, long before it ends") {
@@ -277,8 +277,10 @@ TEST_CASE("a body announced with Expect: 100-continue is asked for once and serv
   test::Service service(dir.file("jobs.db"));
   const int fd = connect_to(service.port());
   REQUIRE(fd >= 0);
-  send_all(fd, "POST /v1/jobs HTTP/1.1\r\nHost: t\r\nConnection: close\r\nContent-Type: application/json\r\n"
-               "Expect: 100-continue\r\nContent-Length: " + std::to_string(small_job.size()) + "\r\n\r\n");
+  send_all(fd,
+           "POST /v1/jobs HTTP/1.1\r\nHost: t\r\nConnection: close\r\nContent-Type: application/json\r\n"
+           "Expect: 100-continue\r\nContent-Length: " +
+               std::to_string(small_job.size()) + "\r\n\r\n");
   const std::string interim = read_all(fd, 1);
   CHECK(interim == "HTTP/1.1 100 Continue\r\n\r\n");
   send_all(fd, small_job);

@@ -100,7 +100,8 @@ void check_all_present(const std::string& db, const std::vector<std::string>& id
 
 }  // namespace
 
-TEST_CASE("a database with corrupt pages fails every request with 500, or is refused at start when its schema is gone") {
+TEST_CASE(
+    "a database with corrupt pages fails every request with 500, or is refused at start when its schema is gone") {
   test::TempDir dir;
   const std::string db = dir.file("jobs.db");
   {

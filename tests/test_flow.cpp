@@ -65,11 +65,12 @@ TEST_CASE("row flow and the vertical radius of two moving particles, by hand") {
   CHECK(JY[1] == 1);
   CHECK(JY[2] == 1);
   CHECK(JY[3] == test::relative(std::sqrt(2.0), 1e-15));  // exact sums, one sqrt
-  CHECK(total_flow(f) == test::relative(2.0, 1e-15));  // sqrt(1 + 1 + 1 + 1), exact
+  CHECK(total_flow(f) == test::relative(2.0, 1e-15));     // sqrt(1 + 1 + 1 + 1), exact
   // Ybar = 2: weights 1 (Y = 2) and sqrt 2 (Y = 3), a two-point distribution
   // with p = sqrt2 / (1 + sqrt2) at Y = 3, so R^2 = p (1 - p).
   const double p = std::sqrt(2.0) / (1 + std::sqrt(2.0));
-  CHECK(convection_radius(JY, 2) == test::relative(std::sqrt(p * (1 - p)), 1e-14));  // a few roundings in the weighted sums
+  CHECK(convection_radius(JY, 2) ==
+        test::relative(std::sqrt(p * (1 - p)), 1e-14));  // a few roundings in the weighted sums
   // Ybar = 3: one row, no spread.
   CHECK(convection_radius(JY, 3) == 0);
 }
@@ -80,12 +81,13 @@ TEST_CASE("the vertical radius is 0 where the rows above the surface carry no fl
 }
 
 TEST_CASE("the vertical radius of uniform flow over three rows is sqrt(2/3)") {
-  CHECK(convection_radius({5.0, 1.0, 1.0, 1.0}, 1) == test::relative(std::sqrt(2.0 / 3.0), 1e-14));  // weighted sums of three rows
+  CHECK(convection_radius({5.0, 1.0, 1.0, 1.0}, 1) ==
+        test::relative(std::sqrt(2.0 / 3.0), 1e-14));  // weighted sums of three rows
 }
 
 TEST_CASE("cells are d x d in vessel coordinates and clamped to the grid") {
   CHECK(cell_of(3.0, 5.0, 2.0, 13) == Cell{1, 2});
-  CHECK(cell_of(-0.01, -0.3, 2.0, 13) == Cell{0, 0});   // overlapping a wall or the bottom
+  CHECK(cell_of(-0.01, -0.3, 2.0, 13) == Cell{0, 0});  // overlapping a wall or the bottom
   CHECK(cell_of(25.99, 0.0, 2.0, 13) == Cell{12, 0});
   CHECK(cell_of(26.5, 0.0, 2.0, 13) == Cell{12, 0});
   CHECK(cell_of(1.0, 1e9, 2.0, 13).Y == max_rows - 1);

@@ -36,10 +36,11 @@ void reference_forces(const sim::System& s, Eigen::ArrayXd& ax, Eigen::ArrayXd& 
   const double R = s.walls.radius;
   for (int i = 0; i < p.size(); ++i) {
     // distance to the wall, inward normal, damping
-    const struct { double gap, nx, ny, eta; } walls[] = {
-        {p.x[i], 1, 0, s.walls.eta_side},
-        {s.vessel.W - p.x[i], -1, 0, s.walls.eta_side},
-        {p.y[i] - yb, 0, 1, s.walls.eta_bottom}};
+    const struct {
+      double gap, nx, ny, eta;
+    } walls[] = {{p.x[i], 1, 0, s.walls.eta_side},
+                 {s.vessel.W - p.x[i], -1, 0, s.walls.eta_side},
+                 {p.y[i] - yb, 0, 1, s.walls.eta_bottom}};
     for (const auto& w : walls)
       if (w.gap < R) {
         ax[i] += s.walls.k * (R - w.gap) * w.nx - w.eta * p.vx[i];

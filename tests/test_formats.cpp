@@ -90,7 +90,9 @@ TEST_CASE("flow.csv carries the per-cell standard errors where the run has them"
 }
 
 TEST_CASE("a CSV table leaves absent cells empty and quotes text with commas or quotes") {
-  api::Table t{{"kind", "note", "J"}, {{std::string("run"), std::string("a,b \"c\""), 0.1}, {std::monostate{}, std::monostate{}, std::int64_t(3)}}};
+  api::Table t{
+      {"kind", "note", "J"},
+      {{std::string("run"), std::string("a,b \"c\""), 0.1}, {std::monostate{}, std::monostate{}, std::int64_t(3)}}};
   std::string out;
   api::find_writer("csv")->table(out, t);
   CHECK(out == "kind,note,J\nrun,\"a,b \"\"c\"\"\",0.10000000000000001\n,,3\n");
@@ -132,8 +134,8 @@ TEST_CASE("every route is declared once, and a GET path is served by the first r
     CHECK_MESSAGE(seen.insert({r.method, r.path}).second, "declared twice: " << r.method << " " << r.path);
     CHECK(bool(r.handler));
     // httplib serves the first match: no route of the same method may shadow a later one.
-    const std::string example = std::regex_replace(std::regex_replace(r.path, std::regex(R"(\{id\})"), "abc"),
-                                                   std::regex(R"(\{n\})"), "7");
+    const std::string example =
+        std::regex_replace(std::regex_replace(r.path, std::regex(R"(\{id\})"), "abc"), std::regex(R"(\{n\})"), "7");
     for (const server::Route& first : server::route_table()) {
       if (&first == &r) break;
       const bool shadowed = first.method == r.method && std::regex_match(example, first.compiled);

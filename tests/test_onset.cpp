@@ -143,7 +143,7 @@ TEST_CASE("a noise-free onset with one seed per point is found, with no spread")
   const OnsetEstimate e = estimate_onset(sweep(Curve{.noise = 0, .seeds = 1}, 1));
   REQUIRE(e.found);
   CHECK(e.fit.gamma_c == test::relative(1.1, 1e-9));  // exact data: the search's resolution
-  CHECK(e.gamma_c_std < 1e-12);  // 200 equal values; only rounding in their standard deviation
+  CHECK(e.gamma_c_std < 1e-12);                       // 200 equal values; only rounding in their standard deviation
 }
 
 TEST_CASE("the estimate is deterministic and its bootstrap seed changes only the spread") {
@@ -237,7 +237,8 @@ Lengths onset_at_length(int M, std::uint64_t noise_seed) {
 
 }  // namespace
 
-TEST_CASE("hinge_J2_corrected finds the same Gamma_c at 400 and 3200 periods; the raw J's floor falls with the length") {
+TEST_CASE(
+    "hinge_J2_corrected finds the same Gamma_c at 400 and 3200 periods; the raw J's floor falls with the length") {
   const Lengths short_runs = onset_at_length(400, 1), long_runs = onset_at_length(3200, 2);
   const CorrectedOnsetEstimate s = estimate_onset_corrected(short_runs.corrected),
                                l = estimate_onset_corrected(long_runs.corrected);

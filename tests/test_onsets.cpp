@@ -75,7 +75,8 @@ const sim::StudySettings paper_like{1.0, 2.0, 0.03, 2, 6};
 
 }  // namespace
 
-TEST_CASE("on a noisy synthetic hinge the study converges to the true Gamma_c within the tolerance, placing its runs near it") {
+TEST_CASE(
+    "on a noisy synthetic hinge the study converges to the true Gamma_c within the tolerance, placing its runs near it") {
   // gamma_c = 1.43 and a slope of 3 per unit Gamma, as J2_corrected rises
   // at the paper's parameters (docs/reproduction.md); sigma = 0.03 per run
   // is a 400-period run's error there. Five noise seeds, each must converge.
@@ -108,7 +109,8 @@ TEST_CASE("on a noisy synthetic hinge the study converges to the true Gamma_c wi
   }
 }
 
-TEST_CASE("where the noise dominates the study adds seeds at measured Gamma values rather than new points beside them") {
+TEST_CASE(
+    "where the noise dominates the study adds seeds at measured Gamma values rather than new points beside them") {
   // sigma = 0.3 per run: one run at a point says little, so targets land on
   // measured points again and again; the band needs many seeds there.
   SyntheticHinge hinge{1.43, 3.0, 0.3, std::mt19937_64(7)};
@@ -197,23 +199,27 @@ TEST_CASE("a bad onset study is refused with 400 naming each field and its allow
     for (const json& e : problem["errors"]) fields.insert(e["field"].get<std::string>());
     return fields;
   };
-  const json problem = bad(R"({"gamma": {"from": 1.0, "to": 2.0, "points": 2}, "seeds": 0, "tolerance": 0, "runs_per_round": 500,
+  const json problem =
+      bad(R"({"gamma": {"from": 1.0, "to": 2.0, "points": 2}, "seeds": 0, "tolerance": 0, "runs_per_round": 500,
                          "budget": {"max_runs": 0, "max_particle_steps": -1}, "colour": 1})");
-  CHECK(error_fields(problem) == std::set<std::string>{"gamma.points", "seeds", "tolerance", "runs_per_round", "budget.max_runs",
-                                                 "budget.max_particle_steps", "colour"});
+  CHECK(error_fields(problem) == std::set<std::string>{"gamma.points", "seeds", "tolerance", "runs_per_round",
+                                                       "budget.max_runs", "budget.max_particle_steps", "colour"});
   for (const json& e : problem["errors"]) {
-    if (e["field"] == "tolerance") CHECK(e["message"] == "must be a number from 0.001 to the range's width (gamma.to - gamma.from = 1.0)");
+    if (e["field"] == "tolerance")
+      CHECK(e["message"] == "must be a number from 0.001 to the range's width (gamma.to - gamma.from = 1.0)");
     if (e["field"] == "seeds") CHECK(e["message"] == "must be an integer from 1 to 20");
     if (e["field"] == "gamma.points") CHECK(e["message"] == "must be an integer from 3 to 50");
   }
   CHECK(error_fields(bad(R"({"gamma": {"from": 2.0, "to": 1.0}})")) == std::set<std::string>{"gamma.to"});
   CHECK(error_fields(bad(R"({"gamma": [1, 2]})")) == std::set<std::string>{"gamma"});
-  CHECK(error_fields(bad(R"({"gamma": {"from": 1.0, "to": 2.0}, "tolerance": 1.5})")) == std::set<std::string>{"tolerance"});
+  CHECK(error_fields(bad(R"({"gamma": {"from": 1.0, "to": 2.0}, "tolerance": 1.5})")) ==
+        std::set<std::string>{"tolerance"});
   // A bad run parameter is named by its place in base, a bad Gamma by its end of the range.
   CHECK(error_fields(bad(R"({"base": {"restitution": 2}, "gamma": {"from": -1.0, "to": 2.0}})")) ==
         std::set<std::string>{"base.restitution", "gamma.from"});
   // The coarse round must fit in the budget.
-  CHECK(error_fields(bad(R"({"gamma": {"from": 1.0, "to": 2.0, "points": 10}, "seeds": 3, "budget": {"max_runs": 20}})")) ==
+  CHECK(error_fields(
+            bad(R"({"gamma": {"from": 1.0, "to": 2.0, "points": 10}, "seeds": 3, "budget": {"max_runs": 20}})")) ==
         std::set<std::string>{"budget.max_runs"});
   CHECK(c.Get("/v1/onsets/nosuchstudy")->status == 404);
   CHECK(post_json(c, "/v1/onsets/nosuchstudy:cancel", "")->status == 404);
@@ -224,7 +230,8 @@ TEST_CASE("a small onset study runs round after round on the workers and stops b
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
   // 22-period runs of about 0.5-1 s; 4 coarse points, 1 seed, rounds of 2, at most 10 runs.
-  const auto r = post_json(c, "/v1/onsets", R"({"base": )" + tiny_base + R"(, "gamma": {"from": 1.0, "to": 2.5, "points": 4},
+  const auto r =
+      post_json(c, "/v1/onsets", R"({"base": )" + tiny_base + R"(, "gamma": {"from": 1.0, "to": 2.5, "points": 4},
                                               "seeds": 1, "runs_per_round": 2, "tolerance": 0.1, "budget": {"max_runs": 10}})");
   REQUIRE(r);
   REQUIRE(r->status == 201);
@@ -281,7 +288,9 @@ TEST_CASE("cancelling an onset study cancels its runs and places no further roun
   test::Service service(dir.file("jobs.db"), {.workers = 1});
   auto c = service.client();
   // 400-period runs: several seconds each, so the first is still running.
-  const auto r = post_json(c, "/v1/onsets", R"({"base": {"periods_transient": 10, "periods_measure": 400}, "gamma": {"from": 1.0, "to": 2.0}})");
+  const auto r =
+      post_json(c, "/v1/onsets",
+                R"({"base": {"periods_transient": 10, "periods_measure": 400}, "gamma": {"from": 1.0, "to": 2.0}})");
   REQUIRE(r->status == 201);
   const std::string id = body_of(r)["id"];
   const json cancelled = body_of(post_json(c, "/v1/onsets/" + id + ":cancel", ""));
@@ -303,7 +312,8 @@ TEST_CASE("an onset study resumes after a restart: the next round is decided fro
     // An API node only: the coarse round waits in the queue.
     test::Service api_node(db, {.workers = 0});
     auto c = api_node.client();
-    const auto r = post_json(c, "/v1/onsets", R"({"base": )" + tiny_base + R"(, "gamma": {"from": 1.0, "to": 2.5, "points": 3},
+    const auto r =
+        post_json(c, "/v1/onsets", R"({"base": )" + tiny_base + R"(, "gamma": {"from": 1.0, "to": 2.5, "points": 3},
                                                 "seeds": 1, "runs_per_round": 1, "tolerance": 0.001, "budget": {"max_runs": 5}})");
     REQUIRE(r->status == 201);
     id = body_of(r)["id"];
@@ -317,8 +327,14 @@ TEST_CASE("an onset study resumes after a restart: the next round is decided fro
       REQUIRE(job->onset_id == id);
       first_round.push_back(job->id);
       const double gamma = json::parse(job->params_json)["gamma"];
-      const json result = {{"J2_corrected", gamma > 2 ? 1.5 : gamma > 1.5 ? 0.3 : 0.0}, {"J2_corrected_stderr", 0.05}, {"J", 1.0}, {"steps", 1000}};
-      REQUIRE(store.finish_job(store::lease_of(*job), store::JobState::succeeded, store::now_ms(), result.dump(), std::nullopt, {}));
+      const json result = {{"J2_corrected", gamma > 2     ? 1.5
+                                            : gamma > 1.5 ? 0.3
+                                                          : 0.0},
+                           {"J2_corrected_stderr", 0.05},
+                           {"J", 1.0},
+                           {"steps", 1000}};
+      REQUIRE(store.finish_job(store::lease_of(*job), store::JobState::succeeded, store::now_ms(), result.dump(),
+                               std::nullopt, {}));
     }
     CHECK(body_of(c.Get(("/v1/onsets/" + id).c_str()))["progress"]["rounds"] == 1);
   }
@@ -339,5 +355,6 @@ TEST_CASE("an onset study resumes after a restart: the next round is decided fro
   REQUIRE(decided["next"].size() == 1);
   CHECK(decided["gamma_c"]["value"].get<double>() == doctest::Approx(1.5625).epsilon(1e-6));
   CHECK(std::abs(decided["next"][0]["gamma"].get<double>() - 1.5625) < 0.1);
-  for (const std::string& child : first_round) CHECK(restarted.store().get_job(child)->state == store::JobState::succeeded);
+  for (const std::string& child : first_round)
+    CHECK(restarted.store().get_job(child)->state == store::JobState::succeeded);
 }

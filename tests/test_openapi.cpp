@@ -125,10 +125,10 @@ const std::vector<std::string> http_methods = {"get", "put", "post", "delete", "
 // documented fails (the server writes integers as integers).
 
 const std::set<std::string> schema_keywords = {
-    "$ref",    "type",    "properties", "required",         "additionalProperties", "items",
-    "enum",    "const",   "minimum",    "maximum",          "exclusiveMinimum",     "exclusiveMaximum",
-    "minLength", "maxLength", "pattern", "format",          "description",          "default",
-    "examples", "example", "title"};
+    "$ref",      "type",      "properties", "required", "additionalProperties", "items",
+    "enum",      "const",     "minimum",    "maximum",  "exclusiveMinimum",     "exclusiveMaximum",
+    "minLength", "maxLength", "pattern",    "format",   "description",          "default",
+    "examples",  "example",   "title"};
 
 // The document's schemas as valijson reads them alike (see above).
 json for_valijson(const json& node) {
@@ -181,7 +181,8 @@ std::vector<std::string> schema_errors(const json& schema, const json& value) {
 const json& component(const std::string& name) { return spec()["components"]["schemas"][name]; }
 
 // Visits every schema object reachable inside `node` without following $ref.
-void each_schema(const json& node, const std::string& where, const std::function<void(const json&, const std::string&)>& f) {
+void each_schema(const json& node, const std::string& where,
+                 const std::function<void(const json&, const std::string&)>& f) {
   f(node, where);
   if (!node.is_object()) return;
   if (node.contains("properties"))
@@ -208,7 +209,8 @@ std::vector<std::pair<std::string, json>> all_schemas() {
   walk(spec()["components"]["parameters"], "#/components/parameters");
   walk(spec()["components"]["headers"], "#/components/headers");
   walk(spec()["components"]["responses"], "#/components/responses");
-  for (const auto& [name, s] : spec()["components"]["schemas"].items()) out.emplace_back("#/components/schemas/" + name, s);
+  for (const auto& [name, s] : spec()["components"]["schemas"].items())
+    out.emplace_back("#/components/schemas/" + name, s);
   return out;
 }
 
@@ -300,8 +302,10 @@ TEST_CASE("every registered route is documented and every documented operation i
   for (const auto& [path, item] : spec()["paths"].items())
     for (const std::string& m : http_methods)
       if (item.contains(m)) documented.insert({upper(m), path});
-  for (const auto& r : registered) CHECK_MESSAGE(documented.count(r), "undocumented route " << r.first << " " << r.second);
-  for (const auto& d : documented) CHECK_MESSAGE(registered.count(d), "documented but not served: " << d.first << " " << d.second);
+  for (const auto& r : registered)
+    CHECK_MESSAGE(documented.count(r), "undocumented route " << r.first << " " << r.second);
+  for (const auto& d : documented)
+    CHECK_MESSAGE(registered.count(d), "documented but not served: " << d.first << " " << d.second);
 
   for (const auto& [method, path] : registered) {
     if (!documented.count({method, path})) continue;
@@ -327,8 +331,8 @@ TEST_CASE("every registered route is documented and every documented operation i
     // Errors every route can give: the pre-routing checks and the 405 of the path.
     const json& responses = op["responses"];
     for (const char* status : {"405", "411", "413"}) CHECK_MESSAGE(responses.contains(status), status);
-    static const std::set<std::string> open_paths = {"/healthz", "/", "/app.js", "/style.css", "/{module}.js",
-                                                      "/views/{view}.js"};
+    static const std::set<std::string> open_paths = {"/healthz",        "/", "/app.js", "/style.css", "/{module}.js",
+                                                     "/views/{view}.js"};
     if (open_paths.count(path)) {
       CHECK(op["security"] == json::array());
       CHECK_FALSE(responses.contains("401"));
@@ -337,8 +341,8 @@ TEST_CASE("every registered route is documented and every documented operation i
       CHECK(responses.contains("401"));
     }
     // Every route that reads the store may find it failing.
-    static const std::set<std::string> storeless = {"/openapi.yaml", "/v1/params", "/",
-                                                    "/app.js", "/style.css", "/{module}.js", "/views/{view}.js"};
+    static const std::set<std::string> storeless = {"/openapi.yaml", "/v1/params",      "/", "/app.js", "/style.css",
+                                                    "/{module}.js",  "/views/{view}.js"};
     CHECK(responses.contains("503") != bool(storeless.count(path)));
     if (path.starts_with("/v1/jobs/")) CHECK(responses.contains("404"));
     for (const auto& [status, response_ref] : responses.items()) {
@@ -347,7 +351,8 @@ TEST_CASE("every registered route is documented and every documented operation i
       if (status[0] != '4' && status[0] != '5') continue;
       REQUIRE(response.contains("content"));
       CHECK(response["content"].size() == 1);
-      CHECK(response["content"]["application/problem+json"]["schema"] == json({{"$ref", "#/components/schemas/Problem"}}));
+      CHECK(response["content"]["application/problem+json"]["schema"] ==
+            json({{"$ref", "#/components/schemas/Problem"}}));
       if (status == "503") CHECK(response["headers"].contains("Retry-After"));
       if (status == "401") CHECK(response["headers"].contains("WWW-Authenticate"));
       if (status == "405") CHECK(response["headers"].contains("Allow"));
@@ -387,7 +392,8 @@ TEST_CASE("JobParams is the parameter table: every name with its type, default a
 
     if (info.type == sim::ParamType::text) {
       CHECK(p["enum"] == json(info.choices));
-      for (const char* key : {"minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"}) CHECK_FALSE(p.contains(key));
+      for (const char* key : {"minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"})
+        CHECK_FALSE(p.contains(key));
       continue;
     }
     CHECK_FALSE(p.contains("enum"));
@@ -466,38 +472,50 @@ TEST_CASE("the server's responses carry exactly the documented fields") {
   const json list = expect_documented("GET", "/v1/jobs/{id}/snapshots", c.Get((base + "/snapshots").c_str()));
   REQUIRE(list["snapshots"].size() == 5);
   for (const json& s : list["snapshots"]) {
-    const json snap = expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get(s["href"].get<std::string>().c_str()));
+    const json snap =
+        expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get(s["href"].get<std::string>().c_str()));
     CHECK(snap["kind"] == s["kind"]);
     CHECK(snap["x"].size() == snap["particles"].get<std::size_t>());
   }
   const auto metrics = expect_documented("GET", "/metrics", c.Get("/metrics"));
   CHECK(metrics.get<std::string>().find("grainflow_queue_depth") != std::string::npos);
-  CHECK(expect_documented("GET", "/v1/jobs/{id}/flow.svg", c.Get((base + "/flow.svg").c_str())).get<std::string>().find("<svg") !=
-        std::string::npos);
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/flow.svg", c.Get((base + "/flow.svg").c_str()))
+            .get<std::string>()
+            .find("<svg") != std::string::npos);
   expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg", c.Get((base + "/snapshots/0.svg").c_str()));
-  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg", c.Get((base + "/snapshots/x.svg").c_str()))["status"] == 400);
-  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg", c.Get((base + "/snapshots/99.svg").c_str()))["status"] == 404);
-  for (const char* path : {"/", "/app.js", "/style.css"}) CHECK_FALSE(expect_documented("GET", path, c.Get(path)).get<std::string>().empty());
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg",
+                          c.Get((base + "/snapshots/x.svg").c_str()))["status"] == 400);
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}.svg",
+                          c.Get((base + "/snapshots/99.svg").c_str()))["status"] == 404);
+  for (const char* path : {"/", "/app.js", "/style.css"})
+    CHECK_FALSE(expect_documented("GET", path, c.Get(path)).get<std::string>().empty());
   CHECK_FALSE(expect_documented("GET", "/{module}.js", c.Get("/api.js")).get<std::string>().empty());
   CHECK_FALSE(expect_documented("GET", "/views/{view}.js", c.Get("/views/job.js")).get<std::string>().empty());
   CHECK(expect_documented("GET", "/views/{view}.js", c.Get("/views/nowhere.js"))["status"] == 404);
   // The files, each with its documented media type.
   for (const std::string file : {"/flow.csv", "/flow.vtk", "/trajectory.dump"})
-    CHECK_FALSE(expect_documented("GET", "/v1/jobs/{id}" + file, c.Get((base + file).c_str())).get<std::string>().empty());
+    CHECK_FALSE(
+        expect_documented("GET", "/v1/jobs/{id}" + file, c.Get((base + file).c_str())).get<std::string>().empty());
   for (const std::string suffix : {"dump", "vtk", "csv"}) {
     const std::string path = "/v1/jobs/{id}/snapshots/{n}." + suffix;
-    CHECK_FALSE(expect_documented("GET", path, c.Get((base + "/snapshots/1." + suffix).c_str())).get<std::string>().empty());
+    CHECK_FALSE(
+        expect_documented("GET", path, c.Get((base + "/snapshots/1." + suffix).c_str())).get<std::string>().empty());
     CHECK(expect_documented("GET", path, c.Get((base + "/snapshots/x." + suffix).c_str()))["status"] == 400);
     CHECK(expect_documented("GET", path, c.Get((base + "/snapshots/99." + suffix).c_str()))["status"] == 404);
   }
   const httplib::Headers csv = {{"Accept", "text/csv"}};
-  CHECK(expect_documented("GET", "/v1/jobs/{id}/flow", c.Get((base + "/flow").c_str(), csv)).get<std::string>().starts_with("X,Y,"));
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/flow", c.Get((base + "/flow").c_str(), csv))
+            .get<std::string>()
+            .starts_with("X,Y,"));
   CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get((base + "/snapshots/1").c_str(), csv))
             .get<std::string>()
             .starts_with("id,x,y,vx,vy\n"));
-  CHECK(expect_documented("GET", "/v1/jobs.csv", c.Get("/v1/jobs.csv?state=succeeded")).get<std::string>().starts_with("id,"));
+  CHECK(expect_documented("GET", "/v1/jobs.csv", c.Get("/v1/jobs.csv?state=succeeded"))
+            .get<std::string>()
+            .starts_with("id,"));
   CHECK(expect_documented("GET", "/v1/jobs.csv", c.Get("/v1/jobs.csv?state=sleeping"))["status"] == 400);
-  CHECK(expect_documented("GET", "/v1/jobs/{id}/trajectory.dump", c.Get("/v1/jobs/feedbeef/trajectory.dump"))["status"] == 404);
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/trajectory.dump",
+                          c.Get("/v1/jobs/feedbeef/trajectory.dump"))["status"] == 404);
 
   // The parameter list agrees with JobParams.
   const json params = expect_documented("GET", "/v1/params", c.Get("/v1/params"));
@@ -514,33 +532,43 @@ TEST_CASE("the server's responses carry exactly the documented fields") {
   }
 
   // Problems, each as documented for its route and status.
-  const json invalid = expect_documented("POST", "/v1/jobs",
-                                         post_json(c, "/v1/jobs", R"({"gamma": -1, "particles": "many", "colour": "red"})"));
+  const json invalid = expect_documented(
+      "POST", "/v1/jobs", post_json(c, "/v1/jobs", R"({"gamma": -1, "particles": "many", "colour": "red"})"));
   CHECK(invalid["status"] == 400);
   CHECK(invalid["errors"].size() == 3);
   const json not_object = expect_documented("POST", "/v1/jobs", post_json(c, "/v1/jobs", "[1, 2]"));
   CHECK(not_object["errors"].size() == 1);
   expect_documented("POST", "/v1/jobs", post_json(c, "/v1/jobs", "{\"gamma\": "));
-  CHECK(expect_documented("POST", "/v1/jobs", c.Post("/v1/jobs", "gamma=1.44", "application/x-www-form-urlencoded"))["status"] == 415);
+  CHECK(expect_documented("POST", "/v1/jobs",
+                          c.Post("/v1/jobs", "gamma=1.44", "application/x-www-form-urlencoded"))["status"] == 415);
   // Each on a connection of its own: the server answers before reading the body.
   auto c413 = service.client();
-  CHECK(expect_documented("POST", "/v1/jobs", post_json(c413, "/v1/jobs", "{\"seed\": 1" + std::string(70'000, ' ') + "}"))["status"] == 413);
+  CHECK(expect_documented("POST", "/v1/jobs",
+                          post_json(c413, "/v1/jobs", "{\"seed\": 1" + std::string(70'000, ' ') + "}"))["status"] ==
+        413);
   // The chunked body is written with the headers: a client that streams it
   // after them may find the connection closed by the 411 (see the report).
   auto c411 = service.client();
-  const auto chunked = c411.Post("/v1/jobs", {{"Transfer-Encoding", "chunked"}}, "2\r\n{}\r\n0\r\n\r\n", "application/json");
+  const auto chunked =
+      c411.Post("/v1/jobs", {{"Transfer-Encoding", "chunked"}}, "2\r\n{}\r\n0\r\n\r\n", "application/json");
   CHECK(expect_documented("POST", "/v1/jobs", chunked)["status"] == 411);
   expect_documented("POST", "/v1/jobs", post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", "k-1"}}));
-  const json replay = expect_documented("POST", "/v1/jobs", post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", "k-1"}}));
-  CHECK(expect_documented("POST", "/v1/jobs", post_json(c, "/v1/jobs", R"({"seed": 9})", {{"Idempotency-Key", "k-1"}}))["status"] == 422);
-  CHECK(expect_documented("POST", "/v1/jobs", post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", std::string(300, 'k')}}))["status"] == 400);
+  const json replay =
+      expect_documented("POST", "/v1/jobs", post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", "k-1"}}));
+  CHECK(expect_documented("POST", "/v1/jobs",
+                          post_json(c, "/v1/jobs", R"({"seed": 9})", {{"Idempotency-Key", "k-1"}}))["status"] == 422);
+  CHECK(expect_documented(
+            "POST", "/v1/jobs",
+            post_json(c, "/v1/jobs", short_run, {{"Idempotency-Key", std::string(300, 'k')}}))["status"] == 400);
 
   CHECK(expect_documented("GET", "/v1/jobs", c.Get("/v1/jobs?limit=0"))["errors"][0]["field"] == "limit");
   CHECK(expect_documented("GET", "/v1/jobs", c.Get("/v1/jobs?state=sleeping"))["status"] == 400);
   CHECK(expect_documented("GET", "/v1/jobs", c.Put("/v1/jobs", "{}", "application/json"))["status"] == 405);
   CHECK(expect_documented("GET", "/v1/jobs/{id}", c.Get("/v1/jobs/feedbeef"))["status"] == 404);
-  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get((base + "/snapshots/x").c_str()))["status"] == 400);
-  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get((base + "/snapshots/99").c_str()))["status"] == 404);
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get((base + "/snapshots/x").c_str()))["status"] ==
+        400);
+  CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get((base + "/snapshots/99").c_str()))["status"] ==
+        404);
   CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots", c.Get("/v1/jobs/feedbeef/snapshots"))["status"] == 404);
   CHECK(expect_documented("POST", "/v1/jobs/{id}:cancel", c.Post((base + ":cancel").c_str()))["status"] == 409);
 
@@ -598,8 +626,8 @@ TEST_CASE("a sweep, its list, its pictures and its cancel carry exactly the docu
   CHECK(sweep["curves"][0]["gamma_c"].is_object());
   for (const json& point : sweep["curves"][0]["points"])
     for (const json& id : point["jobs"])
-      CHECK(expect_documented("GET", "/v1/jobs/{id}", c.Get(("/v1/jobs/" + id.get<std::string>()).c_str()))["sweep_id"] ==
-            created["id"]);
+      CHECK(expect_documented("GET", "/v1/jobs/{id}",
+                              c.Get(("/v1/jobs/" + id.get<std::string>()).c_str()))["sweep_id"] == created["id"]);
 
   const json list = expect_documented("GET", "/v1/sweeps", c.Get("/v1/sweeps"));
   REQUIRE(list["sweeps"].size() == 1);
@@ -607,14 +635,20 @@ TEST_CASE("a sweep, its list, its pictures and its cancel carry exactly the docu
   CHECK(expect_documented("GET", "/v1/sweeps", c.Get("/v1/sweeps?limit=1000"))["status"] == 400);
   for (const std::string picture : {"/J.svg", "/R.svg"})
     expect_documented("GET", "/v1/sweeps/{id}" + picture, c.Get((base + picture).c_str()));
-  CHECK(expect_documented("GET", "/v1/sweeps/{id}/table.csv", c.Get((base + "/table.csv").c_str())).get<std::string>().starts_with("kind,gamma,seed,"));
+  CHECK(expect_documented("GET", "/v1/sweeps/{id}/table.csv", c.Get((base + "/table.csv").c_str()))
+            .get<std::string>()
+            .starts_with("kind,gamma,seed,"));
   CHECK(expect_documented("GET", "/v1/sweeps/{id}/table.csv", c.Get("/v1/sweeps/feedbeef/table.csv"))["status"] == 404);
   expect_documented("POST", "/v1/sweeps/{id}:cancel", c.Post((base + ":cancel").c_str()));
 
   // Problems.
-  CHECK(expect_documented("POST", "/v1/sweeps", post_json(c, "/v1/sweeps", R"({"gamma": {"from": 2, "to": 1, "step": 0.1}})"))["status"] == 400);
-  CHECK(expect_documented("POST", "/v1/sweeps", post_json(c, "/v1/sweeps", R"({"base": {"colour": 1}, "seeds": 2})"))["status"] == 400);
-  CHECK(expect_documented("POST", "/v1/sweeps", c.Post("/v1/sweeps", "seeds=2", "application/x-www-form-urlencoded"))["status"] == 415);
+  CHECK(expect_documented("POST", "/v1/sweeps",
+                          post_json(c, "/v1/sweeps", R"({"gamma": {"from": 2, "to": 1, "step": 0.1}})"))["status"] ==
+        400);
+  CHECK(expect_documented("POST", "/v1/sweeps",
+                          post_json(c, "/v1/sweeps", R"({"base": {"colour": 1}, "seeds": 2})"))["status"] == 400);
+  CHECK(expect_documented("POST", "/v1/sweeps",
+                          c.Post("/v1/sweeps", "seeds=2", "application/x-www-form-urlencoded"))["status"] == 415);
   CHECK(expect_documented("GET", "/v1/sweeps/{id}", c.Get("/v1/sweeps/feedbeef"))["status"] == 404);
   CHECK(expect_documented("POST", "/v1/sweeps/{id}:cancel", c.Post("/v1/sweeps/feedbeef:cancel"))["status"] == 404);
   CHECK(expect_documented("GET", "/v1/sweeps/{id}/J.svg", c.Get("/v1/sweeps/feedbeef/J.svg"))["status"] == 404);
@@ -644,8 +678,10 @@ TEST_CASE("an onset study, its list and its cancel carry exactly the documented 
   CHECK(expect_documented("GET", "/v1/onsets", c.Get("/v1/onsets?limit=0"))["status"] == 400);
   expect_documented("POST", "/v1/onsets/{id}:cancel", c.Post((base + ":cancel").c_str()));
 
-  CHECK(expect_documented("POST", "/v1/onsets", post_json(c, "/v1/onsets", R"({"gamma": {"from": 2, "to": 1}})"))["status"] == 400);
-  CHECK(expect_documented("POST", "/v1/onsets", c.Post("/v1/onsets", "seeds=2", "application/x-www-form-urlencoded"))["status"] == 415);
+  CHECK(expect_documented("POST", "/v1/onsets",
+                          post_json(c, "/v1/onsets", R"({"gamma": {"from": 2, "to": 1}})"))["status"] == 400);
+  CHECK(expect_documented("POST", "/v1/onsets",
+                          c.Post("/v1/onsets", "seeds=2", "application/x-www-form-urlencoded"))["status"] == 415);
   CHECK(expect_documented("GET", "/v1/onsets/{id}", c.Get("/v1/onsets/feedbeef"))["status"] == 404);
   CHECK(expect_documented("POST", "/v1/onsets/{id}:cancel", c.Post("/v1/onsets/feedbeef:cancel"))["status"] == 404);
 }

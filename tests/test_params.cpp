@@ -75,8 +75,8 @@ TEST_CASE("every out-of-range field is reported by its name") {
     CAPTURE(info.name);
     Params p;
     // Far above every range; an integer field refuses it in assign().
-    const auto err = assign(p, info.name, info.type == ParamType::integer ? ParamValue{std::int64_t(1) << 60}
-                                                                            : ParamValue{1e300});
+    const auto err =
+        assign(p, info.name, info.type == ParamType::integer ? ParamValue{std::int64_t(1) << 60} : ParamValue{1e300});
     std::vector<FieldError> errors;
     if (err) errors.push_back(*err);
     merge_errors(errors, validate(p));

@@ -84,9 +84,7 @@ TEST_CASE("snapshot_count predicts the snapshots a run takes") {
   }
 }
 
-TEST_CASE("another seed gives another run") {
-  CHECK(run(short_run(1.44, 1)).J != run(short_run(1.44, 2)).J);
-}
+TEST_CASE("another seed gives another run") { CHECK(run(short_run(1.44, 1)).J != run(short_run(1.44, 2)).J); }
 
 TEST_CASE("the neighbor list gives the forces of a plain all-pairs loop to 1e-12") {
   std::mt19937_64 rng(11);
@@ -253,13 +251,16 @@ TEST_CASE("the flow is averaged over exactly periods_measure intervals, those af
   std::vector<std::pair<int, int>> intervals;  // (period, intervals summed)
   const RunResult r = run(prm, {.on_snapshot =
                                     [&](const Snapshot& s) {
-                                  if (s.period < prm.periods_transient) return;
-                                  CellSample c(s.x.size());
-                                  for (std::size_t i = 0; i < s.x.size(); ++i)
-                                    c[i] = cell_of(s.x[i], s.y[i] - s.bottom_y, prm.diameter, d.columns);
-                                  measured.push_back(c);
-                                },
-                                .on_checkpoint = [&](const Checkpoint& c) { intervals.push_back({c.period, c.flow_intervals}); }});
+                                      if (s.period < prm.periods_transient) return;
+                                      CellSample c(s.x.size());
+                                      for (std::size_t i = 0; i < s.x.size(); ++i)
+                                        c[i] = cell_of(s.x[i], s.y[i] - s.bottom_y, prm.diameter, d.columns);
+                                      measured.push_back(c);
+                                    },
+                                .on_checkpoint =
+                                    [&](const Checkpoint& c) {
+                                      intervals.push_back({c.period, c.flow_intervals});
+                                    }});
   REQUIRE(measured.size() == std::size_t(prm.periods_measure + 1));
   const FlowField expected = measure_flow(measured, d.columns);
   REQUIRE(total_flow(expected) > 0);  // Gamma = 2: particles change cells

@@ -60,8 +60,7 @@ class TestDb {
   std::string name_;
 };
 
-Job new_job(const std::string& id, std::optional<std::string> key = std::nullopt,
-            std::string fingerprint = "fp") {
+Job new_job(const std::string& id, std::optional<std::string> key = std::nullopt, std::string fingerprint = "fp") {
   Job job;
   job.id = id;
   job.params_json = R"({"job":")" + id + R"("})";
@@ -271,10 +270,8 @@ TEST_CASE("list_jobs returns newest first and filters by state") {
   CHECK(ids(all.jobs) == std::vector<std::string>{"d", "c", "b", "a"});
   CHECK(all.next_before_seq == std::nullopt);
 
-  CHECK(ids(store.list_jobs(JobState::running, 10, std::nullopt).jobs) ==
-        std::vector<std::string>{"b", "a"});
-  CHECK(ids(store.list_jobs(JobState::queued, 10, std::nullopt).jobs) ==
-        std::vector<std::string>{"d", "c"});
+  CHECK(ids(store.list_jobs(JobState::running, 10, std::nullopt).jobs) == std::vector<std::string>{"b", "a"});
+  CHECK(ids(store.list_jobs(JobState::queued, 10, std::nullopt).jobs) == std::vector<std::string>{"d", "c"});
   CHECK(store.list_jobs(JobState::failed, 10, std::nullopt).jobs.empty());
   CHECK_THROWS_AS(store.list_jobs(std::nullopt, 0, std::nullopt), std::invalid_argument);
 }
@@ -512,8 +509,8 @@ TEST_CASE("snapshots round-trip through add, list and get") {
   std::vector<Snapshot> added;
   for (std::int64_t i = 0; i < 3; ++i) {
     const std::int64_t particles = 10 + i;
-    Snapshot snapshot{{i, i * 5, 0.125 * static_cast<double>(i), -0.3 - static_cast<double>(i),
-                       particles, i == 2 ? "final" : "periodic"},
+    Snapshot snapshot{{i, i * 5, 0.125 * static_cast<double>(i), -0.3 - static_cast<double>(i), particles,
+                       i == 2 ? "final" : "periodic"},
                       {{particles, 4}, awkward_doubles(static_cast<std::size_t>(particles * 4))}};
     CHECK(store.add_snapshot(s, snapshot));
     added.push_back(snapshot);
@@ -531,7 +528,7 @@ TEST_CASE("snapshots round-trip through add, list and get") {
 
   CHECK(store.get_snapshot("s", 7) == std::nullopt);
   CHECK(store.list_snapshots("other").empty());
-  CHECK_THROWS_AS(store.add_snapshot(s, added[0]), Error);   // index already taken
+  CHECK_THROWS_AS(store.add_snapshot(s, added[0]), Error);    // index already taken
   CHECK_FALSE(store.add_snapshot({"unknown", 1}, added[0]));  // no such job
 }
 
@@ -687,7 +684,7 @@ TEST_CASE("release_job hands a running job back to the queue without counting th
   CHECK(released.attempts == 0);
   CHECK(released.progress == 0);
   CHECK(released.started_at_ms == std::nullopt);
-  CHECK_FALSE(store.release_job(a));        // no longer running
+  CHECK_FALSE(store.release_job(a));  // no longer running
   CHECK_FALSE(store.release_job({"unknown", 1}));
   const Job again = *store.claim_next(20);
   CHECK(again.attempts == 1);
@@ -727,8 +724,8 @@ TEST_CASE("count_by_state and queue_depth count jobs by state") {
 }
 
 TEST_CASE("job states convert to and from text") {
-  for (JobState state : {JobState::queued, JobState::running, JobState::succeeded,
-                         JobState::failed, JobState::cancelled}) {
+  for (JobState state :
+       {JobState::queued, JobState::running, JobState::succeeded, JobState::failed, JobState::cancelled}) {
     CHECK(parse_job_state(to_string(state)) == state);
   }
   CHECK(to_string(JobState::cancelled) == "cancelled");
@@ -759,7 +756,8 @@ TEST_CASE("opening a file that is not a database throws store::Error with a mess
   }
 }
 
-TEST_CASE("opening a database in a missing directory throws store::Error with a message" * doctest::test_suite("sqlite")) {
+TEST_CASE("opening a database in a missing directory throws store::Error with a message" *
+          doctest::test_suite("sqlite")) {
   TempDir dir;
   const std::string path = dir.file("no/such/dir/jobs.db");
   try {
@@ -940,14 +938,18 @@ TEST_CASE("an onset study is created with its first round and advances by compar
   const std::string path = db.uri();
   {
     JobStore store(path);
-    const Onset onset{0, "o1", R"({"tolerance":0.02})", "onset-key", "fp", 5, false, 0, "[]", std::nullopt, std::nullopt};
+    const Onset onset{0,           "o1", R"({"tolerance":0.02})", "onset-key", "fp", 5, false, 0, "[]", std::nullopt,
+                      std::nullopt};
     const CreateOnsetOutcome out = store.create_onset(onset, {new_job("c1", "ignored-key"), new_job("c2")});
     CHECK(out.created);
     CHECK(out.onset.rounds == 1);
     CHECK(out.onset.history_json == "[]");
-    CHECK_FALSE(store.create_onset({0, "o2", "{}", "onset-key", "fp", 6, false, 0, "[]", std::nullopt, std::nullopt}, {}).created);
-    CHECK_THROWS_AS(store.create_onset({0, "o3", "{}", "onset-key", "other", 6, false, 0, "[]", std::nullopt, std::nullopt}, {}),
-                    IdempotencyConflict);
+    CHECK_FALSE(
+        store.create_onset({0, "o2", "{}", "onset-key", "fp", 6, false, 0, "[]", std::nullopt, std::nullopt}, {})
+            .created);
+    CHECK_THROWS_AS(
+        store.create_onset({0, "o3", "{}", "onset-key", "other", 6, false, 0, "[]", std::nullopt, std::nullopt}, {}),
+        IdempotencyConflict);
     const std::vector<Job> children = store.onset_children("o1");
     CHECK(ids(children) == std::vector<std::string>{"c1", "c2"});
     CHECK(children[0].onset_id == "o1");

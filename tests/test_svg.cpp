@@ -45,7 +45,9 @@ std::vector<Element> parse_xml(const std::string& s) {
       if (!known) fail("unknown entity &" + ent + ";");
     }
   };
-  auto is_name = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == ':' || c == '.'; };
+  auto is_name = [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == ':' || c == '.';
+  };
 
   if (s.rfind("<?xml", 0) == 0) i = s.find("?>") + 2;
   while (i < s.size()) {
@@ -83,7 +85,8 @@ std::vector<Element> parse_xml(const std::string& s) {
       const std::size_t name_start = k;
       while (k < s.size() && is_name(s[k])) ++k;
       const std::string attr = s.substr(name_start, k - name_start);
-      if (attr.empty() || k + 1 >= s.size() || s[k] != '=' || (s[k + 1] != '"' && s[k + 1] != '\'')) fail("bad attribute");
+      if (attr.empty() || k + 1 >= s.size() || s[k] != '=' || (s[k + 1] != '"' && s[k + 1] != '\''))
+        fail("bad attribute");
       const std::size_t close = s.find(s[k + 1], k + 2);
       if (close == std::string::npos) fail("unterminated attribute");
       check_text(k + 2, close);
@@ -155,8 +158,8 @@ TEST_CASE("a snapshot has one circle per particle, the walls and the bottom, and
 }
 
 TEST_CASE("a snapshot with a fixed y range and no particles is still a picture") {
-  const auto el = parse_xml(snapshot_svg({.width = 26, .diameter = 2, .bottom_y = -1.1, .x = {}, .y = {}, .title = "",
-                                          .y_range = Range{-3, 30}}));
+  const auto el = parse_xml(snapshot_svg(
+      {.width = 26, .diameter = 2, .bottom_y = -1.1, .x = {}, .y = {}, .title = "", .y_range = Range{-3, 30}}));
   CHECK(count_class(el, "particle") == 0);
   CHECK(count(el, "rect", "bottom") == 1);
 }
@@ -190,9 +193,13 @@ TEST_CASE("a flow picture has exactly one arrow per non-zero cell, the surface a
 }
 
 TEST_CASE("a flow picture draws the arrows that are not significant faint, and counts them") {
-  const std::string svg = flow_svg({.columns = 3, .rows = 1, .cell_size = 2,
+  const std::string svg = flow_svg({.columns = 3,
+                                    .rows = 1,
+                                    .cell_size = 2,
                                     .cells = {{0, 0, 0.5, 0, true}, {1, 0, 0.01, 0, false}, {2, 0, 0, 0.02, false}},
-                                    .Ybar = 0, .width = 6, .title = ""});
+                                    .Ybar = 0,
+                                    .width = 6,
+                                    .title = ""});
   const auto el = parse_xml(svg);
   CHECK(count(el, "line", "arrow") == 1);
   CHECK(count(el, "line", "arrow faint") == 2);
@@ -200,8 +207,8 @@ TEST_CASE("a flow picture draws the arrows that are not significant faint, and c
 }
 
 TEST_CASE("a flow picture without flow has no arrows and says so") {
-  const std::string svg = flow_svg({.columns = 13, .rows = 6, .cell_size = 2, .cells = {{0, 0, 0, 0}}, .Ybar = 4,
-                                    .width = 26, .title = ""});
+  const std::string svg = flow_svg(
+      {.columns = 13, .rows = 6, .cell_size = 2, .cells = {{0, 0, 0, 0}}, .Ybar = 4, .width = 26, .title = ""});
   const auto el = parse_xml(svg);
   CHECK(count_class(el, "arrow") == 0);
   CHECK(count_class(el, "legend-arrow") == 0);
@@ -209,8 +216,12 @@ TEST_CASE("a flow picture without flow has no arrows and says so") {
 }
 
 TEST_CASE("a curve has one point per data point, error bars where there is a spread, and Gamma_c") {
-  CurvePicture p{.x_label = "Γ = bω₀²/g", .y_label = "J (cells per period)", .points = {}, .gamma_c = Critical{1.1, 1.05, 1.16},
-                 .fit = {{0.3, 0.05}, {1.1, 0.05}, {3.0, 1.95}}, .title = "J against Γ: a < b & c"};
+  CurvePicture p{.x_label = "Γ = bω₀²/g",
+                 .y_label = "J (cells per period)",
+                 .points = {},
+                 .gamma_c = Critical{1.1, 1.05, 1.16},
+                 .fit = {{0.3, 0.05}, {1.1, 0.05}, {3.0, 1.95}},
+                 .title = "J against Γ: a < b & c"};
   for (int k = 0; k < 28; ++k) {
     const double g = 0.3 + 0.1 * k;
     p.points.push_back({g, 0.05 + std::max(0.0, g - 1.1), 0.02, k == 0 ? 1 : 5});  // the first has one seed
@@ -229,8 +240,12 @@ TEST_CASE("a curve has one point per data point, error bars where there is a spr
 }
 
 TEST_CASE("a curve without Gamma_c has no Gamma_c marks") {
-  const auto el = parse_xml(curve_svg({.x_label = "Γ", .y_label = "R", .points = {{1, 0.5, 0.1, 3}, {2, 1.5, 0.2, 3}},
-                                       .gamma_c = std::nullopt, .fit = {}, .title = ""}));
+  const auto el = parse_xml(curve_svg({.x_label = "Γ",
+                                       .y_label = "R",
+                                       .points = {{1, 0.5, 0.1, 3}, {2, 1.5, 0.2, 3}},
+                                       .gamma_c = std::nullopt,
+                                       .fit = {},
+                                       .title = ""}));
   CHECK(count(el, "circle", "point") == 2);
   CHECK(count_class(el, "gamma-c") == 0);
   CHECK(count_class(el, "gamma-c-band") == 0);
@@ -241,8 +256,8 @@ TEST_CASE("a flow arrow starts behind its cell's centre and points along (jx, jy
   // jx = 0.3 right, jy = -0.4 down in cell (3, 1); a smaller arrow up and
   // left in (10, 6). In SVG y grows downwards: the first arrow's y2 > y1.
   const std::vector<FlowCell> cells = {{3, 1, 0.3, -0.4}, {10, 6, -0.05, 0.1}};
-  const std::string svg = flow_svg({.columns = 13, .rows = 8, .cell_size = 2, .cells = cells, .Ybar = 5,
-                                    .width = 26, .title = ""});
+  const std::string svg =
+      flow_svg({.columns = 13, .rows = 8, .cell_size = 2, .cells = cells, .Ybar = 5, .width = 26, .title = ""});
   const auto arrows = test::svg_lines(svg, "arrow");
   REQUIRE(arrows.size() == 2);
   CHECK(arrows[0].x2 > arrows[0].x1);
@@ -263,7 +278,8 @@ TEST_CASE("a flow arrow starts behind its cell's centre and points along (jx, jy
 TEST_CASE("a snapshot draws each particle where it is, with radius d/2, between the walls and above the bottom") {
   // The picture's scale and origin from its own walls: the left wall is the
   // d/2 wide rect ending at x = 0, the bottom the rect whose top edge is y_b.
-  const SnapshotPicture s{.width = 26, .diameter = 2, .bottom_y = 0.5, .x = {1, 25, 13}, .y = {1.5, 6, 20}, .title = ""};
+  const SnapshotPicture s{
+      .width = 26, .diameter = 2, .bottom_y = 0.5, .x = {1, 25, 13}, .y = {1.5, 6, 20}, .title = ""};
   const auto el = parse_xml(snapshot_svg(s));
   auto attr = [](const Element& e, const char* name) { return std::stod(e.attrs.at(name)); };
   const Element* left_wall = nullptr;

@@ -10,9 +10,9 @@
 using namespace grainflow;
 using nlohmann::json;
 using test::body_of;
+using test::error_fields;
 using test::post_json;
 using test::wait_sweep;
-using test::error_fields;
 
 namespace {
 
@@ -24,7 +24,9 @@ TEST_CASE("a sweep runs one child per combination and tabulates J and R over see
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
-  const auto r = post_json(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": {"from": 0.5, "to": 2.0, "step": 1.5}, "seeds": 2})");
+  const auto r =
+      post_json(c, "/v1/sweeps",
+                R"({"base": )" + short_base + R"(, "gamma": {"from": 0.5, "to": 2.0, "step": 1.5}, "seeds": 2})");
   REQUIRE(r);
   REQUIRE(r->status == 201);
   const json created = body_of(r);
@@ -80,7 +82,8 @@ TEST_CASE("cancelling a sweep cancels its children") {
   config.workers = 1;
   test::Service service(dir.file("jobs.db"), config);
   auto c = service.client();
-  const json s = body_of(post_json(c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "gamma": [1.0, 1.5, 2.0]})"));
+  const json s = body_of(post_json(
+      c, "/v1/sweeps", R"({"base": {"periods_measure": 20000, "snapshot_every": 0}, "gamma": [1.0, 1.5, 2.0]})"));
   const std::string id = s["id"];
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (body_of(c.Get(("/v1/sweeps/" + id).c_str()))["progress"]["jobs_by_state"]["running"] != 1 &&
@@ -103,7 +106,8 @@ TEST_CASE("a sweep survives a restart and finishes") {
     config.workers = 1;
     test::Service service(db, config);
     auto c = service.client();
-    id = body_of(post_json(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": [0.8, 1.6], "seeds": [5]})"))["id"];
+    id = body_of(
+        post_json(c, "/v1/sweeps", R"({"base": )" + short_base + R"(, "gamma": [0.8, 1.6], "seeds": [5]})"))["id"];
   }
   test::Service service(db);
   auto c = service.client();
@@ -114,7 +118,9 @@ TEST_CASE("bad sweeps are 400 naming the member") {
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
-  auto r = post_json(c, "/v1/sweeps", R"({"base": {"particles": 0}, "gamma": {"from": 1, "to": 0.5, "step": 0.1}, "seeds": 0, "colour": 1})");
+  auto r =
+      post_json(c, "/v1/sweeps",
+                R"({"base": {"particles": 0}, "gamma": {"from": 1, "to": 0.5, "step": 0.1}, "seeds": 0, "colour": 1})");
   REQUIRE(r);
   CHECK(r->status == 400);
   CHECK(r->get_header_value("Content-Type") == "application/problem+json");
@@ -133,7 +139,9 @@ TEST_CASE("a sweep over omega0 and a contact law given as stiffness and damping 
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));
   auto c = service.client();
-  const auto r = post_json(c, "/v1/sweeps", R"({"base": {"omega0": 1.2, "stiffness": 500, "damping": 1, "periods_measure": 2}, "seeds": 2})");
+  const auto r =
+      post_json(c, "/v1/sweeps",
+                R"({"base": {"omega0": 1.2, "stiffness": 500, "damping": 1, "periods_measure": 2}, "seeds": 2})");
   REQUIRE(r);
   CHECK(r->status == 201);
   const json s = json::parse(r->body);
@@ -147,7 +155,8 @@ TEST_CASE("a job serves its flow field and snapshots as SVG pictures") {
   auto c = service.client();
   const std::string id = body_of(post_json(c, "/v1/jobs", short_base))["id"];
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (body_of(c.Get(("/v1/jobs/" + id).c_str()))["state"] != "succeeded" && std::chrono::steady_clock::now() < deadline)
+  while (body_of(c.Get(("/v1/jobs/" + id).c_str()))["state"] != "succeeded" &&
+         std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   const auto flow = c.Get(("/v1/jobs/" + id + "/flow.svg").c_str());
   REQUIRE(flow);
@@ -174,7 +183,8 @@ TEST_CASE("a sweep point carries J, J_corrected, J2_corrected and R with standar
   auto c = service.client();
   // 20 measured periods: 20 blocks of one period, enough for error bars.
   const std::string base = R"({"periods_transient": 2, "periods_measure": 20, "snapshot_every": 0})";
-  const auto r = post_json(c, "/v1/sweeps", R"({"base": )" + base + R"(, "gamma": [1.5, 2.0, 2.5], "seeds": 2, "onset_method": "hinge_J"})");
+  const auto r = post_json(
+      c, "/v1/sweeps", R"({"base": )" + base + R"(, "gamma": [1.5, 2.0, 2.5], "seeds": 2, "onset_method": "hinge_J"})");
   REQUIRE(r);
   REQUIRE(r->status == 201);
   const std::string id = body_of(r)["id"];
