@@ -265,7 +265,7 @@ paths:
       summary: Every job (or every job in one state) as a CSV table
       description: |
         A row per job, newest first, no index column: `id,state,created_at,
-        finished_at,sweep_id`, then every run parameter any listed job has
+        finished_at,sweep_id,onset_id`, then every run parameter any listed job has
         (as used, defaults filled in), then `J,R,Ybar,surface_height`, empty
         until the job has succeeded. Not paged. Numbers printed with `%.17g`.
 
@@ -1646,7 +1646,7 @@ components:
     Job:
       type: object
       required: [id, state, params, progress, created_at, started_at, finished_at, attempts, cancel_requested, links,
-                 sweep_id]
+                 sweep_id, onset_id]
       additionalProperties: false
       properties:
         id:
@@ -1677,6 +1677,7 @@ components:
             flow: {type: string}
             snapshots: {type: string}
         sweep_id: {type: [string, "null"], description: "The sweep that created it; null for a job submitted alone."}
+        onset_id: {type: [string, "null"], description: "The onset study that created it; null otherwise."}
         error: {type: string, description: "Why it failed; present only when `state` is failed."}
 
     JobList:

@@ -239,7 +239,7 @@ Reply Downloads::jobs_table(const std::optional<std::string>& state_text) {
   for (const Job& j : jobs) params.push_back(job_params(j));
 
   Table t;
-  for (const char* c : {"id", "state", "created_at", "finished_at", "sweep_id"}) t.columns.emplace_back(c);
+  for (const char* c : {"id", "state", "created_at", "finished_at", "sweep_id", "onset_id"}) t.columns.emplace_back(c);
   std::vector<std::string> names;  // the parameters any job has
   for (const sim::ParamInfo& info : sim::param_table())
     if (std::any_of(params.begin(), params.end(),
@@ -250,8 +250,12 @@ Reply Downloads::jobs_table(const std::optional<std::string>& state_text) {
   t.columns.insert(t.columns.end(), std::begin(results), std::end(results));
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const Job& job = jobs[i];
-    std::vector<Cell> row{job.id, std::string(store::to_string(job.state)), rfc3339(job.created_at_ms),
-                          optional_time(job.finished_at_ms), job.sweep_id ? Cell{*job.sweep_id} : Cell{}};
+    std::vector<Cell> row{job.id,
+                          std::string(store::to_string(job.state)),
+                          rfc3339(job.created_at_ms),
+                          optional_time(job.finished_at_ms),
+                          job.sweep_id ? Cell{*job.sweep_id} : Cell{},
+                          job.onset_id ? Cell{*job.onset_id} : Cell{}};
     for (const std::string& name : names) row.push_back(cell_of(sim::value_of(params[i], name)));
     for (const char* key : results) row.push_back(result_cell(job.result_json, key));
     t.rows.push_back(std::move(row));

@@ -122,6 +122,7 @@ json JobService::job_to_json(const Job& job) {
       {"links",
        {{"self", base}, {"result", base + "/result"}, {"flow", base + "/flow"}, {"snapshots", base + "/snapshots"}}}};
   j["sweep_id"] = job.sweep_id ? json(*job.sweep_id) : json(nullptr);
+  j["onset_id"] = job.onset_id ? json(*job.onset_id) : json(nullptr);
   if (job.state == JobState::failed) j["error"] = job.error.value_or("");
   return j;
 }
@@ -436,7 +437,7 @@ Reply JobService::flow_svg(const std::string& id) {
     const double jx = cell["jx"], jy = cell["jy"];
     if (jx != 0 || jy != 0) pic.cells.push_back({cell["X"], cell["Y"], jx, jy, cell.value("significant", true)});
   }
-  pic.title = "Flow field J(X,Y), job " + id + ", Gamma = " + json(params.gamma.value_or(0.0)).dump();
+  pic.title = "Flow field J(X,Y), job " + id + ", Gamma = " + json(sim::derive(params).Gamma).dump();
   return {200, nullptr, {}, "image/svg+xml", api::flow_svg(pic)};
 }
 

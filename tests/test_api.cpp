@@ -185,6 +185,27 @@ TEST_CASE("a flow field with jx != jy reaches /flow and /flow.svg with both comp
   test::check_flow_arrows(svg->body, drawn, flow["columns"], 26.0 / 2.0, flow["Ybar"]);
 }
 
+TEST_CASE("the flow picture of a job given omega0 instead of gamma names the Gamma that omega0 implies") {
+  // Gamma = b omega0^2 / g (docs/model.md): derive() gives the number the
+  // title must print, 4.4 with the default b = 1.1 and g = 1. Before, such a
+  // title said "Gamma = 0.0".
+  const std::string body = R"({"omega0": 2.0, "periods_transient": 1, "periods_measure": 2, "snapshot_every": 0})";
+  const api::ParsedParams parsed = api::params_from_json(json::parse(body));
+  REQUIRE(parsed.errors.empty());
+  const double Gamma = sim::derive(sim::with_defaults(parsed.params)).Gamma;
+  REQUIRE(Gamma == doctest::Approx(4.4));
+
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const std::string id = submit(c, body);
+  REQUIRE(wait_for(c, id, {"succeeded", "failed"})["state"] == "succeeded");
+  const auto svg = c.Get(("/v1/jobs/" + id + "/flow.svg").c_str());
+  REQUIRE(svg);
+  REQUIRE(svg->status == 200);
+  CHECK(svg->body.find("Gamma = " + json(Gamma).dump()) != std::string::npos);
+}
+
 TEST_CASE("invalid parameters are 400 with every offending field named") {
   test::TempDir dir;
   test::Service service(dir.file("jobs.db"));

@@ -272,6 +272,7 @@ TEST_CASE("a small onset study runs round after round on the workers and stops b
       REQUIRE(stored);
       CHECK(stored->onset_id == id);
       CHECK(json::parse(stored->params_json)["gamma"] == p["gamma"]);
+      CHECK(body_of(c.Get(("/v1/jobs/" + job.get<std::string>()).c_str()))["onset_id"] == id);
       ++in_points;
     }
   }

@@ -35,7 +35,7 @@ function paramField(formId, p) {
   const errId = `${id}-error`;
   const def = numericDefault(p);
   const dtext = defaultText(p);
-  const choices = Array.isArray(p.enum) ? p.enum.map(String) : p.name === 'integrator' ? ['verlet', 'euler'] : null;
+  const choices = Array.isArray(p.enum) ? p.enum.map(String) : null;
   let input;
   if (isText(p) && choices) {
     input = h('select', { id, name: p.name, 'aria-describedby': hintId },
