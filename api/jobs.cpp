@@ -24,6 +24,16 @@ using store::JobState;
 using store::now_ms;
 using store::rfc3339;
 
+Job queued_job(const sim::Params& params, std::int64_t now) {
+  Job job;
+  job.id = new_id();
+  job.params_json = params_to_json(params).dump();
+  job.request_fingerprint = job.params_json;
+  job.periods_total = params.periods_transient + params.periods_measure;
+  job.created_at_ms = now;
+  return job;
+}
+
 std::string new_id() {
   std::array<unsigned char, 16> bytes{};
   for (std::size_t got = 0; got < bytes.size();) {
@@ -220,13 +230,8 @@ Reply JobService::create(const std::string& body, const std::optional<std::strin
       return Reply::of(queue_full(limits_, waiting));
   }
 
-  Job job;
-  job.id = new_id();
-  job.params_json = params_to_json(params).dump();
+  Job job = queued_job(params, now_ms());
   job.idempotency_key = idempotency_key;
-  job.request_fingerprint = job.params_json;  // parameters as used: equal requests, equal runs
-  job.periods_total = params.periods_transient + params.periods_measure;
-  job.created_at_ms = now_ms();
   try {
     const store::CreateOutcome out = store_.create_job(job);
     Reply r = Reply::ok(job_to_json(out.job), out.created ? 201 : 200);

@@ -62,6 +62,10 @@ struct ListQuery {
 // lowercase hex digits, unguessable and unique across every process and node
 // that shares a database.
 std::string new_id();
+// A new queued job of params (defaults filled in), created at now: its id,
+// its parameters as used (which are also its request fingerprint: equal
+// requests, equal runs) and its length in periods.
+store::Job queued_job(const sim::Params& params, std::int64_t now);
 // A job or sweep beyond the limits, or nullopt.
 std::optional<Problem> check_limits(const Limits&, const sim::Params&);
 // `waiting` jobs are queued and a request would add `adding` more.

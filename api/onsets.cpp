@@ -72,14 +72,7 @@ std::optional<Job> child_job(const json& base, double gamma, int seed, std::int6
     sim::merge_errors(errors, parsed.errors);
     return std::nullopt;
   }
-  const sim::Params params = sim::with_defaults(parsed.params);
-  Job job;
-  job.id = new_id();
-  job.params_json = params_to_json(params).dump();
-  job.request_fingerprint = job.params_json;
-  job.periods_total = params.periods_transient + params.periods_measure;
-  job.created_at_ms = now;
-  return job;
+  return queued_job(sim::with_defaults(parsed.params), now);
 }
 
 // An integer member in [lo, hi], or its default when absent.

@@ -270,13 +270,7 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
           }
           const sim::Params params = sim::with_defaults(parsed.params);
           if (auto problem = check_limits(limits_, params)) return Reply::of(*problem);
-          Job job;
-          job.id = new_id();
-          job.params_json = params_to_json(params).dump();
-          job.request_fingerprint = job.params_json;
-          job.periods_total = params.periods_transient + params.periods_measure;
-          job.created_at_ms = now;
-          children.push_back(std::move(job));
+          children.push_back(queued_job(params, now));
         }
 
   if (!child_errors.empty()) return Reply::of(validation_failed(child_errors));
