@@ -9,7 +9,7 @@
   past it are 503, reads 200, and every job acknowledged with 201 is there
   after a restart without the limit.
 - A stop that cannot finish gracefully (a run going on to a checkpoint that is
-  about 2 s away, past --stop-deadline 1) is ended at the deadline: status 1,
+  about 1.7 s away, past --stop-deadline 1) is ended at the deadline: status 1,
   the job queued again without that checkpoint.
 """
 import os
@@ -55,7 +55,7 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
     # expects to get there within 3 s (api/job_runner.cpp). `at` is chosen
     # from a first run's speed (about 3 ms a period in a release build on an
     # idle machine, 5-10 times that under a sanitizer), so that the
-    # checkpoint is some 8 s of running away: more than 2 s away once the
+    # checkpoint is some 8 s of running away: more than 1.7 s away once the
     # speed has been measured again below, and reached well within the waits.
     probe = api.call("/v1/jobs", {"settle_time_max": 1, "periods_transient": 100, "periods_measure": 100,
                                      "snapshot_every": 0})["id"]
@@ -69,8 +69,11 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
     time.sleep(2)  # progress is written every 250 ms: 2 s measure the speed to about 10%
     now = api.call(f"/v1/jobs/{job}")["progress"]["periods_done"]
     period = (time.time() - t0) / max(1, now - p0)
-    # SIGTERM when the checkpoint is about 2 s of running away.
-    target = at - int(2 / period)
+    # SIGTERM when the checkpoint is about 1.7 s of running away: the run goes
+    # on to a checkpoint it expects within 3 s, and must not reach it within
+    # the 1 s deadline, so 1.7 s leaves the same factor (1.7) for the speed to
+    # change either way between this measurement and the stop.
+    target = at - int(1.7 / period)
     if now >= target:
         sys.exit(f"process_faults: periods take {period * 1e3:.1f} ms; the checkpoint is too near to test the deadline")
     api.wait(job, lambda j: j["progress"]["periods_done"] >= target, seconds=120)
