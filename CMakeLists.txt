@@ -82,7 +82,8 @@ add_library(grainflow_sim
   sim/onset_study.cpp
   sim/thread_pool.cpp
   sim/checkpoint.cpp
-  sim/statistics.cpp)
+  sim/statistics.cpp
+  sim/order.cpp)
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 

@@ -11,7 +11,7 @@ namespace {
 
 static_assert(std::endian::native == std::endian::little, "the checkpoint format is little-endian");
 
-constexpr std::uint64_t magic = 0x32'50'4b'43'57'4f'4c'46;  // "FLOWCKP2"
+constexpr std::uint64_t magic = 0x33'50'4b'43'57'4f'4c'46;  // "FLOWCKP3"
 
 // The particles' arrays that a checkpoint stores, in for_each_array's order:
 // the doubles. The ids are not stored, as the particles are by id.
@@ -118,6 +118,9 @@ std::vector<std::byte> encode(const Checkpoint& c) {
     w.i64(cell.X);
     w.i64(cell.Y);
   }
+  w.f64(c.psi6_settled);
+  w.f64(c.psi6_global_settled);
+  w.doubles(c.psi6_samples);
   return std::move(w.out);
 }
 
@@ -152,6 +155,8 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
   c.last_cells.resize(cells);
   for (Cell& cell : c.last_cells)
     if (!r.i32(cell.X) || !r.i32(cell.Y)) return std::nullopt;
+  if (!r.f64(c.psi6_settled) || !r.f64(c.psi6_global_settled) || !r.doubles(c.psi6_samples, max_values))
+    return std::nullopt;
   bool consistent = r.done();
   for_each_array([&](const char*, const auto& a) { consistent = consistent && std::size_t(a.size()) == n; }, p);
   if (!consistent) return std::nullopt;

@@ -3,8 +3,9 @@
 // go on exactly as the run would have. The random generator is used only
 // for the start, so it needs no state here. encode/decode give a portable
 // byte form (little-endian, versioned) for storage. Version 2 added the
-// flow's block sums; a version-1 checkpoint does not decode, so its run
-// starts again from the beginning.
+// flow's block sums, version 3 the radii (Particles::radius) and the
+// psi_6 of the samples so far; a checkpoint of an older version does not
+// decode, so its run starts again from the beginning.
 
 #include "sim/flow.hpp"
 #include "sim/particles.hpp"
@@ -38,6 +39,10 @@ struct Checkpoint {
   FlowField flow_open_block;
   int flow_block_periods = 1;
   CellSample last_cells;  // the cells at t_period, by id
+  // The mean |psi_6| (sim/order.hpp) of the bed at the settled state and at
+  // each measured sample so far, for RunResult's psi6 fields.
+  double psi6_settled = 0, psi6_global_settled = 0;
+  std::vector<double> psi6_samples;
 
   friend bool operator==(const Checkpoint&, const Checkpoint&) = default;
 };

@@ -6,16 +6,52 @@
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 namespace grainflow::sim {
 
-std::string_view to_string(Integrator i) { return i == Integrator::verlet ? "verlet" : "euler"; }
+namespace {
 
-std::optional<Integrator> parse_integrator(std::string_view s) {
-  if (s == "verlet") return Integrator::verlet;
-  if (s == "euler") return Integrator::euler;
-  return std::nullopt;
+// The names of a text parameter's values, in the order of the enum's values.
+const std::vector<std::string_view>& names(Integrator) {
+  static const std::vector<std::string_view> v{"verlet", "euler"};
+  return v;
 }
+const std::vector<std::string_view>& names(SizeDistribution) {
+  static const std::vector<std::string_view> v{"mono", "uniform", "bidisperse"};
+  return v;
+}
+const std::vector<std::string_view>& names(MassRule) {
+  static const std::vector<std::string_view> v{"unit", "area"};
+  return v;
+}
+const std::vector<std::string_view>& names(InitialState) {
+  static const std::vector<std::string_view> v{"lattice", "random"};
+  return v;
+}
+
+template <class E>
+std::optional<E> parse(std::string_view s) {
+  const auto& v = names(E{});
+  const auto it = std::find(v.begin(), v.end(), s);
+  if (it == v.end()) return std::nullopt;
+  return E(it - v.begin());
+}
+
+template <class E>
+std::string_view name_of(E e) {
+  return names(e)[std::size_t(e)];
+}
+
+}  // namespace
+
+std::string_view to_string(Integrator i) { return name_of(i); }
+std::string_view to_string(SizeDistribution s) { return name_of(s); }
+std::string_view to_string(MassRule m) { return name_of(m); }
+std::string_view to_string(InitialState s) { return name_of(s); }
+
+std::optional<Integrator> parse_integrator(std::string_view s) { return parse<Integrator>(s); }
 
 namespace {
 
@@ -33,7 +69,27 @@ std::string fmt(double v) {
 }
 
 using Field = std::variant<int Params::*, std::uint64_t Params::*, double Params::*, std::optional<double> Params::*,
-                           Integrator Params::*>;
+                           Integrator Params::*, SizeDistribution Params::*, MassRule Params::*, InitialState Params::*>;
+
+template <class T>
+constexpr bool is_choice = std::is_enum_v<T>;
+
+// A text parameter's allowed values.
+std::vector<std::string_view> choices(const Field& f) {
+  return std::visit(
+      [](auto member) -> std::vector<std::string_view> {
+        using T = std::decay_t<decltype(Params{}.*member)>;
+        if constexpr (is_choice<T>) return names(T{});
+        else return {};
+      },
+      f);
+}
+
+std::string joined(const std::vector<std::string_view>& v) {
+  std::string s;
+  for (std::string_view x : v) s += (s.empty() ? "" : ", ") + std::string(x);
+  return s;
+}
 
 struct Entry {
   std::string_view name;
@@ -125,6 +181,39 @@ const std::vector<Entry>& entries() {
        &Params::settle_energy,
        {0, 1e3}},
       {"settle_time_max", ParamType::real, "longest settling time", &Params::settle_time_max, {0, 1e6}},
+      {"size_distribution",
+       ParamType::text,
+       "disk diameters: mono (all d), uniform (in d (1 - size_dispersity, 1 + size_dispersity)) or bidisperse "
+       "(size_ratio, small_fraction); d is their number mean, drawn from a stream of the seed of their own",
+       &Params::size_distribution,
+       {}},
+      {"size_dispersity",
+       ParamType::real,
+       "uniform: the half-width of d_i / d (0.5 allows a diameter ratio of 3)",
+       &Params::size_dispersity,
+       {0, 0.5}},
+      {"size_ratio",
+       ParamType::real,
+       "bidisperse: the large to small diameter ratio (the number mean stays d)",
+       &Params::size_ratio,
+       {1, 3}},
+      {"small_fraction",
+       ParamType::real,
+       "bidisperse: the number fraction of small disks, rounded to whole disks",
+       &Params::small_fraction,
+       {0, 1}},
+      {"mass",
+       ParamType::text,
+       "disk masses: unit (1 each: every pair has e and t_col) or area (m_i = (d_i/d)^2: e and t_col "
+       "follow from the pair's reduced mass)",
+       &Params::mass,
+       {}},
+      {"initial_state",
+       ParamType::text,
+       "the start before settling: lattice (a loose square lattice) or random (random sequential deposition "
+       "from above)",
+       &Params::initial_state,
+       {}},
   };
   return table;
 }
@@ -140,7 +229,7 @@ std::optional<double> numeric(const Params& p, const Field& f) {
       [&](auto member) -> std::optional<double> {
         using T = std::decay_t<decltype(p.*member)>;
         if constexpr (std::is_same_v<T, std::optional<double>>) return p.*member;
-        else if constexpr (std::is_same_v<T, Integrator>) return std::nullopt;
+        else if constexpr (is_choice<T>) return std::nullopt;
         else return double(p.*member);
       },
       f);
@@ -163,7 +252,7 @@ const std::vector<ParamInfo>& param_table() {
     std::vector<ParamInfo> v;
     for (const Entry& e : entries()) {
       ParamInfo info{e.name, e.type, std::nullopt, std::string(e.derived_default), e.help, e.range, {}};
-      if (e.type == ParamType::text) info.choices = {to_string(Integrator::verlet), to_string(Integrator::euler)};
+      if (e.type == ParamType::text) info.choices = choices(e.field);
       if (e.derived_default.empty()) {
         info.default_value = value_of(defaults, e.name);
         info.default_text = std::visit(
@@ -195,9 +284,18 @@ std::optional<FieldError> assign(Params& p, std::string_view name, const ParamVa
   switch (e->type) {
     case ParamType::text: {
       const auto* s = std::get_if<std::string>(&v);
-      auto parsed = s ? parse_integrator(*s) : std::nullopt;
-      if (!parsed) return FieldError{field, "must be one of: verlet, euler"};
-      p.integrator = *parsed;
+      bool parsed = false;
+      std::visit(
+          [&](auto member) {
+            using T = std::decay_t<decltype(p.*member)>;
+            if constexpr (is_choice<T>) {
+              const auto value = s ? parse<T>(*s) : std::nullopt;
+              if (value) p.*member = *value;
+              parsed = value.has_value();
+            }
+          },
+          e->field);
+      if (!parsed) return FieldError{field, "must be one of: " + joined(choices(e->field))};
       return std::nullopt;
     }
     case ParamType::integer: {
@@ -235,7 +333,14 @@ std::optional<FieldError> assign(Params& p, std::string_view name, const ParamVa
 std::optional<ParamValue> value_of(const Params& p, std::string_view name) {
   const Entry* e = find_entry(name);
   if (!e) return std::nullopt;
-  if (e->type == ParamType::text) return ParamValue{std::string(to_string(p.integrator))};
+  if (e->type == ParamType::text)
+    return std::visit(
+        [&](auto member) -> ParamValue {
+          using T = std::decay_t<decltype(p.*member)>;
+          if constexpr (is_choice<T>) return std::string(to_string(p.*member));
+          else return std::string();
+        },
+        e->field);
   auto v = numeric(p, e->field);
   if (!v) return std::nullopt;
   if (e->type == ParamType::integer) return ParamValue{std::int64_t(*v)};
@@ -243,6 +348,20 @@ std::optional<ParamValue> value_of(const Params& p, std::string_view name) {
 }
 
 namespace {
+
+// The smallest and largest diameter of the distribution.
+std::pair<double, double> diameter_range(const Params& p) {
+  switch (p.size_distribution) {
+    case SizeDistribution::uniform:
+      return {p.diameter * (1 - p.size_dispersity), p.diameter * (1 + p.size_dispersity)};
+    case SizeDistribution::bidisperse: {
+      const double d_s = small_diameter(p);
+      return {d_s, p.size_ratio * d_s};
+    }
+    case SizeDistribution::mono: break;
+  }
+  return {p.diameter, p.diameter};
+}
 
 std::vector<FieldError> check(const Params& p) {
   std::vector<FieldError> errors;
@@ -270,12 +389,21 @@ std::vector<FieldError> check(const Params& p) {
   if (p.gamma && p.omega0) fail("omega0", "give either gamma or omega0, not both");
   if (p.gravity == 0 && !p.omega0)
     fail("omega0", "is required when gravity is 0 (Gamma = b omega0^2 / g is then undefined)");
-  if (p.width < p.diameter) fail("width", "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.width));
+  if (p.size_dispersity > 0 && p.size_distribution != SizeDistribution::uniform)
+    fail("size_dispersity", "applies to size_distribution uniform only, got " + fmt(p.size_dispersity) + " with " +
+                                std::string(to_string(p.size_distribution)));
+  for (auto [field, chosen] : {std::pair{"size_distribution", p.size_distribution != SizeDistribution::mono},
+                               std::pair{"mass", p.mass != MassRule::unit},
+                               std::pair{"initial_state", p.initial_state != InitialState::lattice}})
+    if (chosen) fail(field, "is not implemented yet: only its default");
+  const double d_max = diameter_range(p).second;
+  if (p.width < d_max) fail("width", "must be at least the largest diameter " + fmt(d_max) + ", got " + fmt(p.width));
   else if (p.width / p.diameter > max_columns)
     fail("width", "must be at most " + fmt(max_columns) + " diameters (the flow field's columns), got " +
                       fmt(p.width / p.diameter));
-  if (p.lattice_spacing < p.diameter)
-    fail("lattice_spacing", "must be at least the diameter " + fmt(p.diameter) + ", got " + fmt(p.lattice_spacing));
+  if (p.initial_state == InitialState::lattice && p.lattice_spacing < d_max)
+    fail("lattice_spacing",
+         "must be at least the largest diameter " + fmt(d_max) + ", got " + fmt(p.lattice_spacing));
   if (!errors.empty()) return errors;
 
   const Derived d = derive(p);
@@ -313,6 +441,11 @@ void merge_errors(std::vector<FieldError>& into, const std::vector<FieldError>& 
   }
 }
 
+double small_diameter(const Params& p) {
+  // The number mean f d_s + (1 - f) size_ratio d_s is d.
+  return p.diameter / (p.small_fraction + (1 - p.small_fraction) * p.size_ratio);
+}
+
 Derived derive(const Params& p) {
   Derived d{};
   // docs/model.md: omega = sqrt(2k - eta^2), t_col = pi/omega, e = exp(-eta pi/omega)
@@ -344,6 +477,7 @@ Derived derive(const Params& p) {
   d.T = d.omega0 > 0 ? 2 * std::numbers::pi / d.omega0 : std::numeric_limits<double>::infinity();
   d.dt_max = p.dt_max.value_or(d.t_col / dt_max_per_collision);
   d.columns = std::max(1, int(std::floor(p.width / p.diameter)));
+  std::tie(d.d_min, d.d_max) = diameter_range(p);
   const double periods = double(p.periods_transient) + p.periods_measure;
   d.min_steps = (p.settle_time_max + (0.75 + periods) * d.T) / d.dt_max;
   return d;

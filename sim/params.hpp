@@ -19,6 +19,22 @@ enum class Integrator { verlet, euler };
 std::string_view to_string(Integrator);
 std::optional<Integrator> parse_integrator(std::string_view);
 
+// The disks' diameters d_i (docs/model.md, "Sizes, masses and the start"). d
+// is their number mean in every distribution: mono, d_i = d; uniform, d_i
+// uniform in d (1 - size_dispersity, 1 + size_dispersity); bidisperse,
+// round(small_fraction N) disks of d_s and the rest of size_ratio d_s, with
+// d_s = d / (small_fraction + (1 - small_fraction) size_ratio).
+enum class SizeDistribution { mono, uniform, bidisperse };
+std::string_view to_string(SizeDistribution);
+// The mass rule: unit, m_i = 1 for every disk (k and eta then mean the same
+// e and t_col for every pair); area, m_i = (d_i / d)^2.
+enum class MassRule { unit, area };
+std::string_view to_string(MassRule);
+// lattice: the loose square lattice; random: random sequential deposition
+// from above. Both then settle the same way.
+enum class InitialState { lattice, random };
+std::string_view to_string(InitialState);
+
 // Optional fields have defaults that depend on other fields; with_defaults()
 // fills them in.
 struct Params {
@@ -58,6 +74,14 @@ struct Params {
   double initial_speed = 0.1;
   double settle_energy = 1e-6;
   double settle_time_max = 300;
+  // Sizes, masses and the start (docs/model.md); the defaults are the
+  // specification's monodisperse bed of unit masses on a lattice.
+  SizeDistribution size_distribution = SizeDistribution::mono;
+  double size_dispersity = 0;  // uniform: the half-width of d_i / d
+  double size_ratio = 1.2;     // bidisperse: d_large / d_small
+  double small_fraction = 0.5;  // bidisperse: the number fraction of small disks
+  MassRule mass = MassRule::unit;
+  InitialState initial_state = InitialState::lattice;
 };
 
 inline constexpr double default_restitution = 0.9;
@@ -90,6 +114,9 @@ struct Derived {
   double b, Gamma, omega0, T;
   double dt_max;
   int columns;  // cells across the vessel: floor(W/d)
+  // The smallest and largest diameter the size distribution gives (both d
+  // for mono): the neighbour list's cutoff is for d_max.
+  double d_min, d_max;
   // The fewest time steps the run can take: its simulated time, settling
   // (at most settle_time_max) and vibration up to the last sample
   // t = 3T/4 + (periods_transient + periods_measure) T, over the largest
@@ -99,6 +126,9 @@ struct Derived {
 
 // Precondition: validate(p) is empty.
 Derived derive(const Params& p);
+
+// bidisperse: the small diameter d_s, so that the number mean is d.
+double small_diameter(const Params& p);
 
 // The same run with every optional filled in from derive(), in the form the
 // user chose: (restitution, collision_time) or (stiffness, damping); gamma or

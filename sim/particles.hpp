@@ -13,10 +13,17 @@ namespace grainflow::sim {
 struct Particles {
   Eigen::ArrayXd x, y;    // lab-frame position
   Eigen::ArrayXd vx, vy;  // velocity
-  Eigen::ArrayXd ax, ay;  // acceleration = force, as m = 1
+  Eigen::ArrayXd ax, ay;  // acceleration (the force divided by the mass)
+  // d_i / 2. The mass follows from it and the mass rule (System), so it is
+  // not carried. Read where the sizes differ (ContactLaw::sized,
+  // WallLaw::sized); a monodisperse system uses its one d instead, and then
+  // this array holds d/2 for snapshots and checkpoints only.
+  Eigen::ArrayXd radius;
   std::vector<std::int32_t> id;
 
-  explicit Particles(int n = 0) : x(Eigen::ArrayXd::Zero(n)), y(x), vx(x), vy(x), ax(x), ay(x), id(std::size_t(n)) {
+  explicit Particles(int n = 0, double r = 0)
+      : x(Eigen::ArrayXd::Zero(n)), y(x), vx(x), vy(x), ax(x), ay(x), radius(Eigen::ArrayXd::Constant(n, r)),
+        id(std::size_t(n)) {
     for (int i = 0; i < n; ++i) id[std::size_t(i)] = i;
   }
   int size() const { return int(x.size()); }
@@ -37,11 +44,12 @@ void for_each_array(F&& f, P&... p) {
   f("vy", p.vy...);
   f("ax", p.ax...);
   f("ay", p.ay...);
+  f("radius", p.radius...);
   f("id", p.id...);
 }
 
 // A member added to Particles but not to for_each_array trips this.
-static_assert(sizeof(Particles) == 6 * sizeof(Eigen::ArrayXd) + sizeof(std::vector<std::int32_t>),
+static_assert(sizeof(Particles) == 7 * sizeof(Eigen::ArrayXd) + sizeof(std::vector<std::int32_t>),
               "every per-slot array of Particles must be listed in for_each_array");
 
 // Every array equal, value by value (as == on doubles: 0.0 == -0.0).

@@ -1,6 +1,7 @@
 #include "sim/run.hpp"
 
 #include "sim/integrator.hpp"
+#include "sim/order.hpp"
 #include "sim/statistics.hpp"
 #include "sim/surface.hpp"
 
@@ -78,10 +79,19 @@ CellSample cells(const System& s, int columns) {
 
 // Positions and velocities: the accelerations are the integrator's, not the
 // state a snapshot shows.
+// psi_6 of the particles in id order, so that its sums do not depend on
+// the slot order.
+BondOrder order_of(const Particles& p) {
+  const auto span = [](const Eigen::ArrayXd& a) { return std::span<const double>(a.data(), std::size_t(a.size())); };
+  return bond_order(span(p.x), span(p.y), span(p.radius));
+}
+
 Snapshot snapshot(const System& s, int index, int period, double time) {
   const Particles p = by_id(s.p);
   const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
-  return {index, period, time, s.vessel.bottom_y(s.t), vec(p.x), vec(p.y), vec(p.vx), vec(p.vy)};
+  BondOrder order = order_of(p);
+  return {index,           period,         time, s.vessel.bottom_y(s.t), vec(p.x), vec(p.y), vec(p.vx), vec(p.vy),
+          vec(p.radius),   order.psi6,     order.psi6_global,           std::move(order.local)};
 }
 
 // Puts the slots in id order and forces a neighbour-list rebuild, so that
@@ -91,7 +101,7 @@ Snapshot snapshot(const System& s, int index, int period, double time) {
 void canonicalize(System& s) { s.neighbors.sort_by_id(s.p, s.pool.get()); }
 
 Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, const FlowAccumulator& flow,
-                         const CellSample& last_cells, std::int64_t builds) {
+                         const CellSample& last_cells, std::int64_t builds, const std::vector<double>& psi6_samples) {
   Checkpoint c;
   c.period = period;
   c.t = s.t;
@@ -112,6 +122,9 @@ Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, cons
   c.flow_open_block = flow.open_block();
   c.flow_block_periods = flow.block_periods();
   c.last_cells = last_cells;
+  c.psi6_settled = res.psi6_settled;
+  c.psi6_global_settled = res.psi6_global_settled;
+  c.psi6_samples = psi6_samples;
   return c;
 }
 
@@ -142,7 +155,7 @@ System initial_system(const Params& prm, const Derived& d) {
   const int columns = std::max(1, int(std::floor((prm.width - prm.diameter) / a)) + 1);
   const double x0 = (prm.width - (columns - 1) * a) / 2;
   const double y0 = d.b + r + (a - prm.diameter);  // one gap a - d above the bottom at rest
-  Particles p(prm.particles);
+  Particles p(prm.particles, r);
   std::mt19937_64 rng(prm.seed);
   for (int i = 0; i < prm.particles; ++i) {
     p.x[i] = x0 + (i % columns) * a;
@@ -213,6 +226,9 @@ class Runner {
     if (stopped(control_.cancel)) return false;
     res_.surface_height = surface_height(s_.p, s_.vessel.bottom_y(0), prm_.diameter, d_.columns);
     res_.Ybar = surface_row(res_.surface_height, prm_.diameter);
+    const BondOrder order = order_of(by_id(s_.p));
+    res_.psi6_settled = order.psi6;
+    res_.psi6_global_settled = order.psi6_global;
     if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, -1, 0));
     ++res_.snapshots;
     report(0);
@@ -226,6 +242,9 @@ class Runner {
     res_.surface_height = cp.surface_height;
     res_.Ybar = cp.Ybar;
     res_.snapshots = cp.snapshots;
+    res_.psi6_settled = cp.psi6_settled;
+    res_.psi6_global_settled = cp.psi6_global_settled;
+    psi6_samples_ = cp.psi6_samples;
     flow_.restore(cp.flow_sum, cp.flow_intervals, cp.flow_blocks, cp.flow_open_block, cp.flow_block_periods);
     before_ = cp.last_cells;
     builds_before_ = cp.neighbor_builds;
@@ -250,7 +269,10 @@ class Runner {
     }
     check_stable(s_);
     CellSample now = cells(s_, d_.columns);
-    if (measured) flow_.add_interval(before_, now);
+    if (measured) {
+      flow_.add_interval(before_, now);
+      psi6_samples_.push_back(order_of(by_id(s_.p)).psi6);
+    }
     before_ = std::move(now);
     if (prm_.snapshot_every > 0 && n % prm_.snapshot_every == 0) {
       if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, n, t_n));
@@ -262,7 +284,8 @@ class Runner {
     if (at_checkpoint) {
       canonicalize(s_);
       if (control_.on_checkpoint)
-        control_.on_checkpoint(checkpoint_of(s_, res_, n, flow_, before_, builds_before_ + s_.neighbors.builds()));
+        control_.on_checkpoint(
+            checkpoint_of(s_, res_, n, flow_, before_, builds_before_ + s_.neighbors.builds(), psi6_samples_));
     }
     return !(stopped(control_.cancel) && ((at_checkpoint && control_.on_checkpoint) || ends_at(n, false)));
   }
@@ -275,6 +298,9 @@ class Runner {
     res_.J = total_flow(res_.flow);
     res_.R = convection_radius(res_.row_flow, res_.Ybar);
     res_.stats = flow_statistics(res_.flow, flow_.blocks(), flow_.block_periods(), res_.Ybar);
+    const Blocking psi6 = blocking(psi6_samples_);
+    res_.psi6_mean = psi6.mean;
+    if (psi6.valid) res_.psi6_stderr = psi6.sigma;
   }
 
   RunResult finish(RunStatus status) {
@@ -316,6 +342,7 @@ class Runner {
   System s_;
   FlowAccumulator flow_;
   CellSample before_;               // the cells at the last sample
+  std::vector<double> psi6_samples_;  // the mean |psi_6,i| at each measured sample
   int first_ = 0;                   // the first period to run
   std::int64_t builds_before_ = 0;  // neighbour builds before the checkpoint resumed from
 };

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 namespace grainflow::sim {
@@ -24,6 +25,15 @@ struct Snapshot {
   double time;      // vibration time t; 0 for the settled state
   double bottom_y;  // y_b at that time
   std::vector<double> x, y, vx, vy;
+  // d_i / 2, the same at every snapshot of a run. sim::run fills it for
+  // every particle; a snapshot made elsewhere may leave it empty, which
+  // means d/2 for every disk.
+  std::vector<double> radius;
+  // The bond-orientational order of this state (sim/order.hpp): the mean
+  // of |psi_6,i| over the particles, |mean psi_6,i|, and |psi_6,i| by id,
+  // for pictures coloured by it.
+  double psi6 = 0, psi6_global = 0;
+  std::vector<double> psi6_local;
 };
 
 struct Progress {
@@ -76,6 +86,13 @@ struct RunResult {
   std::vector<double> row_flow;  // J(Y)
   double J = 0, R = 0;
   FlowStatistics stats;                  // error bars and the noise-corrected J, J(Y), R
+  // psi_6 (sim/order.hpp): the mean |psi_6,i| and |mean psi_6,i| of the
+  // settled bed, and the mean |psi_6,i| averaged over the measured samples
+  // t_n (the ends of the periods_measure intervals) with its standard error
+  // by blocking (sim/statistics.hpp; none with fewer than min_blocks samples).
+  double psi6_settled = 0, psi6_global_settled = 0;
+  double psi6_mean = 0;
+  std::optional<double> psi6_stderr;
   std::int64_t steps = 0;                // all steps, settling included
   std::int64_t speed_limited_steps = 0;  // steps where alpha / max|v| < dt_max
   std::int64_t neighbor_builds = 0;

@@ -188,3 +188,40 @@ TEST_CASE("min_steps is the simulated time over dt_max") {
   p.dt_max = 1e-300;
   CHECK(derive(p).min_steps > 1e300);
 }
+
+TEST_CASE("the size, mass and start parameters default to the specification's bed and name their choices") {
+  const Params p;
+  CHECK(p.size_distribution == SizeDistribution::mono);
+  CHECK(p.mass == MassRule::unit);
+  CHECK(p.initial_state == InitialState::lattice);
+  CHECK(find_param("size_distribution")->choices == std::vector<std::string_view>{"mono", "uniform", "bidisperse"});
+  CHECK(find_param("mass")->choices == std::vector<std::string_view>{"unit", "area"});
+  CHECK(find_param("initial_state")->choices == std::vector<std::string_view>{"lattice", "random"});
+  CHECK(std::get<std::string>(*find_param("size_distribution")->default_value) == "mono");
+  const Derived d = derive(p);
+  CHECK(d.d_min == 2);
+  CHECK(d.d_max == 2);
+  Params q;
+  CHECK(assign(q, "mass", ParamValue{std::string("heavy")})->message == "must be one of: unit, area");
+  CHECK_FALSE(assign(q, "initial_state", ParamValue{std::string("random")}));
+  CHECK(q.initial_state == InitialState::random);
+  CHECK(std::get<std::string>(*value_of(q, "initial_state")) == "random");
+}
+
+TEST_CASE("size_dispersity is refused unless the distribution is uniform") {
+  Params p;
+  p.size_dispersity = 0.1;
+  CHECK(names(validate(p), "size_dispersity"));
+}
+
+TEST_CASE("the bidisperse diameters have the number mean d") {
+  Params p;
+  p.size_distribution = SizeDistribution::bidisperse;
+  p.size_ratio = 1.2;
+  p.small_fraction = 0.5;
+  const double d_s = small_diameter(p);
+  // f d_s + (1 - f) 1.2 d_s = d: d_s = 2 / 1.1, to rounding (a few ulps).
+  CHECK(d_s == test::relative(2 / 1.1, 1e-15));
+  CHECK(0.5 * d_s + 0.5 * 1.2 * d_s == test::relative(2.0, 1e-15));
+  CHECK(derive(p).d_max == test::relative(2.4 / 1.1, 1e-15));
+}
