@@ -11,9 +11,9 @@ namespace {
 // F_ij for one pair, added to i and subtracted from j: the plain form, kept
 // for the all-pairs reference.
 inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fxi, double& fyi) {
-  const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
-  if (!c.touching(rx * rx + ry * ry)) return;
-  const ContactForce f = c.pair(rx, ry).force(p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
+  const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], d_ij = c.distance(p, i, j);
+  if (!c.touching(rx * rx + ry * ry, d_ij)) return;
+  const ContactForce f = c.pair(rx, ry, d_ij).force(p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
   fxi += f.fx;
   fyi += f.fy;
   p.ax[j] -= f.fx;
@@ -23,6 +23,9 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
 // The forces of the pairs of `pairs` that touch: first a loop without
 // branches that picks the touching pairs out (about half of the listed ones;
 // a branch on it would be mispredicted at random), then one over those only.
+// `sized`: the contact distance r_i + r_j of each pair, else the law's d;
+// a separate instance, so that the monodisperse loop reads no radii.
+template <bool sized>
 [[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs,
                                                std::vector<std::int32_t>& touching, Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
@@ -34,6 +37,11 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
   const double* __restrict vy = p.vy.data();
   double* __restrict ax = p.ax.data();
   double* __restrict ay = p.ay.data();
+  const double* __restrict radius = p.radius.data();
+  const auto distance = [&](std::int32_t i, std::int32_t j) {
+    if constexpr (sized) return radius[i] + radius[j];
+    else return c.d;
+  };
   const std::int32_t* __restrict pi = pairs.i.data();
   const std::int32_t* __restrict pj = pairs.j.data();
   std::int32_t* __restrict touch = touching.data();
@@ -42,11 +50,11 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
   for (std::size_t k = 0; k < n; ++k) {
     const double rx = x[pi[k]] - x[pj[k]], ry = y[pi[k]] - y[pj[k]];
     touch[m] = std::int32_t(k);
-    m += c.touching(rx * rx + ry * ry);
+    m += ContactLaw::touching(rx * rx + ry * ry, distance(pi[k], pj[k]));
   }
   for (std::size_t q = 0; q < m; ++q) {
     const std::int32_t i = pi[touch[q]], j = pj[touch[q]];
-    const ContactForce f = c.pair(x[i] - x[j], y[i] - y[j]).force(vx[i] - vx[j], vy[i] - vy[j]);
+    const ContactForce f = c.pair(x[i] - x[j], y[i] - y[j], distance(i, j)).force(vx[i] - vx[j], vy[i] - vy[j]);
     ax[i] += f.fx;
     ay[i] += f.fy;
     ax[j] -= f.fx;
@@ -54,10 +62,20 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
   }
 }
 
-GRAINFLOW_VARIANTS(void, add_pair_forces, pair_forces,
+GRAINFLOW_VARIANTS(void, add_mono_pair_forces, pair_forces<false>,
                    (const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
                     Particles& p),
                    (law, pairs, touching, p))
+GRAINFLOW_VARIANTS(void, add_sized_pair_forces, pair_forces<true>,
+                   (const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
+                    Particles& p),
+                   (law, pairs, touching, p))
+
+void add_pair_forces(const ContactLaw& c, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
+                     Particles& p) {
+  if (c.sized) add_sized_pair_forces(c, pairs, touching, p);
+  else add_mono_pair_forces(c, pairs, touching, p);
+}
 
 }  // namespace
 
@@ -87,8 +105,8 @@ double contact_potential_energy(const ContactLaw& c, const Particles& p) {
   double u = 0;
   for (int i = 0; i < p.size(); ++i)
     for (int j = i + 1; j < p.size(); ++j) {
-      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j];
-      if (c.touching(rx * rx + ry * ry)) u += c.pair(rx, ry).energy();
+      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], d_ij = c.distance(p, i, j);
+      if (c.touching(rx * rx + ry * ry, d_ij)) u += c.pair(rx, ry, d_ij).energy();
     }
   return u;
 }

@@ -6,12 +6,16 @@
 //
 // the force on body i and the spring's energy, with delta > 0 the overlap
 // along the unit normal n, which points to i. Two disks: n = n_ij =
-// (x_i - x_j) / r and delta = d - r, so that k delta n = -k (r - d) n_ij.
-// A disk on a wall: n = n_w, the wall's inward normal, delta = d/2 - the
-// distance of the centre from the wall, and v_j = v_w. The damping acts on
+// (x_i - x_j) / r and delta = d_ij - r, so that k delta n = -k (r - d_ij) n_ij,
+// with the contact distance d_ij = d, or (d_i + d_j) / 2 where the disks
+// have sizes of their own (docs/model.md, "Sizes, masses, the start and the
+// order parameter"). A disk on a wall: n = n_w, the wall's inward normal,
+// delta = d_i/2 - the distance of the centre from the wall, and v_j = v_w.
+// With masses other than 1 the integrator's acceleration is F / m_i
+// (System::compute_forces); the force is the same. The damping acts on
 // the full relative velocity, normal and tangential alike, with no Coulomb
 // cap, and may make the force attractive at the end of a contact, as
-// specified. No rotation. With m = 1 a force is an acceleration.
+// specified. No rotation.
 
 #include "sim/neighbor_list.hpp"
 #include "sim/particles.hpp"
@@ -51,15 +55,23 @@ class Contact {
 
 struct ContactLaw {
   double k, eta, d;
+  // Whether the disks have sizes of their own: then a pair's contact
+  // distance is d_ij = r_i + r_j (Particles::radius), else d. The same k and
+  // eta for every pair.
+  bool sized = false;
 
-  // Whether two disks whose centres are sqrt(r2) apart touch: r < d.
-  bool touching(double r2) const { return r2 < d * d; }
+  // Whether two disks whose centres are sqrt(r2) apart touch: r < d_ij.
+  bool touching(double r2) const { return touching(r2, d); }
+  static bool touching(double r2, double d_ij) { return r2 < d_ij * d_ij; }
 
   // The contact of two touching disks at x_i - x_j = (rx, ry): F_ij on i.
-  Contact pair(double rx, double ry) const {
+  Contact pair(double rx, double ry) const { return pair(rx, ry, d); }
+  Contact pair(double rx, double ry, double d_ij) const {
     const double r = std::sqrt(rx * rx + ry * ry);
-    return Contact(k, eta, d - r, rx, ry, r);
+    return Contact(k, eta, d_ij - r, rx, ry, r);
   }
+  // d_ij of the disks in slots i and j.
+  double distance(const Particles& p, int i, int j) const { return sized ? p.radius[i] + p.radius[j] : d; }
 };
 
 // Adds F_ij to particle i and -F_ij to j for every touching pair in the list.
@@ -75,7 +87,7 @@ void add_straddling_forces(const ContactLaw&, const NeighborList&, Particles&);
 // neighbor list is tested against.
 void add_contact_forces_all_pairs(const ContactLaw&, Particles&);
 
-// The contact springs' energy sum k (d - r)^2 / 2, for energy checks.
+// The contact springs' energy sum k (d_ij - r)^2 / 2, for energy checks.
 double contact_potential_energy(const ContactLaw&, const Particles&);
 
 }  // namespace grainflow::sim

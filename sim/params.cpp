@@ -392,10 +392,6 @@ std::vector<FieldError> check(const Params& p) {
   if (p.size_dispersity > 0 && p.size_distribution != SizeDistribution::uniform)
     fail("size_dispersity", "applies to size_distribution uniform only, got " + fmt(p.size_dispersity) + " with " +
                                 std::string(to_string(p.size_distribution)));
-  for (auto [field, chosen] : {std::pair{"size_distribution", p.size_distribution != SizeDistribution::mono},
-                               std::pair{"mass", p.mass != MassRule::unit},
-                               std::pair{"initial_state", p.initial_state != InitialState::lattice}})
-    if (chosen) fail(field, "is not implemented yet: only its default");
   const double d_max = diameter_range(p).second;
   if (p.width < d_max) fail("width", "must be at least the largest diameter " + fmt(d_max) + ", got " + fmt(p.width));
   else if (p.width / p.diameter > max_columns)

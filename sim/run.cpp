@@ -5,6 +5,7 @@
 #include "sim/statistics.hpp"
 #include "sim/surface.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -149,22 +150,108 @@ void restore(System& s, const Checkpoint& c, const Params& prm) {
 
 }  // namespace
 
-System initial_system(const Params& prm, const Derived& d) {
-  const double a = prm.lattice_spacing, r = prm.diameter / 2;
+namespace {
+
+// The random streams of a seed: the velocities draw from
+// std::mt19937_64(seed), as before sizes existed, and each other use from
+// a generator of its own, seeded by std::seed_seq (portable: its algorithm
+// is the standard's) with the seed and the use's number, so that a run's
+// velocities do not change when only its sizes or its start do.
+enum class Stream : std::uint32_t { sizes = 1, start = 2 };
+
+std::mt19937_64 stream(std::uint64_t seed, Stream which) {
+  std::seed_seq s{std::uint32_t(seed), std::uint32_t(seed >> 32), std::uint32_t(which)};
+  return std::mt19937_64(s);
+}
+
+// Uniform in [0, n), n > 0 (the bias of the modulo is below n / 2^64).
+std::size_t below(std::mt19937_64& rng, std::size_t n) { return std::size_t(rng() % n); }
+
+// The loose square lattice [choice], spacing a >= d_max, centred between the
+// walls, its first row one gap a - d_max above the bottom at rest at y = b.
+void lattice_start(const Params& prm, const Derived& d, Particles& p) {
+  const double a = prm.lattice_spacing;
   // Columns whose disks clear both walls, centred in the vessel.
-  const int columns = std::max(1, int(std::floor((prm.width - prm.diameter) / a)) + 1);
+  const int columns = std::max(1, int(std::floor((prm.width - d.d_max) / a)) + 1);
   const double x0 = (prm.width - (columns - 1) * a) / 2;
-  const double y0 = d.b + r + (a - prm.diameter);  // one gap a - d above the bottom at rest
-  Particles p(prm.particles, r);
-  std::mt19937_64 rng(prm.seed);
+  const double y0 = d.b + d.d_max / 2 + (a - d.d_max);
   for (int i = 0; i < prm.particles; ++i) {
     p.x[i] = x0 + (i % columns) * a;
     p.y[i] = y0 + (i / columns) * a;
+  }
+}
+
+// Random sequential (ballistic) deposition [choice]: disk by disk, in id
+// order, at x uniform in [r_i, W - r_i] from the start stream, falling
+// straight down until it first touches the bottom at rest (y = b) or a disk
+// already placed, where it stays. Then the same settling as the lattice's.
+// The placed disks are kept by column of width d_max, each column sorted by
+// height: a disk can only land on disks of its own and the neighbouring
+// columns, and on the highest of them but d_max.
+void deposition_start(const Params& prm, const Derived& d, Particles& p) {
+  std::mt19937_64 rng = stream(prm.seed, Stream::start);
+  const double W = prm.width, w = d.d_max;
+  const int columns = std::max(1, int(std::ceil(W / w)));
+  std::vector<std::vector<std::pair<double, int>>> placed(static_cast<std::size_t>(columns));  // (y, id), by y
+  for (int i = 0; i < prm.particles; ++i) {
+    const double r = p.radius[i];
+    const double u = 0.5 * (symmetric_unit(rng) + 1);  // [0, 1)
+    const double x = r + u * (W - 2 * r);
+    const int c = std::min(int(x / w), columns - 1);
+    double y = d.b + r;
+    for (int cc = std::max(0, c - 1); cc <= std::min(columns - 1, c + 1); ++cc) {
+      const auto& col = placed[std::size_t(cc)];
+      for (auto it = col.rbegin(); it != col.rend() && it->first + w > y; ++it) {
+        const double reach = r + p.radius[it->second], dx = x - p.x[it->second];
+        if (std::abs(dx) < reach) y = std::max(y, it->first + std::sqrt(reach * reach - dx * dx));
+      }
+    }
+    p.x[i] = x;
+    p.y[i] = y;
+    auto& col = placed[std::size_t(c)];
+    col.insert(std::upper_bound(col.begin(), col.end(), std::pair{y, i}), {y, i});
+  }
+}
+
+}  // namespace
+
+std::vector<double> diameters(const Params& prm) {
+  const std::size_t n = std::size_t(prm.particles);
+  std::vector<double> out(n, prm.diameter);
+  std::mt19937_64 rng = stream(prm.seed, Stream::sizes);
+  switch (prm.size_distribution) {
+    case SizeDistribution::mono: break;
+    case SizeDistribution::uniform:
+      for (double& d_i : out) d_i = prm.diameter * (1 + prm.size_dispersity * symmetric_unit(rng));
+      break;
+    case SizeDistribution::bidisperse: {
+      const double d_s = small_diameter(prm);
+      const std::size_t small = std::size_t(std::llround(prm.small_fraction * double(n)));
+      for (std::size_t i = 0; i < n; ++i) out[i] = i < small ? d_s : prm.size_ratio * d_s;
+      for (std::size_t i = n; i > 1; --i) std::swap(out[i - 1], out[below(rng, i)]);  // Fisher-Yates
+      break;
+    }
+  }
+  return out;
+}
+
+System initial_system(const Params& prm, const Derived& d) {
+  const bool sized = prm.size_distribution != SizeDistribution::mono;
+  Particles p(prm.particles, prm.diameter / 2);
+  if (sized) {
+    const std::vector<double> d_i = diameters(prm);
+    for (int i = 0; i < prm.particles; ++i) p.radius[i] = d_i[std::size_t(i)] / 2;
+  }
+  if (prm.initial_state == InitialState::lattice) lattice_start(prm, d, p);
+  else deposition_start(prm, d, p);
+  std::mt19937_64 rng(prm.seed);
+  for (int i = 0; i < prm.particles; ++i) {
     p.vx[i] = prm.initial_speed * symmetric_unit(rng);
     p.vy[i] = prm.initial_speed * symmetric_unit(rng);
   }
-  System s(std::move(p), ContactLaw{d.k, d.eta, prm.diameter}, Vessel{prm.width, d.b, d.omega0, false},
-           WallLaw{d.k, r, d.eta_side, d.eta_bottom}, prm.gravity);
+  System s(std::move(p), ContactLaw{d.k, d.eta, prm.diameter, sized}, Vessel{prm.width, d.b, d.omega0, false},
+           WallLaw{d.k, prm.diameter / 2, d.eta_side, d.eta_bottom, sized}, prm.gravity);
+  if (prm.mass == MassRule::area) s.mass_diameter = prm.diameter;
   s.set_threads(prm.threads);
   return s;
 }

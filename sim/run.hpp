@@ -101,8 +101,14 @@ struct RunResult {
   double wall_seconds = 0;  // not part of the deterministic result
 };
 
-// The particles on a loose square lattice above the bottom (at rest at
-// y = b), with random velocities from the seed [choice].
+// The disks' diameters d_i by id (Params::size_distribution), drawn from
+// the sizes' random stream of the seed: the same for the same parameters
+// and seed, whatever the other parameters.
+std::vector<double> diameters(const Params&);
+
+// The particles of those diameters on a loose square lattice above the
+// bottom (at rest at y = b), or deposited at random from above
+// (Params::initial_state), with random velocities from the seed [choice].
 System initial_system(const Params&, const Derived&);
 
 // Lets the bed come to rest with the vessel at rest [choice]. Leaves the

@@ -13,7 +13,7 @@ double surface_height(const Particles& p, double bottom_y, double d, int columns
   for (int i = 0; i < p.size(); ++i) {
     const double h = p.y[i] - bottom_y;
     const Cell c = cell_of(p.x[i], h, d, columns);
-    top[std::size_t(c.X)] = std::max(top[std::size_t(c.X)], h + d / 2);
+    top[std::size_t(c.X)] = std::max(top[std::size_t(c.X)], h + p.radius[i]);
   }
   double s = 0;
   for (double h : top) s += h;

@@ -6,8 +6,9 @@
 namespace grainflow::sim {
 
 // h_s: the mean over the columns of width d of the highest particle top
-// (y + d/2, measured from the bottom at y = bottom_y) in that column. An
-// empty column counts as 0 [choice]; columns are the flow cells' columns.
+// (y + d_i/2, with d_i/2 = Particles::radius, measured from the bottom at
+// y = bottom_y) in that column. An empty column counts as 0 [choice];
+// columns are the flow cells' columns.
 double surface_height(const Particles&, double bottom_y, double d, int columns);
 
 // Ybar = floor(h_s / d)

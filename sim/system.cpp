@@ -40,21 +40,33 @@ System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w,
       walls(w),
       gravity(g),
       has_walls(walls_on),
-      neighbors(contact_law.d, neighbor_skin_per_diameter * contact_law.d) {}
+      neighbors(contact_law.sized && p.size() > 0 ? 2 * p.radius.maxCoeff() : contact_law.d,
+                neighbor_skin_per_diameter * contact_law.d) {}
 
 void System::compute_forces() {
   neighbors.update(p, pool.get());
   const Vessel::Bottom bottom = vessel.bottom(t);
   // Each thread writes the forces of its own slots only; the pairs between
   // two threads' slots follow, in a fixed order.
+  // With unit masses the sums start from -g and are the accelerations; else
+  // they are the forces, divided by m_i once all are in.
+  const bool unit_mass = mass_diameter == 0;
   run_parts(pool.get(), threads(), [&](int t) {
     const auto [lo, hi] = part_range(p.size(), threads(), t);
     p.ax.segment(lo, hi - lo).setZero();
-    p.ay.segment(lo, hi - lo).setConstant(-gravity);
+    p.ay.segment(lo, hi - lo).setConstant(unit_mass ? -gravity : 0.0);
     add_contact_forces(contact, neighbors, t, p);
     if (has_walls) add_wall_forces(vessel, walls, bottom.y, bottom.v, lo, hi, p);
   });
   add_straddling_forces(contact, neighbors, p);
+  if (!unit_mass)
+    for_parts([&](int lo, int hi) {
+      // 1/m_i = (mass_diameter / d_i)^2
+      const Eigen::ArrayXd s = mass_diameter / (2 * p.radius.segment(lo, hi - lo));
+      const Eigen::ArrayXd inverse_mass = s * s;
+      p.ax.segment(lo, hi - lo) *= inverse_mass;
+      p.ay.segment(lo, hi - lo) = p.ay.segment(lo, hi - lo) * inverse_mass - gravity;
+    });
   forces_current = true;
 }
 
@@ -67,10 +79,18 @@ double System::max_speed() const {
   return std::sqrt(pick(&max_speed2_variants::baseline, &max_speed2_variants::avx2, &max_speed2_variants::avx512)(p));
 }
 
-double System::kinetic_energy() const { return 0.5 * (p.vx.square() + p.vy.square()).sum(); }
+Eigen::ArrayXd System::masses() const {
+  if (mass_diameter == 0) return Eigen::ArrayXd::Ones(p.size());
+  return (2 * p.radius / mass_diameter).square();
+}
+
+double System::kinetic_energy() const {
+  if (mass_diameter == 0) return 0.5 * (p.vx.square() + p.vy.square()).sum();
+  return 0.5 * (masses() * (p.vx.square() + p.vy.square())).sum();
+}
 
 double System::potential_energy() const {
-  double u = gravity * p.y.sum() + contact_potential_energy(contact, p);
+  double u = gravity * (mass_diameter == 0 ? p.y.sum() : (masses() * p.y).sum()) + contact_potential_energy(contact, p);
   if (has_walls) u += wall_potential_energy(vessel, walls, t, p);
   return u;
 }

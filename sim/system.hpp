@@ -26,15 +26,20 @@ struct System {
   WallLaw walls;
   double gravity;
   bool has_walls;  // false only in tests of particles in free space
-  NeighborList neighbors;
+  NeighborList neighbors;  // for the largest contact distance: d, or twice the largest radius when sized
+  // The mass rule (Params::mass): 0 for m_i = 1; else m_i = (d_i / mass_diameter)^2,
+  // d_i = 2 Particles::radius (mass: area, mass_diameter = d).
+  double mass_diameter = 0;
   double t = 0;
   std::int64_t steps = 0;
   std::int64_t speed_limited_steps = 0;  // steps shortened by alpha / max|v|
   bool forces_current = false;           // whether p.ax, p.ay belong to the present x, v, t
   std::unique_ptr<ThreadPool> pool;      // none for one thread
 
-  // dv_i/dt = sum_j F_ij + F_walls,i - g e_y (docs/model.md), at the present state.
+  // dv_i/dt = (sum_j F_ij + F_walls,i) / m_i - g e_y (docs/model.md), at the present state.
   void compute_forces();
+  // m_i by slot.
+  Eigen::ArrayXd masses() const;
 
   // The threads that step the system, 1 by default. Each thread owns one
   // contiguous part of the slots (NeighborList); the forces are summed in an
@@ -53,7 +58,7 @@ struct System {
   }
 
   double max_speed() const;
-  double kinetic_energy() const;
+  double kinetic_energy() const;  // sum m_i v_i^2 / 2
   // Gravity plus the contact and wall springs.
   double potential_energy() const;
 };

@@ -27,6 +27,9 @@ struct WallLaw {
   double radius;      // d/2: a wall is touched while the centre is closer [choice]
   double eta_side;    // side walls
   double eta_bottom;  // bottom
+  // Whether the disks have sizes of their own: then disk i touches a wall
+  // within its own d_i/2 (Particles::radius) instead of `radius`.
+  bool sized = false;
 };
 
 // Adds the contact force (sim/contact.hpp, with eta_w and v_w) of every wall

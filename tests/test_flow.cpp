@@ -96,7 +96,7 @@ TEST_CASE("cells are d x d in vessel coordinates and clamped to the grid") {
 TEST_CASE("the static surface is the mean of the columns' highest tops") {
   // d = 2, two columns. Column 0: tops at 2 and 4 above the bottom at y = 1;
   // column 1: top at 2. h_s = (4 + 2) / 2 = 3, Ybar = floor(3/2) = 1.
-  Particles p(3);
+  Particles p(3, 1.0);
   p.x << 1, 1, 3;
   p.y << 2, 4, 2;
   const double h = surface_height(p, 1.0, 2.0, 2);
@@ -105,7 +105,7 @@ TEST_CASE("the static surface is the mean of the columns' highest tops") {
 }
 
 TEST_CASE("an empty column counts as height 0 in the static surface") {
-  Particles p(1);
+  Particles p(1, 1.0);
   p.x << 1;
   p.y << 1;  // top at 2 above the bottom at 0
   // a mean of two column tops
