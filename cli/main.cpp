@@ -51,7 +51,9 @@ void print_run_help() {
                "Runs one simulation and prints one JSON object: the parameters as used, the derived\n"
                "quantities, J, R, Ybar, surface_height, the flow field (flow), steps, sim_time, wall_seconds,\n"
                "and the error bars and noise-corrected values (J_stderr, J_corrected, J2_corrected,\n"
-               "R_stderr, R_corrected, per-cell jx_stderr, jy_stderr; docs/statistics.md).\n"
+               "R_stderr, R_corrected, per-cell jx_stderr, jy_stderr; docs/statistics.md), and the\n"
+               "bond-orientational order psi_6 of the settled bed and of the measured samples (psi6_settled,\n"
+               "psi6_global_settled, psi6_mean, psi6_stderr; docs/model.md).\n"
                "Units: particle mass 1, gravity 1 (unless --gravity), lengths as the diameter.\n\n"
                "Options (default in brackets):\n";
   for (const sim::ParamInfo& p : sim::param_table()) {
@@ -196,6 +198,10 @@ int run_command(const std::vector<std::string>& args) {
   const sim::RunResult r = sim::run(params, control);
   progress.reset();
   nlohmann::json out = api::result_to_json(r);
+  out["psi6_settled"] = r.psi6_settled;
+  out["psi6_global_settled"] = r.psi6_global_settled;
+  out["psi6_mean"] = r.psi6_mean;
+  out["psi6_stderr"] = r.psi6_stderr ? nlohmann::json(*r.psi6_stderr) : nlohmann::json(nullptr);
   out["params"] = api::params_to_json(used);
   const api::FlowErrors flow_errors{r.stats.jx_stderr, r.stats.jy_stderr, r.stats.row_flow_corrected};
   out["flow"] = api::flow_to_json(r.flow, r.row_flow, params.diameter, r.stats.valid ? &flow_errors : nullptr);

@@ -135,7 +135,8 @@ void restore(System& s, const Checkpoint& c, const Params& prm) {
   bool by_id_order = c.particles.id.size() == n;
   for (std::size_t i = 0; by_id_order && i < n; ++i) by_id_order = c.particles.id[i] == std::int32_t(i);
   if (std::size_t(c.particles.size()) != n || !by_id_order || c.last_cells.size() != n || c.period < 0 ||
-      c.period >= prm.periods_transient + prm.periods_measure || c.snapshots > snapshot_count(prm))
+      c.period >= prm.periods_transient + prm.periods_measure || c.snapshots > snapshot_count(prm) ||
+      !(c.particles.radius == s.p.radius).all())  // s: the run's start, its slots in id order
     throw std::invalid_argument("the checkpoint does not belong to a run with these parameters");
   s.p = c.particles;
   s.t = c.t;

@@ -20,7 +20,9 @@ add_executable(test_sim
   test_checkpoint.cpp
   test_statistics.cpp
   test_forces.cpp
-  test_dispatch.cpp)
+  test_dispatch.cpp
+  test_sizes.cpp
+  test_order.cpp)
 target_link_libraries(test_sim PRIVATE grainflow_sim doctest::doctest)
 add_test(NAME sim COMMAND test_sim)
 

@@ -69,6 +69,9 @@ void check_resume_is_identical(const Params& prm) {
     CHECK(resumed.result.neighbor_builds == whole.result.neighbor_builds);
     CHECK(same_bits(resumed.result.sim_time, whole.result.sim_time));
     CHECK(resumed.result.surface_height == whole.result.surface_height);
+    CHECK(same_bits(resumed.result.psi6_settled, whole.result.psi6_settled));
+    CHECK(same_bits(resumed.result.psi6_mean, whole.result.psi6_mean));
+    CHECK(resumed.result.psi6_stderr == whole.result.psi6_stderr);
     // The resumed run takes the snapshots after its checkpoint, the same ones.
     REQUIRE(resumed.snapshots.size() == whole.snapshots.size() - std::size_t(cp.snapshots));
     for (std::size_t k = 0; k < resumed.snapshots.size(); ++k) {
@@ -79,6 +82,8 @@ void check_resume_is_identical(const Params& prm) {
       CHECK(same_bits(a.y, b.y));
       CHECK(same_bits(a.vx, b.vx));
       CHECK(same_bits(a.vy, b.vy));
+      CHECK(same_bits(a.radius, b.radius));
+      CHECK(same_bits(a.psi6_local, b.psi6_local));
     }
   }
 }
@@ -185,6 +190,28 @@ TEST_CASE("resuming is bit-identical with two threads too") {
   prm.periods_transient = 2;
   prm.periods_measure = 8;
   check_resume_is_identical(prm);
+}
+
+TEST_CASE("resuming is bit-identical with disks of their own sizes and masses, from a random start") {
+  Params prm = short_run();
+  prm.size_distribution = SizeDistribution::bidisperse;
+  prm.mass = MassRule::area;
+  prm.initial_state = InitialState::random;
+  prm.periods_measure = 15;
+  check_resume_is_identical(prm);  // from periods 0, 5, 10, 15 of 0..20
+}
+
+TEST_CASE("a checkpoint of a run with other sizes is refused") {
+  Params prm = short_run();
+  prm.periods_measure = 1;
+  prm.snapshot_every = 0;
+  const Recorded r = record(prm);
+  REQUIRE_FALSE(r.checkpoints.empty());
+  prm.size_distribution = SizeDistribution::uniform;
+  prm.size_dispersity = 0.1;
+  RunControl control;
+  control.resume = &r.checkpoints.front();
+  CHECK_THROWS_AS(run(prm, control), std::invalid_argument);
 }
 
 TEST_CASE("a cancel between checkpoints may run on to the next one and save it") {
