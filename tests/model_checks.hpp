@@ -27,6 +27,45 @@ struct Collision {
   double restitution, duration;
 };
 
+// docs/model.md's accelerations of every slot of s, from a plain loop: every
+// pair touching within its contact distance (d, or r_i + r_j for sized
+// disks), every wall within d/2 (or r_i), the sum divided by m_i, and
+// gravity: the reference of the optimised loops.
+inline void reference_accelerations(const sim::System& s, Eigen::ArrayXd& ax, Eigen::ArrayXd& ay) {
+  const sim::Particles& p = s.p;
+  const double k = s.contact.k, eta = s.contact.eta;
+  ax.setZero(p.size());
+  ay.setZero(p.size());
+  for (int i = 0; i < p.size(); ++i)
+    for (int j = 0; j < p.size(); ++j) {
+      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], r = std::hypot(rx, ry);
+      const double d = s.contact.sized ? p.radius[i] + p.radius[j] : s.contact.d;
+      if (j == i || r >= d) continue;
+      ax[i] += -k * (r - d) * rx / r - eta * (p.vx[i] - p.vx[j]);
+      ay[i] += -k * (r - d) * ry / r - eta * (p.vy[i] - p.vy[j]);
+    }
+  if (s.has_walls) {
+    const auto [yb, vw] = s.vessel.bottom(s.t);
+    for (int i = 0; i < p.size(); ++i) {
+      const double R = s.walls.sized ? p.radius[i] : s.walls.radius;
+      // distance to the wall, inward normal, damping
+      const struct {
+        double gap, nx, ny, eta;
+      } walls[] = {{p.x[i], 1, 0, s.walls.eta_side},
+                   {s.vessel.W - p.x[i], -1, 0, s.walls.eta_side},
+                   {p.y[i] - yb, 0, 1, s.walls.eta_bottom}};
+      for (const auto& w : walls)
+        if (w.gap < R) {
+          ax[i] += s.walls.k * (R - w.gap) * w.nx - w.eta * p.vx[i];
+          ay[i] += s.walls.k * (R - w.gap) * w.ny - w.eta * (p.vy[i] - vw);
+        }
+    }
+  }
+  const Eigen::ArrayXd m = s.masses();
+  ax /= m;
+  ay = ay / m - s.gravity;
+}
+
 // Two particles head-on at relative speed 1, no gravity, no walls. They
 // approach from a gap of 0.5 + 0.3 dt_max, so that the contact begins 0.3 of
 // a step after a step at every dt. (From a gap of exactly 0.5 it begins on a

@@ -5,6 +5,11 @@
 
 #include <doctest/doctest.h>
 
+#include <bit>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
 namespace grainflow::test {
 
 // a == relative(x, eps) holds when |a - x| < eps * max(|a|, |x|): a relative
@@ -13,5 +18,11 @@ namespace grainflow::test {
 // scale of 1e-300 rather than 0 lets 0 == relative(0, eps) hold: doctest
 // compares with <.)
 inline doctest::Approx relative(double x, double eps) { return doctest::Approx(x).epsilon(eps).scale(1e-300); }
+
+// Equal bit for bit (not as ==, for which 0.0 == -0.0 and NaN != NaN).
+inline bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+inline bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
 }  // namespace grainflow::test

@@ -5,6 +5,7 @@
 #include "sim/checkpoint.hpp"
 #include "sim/neighbor_list.hpp"
 #include "sim/run.hpp"
+#include "support.hpp"
 
 #include <doctest/doctest.h>
 
@@ -29,11 +30,7 @@ Params short_run(int threads = 1) {
   return p;
 }
 
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
-}
-
-bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+using grainflow::test::same_bits;
 
 struct Recorded {
   RunResult result;

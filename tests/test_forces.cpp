@@ -18,42 +18,11 @@ using namespace grainflow;
 
 namespace {
 
-// docs/model.md's forces on every slot of s: gravity, every pair, every wall.
-void reference_forces(const sim::System& s, Eigen::ArrayXd& ax, Eigen::ArrayXd& ay) {
-  const sim::Particles& p = s.p;
-  const double k = s.contact.k, eta = s.contact.eta, d = s.contact.d;
-  ax.setZero(p.size());
-  ay.setConstant(p.size(), -s.gravity);
-  for (int i = 0; i < p.size(); ++i)
-    for (int j = 0; j < p.size(); ++j) {
-      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], r = std::hypot(rx, ry);
-      if (j == i || r >= d) continue;
-      ax[i] += -k * (r - d) * rx / r - eta * (p.vx[i] - p.vx[j]);
-      ay[i] += -k * (r - d) * ry / r - eta * (p.vy[i] - p.vy[j]);
-    }
-  if (!s.has_walls) return;
-  const auto [yb, vw] = s.vessel.bottom(s.t);
-  const double R = s.walls.radius;
-  for (int i = 0; i < p.size(); ++i) {
-    // distance to the wall, inward normal, damping
-    const struct {
-      double gap, nx, ny, eta;
-    } walls[] = {{p.x[i], 1, 0, s.walls.eta_side},
-                 {s.vessel.W - p.x[i], -1, 0, s.walls.eta_side},
-                 {p.y[i] - yb, 0, 1, s.walls.eta_bottom}};
-    for (const auto& w : walls)
-      if (w.gap < R) {
-        ax[i] += s.walls.k * (R - w.gap) * w.nx - w.eta * p.vx[i];
-        ay[i] += s.walls.k * (R - w.gap) * w.ny - w.eta * (p.vy[i] - vw);
-      }
-  }
-}
-
 // The largest difference from the reference, relative to the largest force.
 double force_error(sim::System& s) {
   s.compute_forces();
   Eigen::ArrayXd ax, ay;
-  reference_forces(s, ax, ay);
+  test::reference_accelerations(s, ax, ay);
   const double scale = std::max({ax.abs().maxCoeff(), ay.abs().maxCoeff(), DBL_MIN});
   return std::max((s.p.ax - ax).abs().maxCoeff(), (s.p.ay - ay).abs().maxCoeff()) / scale;
 }

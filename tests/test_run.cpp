@@ -34,9 +34,7 @@ Params short_run(double gamma, std::uint64_t seed = 1) {
   return p;
 }
 
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
-}
+using test::same_bits;
 
 }  // namespace
 

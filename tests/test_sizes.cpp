@@ -34,10 +34,7 @@ Params short_run(double gamma = 2.71, std::uint64_t seed = 7) {
   return p;
 }
 
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
-}
-bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+using test::same_bits;
 
 struct Recorded {
   RunResult result;
@@ -50,40 +47,6 @@ Recorded record(const Params& prm) {
   control.on_snapshot = [&](const Snapshot& s) { r.snapshots.push_back(s); };
   r.result = run(prm, control);
   return r;
-}
-
-// docs/model.md's forces with each pair's contact distance r_i + r_j and
-// each disk's wall radius r_i, divided by the masses: the plain loop.
-void reference_accelerations(const System& s, Eigen::ArrayXd& ax, Eigen::ArrayXd& ay) {
-  const Particles& p = s.p;
-  const double k = s.contact.k, eta = s.contact.eta;
-  ax.setZero(p.size());
-  ay.setZero(p.size());
-  for (int i = 0; i < p.size(); ++i)
-    for (int j = 0; j < p.size(); ++j) {
-      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], r = std::hypot(rx, ry);
-      const double d_ij = p.radius[i] + p.radius[j];
-      if (j == i || r >= d_ij) continue;
-      ax[i] += -k * (r - d_ij) * rx / r - eta * (p.vx[i] - p.vx[j]);
-      ay[i] += -k * (r - d_ij) * ry / r - eta * (p.vy[i] - p.vy[j]);
-    }
-  const auto [yb, vw] = s.vessel.bottom(s.t);
-  for (int i = 0; i < p.size(); ++i) {
-    const double R = p.radius[i];
-    const struct {
-      double gap, nx, ny, eta;
-    } walls[] = {{p.x[i], 1, 0, s.walls.eta_side},
-                 {s.vessel.W - p.x[i], -1, 0, s.walls.eta_side},
-                 {p.y[i] - yb, 0, 1, s.walls.eta_bottom}};
-    for (const auto& w : walls)
-      if (w.gap < R) {
-        ax[i] += s.walls.k * (R - w.gap) * w.nx - w.eta * p.vx[i];
-        ay[i] += s.walls.k * (R - w.gap) * w.ny - w.eta * (p.vy[i] - vw);
-      }
-  }
-  const Eigen::ArrayXd m = s.masses();
-  ax /= m;
-  ay = ay / m - s.gravity;
 }
 
 // n disks of diameters in [1, 3] at random in a vessel of width W, many of
@@ -206,7 +169,7 @@ TEST_CASE("the sized forces equal a plain all-pairs loop to 1e-12, walls and mas
         System s = random_sized_bed(n, std::max(4.0, 0.26 * n), std::uint64_t(n + threads), threads, area_mass);
         s.compute_forces();
         Eigen::ArrayXd ax, ay;
-        reference_accelerations(s, ax, ay);
+        test::reference_accelerations(s, ax, ay);
         // Relative to the largest acceleration: the sums differ in order only.
         const double scale = std::max({ax.abs().maxCoeff(), ay.abs().maxCoeff(), DBL_MIN});
         CHECK(std::max((s.p.ax - ax).abs().maxCoeff(), (s.p.ay - ay).abs().maxCoeff()) / scale <= 1e-12);
@@ -221,7 +184,7 @@ TEST_CASE("the neighbour list of sized disks misses no contact while the bed mov
     if (n % 40 != 0) continue;
     Eigen::ArrayXd ax, ay;
     s.compute_forces();
-    reference_accelerations(s, ax, ay);
+    test::reference_accelerations(s, ax, ay);
     const double scale = std::max({ax.abs().maxCoeff(), ay.abs().maxCoeff(), DBL_MIN});
     CHECK(std::max((s.p.ax - ax).abs().maxCoeff(), (s.p.ay - ay).abs().maxCoeff()) / scale <= 1e-12);
   }
