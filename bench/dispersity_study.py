@@ -25,12 +25,17 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from onset_adaptive import band, call, key_of, wait  # noqa: E402
 
+# The lattice start's spacing is 1.1 times the largest diameter in every
+# case, the default 2.2 = 1.1 d of the monodisperse bed (lattice_spacing
+# must be at least the largest diameter).
+D = 2.0
 CASES = [
     ("uniform 0 (mono, lattice)", {"size_distribution": "uniform", "size_dispersity": 0.0}),
-    ("uniform 0.05", {"size_distribution": "uniform", "size_dispersity": 0.05}),
-    ("uniform 0.1", {"size_distribution": "uniform", "size_dispersity": 0.1}),
-    ("uniform 0.2", {"size_distribution": "uniform", "size_dispersity": 0.2}),
-    ("bidisperse 1:1.2, half and half", {"size_distribution": "bidisperse", "size_ratio": 1.2, "small_fraction": 0.5}),
+    ("uniform 0.05", {"size_distribution": "uniform", "size_dispersity": 0.05, "lattice_spacing": 1.1 * D * 1.05}),
+    ("uniform 0.1", {"size_distribution": "uniform", "size_dispersity": 0.1, "lattice_spacing": 1.1 * D * 1.1}),
+    ("uniform 0.2", {"size_distribution": "uniform", "size_dispersity": 0.2, "lattice_spacing": 1.1 * D * 1.2}),
+    ("bidisperse 1:1.2, half and half", {"size_distribution": "bidisperse", "size_ratio": 1.2, "small_fraction": 0.5,
+                                         "lattice_spacing": 1.1 * D * 1.2 / (0.5 + 0.5 * 1.2)}),
     ("mono, random start", {"initial_state": "random"}),
 ]
 
