@@ -1,9 +1,11 @@
 #include "sim/run.hpp"
 
 #include "sim/integrator.hpp"
+#include "sim/order.hpp"
 #include "sim/statistics.hpp"
 #include "sim/surface.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -78,10 +80,19 @@ CellSample cells(const System& s, int columns) {
 
 // Positions and velocities: the accelerations are the integrator's, not the
 // state a snapshot shows.
+// psi_6 of the particles in id order, so that its sums do not depend on
+// the slot order.
+BondOrder order_of(const Particles& p) {
+  const auto span = [](const Eigen::ArrayXd& a) { return std::span<const double>(a.data(), std::size_t(a.size())); };
+  return bond_order(span(p.x), span(p.y), span(p.radius));
+}
+
 Snapshot snapshot(const System& s, int index, int period, double time) {
   const Particles p = by_id(s.p);
   const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
-  return {index, period, time, s.vessel.bottom_y(s.t), vec(p.x), vec(p.y), vec(p.vx), vec(p.vy)};
+  BondOrder order = order_of(p);
+  return {index,           period,         time, s.vessel.bottom_y(s.t), vec(p.x), vec(p.y), vec(p.vx), vec(p.vy),
+          vec(p.radius),   order.psi6,     order.psi6_global,           std::move(order.local)};
 }
 
 // Puts the slots in id order and forces a neighbour-list rebuild, so that
@@ -91,7 +102,7 @@ Snapshot snapshot(const System& s, int index, int period, double time) {
 void canonicalize(System& s) { s.neighbors.sort_by_id(s.p, s.pool.get()); }
 
 Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, const FlowAccumulator& flow,
-                         const CellSample& last_cells, std::int64_t builds) {
+                         const CellSample& last_cells, std::int64_t builds, const std::vector<double>& psi6_samples) {
   Checkpoint c;
   c.period = period;
   c.t = s.t;
@@ -112,6 +123,9 @@ Checkpoint checkpoint_of(const System& s, const RunResult& res, int period, cons
   c.flow_open_block = flow.open_block();
   c.flow_block_periods = flow.block_periods();
   c.last_cells = last_cells;
+  c.psi6_settled = res.psi6_settled;
+  c.psi6_global_settled = res.psi6_global_settled;
+  c.psi6_samples = psi6_samples;
   return c;
 }
 
@@ -121,7 +135,8 @@ void restore(System& s, const Checkpoint& c, const Params& prm) {
   bool by_id_order = c.particles.id.size() == n;
   for (std::size_t i = 0; by_id_order && i < n; ++i) by_id_order = c.particles.id[i] == std::int32_t(i);
   if (std::size_t(c.particles.size()) != n || !by_id_order || c.last_cells.size() != n || c.period < 0 ||
-      c.period >= prm.periods_transient + prm.periods_measure || c.snapshots > snapshot_count(prm))
+      c.period >= prm.periods_transient + prm.periods_measure || c.snapshots > snapshot_count(prm) ||
+      !(c.particles.radius == s.p.radius).all())  // s: the run's start, its slots in id order
     throw std::invalid_argument("the checkpoint does not belong to a run with these parameters");
   s.p = c.particles;
   s.t = c.t;
@@ -136,22 +151,108 @@ void restore(System& s, const Checkpoint& c, const Params& prm) {
 
 }  // namespace
 
-System initial_system(const Params& prm, const Derived& d) {
-  const double a = prm.lattice_spacing, r = prm.diameter / 2;
+namespace {
+
+// The random streams of a seed: the velocities draw from
+// std::mt19937_64(seed), as before sizes existed, and each other use from
+// a generator of its own, seeded by std::seed_seq (portable: its algorithm
+// is the standard's) with the seed and the use's number, so that a run's
+// velocities do not change when only its sizes or its start do.
+enum class Stream : std::uint32_t { sizes = 1, start = 2 };
+
+std::mt19937_64 stream(std::uint64_t seed, Stream which) {
+  std::seed_seq s{std::uint32_t(seed), std::uint32_t(seed >> 32), std::uint32_t(which)};
+  return std::mt19937_64(s);
+}
+
+// Uniform in [0, n), n > 0 (the bias of the modulo is below n / 2^64).
+std::size_t below(std::mt19937_64& rng, std::size_t n) { return std::size_t(rng() % n); }
+
+// The loose square lattice [choice], spacing a >= d_max, centred between the
+// walls, its first row one gap a - d_max above the bottom at rest at y = b.
+void lattice_start(const Params& prm, const Derived& d, Particles& p) {
+  const double a = prm.lattice_spacing;
   // Columns whose disks clear both walls, centred in the vessel.
-  const int columns = std::max(1, int(std::floor((prm.width - prm.diameter) / a)) + 1);
+  const int columns = std::max(1, int(std::floor((prm.width - d.d_max) / a)) + 1);
   const double x0 = (prm.width - (columns - 1) * a) / 2;
-  const double y0 = d.b + r + (a - prm.diameter);  // one gap a - d above the bottom at rest
-  Particles p(prm.particles);
-  std::mt19937_64 rng(prm.seed);
+  const double y0 = d.b + d.d_max / 2 + (a - d.d_max);
   for (int i = 0; i < prm.particles; ++i) {
     p.x[i] = x0 + (i % columns) * a;
     p.y[i] = y0 + (i / columns) * a;
+  }
+}
+
+// Random sequential (ballistic) deposition [choice]: disk by disk, in id
+// order, at x uniform in [r_i, W - r_i] from the start stream, falling
+// straight down until it first touches the bottom at rest (y = b) or a disk
+// already placed, where it stays. Then the same settling as the lattice's.
+// The placed disks are kept by column of width d_max, each column sorted by
+// height: a disk can only land on disks of its own and the neighbouring
+// columns, and on the highest of them but d_max.
+void deposition_start(const Params& prm, const Derived& d, Particles& p) {
+  std::mt19937_64 rng = stream(prm.seed, Stream::start);
+  const double W = prm.width, w = d.d_max;
+  const int columns = std::max(1, int(std::ceil(W / w)));
+  std::vector<std::vector<std::pair<double, int>>> placed(static_cast<std::size_t>(columns));  // (y, id), by y
+  for (int i = 0; i < prm.particles; ++i) {
+    const double r = p.radius[i];
+    const double u = 0.5 * (symmetric_unit(rng) + 1);  // [0, 1)
+    const double x = r + u * (W - 2 * r);
+    const int c = std::min(int(x / w), columns - 1);
+    double y = d.b + r;
+    for (int cc = std::max(0, c - 1); cc <= std::min(columns - 1, c + 1); ++cc) {
+      const auto& col = placed[std::size_t(cc)];
+      for (auto it = col.rbegin(); it != col.rend() && it->first + w > y; ++it) {
+        const double reach = r + p.radius[it->second], dx = x - p.x[it->second];
+        if (std::abs(dx) < reach) y = std::max(y, it->first + std::sqrt(reach * reach - dx * dx));
+      }
+    }
+    p.x[i] = x;
+    p.y[i] = y;
+    auto& col = placed[std::size_t(c)];
+    col.insert(std::upper_bound(col.begin(), col.end(), std::pair{y, i}), {y, i});
+  }
+}
+
+}  // namespace
+
+std::vector<double> diameters(const Params& prm) {
+  const std::size_t n = std::size_t(prm.particles);
+  std::vector<double> out(n, prm.diameter);
+  std::mt19937_64 rng = stream(prm.seed, Stream::sizes);
+  switch (prm.size_distribution) {
+    case SizeDistribution::mono: break;
+    case SizeDistribution::uniform:
+      for (double& d_i : out) d_i = prm.diameter * (1 + prm.size_dispersity * symmetric_unit(rng));
+      break;
+    case SizeDistribution::bidisperse: {
+      const double d_s = small_diameter(prm);
+      const std::size_t small = std::size_t(std::llround(prm.small_fraction * double(n)));
+      for (std::size_t i = 0; i < n; ++i) out[i] = i < small ? d_s : prm.size_ratio * d_s;
+      for (std::size_t i = n; i > 1; --i) std::swap(out[i - 1], out[below(rng, i)]);  // Fisher-Yates
+      break;
+    }
+  }
+  return out;
+}
+
+System initial_system(const Params& prm, const Derived& d) {
+  const bool sized = prm.size_distribution != SizeDistribution::mono;
+  Particles p(prm.particles, prm.diameter / 2);
+  if (sized) {
+    const std::vector<double> d_i = diameters(prm);
+    for (int i = 0; i < prm.particles; ++i) p.radius[i] = d_i[std::size_t(i)] / 2;
+  }
+  if (prm.initial_state == InitialState::lattice) lattice_start(prm, d, p);
+  else deposition_start(prm, d, p);
+  std::mt19937_64 rng(prm.seed);
+  for (int i = 0; i < prm.particles; ++i) {
     p.vx[i] = prm.initial_speed * symmetric_unit(rng);
     p.vy[i] = prm.initial_speed * symmetric_unit(rng);
   }
-  System s(std::move(p), ContactLaw{d.k, d.eta, prm.diameter}, Vessel{prm.width, d.b, d.omega0, false},
-           WallLaw{d.k, r, d.eta_side, d.eta_bottom}, prm.gravity);
+  System s(std::move(p), ContactLaw{d.k, d.eta, prm.diameter, sized}, Vessel{prm.width, d.b, d.omega0, false},
+           WallLaw{d.k, prm.diameter / 2, d.eta_side, d.eta_bottom, sized}, prm.gravity);
+  if (prm.mass == MassRule::area) s.mass_diameter = prm.diameter;
   s.set_threads(prm.threads);
   return s;
 }
@@ -213,6 +314,9 @@ class Runner {
     if (stopped(control_.cancel)) return false;
     res_.surface_height = surface_height(s_.p, s_.vessel.bottom_y(0), prm_.diameter, d_.columns);
     res_.Ybar = surface_row(res_.surface_height, prm_.diameter);
+    const BondOrder order = order_of(by_id(s_.p));
+    res_.psi6_settled = order.psi6;
+    res_.psi6_global_settled = order.psi6_global;
     if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, -1, 0));
     ++res_.snapshots;
     report(0);
@@ -226,6 +330,9 @@ class Runner {
     res_.surface_height = cp.surface_height;
     res_.Ybar = cp.Ybar;
     res_.snapshots = cp.snapshots;
+    res_.psi6_settled = cp.psi6_settled;
+    res_.psi6_global_settled = cp.psi6_global_settled;
+    psi6_samples_ = cp.psi6_samples;
     flow_.restore(cp.flow_sum, cp.flow_intervals, cp.flow_blocks, cp.flow_open_block, cp.flow_block_periods);
     before_ = cp.last_cells;
     builds_before_ = cp.neighbor_builds;
@@ -250,7 +357,10 @@ class Runner {
     }
     check_stable(s_);
     CellSample now = cells(s_, d_.columns);
-    if (measured) flow_.add_interval(before_, now);
+    if (measured) {
+      flow_.add_interval(before_, now);
+      psi6_samples_.push_back(order_of(by_id(s_.p)).psi6);
+    }
     before_ = std::move(now);
     if (prm_.snapshot_every > 0 && n % prm_.snapshot_every == 0) {
       if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, n, t_n));
@@ -262,7 +372,8 @@ class Runner {
     if (at_checkpoint) {
       canonicalize(s_);
       if (control_.on_checkpoint)
-        control_.on_checkpoint(checkpoint_of(s_, res_, n, flow_, before_, builds_before_ + s_.neighbors.builds()));
+        control_.on_checkpoint(
+            checkpoint_of(s_, res_, n, flow_, before_, builds_before_ + s_.neighbors.builds(), psi6_samples_));
     }
     return !(stopped(control_.cancel) && ((at_checkpoint && control_.on_checkpoint) || ends_at(n, false)));
   }
@@ -275,6 +386,9 @@ class Runner {
     res_.J = total_flow(res_.flow);
     res_.R = convection_radius(res_.row_flow, res_.Ybar);
     res_.stats = flow_statistics(res_.flow, flow_.blocks(), flow_.block_periods(), res_.Ybar);
+    const Blocking psi6 = blocking(psi6_samples_);
+    res_.psi6_mean = psi6.mean;
+    if (psi6.valid) res_.psi6_stderr = psi6.sigma;
   }
 
   RunResult finish(RunStatus status) {
@@ -316,6 +430,7 @@ class Runner {
   System s_;
   FlowAccumulator flow_;
   CellSample before_;               // the cells at the last sample
+  std::vector<double> psi6_samples_;  // the mean |psi_6,i| at each measured sample
   int first_ = 0;                   // the first period to run
   std::int64_t builds_before_ = 0;  // neighbour builds before the checkpoint resumed from
 };
