@@ -34,7 +34,7 @@ info:
     **Limits.** Bodies are at most 64 KiB by default (413) and must carry a
     Content-Length: a chunked body is 411. One job may have at most 100000
     particles, 100000 periods (`periods_transient + periods_measure`),
-    2e8 particle-periods, 1000 snapshots and 2e7 snapshot values (4 per particle
+    2e8 particle-periods, 1000 snapshots and 2e7 snapshot values (5 per particle
     each); at most 1000 jobs wait in the queue (503 with Retry-After beyond).
     All are settings of `grainflow serve`; a job beyond one is a 400
     "Limit exceeded" naming the parameter to change.
@@ -599,14 +599,24 @@ paths:
     parameters:
       - $ref: "#/components/parameters/JobId"
       - $ref: "#/components/parameters/SnapshotIndex"
+      - name: color
+        in: query
+        required: false
+        description: |
+          `none` (the default): plain disks; `psi6`: each disk filled by its
+          local |psi_6,i|, pale yellow (0, disordered) to dark blue (1, a
+          triangular neighbourhood), with a colour bar (docs/pictures.md).
+        schema: {type: string, enum: [none, psi6], default: none}
     get:
       tags: [jobs]
       operationId: getJobSnapshotSvg
-      summary: One snapshot as an SVG picture of the disks in the vessel
+      summary: One snapshot as an SVG picture of the disks in the vessel, at their sizes
       description: |
-        The frames of one job share their vertical range, so that they line up.
+        Each disk is drawn with its own radius. The frames of one job share
+        their vertical range, so that they line up.
 
         `curl -o snapshot-2.svg http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2.svg`
+        `curl -o order-2.svg 'http://127.0.0.1:8080/v1/jobs/3f2a9c0d41b7e8a65c12/snapshots/2.svg?color=psi6'`
       responses:
         "200":
           description: The picture.
@@ -614,7 +624,7 @@ paths:
             image/svg+xml:
               schema: {type: string}
         "400":
-          description: "`n` is not an integer >= 0 (\"Validation failed\", field `n`)."
+          description: "`n` is not an integer >= 0 (field `n`), or `color` is neither none nor psi6 (field `color`); \"Validation failed\"."
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
@@ -638,14 +648,15 @@ paths:
       operationId: getJobSnapshotDump
       summary: One snapshot as a LAMMPS text dump (OVITO, VMD, ASE, read_dump)
       description: |
-        The frame as LAMMPS's `dump custom ... id type x y z vx vy vz radius`
-        writes it (z = vz = 0: ASE reads positions and velocities only as
+        The frame as LAMMPS's `dump custom ... id type x y z vx vy vz radius psi6`
+        writes it (radius d_i/2 per disk; psi6 its |psi_6,i|, as a compute's per-atom column) (z = vz = 0: ASE reads positions and velocities only as
         three columns): `ITEM: TIMESTEP` (the snapshot index n; its period and time
         are in the snapshot list), `ITEM: NUMBER OF ATOMS`,
         `ITEM: BOX BOUNDS ff ff pp` (x: the walls 0..W, y: the bottom to the
         top of the highest particle, each widened to include every particle's
-        edge; z: -d/2..d/2, so a 2D LAMMPS deck reads it), then
-        `ITEM: ATOMS id type x y z vx vy vz radius` (type 1).
+        edge; z: minus to plus the largest radius, so a 2D LAMMPS deck reads it), then
+        `ITEM: ATOMS id type x y z vx vy vz radius psi6` (type 1). LAMMPS's
+        read_dump has no radius field: `read_dump ... q label q radius` reads it.
         Positions in the vessel frame: x from the left wall, y - y_b(t) above
         the bottom (at the samples t_n = 3T/4 + nT the bottom is at y_b = 0 up to
         rounding; the settled frame, index 0, has y_b = b). Velocities are the
@@ -688,8 +699,9 @@ paths:
       summary: One snapshot as legacy VTK POLYDATA (ParaView, VisIt)
       description: |
         ASCII legacy VTK 3.0: the particles as POINTS (z = 0) with one
-        VERTICES cell each, and POINT_DATA `radius` (SCALARS) and `velocity`
-        (VECTORS, z = 0). The title line names the index, period, time and y_b.
+        VERTICES cell each, and POINT_DATA `radius` (SCALARS, d_i/2 per disk),
+        `psi6` (a FIELD array, |psi_6,i|: every reader reads it, a second SCALARS
+        only when asked to read all) and `velocity` (VECTORS, z = 0). The title line names the index, period, time and y_b.
         Positions in the vessel frame: x from the left wall, y - y_b(t) above
         the bottom (at the samples t_n = 3T/4 + nT the bottom is at y_b = 0 up to
         rounding; the settled frame, index 0, has y_b = b). Velocities are the
@@ -731,8 +743,8 @@ paths:
       operationId: getJobSnapshotCsv
       summary: One snapshot as CSV (pandas, gnuplot)
       description: |
-        Columns `id,x,y,vx,vy`, a row per particle, no index column: the
-        numbers of the JSON snapshot (lab frame, y_b in the snapshot list),
+        Columns `id,x,y,vx,vy,radius,psi6`, a row per particle, no index column: the
+        numbers of the JSON snapshot (psi6: its psi6_local) (lab frame, y_b in the snapshot list),
         printed with `%.17g`, so `pandas.read_csv(url, float_precision="round_trip")`
         reads them back bit for bit. Also served by `/snapshots/{n}` with
         `Accept: text/csv`.
@@ -1642,6 +1654,44 @@ components:
           default: 300
           minimum: 0
           maximum: 1000000
+        size_distribution:
+          type: string
+          description: |
+            disk diameters: mono (all d), uniform (in d (1 - size_dispersity,
+            1 + size_dispersity)) or bidisperse (size_ratio, small_fraction);
+            d is their number mean, drawn from a stream of the seed of their own
+          enum: [mono, uniform, bidisperse]
+          default: mono
+        size_dispersity:
+          type: number
+          description: "uniform only (> 0 with another distribution is refused): the half-width of d_i / d"
+          default: 0
+          minimum: 0
+          maximum: 0.5
+        size_ratio:
+          type: number
+          description: "bidisperse: the large to small diameter ratio (the number mean stays d)"
+          default: 1.2
+          minimum: 1
+          maximum: 3
+        small_fraction:
+          type: number
+          description: "bidisperse: the number fraction of small disks, rounded to whole disks"
+          default: 0.5
+          minimum: 0
+          maximum: 1
+        mass:
+          type: string
+          description: |
+            disk masses: unit (1 each: every pair has e and t_col) or area
+            (m_i = (d_i/d)^2: e and t_col follow from the pair's reduced mass)
+          enum: [unit, area]
+          default: unit
+        initial_state:
+          type: string
+          description: "the start before settling: lattice (a loose square lattice) or random (random sequential deposition from above)"
+          enum: [lattice, random]
+          default: lattice
 
     Job:
       type: object
@@ -1694,7 +1744,7 @@ components:
 
     Result:
       type: object
-      required: [id, J, R, Ybar, surface_height, derived, settling, steps, speed_limited_steps,
+      required: [id, J, R, Ybar, surface_height, psi6_settled, psi6_global_settled, psi6_mean, psi6_stderr, derived, settling, steps, speed_limited_steps,
                  neighbor_builds, sim_time, snapshots, wall_seconds]
       additionalProperties: false
       properties:
@@ -1717,6 +1767,13 @@ components:
         statistics: {$ref: "#/components/schemas/RunStatistics"}
         Ybar: {type: integer, description: "the row of the static surface"}
         surface_height: {type: number, description: "the static surface height h_s above the bottom"}
+        psi6_settled:
+          type: number
+          minimum: 0
+          description: "bond-orientational order of the settled bed: the mean over disks of |psi_6,i| (docs/model.md), in [0, 1] up to rounding"
+        psi6_global_settled: {type: number, minimum: 0, description: "|mean over disks of psi_6,i| of the settled bed"}
+        psi6_mean: {type: number, minimum: 0, description: "the mean |psi_6,i| averaged over the measured samples t_n"}
+        psi6_stderr: {type: [number, "null"], description: "standard error of psi6_mean by blocking; null with fewer than 16 samples"}
         derived: {$ref: "#/components/schemas/Derived"}
         settling: {$ref: "#/components/schemas/Settling"}
         steps: {type: integer, minimum: 0, description: "all steps, settling included"}
@@ -1833,7 +1890,7 @@ components:
 
     Snapshot:
       type: object
-      required: [id, index, period, time, bottom_y, particles, kind, x, y, vx, vy]
+      required: [id, index, period, time, bottom_y, particles, kind, x, y, vx, vy, radius, psi6, psi6_global, psi6_local]
       additionalProperties: false
       properties:
         id: {type: string}
@@ -1847,6 +1904,19 @@ components:
         y: {type: array, items: {type: number}}
         vx: {type: array, items: {type: number}, description: "velocities, one per particle"}
         vy: {type: array, items: {type: number}}
+        radius:
+          type: array
+          items: {type: number, exclusiveMinimum: 0}
+          description: "d_i / 2, one per particle (d/2 for every disk of a snapshot stored before sizes were)"
+        psi6: {type: number, minimum: 0, description: "the mean over disks of |psi_6,i| (docs/model.md)"}
+        psi6_global: {type: number, minimum: 0, description: "|mean over disks of psi_6,i|"}
+        psi6_local:
+          type: array
+          items: {type: number, minimum: 0}
+          description: |
+            |psi_6,i|, one per particle, 0 for a disk without neighbour;
+            recomputed from x, y, radius when served. At most 1 up to rounding:
+            a perfectly ordered disk may read 1 + 2^-52.
 
     ParamList:
       type: object
@@ -1980,7 +2050,7 @@ components:
           type: array
           items:
             type: object
-            required: [gamma, J, J_corrected, J2_corrected, R, R_corrected, jobs]
+            required: [gamma, J, J_corrected, J2_corrected, R, R_corrected, psi6_settled, psi6_mean, jobs]
             additionalProperties: false
             properties:
               gamma: {type: number}
@@ -1997,6 +2067,12 @@ components:
               J2_corrected: {$ref: "#/components/schemas/SeedStats"}
               R: {$ref: "#/components/schemas/SeedStats"}
               R_corrected: {$ref: "#/components/schemas/SeedStats"}
+              psi6_settled:
+                $ref: "#/components/schemas/SeedStats"
+                description: "the settled beds' mean |psi_6,i| over the seeds; stderr = std / sqrt(count)"
+              psi6_mean:
+                $ref: "#/components/schemas/SeedStats"
+                description: "the runs' psi6_mean (over the measured samples) over the seeds, with their blocking errors"
               jobs: {type: array, items: {type: string}, description: "the ids of the point's jobs"}
         gamma_c:
           $ref: "#/components/schemas/GammaC"

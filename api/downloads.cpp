@@ -17,17 +17,36 @@ using store::Job;
 using store::JobState;
 using store::rfc3339;
 
-sim::Snapshot to_sim(const store::Snapshot& s) {
-  const std::size_t n = std::size_t(s.meta.particles);
-  sim::Snapshot out{int(s.meta.index), int(s.meta.period), s.meta.time, s.meta.bottom_y, {}, {}, {}, {}};
-  for (std::vector<double>* v : {&out.x, &out.y, &out.vx, &out.vy}) v->resize(n);
+store::Snapshot to_store(const sim::Snapshot& s, const sim::Params& params) {
+  const std::size_t n = s.x.size();
+  const bool sized = s.radius.size() == n;
+  store::Snapshot out{{s.index, s.period, s.time, s.bottom_y, std::int64_t(n), s.period < 0 ? "settled" : "sample"},
+                      {{std::int64_t(n), store::snapshot_columns}, std::vector<double>(store::snapshot_columns * n)}};
   for (std::size_t i = 0; i < n; ++i) {
-    out.x[i] = s.state.data[4 * i];
-    out.y[i] = s.state.data[4 * i + 1];
-    out.vx[i] = s.state.data[4 * i + 2];
-    out.vy[i] = s.state.data[4 * i + 3];
+    double* row = &out.state.data[store::snapshot_columns * i];
+    row[0] = s.x[i];
+    row[1] = s.y[i];
+    row[2] = s.vx[i];
+    row[3] = s.vy[i];
+    row[4] = sized ? s.radius[i] : params.diameter / 2;
   }
   return out;
+}
+
+sim::Snapshot to_sim(const store::Snapshot& s, const sim::Params& params) {
+  const std::size_t n = std::size_t(s.meta.particles);
+  const std::size_t columns = s.state.shape.size() == 2 ? std::size_t(s.state.shape[1]) : 0;
+  if (columns < 4 || s.state.data.size() != columns * n)
+    throw std::runtime_error("snapshot " + std::to_string(s.meta.index) + " is not particles x 4 or x 5");
+  sim::Snapshot out{int(s.meta.index), int(s.meta.period), s.meta.time, s.meta.bottom_y, {}, {}, {}, {}, {}, 0, 0, {}};
+  std::vector<double>* fields[] = {&out.x, &out.y, &out.vx, &out.vy, &out.radius};
+  // A row stored before the sizes were has no radius column: d/2, the size every disk had then.
+  if (columns == 4) out.radius.assign(n, params.diameter / 2);
+  for (std::size_t c = 0; c < std::min<std::size_t>(columns, 5); ++c) {
+    fields[c]->resize(n);
+    for (std::size_t i = 0; i < n; ++i) (*fields[c])[i] = s.state.data[columns * i + c];
+  }
+  return with_sizes_and_order(std::move(out), params);
 }
 
 namespace {
@@ -112,7 +131,7 @@ Reply Downloads::snapshot(const std::string& id, const std::string& index_text, 
   const std::optional<store::Snapshot> s = store_.get_snapshot(id, *index);
   if (!s) return Reply::of(not_found("job " + id + " has no snapshot " + std::to_string(*index)));
   const sim::Params params = job_params(*job);
-  const sim::Snapshot snap = to_sim(*s);
+  const sim::Snapshot snap = to_sim(*s, params);
   std::string body;
   w->particles(body, {params, snap});
   return file(*w, std::move(body), id + "-snapshot-" + std::to_string(*index) + "." + std::string(suffix));
@@ -137,7 +156,7 @@ Reply Downloads::trajectory(const std::string& id) {
     const std::int64_t index = frames->indices[frames->next++];
     const std::optional<store::Snapshot> s = store.get_snapshot(id, index);
     if (!s) throw std::runtime_error("snapshot " + std::to_string(index) + " of job " + id + " went away");
-    const sim::Snapshot snap = to_sim(*s);
+    const sim::Snapshot snap = to_sim(*s, frames->params);
     w.particles(out, {frames->params, snap});
     return frames->next < frames->indices.size();
   };

@@ -40,7 +40,12 @@ class Downloads {
 // application/json (or a wildcard) not given a higher q.
 bool accepts_csv(std::string_view accept);
 
-// The stored form as the writers take it.
-sim::Snapshot to_sim(const store::Snapshot&);
+// A snapshot in the store's form, particles x 5 (x, y, vx, vy, radius; a
+// snapshot without radii gets d/2), and back as the writers take it, with
+// psi_6 recomputed from x, y, radius (sim::bond_order: it is not stored).
+// A row stored before the sizes has 4 columns: its radius is d/2 of the
+// job's params. Throws std::runtime_error on any other shape.
+store::Snapshot to_store(const sim::Snapshot&, const sim::Params&);
+sim::Snapshot to_sim(const store::Snapshot&, const sim::Params&);
 
 }  // namespace grainflow::api

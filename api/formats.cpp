@@ -1,5 +1,7 @@
 #include "api/formats.hpp"
 
+#include "sim/order.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <stdexcept>
@@ -22,6 +24,18 @@ const std::vector<FlowColumn>& flow_columns() {
   return columns;
 }
 
+sim::Snapshot with_sizes_and_order(sim::Snapshot s, const sim::Params& params) {
+  const std::size_t n = s.x.size();
+  if (s.radius.size() != n) s.radius.assign(n, params.diameter / 2);
+  if (s.psi6_local.size() != n) {
+    sim::BondOrder order = sim::bond_order(s.x, s.y, s.radius);
+    s.psi6 = order.psi6;
+    s.psi6_global = order.psi6_global;
+    s.psi6_local = std::move(order.local);
+  }
+  return s;
+}
+
 void Writer::particles(std::string&, const Frame&) const {
   throw std::logic_error(std::string(suffix()) + " does not hold particles");
 }
@@ -42,17 +56,16 @@ void line(std::string& out, T... values) {
   out += '\n';
 }
 
-double radius(const sim::Params& p) { return p.diameter / 2; }
-
-// LAMMPS `dump custom ... id type x y z vx vy vz radius`, frame after frame:
-// the header lines exactly as LAMMPS writes them, so read_dump, OVITO, VMD
-// and ASE read it. z = vz = 0 are written because ASE 3.22 (Debian's) takes
-// positions and velocities only as three columns each. TIMESTEP is the
-// snapshot index n of /snapshots/{n} (0: the settled bed); each frame's
-// period and time are in /snapshots. Bounds: the walls 0..W in x (ff), the
-// bottom 0 to the highest particle's top in y (ff), each widened to every
-// particle's edge, and one diameter around z = 0 (pp) so that a 2D LAMMPS
-// deck accepts it.
+// LAMMPS `dump custom ... id type x y z vx vy vz radius psi6`, frame after
+// frame: the header lines exactly as LAMMPS writes them, so read_dump,
+// OVITO, VMD and ASE read it; psi6 is |psi_6,i| (sim/order.hpp), a per-atom
+// column as a compute's c_ value would be. z = vz = 0 are written because
+// ASE 3.22 (Debian's) takes positions and velocities only as three columns
+// each. TIMESTEP is the snapshot index n of /snapshots/{n} (0: the settled
+// bed); each frame's period and time are in /snapshots. Bounds: the walls
+// 0..W in x (ff), the bottom 0 to the highest particle's top in y (ff),
+// each widened to every particle's edge, and the largest radius around
+// z = 0 (pp) so that a 2D LAMMPS deck accepts it.
 class LammpsDump final : public Writer {
  public:
   std::string_view suffix() const override { return "dump"; }
@@ -61,11 +74,12 @@ class LammpsDump final : public Writer {
   bool frames_concatenate() const override { return true; }
 
   void particles(std::string& out, const Frame& f) const override {
-    const sim::Snapshot& s = f.snapshot;
+    const sim::Snapshot s = with_sizes_and_order(f.snapshot, f.params);
     const std::size_t n = s.x.size();
-    const double r = radius(f.params);
-    double xlo = 0, xhi = f.params.width, ylo = 0, yhi = r;
+    const double r_max = n ? *std::max_element(s.radius.begin(), s.radius.end()) : f.params.diameter / 2;
+    double xlo = 0, xhi = f.params.width, ylo = 0, yhi = r_max;
     for (std::size_t i = 0; i < n; ++i) {
+      const double r = s.radius[i];
       xlo = std::min(xlo, s.x[i] - r);
       xhi = std::max(xhi, s.x[i] + r);
       ylo = std::min(ylo, s.y[i] - s.bottom_y - r);
@@ -78,20 +92,21 @@ class LammpsDump final : public Writer {
     out += "ITEM: BOX BOUNDS ff ff pp\n";
     line(out, xlo, xhi);
     line(out, ylo, yhi);
-    line(out, -r, r);
-    out += "ITEM: ATOMS id type x y z vx vy vz radius\n";
+    line(out, -r_max, r_max);
+    out += "ITEM: ATOMS id type x y z vx vy vz radius psi6\n";
     for (std::size_t i = 0; i < n; ++i) {
       append_number(out, std::int64_t(i + 1));
       out += " 1 ";
-      line(out, s.x[i], s.y[i] - s.bottom_y, 0.0, s.vx[i], s.vy[i], 0.0, r);
+      line(out, s.x[i], s.y[i] - s.bottom_y, 0.0, s.vx[i], s.vy[i], 0.0, s.radius[i], s.psi6_local[i]);
     }
   }
 };
 
 // Legacy VTK (ASCII, version 3.0), which ParaView, VisIt and OVITO read: the
-// particles as POLYDATA vertices with radius and velocity point data; the
-// flow field as STRUCTURED_POINTS at the cell centres, spacing d, with J as
-// VECTORS (ParaView's Glyph filter draws the arrows of the paper's Fig. 3).
+// particles as POLYDATA vertices with radius (SCALARS), |psi_6,i| (a FIELD
+// array psi6) and velocity point data; the flow field as STRUCTURED_POINTS at the cell centres, spacing d,
+// with J as VECTORS (ParaView's Glyph filter draws the arrows of the paper's
+// Fig. 3).
 class LegacyVtk final : public Writer {
  public:
   std::string_view suffix() const override { return "vtk"; }
@@ -100,7 +115,7 @@ class LegacyVtk final : public Writer {
   bool holds_flow() const override { return true; }
 
   void particles(std::string& out, const Frame& f) const override {
-    const sim::Snapshot& s = f.snapshot;
+    const sim::Snapshot s = with_sizes_and_order(f.snapshot, f.params);
     const std::int64_t n = std::int64_t(s.x.size());
     header(out, "grainflow snapshot " + std::to_string(s.index) + ", period " + std::to_string(s.period) +
                     ", t = " + number(s.time) + ", y above the bottom y_b = " + number(s.bottom_y));
@@ -109,7 +124,11 @@ class LegacyVtk final : public Writer {
     out += "VERTICES " + std::to_string(n) + " " + std::to_string(2 * n) + "\n";
     for (std::int64_t i = 0; i < n; ++i) line(out, std::int64_t(1), i);
     out += "POINT_DATA " + std::to_string(n) + "\nSCALARS radius double 1\nLOOKUP_TABLE default\n";
-    for (std::int64_t i = 0; i < n; ++i) line(out, radius(f.params));
+    for (double r : s.radius) line(out, r);
+    // A second SCALARS is skipped by readers unless asked to read all
+    // (vtkDataReader::ReadAllScalarsOn); a FIELD array is read by every one.
+    out += "FIELD FieldData 1\npsi6 1 " + std::to_string(n) + " double\n";
+    for (double q : s.psi6_local) line(out, q);
     out += "VECTORS velocity double\n";
     for (std::int64_t i = 0; i < n; ++i) line(out, s.vx[std::size_t(i)], s.vy[std::size_t(i)], 0.0);
   }
@@ -153,11 +172,11 @@ class Csv final : public Writer {
   bool holds_tables() const override { return true; }
 
   void particles(std::string& out, const Frame& f) const override {
-    const sim::Snapshot& s = f.snapshot;
-    out += "id,x,y,vx,vy\n";
+    const sim::Snapshot s = with_sizes_and_order(f.snapshot, f.params);
+    out += "id,x,y,vx,vy,radius,psi6\n";
     for (std::size_t i = 0; i < s.x.size(); ++i) {
       append_number(out, std::int64_t(i + 1));
-      for (double v : {s.x[i], s.y[i], s.vx[i], s.vy[i]}) {
+      for (double v : {s.x[i], s.y[i], s.vx[i], s.vy[i], s.radius[i], s.psi6_local[i]}) {
         out += ',';
         append_number(out, v);
       }

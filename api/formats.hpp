@@ -32,6 +32,11 @@ struct Frame {
   const sim::Snapshot& snapshot;  // by particle index
 };
 
+// The snapshot with what a writer draws filled in where it is missing: the
+// radius d/2 of every disk, and psi6, psi6_global, psi6_local by
+// sim::bond_order of x, y, radius.
+sim::Snapshot with_sizes_and_order(sim::Snapshot, const sim::Params&);
+
 // J(X,Y) per cell, the cells d wide.
 struct FlowData {
   const sim::Params& params;

@@ -1,5 +1,6 @@
 #include "api/job_runner.hpp"
 
+#include "api/downloads.hpp"
 #include "api/jobs.hpp"
 #include "api/json_codec.hpp"
 #include "sim/checkpoint.hpp"
@@ -22,19 +23,6 @@ constexpr auto progress_interval = std::chrono::milliseconds(250);
 // On a graceful stop a run goes on to its next checkpoint if it expects to
 // reach it within this time, and so loses none of its periods.
 constexpr double checkpoint_grace_seconds = 3;
-
-store::Snapshot to_store(const sim::Snapshot& s) {
-  const std::size_t n = s.x.size();
-  store::Snapshot out{{s.index, s.period, s.time, s.bottom_y, std::int64_t(n), s.period < 0 ? "settled" : "sample"},
-                      {{std::int64_t(n), 4}, std::vector<double>(4 * n)}};
-  for (std::size_t i = 0; i < n; ++i) {
-    out.state.data[4 * i] = s.x[i];
-    out.state.data[4 * i + 1] = s.y[i];
-    out.state.data[4 * i + 2] = s.vx[i];
-    out.state.data[4 * i + 3] = s.vy[i];
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -91,7 +79,7 @@ JobRun run_job(store::JobStore& store, const store::Job& job, std::int64_t lease
       poll(p);
     };
     control.on_snapshot = [&](const sim::Snapshot& s) {
-      if (!lost) held(store.add_snapshot(lease, to_store(s)));
+      if (!lost) held(store.add_snapshot(lease, to_store(s, params)));
     };
     control.on_checkpoint = [&](const sim::Checkpoint& c) {
       if (!lost) held(store.save_checkpoint(lease, c.period, sim::encode(c)));

@@ -1,5 +1,6 @@
 #include "api/jobs.hpp"
 
+#include "api/downloads.hpp"
 #include "api/json_codec.hpp"
 #include "api/svg.hpp"
 #include "sim/run.hpp"
@@ -209,11 +210,11 @@ std::optional<Problem> check_limits(const Limits& limits, const sim::Params& p) 
     return limit_exceeded("snapshot_every", "a job may take at most " + std::to_string(limits.max_snapshots) +
                                                 " snapshots; these parameters take " + std::to_string(snapshots) +
                                                 ": raise snapshot_every");
-  if (4.0 * p.particles * snapshots > limits.max_snapshot_values)
+  if (double(store::snapshot_columns) * p.particles * snapshots > limits.max_snapshot_values)
     return limit_exceeded("snapshot_every", "the snapshots of a job may hold at most " +
                                                 json(limits.max_snapshot_values).dump() +
-                                                " values (4 per particle each); these parameters take " +
-                                                json(4.0 * p.particles * snapshots).dump() + ": raise snapshot_every");
+                                                " values (" + std::to_string(store::snapshot_columns) + " per particle each); these parameters take " +
+                                                json(double(store::snapshot_columns) * p.particles * snapshots).dump() + ": raise snapshot_every");
   return std::nullopt;
 }
 
@@ -395,28 +396,15 @@ Reply JobService::snapshot(const std::string& id, const std::string& index_text)
   if (!index || *index < 0)
     return Reply::of({400, "Validation failed", "the snapshot index must be an integer >= 0, got " + index_text,
                       json::array({{{"field", "n"}, {"message", "must be an integer >= 0"}}})});
-  if (!store_.get_job(id)) return Reply::of(not_found("no job with id " + id));
+  const std::optional<Job> job = store_.get_job(id);
+  if (!job) return Reply::of(not_found("no job with id " + id));
   const std::optional<store::Snapshot> s = store_.get_snapshot(id, *index);
   if (!s) return Reply::of(not_found("job " + id + " has no snapshot " + std::to_string(*index)));
-  const std::size_t n = std::size_t(s->meta.particles);
-  std::vector<double> x(n), y(n), vx(n), vy(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    x[i] = s->state.data[4 * i];
-    y[i] = s->state.data[4 * i + 1];
-    vx[i] = s->state.data[4 * i + 2];
-    vy[i] = s->state.data[4 * i + 3];
-  }
-  return Reply::ok({{"id", id},
-                    {"index", s->meta.index},
-                    {"period", s->meta.period},
-                    {"time", s->meta.time},
-                    {"bottom_y", s->meta.bottom_y},
-                    {"particles", s->meta.particles},
-                    {"kind", s->meta.kind},
-                    {"x", x},
-                    {"y", y},
-                    {"vx", vx},
-                    {"vy", vy}});
+  json body = snapshot_to_json(to_sim(*s, job_params(*job)));
+  body["id"] = id;
+  body["particles"] = s->meta.particles;
+  body["kind"] = s->meta.kind;
+  return Reply::ok(std::move(body));
 }
 
 Reply JobService::params() {
@@ -446,7 +434,10 @@ Reply JobService::flow_svg(const std::string& id) {
   return {200, nullptr, {}, "image/svg+xml", api::flow_svg(pic)};
 }
 
-Reply JobService::snapshot_svg(const std::string& id, const std::string& index) {
+Reply JobService::snapshot_svg(const std::string& id, const std::string& index,
+                               const std::optional<std::string>& color) {
+  const bool by_psi6 = color && *color == "psi6";
+  if (color && !by_psi6 && *color != "none") return Reply::of(validation_failed({{"color", "must be none or psi6"}}));
   Reply snap = snapshot(id, index);
   if (snap.status != 200) return snap;
   const json& s = snap.body;
@@ -459,12 +450,19 @@ Reply JobService::snapshot_svg(const std::string& id, const std::string& index) 
   pic.bottom_y = s["bottom_y"];
   pic.x = s["x"].get<std::vector<double>>();
   pic.y = s["y"].get<std::vector<double>>();
+  pic.radius = s["radius"].get<std::vector<double>>();
+  if (by_psi6) pic.psi6 = s["psi6_local"].get<std::vector<double>>();
   // Frames of one job line up: the range covers the bed's height above the lowest bottom.
   pic.y_range =
       Range{-params.amplitude - pic.diameter, *std::max_element(pic.y.begin(), pic.y.end()) + 4 * pic.diameter};
   const int period = s["period"];
   pic.title = period < 0 ? "Job " + id + ": the settled bed"
                          : "Job " + id + ": period " + std::to_string(period) + ", t = " + json(s["time"]).dump();
+  if (by_psi6) {
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, s["psi6"].get<double>(), std::chars_format::fixed, 3).ptr;
+    pic.title += ", mean |psi6| = " + std::string(buf, end);
+  }
   return {200, nullptr, {}, "image/svg+xml", api::snapshot_svg(pic)};
 }
 

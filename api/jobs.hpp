@@ -31,7 +31,7 @@ struct Limits {
   double max_steps = 1e9;
   double max_particle_steps = 1e12;
   int max_snapshots = 1'000;         // per job
-  double max_snapshot_values = 2e7;  // particles x 4 x snapshots (8 bytes each)
+  double max_snapshot_values = 2e7;  // particles x 5 x snapshots (8 bytes each)
   std::int64_t max_queued = 1'000;   // jobs waiting; beyond: 503 with Retry-After
   int retry_after_seconds = 30;
 };
@@ -110,7 +110,9 @@ class JobService {
   Reply snapshot(const std::string& id, const std::string& index);
 
   Reply flow_svg(const std::string& id);
-  Reply snapshot_svg(const std::string& id, const std::string& index);
+  // color: "none" (default) or "psi6", the disks filled by their local
+  // |psi_6,i| with a colour bar; any other value is a 400 on field color.
+  Reply snapshot_svg(const std::string& id, const std::string& index, const std::optional<std::string>& color);
 
   // The finished job, or the problem why its data are not there (404, 409).
   std::pair<std::optional<store::Job>, std::optional<Reply>> finished(const std::string& id);

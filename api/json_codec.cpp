@@ -127,6 +127,10 @@ json result_to_json(const sim::RunResult& r) {
           {"statistics", statistics_to_json(s)},
           {"Ybar", r.Ybar},
           {"surface_height", r.surface_height},
+          {"psi6_settled", r.psi6_settled},
+          {"psi6_global_settled", r.psi6_global_settled},
+          {"psi6_mean", r.psi6_mean},
+          {"psi6_stderr", r.psi6_stderr ? json(*r.psi6_stderr) : json(nullptr)},
           {"derived", derived_to_json(r.derived)},
           {"settling",
            {{"time", r.settling.time},
@@ -168,15 +172,11 @@ json flow_to_json(const sim::FlowField& f, const std::vector<double>& row_flow, 
 }
 
 json snapshot_to_json(const sim::Snapshot& s) {
-  return {{"index", s.index},
-          {"period", s.period},
-          {"time", s.time},
-          {"bottom_y", s.bottom_y},
-          {"particles", s.x.size()},
-          {"x", s.x},
-          {"y", s.y},
-          {"vx", s.vx},
-          {"vy", s.vy}};
+  return {{"index", s.index},       {"period", s.period},   {"time", s.time},
+          {"bottom_y", s.bottom_y}, {"particles", s.x.size()}, {"x", s.x},
+          {"y", s.y},               {"vx", s.vx},           {"vy", s.vy},
+          {"radius", s.radius},     {"psi6", s.psi6},       {"psi6_global", s.psi6_global},
+          {"psi6_local", s.psi6_local}};
 }
 
 json field_errors_to_json(const std::vector<sim::FieldError>& errors) {

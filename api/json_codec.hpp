@@ -33,7 +33,8 @@ nlohmann::json param_to_json(const sim::ParamInfo&);
 
 nlohmann::json derived_to_json(const sim::Derived&);
 
-// J, R, Ybar, surface_height, derived quantities, settling and counts, and
+// J, R, Ybar, surface_height, the order psi_6 (psi6_settled,
+// psi6_global_settled, psi6_mean, psi6_stderr), derived quantities, settling and counts, and
 // the error bars and noise-corrected values of sim::FlowStatistics (null
 // where the run had too few blocks for them).
 nlohmann::json result_to_json(const sim::RunResult&);
@@ -50,6 +51,8 @@ struct FlowErrors {
 nlohmann::json flow_to_json(const sim::FlowField&, const std::vector<double>& row_flow, double cell_size,
                             const FlowErrors* errors = nullptr);
 
+// The particles by id (x, y, vx, vy, radius), and the order psi_6 of the
+// state: psi6, psi6_global and |psi_6,i| by id (psi6_local).
 nlohmann::json snapshot_to_json(const sim::Snapshot&);
 
 nlohmann::json field_errors_to_json(const std::vector<sim::FieldError>&);

@@ -204,17 +204,42 @@ std::vector<Tick> unit_ticks(Range r, double unit, double every) {
 
 }  // namespace
 
+namespace {
+
+// YlGnBu's ends and middle (ColorBrewer): every channel falls from stop to stop.
+constexpr double psi6_stops[3][3] = {{0xff, 0xff, 0xd9}, {0x41, 0xb6, 0xc4}, {0x08, 0x1d, 0x58}};
+
+}  // namespace
+
+std::string psi6_color(double q) {
+  q = std::isfinite(q) ? std::clamp(q, 0.0, 1.0) : 0.0;
+  const int k = q < 0.5 ? 0 : 1;
+  const double t = (q - 0.5 * k) / 0.5;
+  static const char* hex = "0123456789abcdef";
+  std::string out = "#";
+  for (int c = 0; c < 3; ++c) {
+    const int v = int(std::lround(psi6_stops[k][c] + t * (psi6_stops[k + 1][c] - psi6_stops[k][c])));
+    out += hex[v / 16];
+    out += hex[v % 16];
+  }
+  return out;
+}
+
 std::string snapshot_svg(const SnapshotPicture& p) {
   if (!(p.width > 0 && p.diameter > 0 && std::isfinite(p.width) && std::isfinite(p.diameter)))
     throw std::invalid_argument("snapshot_svg: width and diameter must be positive");
+  const std::size_t n = std::min(p.x.size(), p.y.size());
+  if ((!p.radius.empty() && p.radius.size() != n) || (!p.psi6.empty() && p.psi6.size() != n))
+    throw std::invalid_argument("snapshot_svg: radius and psi6 must have one value per particle");
   const double d = p.diameter, r = d / 2, W = p.width;
+  const auto radius = [&](std::size_t i) { return p.radius.empty() ? r : p.radius[i]; };
   Range yr;
   if (p.y_range) {
     yr = *p.y_range;
   } else {
     // Room below the bottom for its slab and above the highest particle.
     double top = p.bottom_y + 4 * d;
-    for (double y : p.y) top = std::max(top, y + r + d);
+    for (std::size_t i = 0; i < n; ++i) top = std::max(top, p.y[i] + radius(i) + d);
     yr = {std::min(p.bottom_y, 0.0) - d, top};
   }
   if (!(yr.hi > yr.lo)) yr.hi = yr.lo + d;
@@ -222,8 +247,10 @@ std::string snapshot_svg(const SnapshotPicture& p) {
   const Range xr{-d, W + d};
   const double scale = 520 / (xr.hi - xr.lo);  // pixels per unit of length
   const Frame f{70, 40, 520, scale * (yr.hi - yr.lo), xr, yr};
-  Svg svg(f.right() + 20, f.bottom() + 70);
-  svg.title(f.right() + 20, p.title);
+  const bool coloured = !p.psi6.empty();
+  const double width = f.right() + (coloured ? 90 : 20);  // the colour bar and its ticks on the right
+  Svg svg(width, f.bottom() + 70);
+  svg.title(width, p.title);
   svg.begin_clip(f);
 
   // The measurement cells, d x d in the vessel frame: columns from the left
@@ -238,11 +265,24 @@ std::string snapshot_svg(const SnapshotPicture& p) {
   svg.rect(f.px(W), f.top, scale * r, f.py(p.bottom_y - r) - f.top, "class=\"wall\"");
   svg.rect(f.px(-r), f.py(p.bottom_y), scale * (W + d), scale * r, "class=\"bottom\"");
 
-  const std::size_t n = std::min(p.x.size(), p.y.size());
   for (std::size_t i = 0; i < n; ++i)
     svg.raw("<circle class=\"particle\" cx=\"" + num(f.px(p.x[i])) + "\" cy=\"" + num(f.py(p.y[i])) + "\" r=\"" +
-            num(scale * r) + "\"/>\n");
+            num(scale * radius(i)) + "\"" + (coloured ? " fill=\"" + psi6_color(p.psi6[i]) + "\"" : "") + "/>\n");
   svg.end_clip();
+
+  if (coloured) {
+    // Bands of a twentieth each, bottom 0 to top 1, beside the plot.
+    const double bar_x = f.right() + 14, bar_w = 16, bar_h = std::min(f.height, 240.0), bar_top = f.top;
+    for (int k = 0; k < 20; ++k)
+      svg.rect(bar_x, bar_top + bar_h * (19 - k) / 20, bar_w, bar_h / 20 + 0.5,
+               "class=\"colorbar\" fill=\"" + psi6_color((k + 0.5) / 20) + "\"");
+    for (double q : {0.0, 0.5, 1.0}) {
+      const double y = bar_top + bar_h * (1 - q);
+      svg.line(bar_x + bar_w, y, bar_x + bar_w + 4, y, "class=\"tick\"");
+      svg.text(bar_x + bar_w + 7, y + 4, num(q, 1), "");
+    }
+    svg.text(bar_x, bar_top + bar_h + 18, "|ψ₆,i|", "class=\"axis-label\"");
+  }
 
   const double every = label_every(d, scale, 28);
   x_axis(svg, f, unit_ticks({0, W}, d, every), "x (units of length; cells of d = " + num(d) + " marked)");

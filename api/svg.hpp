@@ -7,7 +7,7 @@
 // Pure functions of small input structs, so that the HTTP layer can fill
 // them from the store and the tests from hand. Every text given is XML
 // escaped. Elements that a client or test may look for carry a class:
-// particle, wall, bottom, cell, arrow, legend-arrow, grid, surface, point,
+// particle, colorbar, wall, bottom, cell, arrow, legend-arrow, grid, surface, point,
 // errorbar, fit, gamma-c, gamma-c-band, title, axis-label, tick.
 
 #include <optional>
@@ -30,6 +30,11 @@ struct SnapshotPicture {
   double diameter = 2;           // d
   double bottom_y = 0;           // y_b at that moment
   std::vector<double> x{}, y{};  // particle centres, same length
+  // Each disk's radius d_i / 2, same length as x; empty: d/2 for every disk.
+  std::vector<double> radius{};
+  // |psi_6,i| in [0, 1] per disk (sim/order.hpp), same length as x: fills
+  // the disks by it, with a colour bar; empty: the disks plain.
+  std::vector<double> psi6{};
   std::string title{};
   // The vertical extent drawn. A snapshot player passes the same range for
   // every frame so that the frames line up; without it the range is fitted
@@ -37,10 +42,18 @@ struct SnapshotPicture {
   std::optional<Range> y_range{};
 };
 
-// One particle per <circle class="particle">, the walls and the bottom where
-// it was, the d x d measurement cells (vessel frame, from the bottom) faint,
-// and x and y axes in length units ticked every d. Throws
-// std::invalid_argument unless width and diameter are positive.
+// One particle per <circle class="particle"> of its own radius, the walls and
+// the bottom where it was, the d x d measurement cells (vessel frame, from
+// the bottom) faint, and x and y axes in length units ticked every d. With
+// psi6, each disk filled by psi6_color and a <rect class="colorbar"> with
+// its ticks 0, 0.5, 1. Throws std::invalid_argument unless width and
+// diameter are positive, or if radius or psi6 is given with another length
+// than x.
+// The fill of a disk of |psi_6,i| = q (clamped to [0, 1]) as "#rrggbb": pale
+// yellow at 0 (disorder), teal at 0.5, dark blue at 1 (a perfect triangular
+// neighbourhood), each channel falling as q grows, so darker is more ordered
+// also in grey print.
+std::string psi6_color(double q);
 std::string snapshot_svg(const SnapshotPicture&);
 
 // J(X,Y) of one cell, in cells per sampling interval (one period).

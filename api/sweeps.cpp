@@ -144,6 +144,17 @@ json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2
   return {{"mean", Jc}, {"stderr", std::sqrt(std::max(m.mean, 0.0) + m.stderr_of_mean) - Jc}, {"count", m.count}};
 }
 
+// The order of a point's beds over its seeds: psi6_settled (mean, std and
+// the standard error std / sqrt(count) of the mean) and psi6_mean (with each
+// run's blocking error, sim::seed_mean; a run too short for one counts 0).
+json order_json(const std::vector<const Job*>& jobs) {
+  json settled = stats_json(results(jobs, "psi6_settled"));
+  const int count = settled["count"];
+  settled["stderr"] = count > 1 ? settled["std"].get<double>() / std::sqrt(double(count)) : 0.0;
+  const std::vector<double> mean = results(jobs, "psi6_mean"), mean_se = results(jobs, "psi6_stderr");
+  return {{"psi6_settled", std::move(settled)}, {"psi6_mean", stats_json(mean, &mean_se)}};
+}
+
 json onset_json(const sim::OnsetEstimate& est, const std::string& method) {
   json g = {{"found", est.found}, {"method", method}, {"reason", est.reason}};
   if (method == "hinge_J")
@@ -357,6 +368,7 @@ json SweepService::sweep_to_json(const store::Sweep& sweep, bool with_curves) {
                         {"R", stats_json(R, &R_se)},
                         {"R_corrected", stats_json(Rc)},
                         {"jobs", ids}});
+      points.back().update(order_json(jobs));
       onset_points.push_back({gamma, J});
       corrected_points.push_back({gamma, J2c, J2c_se});
     }

@@ -19,6 +19,8 @@ namespace grainflow::api {
 nlohmann::json stats_json(const std::vector<double>& values, const std::vector<double>* errors = nullptr);
 // J_corrected of a point from its seeds' J2_corrected and their errors.
 nlohmann::json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2_stderr);
+// psi6_settled and psi6_mean of a point's succeeded jobs over their seeds.
+nlohmann::json order_json(const std::vector<const store::Job*>& jobs);
 // A Gamma_c estimate of `method` ("hinge_J2_corrected" or "hinge_J") as the documents show it.
 nlohmann::json onset_json(const sim::OnsetEstimate&, const std::string& method);
 // The result value `key` of each succeeded job; a null or absent one reads as 0.

@@ -123,7 +123,7 @@ const std::vector<Route>& route_table() {
       {"GET", "/v1/jobs/{id}/snapshots", [](S s, Req req) { return s.jobs.snapshots(req.matches[1]); }},
       {"GET", "/v1/jobs/{id}/flow.svg", [](S s, Req req) { return s.jobs.flow_svg(req.matches[1]); }},
       {"GET", "/v1/jobs/{id}/snapshots/{n}.svg",
-       [](S s, Req req) { return s.jobs.snapshot_svg(req.matches[1], req.matches[2]); }},
+       [](S s, Req req) { return s.jobs.snapshot_svg(req.matches[1], req.matches[2], param(req, "color")); }},
       {"GET", "/v1/jobs/{id}/snapshots/{n}.dump",
        [](S s, Req req) { return s.downloads.snapshot(req.matches[1], req.matches[2], "dump"); }},
       {"GET", "/v1/jobs/{id}/snapshots/{n}.vtk",

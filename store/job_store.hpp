@@ -69,9 +69,13 @@ struct SnapshotMeta {
 
   friend bool operator==(const SnapshotMeta&, const SnapshotMeta&) = default;
 };
+// A row of state per particle: x, y, vx, vy, radius. Rows written before
+// the disks had sizes have 4 columns (no radius); they stay readable as they
+// are, the shape is stored beside the data (api::to_sim reads both).
+inline constexpr std::size_t snapshot_columns = 5;
 struct Snapshot {
   SnapshotMeta meta;
-  DoubleArray state;  // particles x 4 (x, y, vx, vy)
+  DoubleArray state;  // particles x snapshot_columns
 };
 
 // created=false: an existing job with the same idempotency key was returned.

@@ -4,9 +4,10 @@
     /usr/bin/python3 tests/formats_readers.py path/to/grainflow    (ctest -R formats)
 
 - LAMMPS (lmp) reads trajectory.dump with read_dump in a 2D deck and writes
-  the positions back out: frame by frame they equal the JSON snapshots;
+  the positions and each disk's radius back out: frame by frame they equal
+  the JSON snapshots;
 - VTK's vtkPolyDataReader and vtkStructuredPointsReader read every .vtk: point
-  counts, radius, velocity and the flow vectors equal the JSON;
+  counts, radius, psi6, velocity and the flow vectors equal the JSON;
 - pandas reads every CSV with float_precision="round_trip": the values equal
   the JSON bit for bit;
 - ASE reads the trajectory (lammps-dump-text): frame count and positions;
@@ -17,12 +18,19 @@ Debian's python3-vtk9, python3-pandas and python3-ase import under
 /usr/bin/python3 only. A real server on a free port, tiny jobs (about 3 s).
 Equality is exact throughout: every number is written with %.17g, and the
 JSON holds the shortest text of the same doubles.
+
+Distinct radii: beside the job's own snapshots, two rows are put into its
+database as the store writes them (store/job_store.hpp): one of particles x 5
+with a radius per disk, and one of particles x 4 as a store written before
+the sizes holds, which reads as radius d/2.
 """
 import gzip
 import io
 import json
 import os
 import re
+import sqlite3
+import struct
 import subprocess
 import sys
 import tempfile
@@ -116,6 +124,23 @@ def main():
         sys.exit("formats: %d failed: %s" % (len(failures), ", ".join(failures)))
 
 
+SIZED_RADII = [0.4 + 0.025 * i for i in range(JOB["particles"])]  # 0.4 ... 1.125, each its own
+
+
+def store_sized_rows(db, job_id, like, radius):
+    """Snapshot 1's particles as rows 100 (x, y, vx, vy, radius: SIZED_RADII) and 101 (x, y, vx, vy)."""
+    n = like["particles"]
+    columns = list(zip(like["x"], like["y"], like["vx"], like["vy"]))
+    rows = [(100, [v for i, c in enumerate(columns) for v in c + (SIZED_RADII[i],)], 5),
+            (101, [v for c in columns for v in c], 4)]
+    with sqlite3.connect(db, timeout=30) as con:
+        for idx, data, width in rows:
+            con.execute("INSERT INTO job_snapshots (job_id, idx, period, time, bottom_y, particles, kind, shape, data)"
+                        " VALUES (?, ?, ?, ?, ?, ?, 'sample', ?, ?)",
+                        (job_id, idx, like["period"], like["time"], like["bottom_y"], n, "%d,%d" % (n, width),
+                         struct.pack("<%dd" % len(data), *data)))
+
+
 def run_checks(server, tmp):
     job = server.post("/v1/jobs", JOB)
     sweep = server.post("/v1/sweeps", SWEEP)
@@ -124,9 +149,16 @@ def run_checks(server, tmp):
     expect(server.wait("/v1/sweeps/" + sweep["id"])["state"] == "succeeded", "the sweep failed")
     params = server.get(base)["params"]
     radius = params["diameter"] / 2
+    store_sized_rows(os.path.join(tmp, "jobs.db"), job["id"], server.get(base + "/snapshots/1"), radius)
     listing = server.get(base + "/snapshots")["snapshots"]
     snaps = [server.get(s["href"]) for s in listing]
-    expect(len(snaps) == 6, "6 snapshots: the settled bed and periods 0, 4, 8, 12, 16")
+    expect(len(snaps) == 8, "8 snapshots: the settled bed, periods 0, 4, 8, 12, 16 and the two put in")
+    sized, old = snaps[6], snaps[7]
+    expect(sized["radius"] == SIZED_RADII[:sized["particles"]], "the stored radii in the JSON")
+    expect(old["radius"] == [radius] * old["particles"], "a 4-column row reads as d/2")
+    for s in snaps:
+        expect(len(s["psi6_local"]) == s["particles"] and all(0 <= q <= 1 + 1e-15 for q in s["psi6_local"]),
+               "frame %d: |psi_6,i| in [0, 1] (up to rounding)" % s["index"])
     flow = server.get(base + "/flow")
 
     def vessel_y(s):
@@ -136,16 +168,17 @@ def run_checks(server, tmp):
     with open(traj_path, "wb") as f:
         f.write(server.raw(base + "/trajectory.dump")[0])
 
-    @check("LAMMPS read_dump reads every frame of trajectory.dump and writes back the JSON positions")
+    @check("LAMMPS read_dump reads every frame of trajectory.dump and writes back the JSON positions and radii")
     def lammps():
+        # read_dump has no radius field: the radius column is read into the charge q by its name.
         deck = os.path.join(tmp, "in.read")
         with open(deck, "w") as f:
-            f.write("units lj\ndimension 2\natom_style atomic\nboundary f f p\n"
+            f.write("units lj\ndimension 2\natom_style charge\nboundary f f p\n"
                     "region box block 0 1 0 1 -0.5 0.5\ncreate_box 1 box\nmass 1 1.0\n")
             for s in snaps:
                 n = s["index"]
-                f.write(f"read_dump {traj_path} {n} x y vx vy box yes add keep\n")
-                f.write(f"write_dump all custom {tmp}/back.{n}.dump id x y vx vy modify sort id format float %.17g\n")
+                f.write(f"read_dump {traj_path} {n} x y vx vy q box yes add keep label q radius\n")
+                f.write(f"write_dump all custom {tmp}/back.{n}.dump id x y vx vy q modify sort id format float %.17g\n")
         out = subprocess.run(["lmp", "-in", deck, "-log", "none", "-screen", "none", "-nocite"], cwd=tmp,
                              capture_output=True, text=True, timeout=120)
         expect(out.returncode == 0, "lmp failed: " + out.stdout[-400:] + out.stderr[-400:])
@@ -153,13 +186,14 @@ def run_checks(server, tmp):
             with open(f"{tmp}/back.{s['index']}.dump") as f:
                 lines = f.read().splitlines()
             expect(lines[0] == "ITEM: TIMESTEP" and int(lines[1]) == s["index"], "frame %d: timestep" % s["index"])
-            rows = [line.split() for line in lines[lines.index("ITEM: ATOMS id x y vx vy") + 1:]]
+            rows = [line.split() for line in lines[lines.index("ITEM: ATOMS id x y vx vy q") + 1:]]
             expect(len(rows) == s["particles"], "frame %d: %d atoms" % (s["index"], len(rows)))
             expect([int(r[0]) for r in rows] == list(range(1, s["particles"] + 1)), "ids 1..N")
             expect([float(r[1]) for r in rows] == s["x"], "frame %d: x" % s["index"])
             expect([float(r[2]) for r in rows] == vessel_y(s), "frame %d: y above the bottom" % s["index"])
             expect([float(r[3]) for r in rows] == s["vx"], "frame %d: vx" % s["index"])
             expect([float(r[4]) for r in rows] == s["vy"], "frame %d: vy" % s["index"])
+            expect([float(r[5]) for r in rows] == s["radius"], "frame %d: radius" % s["index"])
 
     @check("ASE reads trajectory.dump as lammps-dump-text: one frame per snapshot, the JSON positions")
     def ase_frames():
@@ -180,7 +214,7 @@ def run_checks(server, tmp):
         reader.Update()
         return reader.GetOutput()
 
-    @check("vtkPolyDataReader reads every snapshot .vtk: points, vertices, radius and velocity equal the JSON")
+    @check("vtkPolyDataReader reads every snapshot .vtk: points, vertices, radius, psi6 and velocity equal the JSON")
     def vtk_snapshots():
         for s in snaps:
             poly = vtk_read(vtkPolyDataReader, server.raw(base + "/snapshots/%d.vtk" % s["index"])[0])
@@ -190,7 +224,9 @@ def run_checks(server, tmp):
             expect(list(points[:, 0]) == s["x"] and list(points[:, 1]) == vessel_y(s), "frame %d: points" % s["index"])
             expect(not points[:, 2].any(), "z = 0")
             radii = vtk_to_numpy(poly.GetPointData().GetArray("radius"))
-            expect(list(radii) == [radius] * n, "radius d/2")
+            expect(list(radii) == s["radius"], "frame %d: radius" % s["index"])
+            psi6 = vtk_to_numpy(poly.GetPointData().GetArray("psi6"))
+            expect(list(psi6) == s["psi6_local"], "frame %d: psi6" % s["index"])
             v = vtk_to_numpy(poly.GetPointData().GetArray("velocity"))
             expect(list(v[:, 0]) == s["vx"] and list(v[:, 1]) == s["vy"] and not v[:, 2].any(), "velocity")
 
@@ -218,10 +254,11 @@ def run_checks(server, tmp):
         for s in snaps:
             for df in (csv(base + "/snapshots/%d.csv" % s["index"]),
                        csv(base + "/snapshots/%d" % s["index"], {"Accept": "text/csv"})):
-                expect(list(df.columns) == ["id", "x", "y", "vx", "vy"], "columns")
+                expect(list(df.columns) == ["id", "x", "y", "vx", "vy", "radius", "psi6"], "columns")
                 expect(list(df["id"]) == list(range(1, s["particles"] + 1)), "ids")
-                for col in ("x", "y", "vx", "vy"):
+                for col in ("x", "y", "vx", "vy", "radius"):
                     expect(list(df[col]) == s[col], "frame %d: %s" % (s["index"], col))
+                expect(list(df["psi6"]) == s["psi6_local"], "frame %d: psi6" % s["index"])
 
     @check("pandas reads flow.csv (and Accept: text/csv) bit for bit equal to the JSON cells")
     def pandas_flow():

@@ -100,6 +100,47 @@ TEST_CASE("a submitted run is queued, runs, and serves its result, flow field an
   CHECK(std::abs(snap["bottom_y"].get<double>()) < 1e-12);
 }
 
+TEST_CASE("a job reports its bed's psi_6, and a snapshot each disk's radius and psi_6, drawn coloured on request") {
+  test::TempDir dir;
+  test::Service service(dir.file("jobs.db"));
+  auto c = service.client();
+  const std::string id = body_of(post_json(c, "/v1/jobs", short_run))["id"];
+  REQUIRE(wait_for(c, id, {"succeeded", "failed"})["state"] == "succeeded");
+
+  const json result = body_of(c.Get(("/v1/jobs/" + id + "/result").c_str()));
+  for (const char* key : {"psi6_settled", "psi6_global_settled", "psi6_mean"}) {
+    CAPTURE(key);
+    REQUIRE(result[key].is_number());
+    CHECK(result[key].get<double>() >= 0);
+    CHECK(result[key].get<double>() <= 1 + 1e-15);  // |psi_6,i| of an ordered disk may round to 1 + 2^-52
+  }
+  CHECK(result["psi6_stderr"].is_null());  // 4 measured samples, fewer than the 16 blocking needs
+
+  const json settled = body_of(c.Get(("/v1/jobs/" + id + "/snapshots/0").c_str()));
+  REQUIRE(settled["radius"].size() == 100);
+  for (const json& r : settled["radius"]) CHECK(r == 1.0);  // d/2 of the default d = 2
+  REQUIRE(settled["psi6_local"].size() == 100);
+  double sum = 0;
+  for (const json& q : settled["psi6_local"]) sum += q.get<double>();
+  CHECK(settled["psi6"].get<double>() == test::relative(sum / 100, 1e-12));
+  // Recomputed from the stored x, y, radius: the same bond_order of the same doubles as the run's.
+  CHECK(settled["psi6"].get<double>() == test::relative(result["psi6_settled"].get<double>(), 1e-12));
+  CHECK(settled["psi6_global"].get<double>() == test::relative(result["psi6_global_settled"].get<double>(), 1e-12));
+
+  const auto plain = c.Get(("/v1/jobs/" + id + "/snapshots/0.svg").c_str());
+  const auto coloured = c.Get(("/v1/jobs/" + id + "/snapshots/0.svg?color=psi6").c_str());
+  REQUIRE(plain);
+  REQUIRE(coloured);
+  CHECK(plain->status == 200);
+  CHECK(coloured->status == 200);
+  CHECK(plain->body.find("colorbar") == std::string::npos);
+  CHECK(coloured->body.find("class=\"colorbar\"") != std::string::npos);
+  const auto bad = c.Get(("/v1/jobs/" + id + "/snapshots/0.svg?color=rainbow").c_str());
+  REQUIRE(bad);
+  CHECK(bad->status == 400);
+  CHECK(error_fields(bad) == std::set<std::string>{"color"});
+}
+
 TEST_CASE("ids are 32 lowercase hex digits carrying 128 random bits") {
   // Over 1,000 ids each bit is set about 500 times (binomial, sd 15.8); the
   // bounds 400-600 are 6.3 sd, missed by chance with probability ~4e-8 over

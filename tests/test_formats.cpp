@@ -24,7 +24,8 @@ sim::Params two_disks() {
 }
 
 // Two particles with the bottom at y_b = 0.5: the vessel frame subtracts it.
-const sim::Snapshot frame{3, 4, 12.5, 0.5, {1.0, 0.1}, {1.5, 3.25}, {0.25, -1.0}, {2.0, 1e-300}};
+// Without radii they are d/2 = 1; |psi_6,i| as sim::run gives it.
+const sim::Snapshot frame{3, 4, 12.5, 0.5, {1.0, 0.1}, {1.5, 3.25}, {0.25, -1.0}, {2.0, 1e-300}, {}, 0, 0, {0.5, 0.25}};
 
 std::string write(std::string_view suffix) {
   std::string out;
@@ -41,22 +42,71 @@ TEST_CASE("a LAMMPS dump frame has dump custom's header, ids from 1 and y above 
         "ITEM: TIMESTEP\n3\n"
         "ITEM: NUMBER OF ATOMS\n2\n"
         "ITEM: BOX BOUNDS ff ff pp\n-0.90000000000000002 10\n0 3.75\n-1 1\n"
-        "ITEM: ATOMS id type x y z vx vy vz radius\n"
-        "1 1 1 1 0 0.25 2 0 1\n"
-        "2 1 0.10000000000000001 2.75 0 -1 1e-300 0 1\n");
+        "ITEM: ATOMS id type x y z vx vy vz radius psi6\n"
+        "1 1 1 1 0 0.25 2 0 1 0.5\n"
+        "2 1 0.10000000000000001 2.75 0 -1 1e-300 0 1 0.25\n");
 }
 
-TEST_CASE("a VTK snapshot is POLYDATA with a vertex per particle, radius and velocity") {
+TEST_CASE("a VTK snapshot is POLYDATA with a vertex per particle, radius, psi6 and velocity") {
   const std::string vtk = write("vtk");
   CHECK(vtk.starts_with("# vtk DataFile Version 3.0\ngrainflow snapshot 3, period 4, t = 12.5, "));
   CHECK(vtk.find("\nASCII\nDATASET POLYDATA\nPOINTS 2 double\n1 1 0\n0.10000000000000001 2.75 0\n"
                  "VERTICES 2 4\n1 0\n1 1\n"
                  "POINT_DATA 2\nSCALARS radius double 1\nLOOKUP_TABLE default\n1\n1\n"
+                 "FIELD FieldData 1\npsi6 1 2 double\n0.5\n0.25\n"
                  "VECTORS velocity double\n0.25 2 0\n-1 1e-300 0\n") != std::string::npos);
 }
 
 TEST_CASE("a snapshot CSV holds the lab-frame numbers with 17 significant digits") {
-  CHECK(write("csv") == "id,x,y,vx,vy\n1,1,1.5,0.25,2\n2,0.10000000000000001,3.25,-1,1e-300\n");
+  CHECK(write("csv") == "id,x,y,vx,vy,radius,psi6\n1,1,1.5,0.25,2,1,0.5\n2,0.10000000000000001,3.25,-1,1e-300,1,0.25\n");
+}
+
+TEST_CASE("each writer gives every disk its own radius and |psi_6,i|, and the dump box reaches each edge") {
+  // Three disks in a row, radii 0.5, 0.75, 1.25: the middle one has both
+  // others as neighbours (gaps 1.5 < 1.3 x 1.25 and 2.5 < 1.3 x 2), at 180
+  // degrees, so exp(6 i theta) = 1 for both bonds; the outer ones see only
+  // the middle one. psi6_local given (as sim::run gives it) is written as it is.
+  sim::Snapshot s{0, -1, 0, 0, {2, 3.5, 6}, {1, 1, 1}, {0, 0, 0}, {0, 0, 0}, {0.5, 0.75, 1.25}, 0.6, 0.6,
+                  {0.25, 0.5, 1}};
+  const sim::Params p = two_disks();
+  std::string dump, vtk, csv;
+  api::find_writer("dump")->particles(dump, {p, s});
+  api::find_writer("vtk")->particles(vtk, {p, s});
+  api::find_writer("csv")->particles(csv, {p, s});
+  // y: the largest disk's edges 1 -+ 1.25 (the others' lie inside); z: +-1.25, the largest radius.
+  CHECK(dump.find("ITEM: BOX BOUNDS ff ff pp\n0 10\n-0.25 2.25\n-1.25 1.25\n") != std::string::npos);
+  CHECK(dump.find("1 1 2 1 0 0 0 0 0.5 0.25\n2 1 3.5 1 0 0 0 0 0.75 0.5\n3 1 6 1 0 0 0 0 1.25 1\n") !=
+        std::string::npos);
+  CHECK(vtk.find("SCALARS radius double 1\nLOOKUP_TABLE default\n0.5\n0.75\n1.25\n"
+                 "FIELD FieldData 1\npsi6 1 3 double\n0.25\n0.5\n1\n") != std::string::npos);
+  CHECK(csv == "id,x,y,vx,vy,radius,psi6\n1,2,1,0,0,0.5,0.25\n2,3.5,1,0,0,0.75,0.5\n3,6,1,0,0,1.25,1\n");
+
+  // Without psi6_local the writers compute it from x, y, radius: 1 for all three here.
+  s.psi6_local.clear();
+  const sim::Snapshot filled = api::with_sizes_and_order(s, p);
+  CHECK(filled.psi6_local == std::vector<double>{1, 1, 1});
+  CHECK(filled.psi6 == 1);
+}
+
+TEST_CASE("a stored snapshot keeps each radius; a 4-column row of a store written before sizes reads as d/2") {
+  const sim::Params p = two_disks();  // d = 2
+  sim::Snapshot s{2, 5, 1.5, 0, {2, 3.5}, {1, 1}, {0.5, 0}, {0, -0.5}, {0.5, 0.75}, 0, 0, {}};
+  const store::Snapshot stored = api::to_store(s, p);
+  CHECK(stored.state.shape == std::vector<std::int64_t>{2, 5});
+  CHECK(stored.state.data == std::vector<double>{2, 1, 0.5, 0, 0.5, 3.5, 1, 0, -0.5, 0.75});
+  const sim::Snapshot back = api::to_sim(stored, p);
+  CHECK(back.x == s.x);
+  CHECK(back.vy == s.vy);
+  CHECK(back.radius == s.radius);
+  // 1.5 apart, below 1.3 (0.5 + 0.75): one neighbour each, recomputed on the way back.
+  CHECK(back.psi6_local == std::vector<double>{1, 1});
+
+  const store::Snapshot old{{0, -1, 0, 0, 2, "settled"}, {{2, 4}, {2, 1, 0.5, 0, 3.5, 1, 0, -0.5}}};
+  const sim::Snapshot read = api::to_sim(old, p);
+  CHECK(read.radius == std::vector<double>{1, 1});
+  CHECK(read.vy == s.vy);
+  const store::Snapshot odd{{0, -1, 0, 0, 2, "settled"}, {{2, 3}, {2, 1, 0.5, 3.5, 1, 0}}};
+  CHECK_THROWS_AS(api::to_sim(odd, p), std::runtime_error);
 }
 
 TEST_CASE("the flow writers go X fastest, CSV a column per flow array, VTK at the cell centres") {

@@ -509,7 +509,7 @@ TEST_CASE("the server's responses carry exactly the documented fields") {
             .starts_with("X,Y,"));
   CHECK(expect_documented("GET", "/v1/jobs/{id}/snapshots/{n}", c.Get((base + "/snapshots/1").c_str(), csv))
             .get<std::string>()
-            .starts_with("id,x,y,vx,vy\n"));
+            .starts_with("id,x,y,vx,vy,radius,psi6\n"));
   CHECK(expect_documented("GET", "/v1/jobs.csv", c.Get("/v1/jobs.csv?state=succeeded"))
             .get<std::string>()
             .starts_with("id,"));

@@ -532,6 +532,28 @@ TEST_CASE("snapshots round-trip through add, list and get") {
   CHECK_FALSE(store.add_snapshot({"unknown", 1}, added[0]));  // no such job
 }
 
+TEST_CASE("a snapshot keeps a radius per particle beside the 4-column rows written before sizes") {
+  TestDb db;
+  JobStore store(db.uri());
+  store.create_job(new_job("s"));
+  const Lease s = claim(store, 1);
+  // Three disks of three sizes (x, y, vx, vy, radius), and an old row of two disks without radii.
+  const Snapshot sized{{1, 0, 0.5, 0, 3, "sample"},
+                       {{3, std::int64_t(snapshot_columns)}, {0.5, 1, 0, 0, 0.45, 2, 1, 0, 0, 0.5, 3.5, 1, 0, 0, 0.55}}};
+  const Snapshot old{{0, -1, 0, -0.1, 2, "settled"}, {{2, 4}, {0.5, 1, 0, 0, 2, 1, 0, 0}}};
+  REQUIRE(store.add_snapshot(s, old));
+  REQUIRE(store.add_snapshot(s, sized));
+
+  const std::optional<Snapshot> got = store.get_snapshot("s", 1);
+  REQUIRE(got);
+  CHECK(got->state.shape == std::vector<std::int64_t>{3, 5});
+  CHECK(same_bits(got->state.data, sized.state.data));
+  const std::optional<Snapshot> got_old = store.get_snapshot("s", 0);
+  REQUIRE(got_old);
+  CHECK(got_old->state.shape == std::vector<std::int64_t>{2, 4});
+  CHECK(same_bits(got_old->state.data, old.state.data));
+}
+
 TEST_CASE("delete_job removes the job with its arrays and snapshots") {
   TestDb db;
   const std::string path = db.uri();

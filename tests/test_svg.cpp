@@ -7,6 +7,9 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <array>
+
 #include <cmath>
 #include <map>
 #include <stdexcept>
@@ -306,6 +309,53 @@ TEST_CASE("a snapshot draws each particle where it is, with radius d/2, between 
     CHECK(std::abs(attr(*circles[i], "cy") - (y_bottom - scale * (s.y[i] - s.bottom_y))) < tol);
     CHECK(std::abs(attr(*circles[i], "r") - scale * 1.0) < 0.011);
   }
+}
+
+TEST_CASE("a snapshot draws each disk with its own radius") {
+  const SnapshotPicture s{.width = 26, .diameter = 2, .x = {3, 10, 18}, .y = {1, 1.5, 2}, .radius = {0.8, 1, 1.3}};
+  const auto el = parse_xml(snapshot_svg(s));
+  std::vector<double> r;
+  double wall_px = 0;  // the left wall, d/2 = 1 wide
+  for (const Element& e : el) {
+    const auto cls = e.attrs.find("class");
+    if (cls == e.attrs.end()) continue;
+    if (cls->second == "particle") r.push_back(std::stod(e.attrs.at("r")));
+    if (cls->second == "wall" && wall_px == 0) wall_px = std::stod(e.attrs.at("width"));
+  }
+  REQUIRE(r.size() == 3);
+  CHECK(count_class(el, "colorbar") == 0);  // no psi6, no colour bar
+  for (std::size_t i = 0; i < 3; ++i) {
+    CAPTURE(i);
+    // 2-decimal radius and wall width: 0.005 px each, the wall's times 1.3.
+    CHECK(std::abs(r[i] - wall_px * s.radius[i]) < 0.005 + 0.005 * 1.3 + 1e-9);
+  }
+}
+
+TEST_CASE("a snapshot coloured by psi6 fills darker the more ordered a disk is, with a colour bar") {
+  const std::vector<double> q = {0.9, 0, 0.5, 1, 0.25};
+  const SnapshotPicture s{
+      .width = 26, .diameter = 2, .x = {2, 6, 10, 14, 18}, .y = {1, 1, 1, 1, 1}, .psi6 = q, .title = "order"};
+  const auto el = parse_xml(snapshot_svg(s));
+  const auto channels = [](const std::string& hex) {
+    REQUIRE(hex.size() == 7);
+    return std::array<int, 3>{std::stoi(hex.substr(1, 2), nullptr, 16), std::stoi(hex.substr(3, 2), nullptr, 16),
+                              std::stoi(hex.substr(5, 2), nullptr, 16)};
+  };
+  std::vector<std::pair<double, std::array<int, 3>>> fills;
+  std::size_t i = 0;
+  for (const Element& e : el)
+    if (e.attrs.count("class") && e.attrs.at("class") == "particle") fills.push_back({q.at(i++), channels(e.attrs.at("fill"))});
+  REQUIRE(fills.size() == q.size());
+  std::sort(fills.begin(), fills.end());
+  // Every channel falls strictly as |psi_6,i| grows (the stops fall by >= 0x15 per half).
+  for (std::size_t k = 1; k < fills.size(); ++k)
+    for (int c = 0; c < 3; ++c) CHECK(fills[k].second[c] < fills[k - 1].second[c]);
+  CHECK(psi6_color(0) == "#ffffd9");
+  CHECK(psi6_color(1) == "#081d58");
+  CHECK(psi6_color(2) == psi6_color(1));  // clamped
+  CHECK(count_class(el, "colorbar") == 20);
+  CHECK_THROWS_AS(snapshot_svg({.x = {1, 2}, .y = {1, 1}, .psi6 = {0.5}}), std::invalid_argument);
+  CHECK_THROWS_AS(snapshot_svg({.x = {1, 2}, .y = {1, 1}, .radius = {0.5}}), std::invalid_argument);
 }
 
 TEST_CASE("a vessel or a grid without size is refused rather than drawn") {

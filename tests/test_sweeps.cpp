@@ -44,12 +44,14 @@ TEST_CASE("a sweep runs one child per combination and tabulates J and R over see
   REQUIRE(points.size() == 2);
   for (const json& p : points) {
     // The table against the children's own results.
-    std::vector<double> J;
+    std::vector<double> J, psi6;
     for (const json& child : p["jobs"]) {
       const json job = body_of(c.Get(("/v1/jobs/" + child.get<std::string>()).c_str()));
       CHECK(job["sweep_id"] == id);
       CHECK(job["params"]["gamma"] == p["gamma"]);
-      J.push_back(body_of(c.Get(("/v1/jobs/" + child.get<std::string>() + "/result").c_str()))["J"]);
+      const json result = body_of(c.Get(("/v1/jobs/" + child.get<std::string>() + "/result").c_str()));
+      J.push_back(result["J"]);
+      psi6.push_back(result["psi6_settled"]);
     }
     REQUIRE(J.size() == 2);
     CHECK(p["J"]["count"] == 2);
@@ -59,6 +61,13 @@ TEST_CASE("a sweep runs one child per combination and tabulates J and R over see
     // seven digits.
     CHECK(p["J"]["mean"].get<double>() == test::relative((J[0] + J[1]) / 2, 1e-14));
     CHECK(p["J"]["std"].get<double>() == test::relative(std::abs(J[0] - J[1]) / std::sqrt(2.0), 1e-9));
+    // The settled beds' order over the seeds, with the standard error std / sqrt(2) of the mean
+    // = |psi0 - psi1| / 2 (the same rounding argument as for J's std).
+    CHECK(p["psi6_settled"]["count"] == 2);
+    CHECK(p["psi6_settled"]["mean"].get<double>() == test::relative((psi6[0] + psi6[1]) / 2, 1e-14));
+    CHECK(p["psi6_settled"]["stderr"].get<double>() == test::relative(std::abs(psi6[0] - psi6[1]) / 2, 1e-9));
+    CHECK(p["psi6_mean"]["count"] == 2);
+    CHECK(p["psi6_mean"].contains("stderr"));
   }
   // Two points are too few for an onset; the estimate says why.
   CHECK(done["curves"][0]["gamma_c"]["found"] == false);
