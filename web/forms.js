@@ -22,6 +22,38 @@ const SYMBOLS = {
   amplitude: 'b', omega0: 'ω₀', gravity: 'g', stiffness: 'k', damping: 'η', periods_measure: 'M',
 };
 
+// Parameters that apply with one value of another only (sim::validate refuses
+// them otherwise): their fields are disabled, and not sent, while it has another.
+const APPLIES_WITH = {
+  size_dispersity: ['size_distribution', 'uniform'],
+  size_ratio: ['size_distribution', 'bidisperse'],
+  small_fraction: ['size_distribution', 'bidisperse'],
+};
+
+function linkApplicable(form, fields) {
+  const byName = new Map(fields.map((f) => [f.name, f]));
+  const sync = () => {
+    for (const f of fields) {
+      const rule = APPLIES_WITH[f.name];
+      const control = rule && byName.get(rule[0]);
+      if (!control) continue;
+      const applies = control.input.value === rule[1];
+      f.input.disabled = !applies;
+      f.field.classList.toggle('inactive', !applies);
+      f.field.dataset.appliesWith = `${rule[0]}=${rule[1]}`;
+      let note = f.field.querySelector('.applies');
+      if (!note) {
+        note = h('span', { class: 'applies' });
+        f.field.querySelector('.hint').append(note);
+      }
+      note.textContent = applies ? '' : ` · applies with ${rule[0]} ${rule[1]} only`;
+    }
+  };
+  for (const f of fields) if (Object.values(APPLIES_WITH).some(([c]) => c === f.name)) f.input.addEventListener('change', sync);
+  form.addEventListener('reset', () => setTimeout(sync, 0));
+  sync();
+}
+
 function numericDefault(p) {
   if (typeof p.default === 'number') return p.default;
   if (typeof p.default === 'string' && p.default.trim() !== '' && Number.isFinite(Number(p.default))) return Number(p.default);
@@ -64,6 +96,7 @@ function paramField(formId, p) {
 // default. Only values that differ from the default are sent, so that a
 // default never collides with a parameter given instead of it.
 function fieldValue(f) {
+  if (f.input.disabled) return undefined;
   const raw = String(f.input.value).trim();
   if (f.input.validity && f.input.validity.badInput) return { error: 'must be a number' };
   if (raw === '') return undefined;
@@ -152,6 +185,7 @@ export function runForm(params, onCreated) {
       h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
     h('p', { class: 'form-status', 'aria-live': 'polite' }));
   form.addEventListener('reset', () => setTimeout(() => clearErrors(form, fields), 0));
+  linkApplicable(form, fields);
   form.addEventListener('submit', async (ev) => {
     ev.preventDefault();
     clearErrors(form, fields);
@@ -251,6 +285,7 @@ export function sweepForm(params, onCreated) {
     h('div', { class: 'buttons' }, submit, h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
     h('p', { class: 'form-status', 'aria-live': 'polite' }));
   form.addEventListener('reset', () => setTimeout(() => { clearErrors(form, all); syncMode(); }, 0));
+  linkApplicable(form, base);
 
   form.addEventListener('submit', async (ev) => {
     ev.preventDefault();

@@ -1,6 +1,8 @@
-// The snapshot player of a job page: one snapshot picture at a time, with
-// Prev, Play/Pause, Next, a slider and the arrow keys, the next frame
-// fetched ahead, and links to the shown snapshot's files.
+// The snapshot player of a job page: one snapshot picture at a time (each
+// disk at its own size, as the server draws it), with Prev, Play/Pause,
+// Next, a slider and the arrow keys, a switch that colours the disks by
+// their local |psi_6| (.svg?color=psi6), the next frame fetched ahead, and
+// links to the shown snapshot's files.
 
 import { problemText } from './api.js';
 import { add, clear, h } from './dom.js';
@@ -18,17 +20,19 @@ export function snapshotPlayer(jobId, snapshots) {
   const next = h('button', { type: 'button', id: 'snapshot-next', 'aria-label': 'Next snapshot' }, 'Next ▶');
   const slider = h('input', { type: 'range', id: 'snapshot-position', min: 0, max: Math.max(0, snapshots.length - 1), value: 0, step: 1 });
   const status = h('p', { class: 'hint', id: 'snapshot-status' });
+  const byOrder = h('input', { type: 'checkbox', id: 'snapshot-psi6' });
   const files = h('p', { class: 'hint', id: 'snapshot-files' });
   const section = h('section', { id: 'snapshot-player', class: 'panel player', 'aria-labelledby': 'snapshot-title', 'data-position': '0' },
     h('h2', { id: 'snapshot-title' }, 'Snapshots'),
     h('figure', null, h('div', { class: 'picture' }, img), caption),
     h('div', { class: 'controls' }, prev, play, next,
-      h('label', { for: slider.id, class: 'slider' }, h('span', { class: 'visually-hidden' }, 'Snapshot'), slider)),
+      h('label', { for: slider.id, class: 'slider' }, h('span', { class: 'visually-hidden' }, 'Snapshot'), slider),
+      h('span', { class: 'toggle' }, byOrder, h('label', { for: byOrder.id }, 'Colour by |ψ₆|'))),
     files, status);
   const showFiles = (s) => {
     const base = `/v1/jobs/${encodeURIComponent(jobId)}/snapshots/${s.index}`;
     const name = `${jobId}-snapshot-${s.index}`;
-    add(clear(files), ['This snapshot: ', [['JSON', '', 'json'], ['CSV', '.csv', 'csv'], ['LAMMPS dump', '.dump', 'dump'], ['VTK', '.vtk', 'vtk'], ['SVG', '.svg', 'svg']]
+    add(clear(files), ['This snapshot: ', [['JSON', '', 'json'], ['CSV', '.csv', 'csv'], ['LAMMPS dump', '.dump', 'dump'], ['VTK', '.vtk', 'vtk'], ['SVG', '.svg', 'svg'], ['SVG by |ψ₆|', '.svg?color=psi6', 'psi6.svg']]
       .map(([label, suffix, ext], k) => [k ? ' · ' : '', h('a', { href: base + suffix, download: `${name}.${ext}` }, label)])]);
   };
   if (!snapshots.length) {
@@ -44,7 +48,7 @@ export function snapshotPlayer(jobId, snapshots) {
     if (!urls.has(i)) {
       const s = snapshots[i];
       const path = s.href ? `${s.href}.svg` : `/v1/jobs/${encodeURIComponent(jobId)}/snapshots/${s.index}.svg`;
-      const p = pictureUrl(path);
+      const p = pictureUrl(byOrder.checked ? `${path}?color=psi6` : path);
       p.catch(() => urls.delete(i));
       urls.set(i, p);
     }
@@ -99,6 +103,11 @@ export function snapshotPlayer(jobId, snapshots) {
   next.addEventListener('click', () => { setPlaying(false); show(pos + 1); });
   play.addEventListener('click', () => setPlaying(!playing));
   slider.addEventListener('input', () => { setPlaying(false); show(Number(slider.value)); });
+  byOrder.addEventListener('change', () => {
+    urls.clear();
+    section.dataset.colour = byOrder.checked ? 'psi6' : 'none';
+    show(pos);
+  });
   section.addEventListener('keydown', (ev) => {
     if (ev.target === slider) return;
     if (ev.key === 'ArrowLeft') { ev.preventDefault(); setPlaying(false); show(pos - 1); }

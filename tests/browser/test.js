@@ -4,11 +4,14 @@
 //   node test.js http://127.0.0.1:PORT
 //
 // Checks, in order: the overview loads with the run form filled from
-// /v1/params; a bad value comes back as a field error beside its field; a
+// /v1/params; the size and start parameters offer /v1/params' choices and
+// the size fields that do not apply to the chosen distribution are
+// disabled; a bad value comes back as a field error beside its field; a
 // short run submitted through the form shows up in the jobs list and
-// finishes there (live polling); its page shows the result table, the flow
-// picture (an <img> that decoded, naturalWidth > 0) and a snapshot player
-// that steps to the next snapshot; a small Gamma sweep submitted through the
+// finishes there (live polling); its page shows the result table with
+// psi_6, the flow picture (an <img> that decoded, naturalWidth > 0) and a
+// snapshot player that steps to the next snapshot and colours the disks by
+// psi_6 on request; a small Gamma sweep submitted through the
 // sweep form finishes on its page with its table, Gamma_c and both curves.
 // Then a case per view and its key control: the overview's state filter, its
 // error without /v1/params, the player's Play/Pause, arrow keys and slider,
@@ -81,6 +84,32 @@ async function main() {
       await page.waitForSelector('#jobs-title');
     });
 
+    await step('the size and start parameters come with their choices, and fields that do not apply are disabled', async () => {
+      await page.click('#run-form details.more summary');
+      const options = (sel) => page.$$eval(`${sel} option`, (os) => os.map((o) => o.value));
+      const params = await page.evaluate(async () => (await (await fetch('/v1/params')).json()).params);
+      for (const name of ['size_distribution', 'mass', 'initial_state']) {
+        const p = params.find((x) => x.name === name);
+        expect(p, `/v1/params has no ${name}`);
+        const shown = await options(`#run-${name}`);
+        expect(JSON.stringify(shown) === JSON.stringify(p.enum), `${name} offers ${shown}, /v1/params ${p.enum}`);
+        expect(await page.inputValue(`#run-${name}`) === p.default, `${name} does not start at ${p.default}`);
+      }
+      const disabled = async (name) => page.isDisabled(`#run-${name}`);
+      const state = async () => [await disabled('size_dispersity'), await disabled('size_ratio'), await disabled('small_fraction')];
+      const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
+      expect(same(await state(), [true, true, true]), 'with mono every size field should be disabled');
+      await page.selectOption('#run-size_distribution', 'uniform');
+      expect(same(await state(), [false, true, true]), 'with uniform only size_dispersity applies');
+      await page.selectOption('#run-size_distribution', 'bidisperse');
+      expect(same(await state(), [true, false, false]), 'with bidisperse size_ratio and small_fraction apply');
+      const note = await page.textContent('#run-size_dispersity-hint');
+      expect(/applies with size_distribution uniform only/.test(note), `the disabled field's hint says "${note}"`);
+      await page.selectOption('#run-size_distribution', 'mono');
+      expect(same(await state(), [true, true, true]), 'back to mono, every size field should be disabled again');
+      await page.click('#run-form details.more summary');
+    });
+
     await step('an invalid value comes back as an error beside its field', async () => {
       await page.fill('#run-gamma', '-1');
       await page.click('#run-submit');
@@ -130,6 +159,15 @@ async function main() {
       expect(/class="arrow"/.test(svg), 'flow.svg has no arrows');
     });
 
+    await step('the job page shows the bed\'s order psi_6', async () => {
+      const row = page.locator('table.kv tr', { has: page.locator('th', { hasText: /^\|ψ₆\| settled$/ }) });
+      await row.waitFor();
+      const result = await page.evaluate(async (id) => (await fetch(`/v1/jobs/${id}/result`)).json(), jobId);
+      const shown = (await row.locator('td.value').textContent()).trim();
+      expect(Math.abs(Number(shown) - result.psi6_settled) < 1e-3, `|ψ₆| settled shows "${shown}", the result has ${result.psi6_settled}`);
+      await page.locator('table.kv th', { hasText: /^\|ψ₆\| shaken$/ }).waitFor();
+    });
+
     await step('the snapshot player steps to the next snapshot', async () => {
       const player = page.locator('#snapshot-player');
       await player.waitFor();
@@ -154,9 +192,23 @@ async function main() {
       await shot(page, 'job');
     });
 
+    await step('the player colours the disks by their psi_6 on request', async () => {
+      const before = await page.getAttribute('#snapshot-image', 'src');
+      await page.check('#snapshot-psi6');
+      await page.waitForSelector('#snapshot-player[data-colour="psi6"]');
+      await page.waitForFunction((old) => {
+        const img = document.getElementById('snapshot-image');
+        return img.getAttribute('src') !== old && img.complete && img.naturalWidth > 0;
+      }, before);
+      const svg = await page.evaluate(async (id) => (await fetch(`/v1/jobs/${id}/snapshots/1.svg?color=psi6`)).text(), jobId);
+      expect(/class="colorbar"/.test(svg), 'the coloured snapshot has no colour bar');
+      await page.uncheck('#snapshot-psi6');
+      await page.waitForSelector('#snapshot-player[data-colour="none"]');
+    });
+
     await step('every download link of the job and of its shown snapshot answers 200', async () => {
       const hrefs = await page.$$eval('#job-downloads a, #snapshot-files a', (as) => as.map((a) => a.getAttribute('href')));
-      expect(hrefs.length === 12, `${hrefs.length} download links, not 7 + 5`);
+      expect(hrefs.length === 13, `${hrefs.length} download links, not 7 + 6`);
       const statuses = await page.evaluate(async (list) => Promise.all(list.map(async (u) => (await fetch(u)).status)), hrefs);
       expect(statuses.every((st) => st === 200), `statuses ${JSON.stringify(statuses)} for ${JSON.stringify(hrefs)}`);
     });

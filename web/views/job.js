@@ -16,6 +16,9 @@ const RESULT_ROWS = [
   ['R_corrected', 'R corrected', 'R weighted by the noise-corrected J(Y)'],
   ['Ybar', 'Ȳ', 'row of the static surface, floor(h_s / d)'],
   ['surface_height', 'h_s', 'height of the settled bed\'s surface'],
+  ['psi6_settled', '|ψ₆| settled', 'bond-orientational order of the settled bed: the mean over disks of |ψ₆,i| (1: a triangular lattice)'],
+  ['psi6_global_settled', '|⟨ψ₆⟩| settled', 'the order of one orientation across the settled bed: |mean of ψ₆,i|'],
+  ['psi6_mean', '|ψ₆| shaken', 'the mean |ψ₆,i| averaged over the measured samples', 'psi6_stderr'],
   ['steps', 'steps', 'time steps taken'],
   ['sim_time', 'simulated time', 'in units with g = 1'],
   ['wall_seconds', 'wall time', 'seconds the run took'],
@@ -37,11 +40,11 @@ function kvTable(caption, rows) {
 
 function resultTables(result) {
   // ± one standard error by blocking (docs/statistics.md), where the run had enough blocks.
-  const withError = (k) => {
-    const e = result[`${k}_stderr`];
+  const withError = (k, errorKey) => {
+    const e = result[errorKey || `${k}_stderr`];
     return e === undefined || e === null ? num(result[k]) : `${num(result[k])} ± ${num(e, 2)}`;
   };
-  const main = RESULT_ROWS.filter(([k]) => result[k] !== undefined && result[k] !== null).map(([k, label, note]) => [label, withError(k), note]);
+  const main = RESULT_ROWS.filter(([k]) => result[k] !== undefined && result[k] !== null).map(([k, label, note, errorKey]) => [label, withError(k, errorKey), note]);
   const d = result.derived || {};
   const order = Object.keys(DERIVED_LABELS);
   const rank = (k) => (order.includes(k) ? order.indexOf(k) : order.length);
