@@ -11,6 +11,8 @@
 //   the JSON. At the samples t_n = 3T/4 + nT the bottom is at y_b = 0 (to
 //   rounding), so only the settled frame (y_b = b) moves visibly.
 // - CSV holds the JSON's own numbers (lab frame), so it reads back equal.
+// - every particle format has each disk's radius d_i/2 and its |psi_6,i|
+//   (sim/order.hpp) as a column "radius" and "psi6".
 // Every double is printed with %.17g, which reads back to the same double.
 
 #include "api/json_codec.hpp"
