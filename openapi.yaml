@@ -266,8 +266,8 @@ paths:
       description: |
         A row per job, newest first, no index column: `id,state,created_at,
         finished_at,sweep_id,onset_id`, then every run parameter any listed job has
-        (as used, defaults filled in), then `J,R,Ybar,surface_height`, empty
-        until the job has succeeded. Not paged. Numbers printed with `%.17g`.
+        (as used, defaults filled in), then `J,R,Ybar,surface_height,psi6_settled,psi6_mean`,
+        empty until the job has succeeded. Not paged. Numbers printed with `%.17g`.
 
         `curl -o jobs.csv 'http://127.0.0.1:8080/v1/jobs.csv?state=succeeded'`
       parameters:
@@ -1040,10 +1040,10 @@ paths:
       summary: A sweep's results as one CSV table
       description: |
         Columns `kind`, every parameter that differs between the sweep's
-        jobs (seed apart), then `seed,job_id,state,J,R,J_std,R_std,count`.
+        jobs (seed apart), then `seed,job_id,state,J,R,J_std,R_std,count,psi6_settled,psi6_settled_std`.
         A point is one combination of the varying parameters. Each point has
         a row of `kind` `run` for each of its jobs (seed, job, state and, once
-        succeeded, its J and R), then a row of `kind` `mean` with the mean and
+        succeeded, its J, R and psi6_settled), then a row of `kind` `mean` with the mean and
         the sample standard deviation over its succeeded jobs and their
         `count`, as in the sweep's curves. Empty cells are absent values (NaN
         in pandas). Numbers printed with `%.17g`.

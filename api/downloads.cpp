@@ -210,9 +210,10 @@ Reply Downloads::sweep_table(const std::string& id) {
   Table t;
   t.columns.push_back("kind");
   t.columns.insert(t.columns.end(), varying.begin(), varying.end());
-  for (const char* c : {"seed", "job_id", "state", "J", "R", "J_std", "R_std", "count"}) t.columns.emplace_back(c);
+  for (const char* c : {"seed", "job_id", "state", "J", "R", "J_std", "R_std", "count", "psi6_settled", "psi6_settled_std"})
+    t.columns.emplace_back(c);
   for (const std::vector<Cell>& point : points) {
-    sim::SweepPoint J, R;
+    sim::SweepPoint J, R, psi6;
     for (std::size_t i : members[point]) {
       const Job& job = children[i];
       std::vector<Cell> row{std::string("run")};
@@ -220,19 +221,21 @@ Reply Downloads::sweep_table(const std::string& id) {
       row.push_back(cell_of(sim::value_of(params[i], "seed")));
       row.push_back(job.id);
       row.push_back(std::string(store::to_string(job.state)));
-      const Cell j = result_cell(job.result_json, "J"), r = result_cell(job.result_json, "R");
+      const Cell j = result_cell(job.result_json, "J"), r = result_cell(job.result_json, "R"),
+                 q = result_cell(job.result_json, "psi6_settled");
       row.push_back(j);
       row.push_back(r);
-      row.insert(row.end(), {std::monostate{}, std::monostate{}, std::monostate{}});
+      row.insert(row.end(), {std::monostate{}, std::monostate{}, std::monostate{}, q, std::monostate{}});
       t.rows.push_back(std::move(row));
       if (std::holds_alternative<double>(j)) J.values.push_back(std::get<double>(j));
       if (std::holds_alternative<double>(r)) R.values.push_back(std::get<double>(r));
+      if (std::holds_alternative<double>(q)) psi6.values.push_back(std::get<double>(q));
     }
-    const sim::PointStats j = sim::aggregate(J), r = sim::aggregate(R);
+    const sim::PointStats j = sim::aggregate(J), r = sim::aggregate(R), q = sim::aggregate(psi6);
     std::vector<Cell> row{std::string("mean")};
     row.insert(row.end(), point.begin(), point.end());
     row.insert(row.end(), {std::monostate{}, std::monostate{}, std::monostate{}, j.mean, r.mean, j.std, r.std,
-                           std::int64_t(j.count)});
+                           std::int64_t(j.count), q.mean, q.std});
     t.rows.push_back(std::move(row));
   }
   std::string body;
@@ -265,7 +268,7 @@ Reply Downloads::jobs_table(const std::optional<std::string>& state_text) {
                     [&](const sim::Params& p) { return sim::value_of(p, info.name).has_value(); }))
       names.emplace_back(info.name);
   t.columns.insert(t.columns.end(), names.begin(), names.end());
-  const char* results[] = {"J", "R", "Ybar", "surface_height"};
+  const char* results[] = {"J", "R", "Ybar", "surface_height", "psi6_settled", "psi6_mean"};
   t.columns.insert(t.columns.end(), std::begin(results), std::end(results));
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const Job& job = jobs[i];

@@ -25,10 +25,12 @@ class Downloads {
   // The flow field of a finished job (csv, vtk).
   Reply flow(const std::string& id, std::string_view suffix);
   // A row per child job (point and seed) and a row per point with the mean
-  // and sample std over its seeds; a column for every parameter that varies.
+  // and sample std over its seeds of J, R and psi6_settled; a column for
+  // every parameter that varies.
   Reply sweep_table(const std::string& id);
   // The jobs (those in `state` when given), newest first, with their
-  // parameters and, once succeeded, J, R, Ybar and the surface height.
+  // parameters and, once succeeded, J, R, Ybar, the surface height,
+  // psi6_settled and psi6_mean.
   Reply jobs_table(const std::optional<std::string>& state);
 
  private:

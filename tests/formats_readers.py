@@ -272,14 +272,14 @@ def run_checks(server, tmp):
     @check("pandas reads the sweep's table.csv: a row per job with its J and R, a mean row per point as in the curves")
     def pandas_sweep():
         df = csv("/v1/sweeps/%s/table.csv" % sweep["id"])
-        expect(list(df.columns) == ["kind", "gamma", "seed", "job_id", "state", "J", "R", "J_std", "R_std", "count"],
-               "columns " + str(list(df.columns)))
+        expect(list(df.columns) == ["kind", "gamma", "seed", "job_id", "state", "J", "R", "J_std", "R_std", "count",
+                                    "psi6_settled", "psi6_settled_std"], "columns " + str(list(df.columns)))
         curve = server.get("/v1/sweeps/" + sweep["id"])["curves"][0]
         runs, means = df[df.kind == "run"], df[df.kind == "mean"]
         expect(len(runs) == 4 and len(means) == 2, "4 runs, 2 points")
         for point, (_, mean) in zip(curve["points"], means.iterrows()):
             expect(mean["gamma"] == point["gamma"], "gamma")
-            for q in ("J", "R"):
+            for q in ("J", "R", "psi6_settled"):
                 expect(mean[q] == point[q]["mean"] and mean[q + "_std"] == point[q]["std"], q)
                 expect(mean["count"] == point[q]["count"], "count")
             rows = runs[runs.gamma == point["gamma"]]
@@ -287,6 +287,7 @@ def run_checks(server, tmp):
             for _, row in rows.iterrows():
                 result = server.get("/v1/jobs/%s/result" % row["job_id"])
                 expect(row["J"] == result["J"] and row["R"] == result["R"], "J and R of " + row["job_id"])
+                expect(row["psi6_settled"] == result["psi6_settled"], "psi6_settled of " + row["job_id"])
 
     @check("pandas reads jobs.csv?state=succeeded: a row per job, parameters and J, R equal to the JSON")
     def pandas_jobs():
@@ -295,6 +296,7 @@ def run_checks(server, tmp):
         row = df[df.id == job["id"]].iloc[0]
         result = server.get(base + "/result")
         expect(row["J"] == result["J"] and row["R"] == result["R"] and row["Ybar"] == result["Ybar"], "J, R, Ybar")
+        expect(row["psi6_settled"] == result["psi6_settled"] and row["psi6_mean"] == result["psi6_mean"], "psi6")
         for name in ("particles", "gamma", "restitution", "collision_time", "seed"):
             expect(row[name] == params[name], name)
 
