@@ -210,7 +210,8 @@ Reply Downloads::sweep_table(const std::string& id) {
   Table t;
   t.columns.push_back("kind");
   t.columns.insert(t.columns.end(), varying.begin(), varying.end());
-  for (const char* c : {"seed", "job_id", "state", "J", "R", "J_std", "R_std", "count", "psi6_settled", "psi6_settled_std"})
+  for (const char* c :
+       {"seed", "job_id", "state", "J", "R", "J_std", "R_std", "count", "psi6_settled", "psi6_settled_std"})
     t.columns.emplace_back(c);
   for (const std::vector<Cell>& point : points) {
     sim::SweepPoint J, R, psi6;

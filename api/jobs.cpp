@@ -211,10 +211,11 @@ std::optional<Problem> check_limits(const Limits& limits, const sim::Params& p) 
                                                 " snapshots; these parameters take " + std::to_string(snapshots) +
                                                 ": raise snapshot_every");
   if (double(store::snapshot_columns) * p.particles * snapshots > limits.max_snapshot_values)
-    return limit_exceeded("snapshot_every", "the snapshots of a job may hold at most " +
-                                                json(limits.max_snapshot_values).dump() +
-                                                " values (" + std::to_string(store::snapshot_columns) + " per particle each); these parameters take " +
-                                                json(double(store::snapshot_columns) * p.particles * snapshots).dump() + ": raise snapshot_every");
+    return limit_exceeded(
+        "snapshot_every",
+        "the snapshots of a job may hold at most " + json(limits.max_snapshot_values).dump() + " values (" +
+            std::to_string(store::snapshot_columns) + " per particle each); these parameters take " +
+            json(double(store::snapshot_columns) * p.particles * snapshots).dump() + ": raise snapshot_every");
   return std::nullopt;
 }
 

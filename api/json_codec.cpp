@@ -172,10 +172,18 @@ json flow_to_json(const sim::FlowField& f, const std::vector<double>& row_flow, 
 }
 
 json snapshot_to_json(const sim::Snapshot& s) {
-  return {{"index", s.index},       {"period", s.period},   {"time", s.time},
-          {"bottom_y", s.bottom_y}, {"particles", s.x.size()}, {"x", s.x},
-          {"y", s.y},               {"vx", s.vx},           {"vy", s.vy},
-          {"radius", s.radius},     {"psi6", s.psi6},       {"psi6_global", s.psi6_global},
+  return {{"index", s.index},
+          {"period", s.period},
+          {"time", s.time},
+          {"bottom_y", s.bottom_y},
+          {"particles", s.x.size()},
+          {"x", s.x},
+          {"y", s.y},
+          {"vx", s.vx},
+          {"vy", s.vy},
+          {"radius", s.radius},
+          {"psi6", s.psi6},
+          {"psi6_global", s.psi6_global},
           {"psi6_local", s.psi6_local}};
 }
 

@@ -202,10 +202,6 @@ std::vector<Tick> unit_ticks(Range r, double unit, double every) {
   return ticks;
 }
 
-}  // namespace
-
-namespace {
-
 // YlGnBu's ends and middle (ColorBrewer): every channel falls from stop to stop.
 constexpr double psi6_stops[3][3] = {{0xff, 0xff, 0xd9}, {0x41, 0xb6, 0xc4}, {0x08, 0x1d, 0x58}};
 

@@ -58,7 +58,8 @@ TEST_CASE("a VTK snapshot is POLYDATA with a vertex per particle, radius, psi6 a
 }
 
 TEST_CASE("a snapshot CSV holds the lab-frame numbers with 17 significant digits") {
-  CHECK(write("csv") == "id,x,y,vx,vy,radius,psi6\n1,1,1.5,0.25,2,1,0.5\n2,0.10000000000000001,3.25,-1,1e-300,1,0.25\n");
+  CHECK(write("csv") ==
+        "id,x,y,vx,vy,radius,psi6\n1,1,1.5,0.25,2,1,0.5\n2,0.10000000000000001,3.25,-1,1e-300,1,0.25\n");
 }
 
 TEST_CASE("each writer gives every disk its own radius and |psi_6,i|, and the dump box reaches each edge") {
@@ -66,8 +67,8 @@ TEST_CASE("each writer gives every disk its own radius and |psi_6,i|, and the du
   // others as neighbours (gaps 1.5 < 1.3 x 1.25 and 2.5 < 1.3 x 2), at 180
   // degrees, so exp(6 i theta) = 1 for both bonds; the outer ones see only
   // the middle one. psi6_local given (as sim::run gives it) is written as it is.
-  sim::Snapshot s{0, -1, 0, 0, {2, 3.5, 6}, {1, 1, 1}, {0, 0, 0}, {0, 0, 0}, {0.5, 0.75, 1.25}, 0.6, 0.6,
-                  {0.25, 0.5, 1}};
+  sim::Snapshot s{
+      0, -1, 0, 0, {2, 3.5, 6}, {1, 1, 1}, {0, 0, 0}, {0, 0, 0}, {0.5, 0.75, 1.25}, 0.6, 0.6, {0.25, 0.5, 1}};
   const sim::Params p = two_disks();
   std::string dump, vtk, csv;
   api::find_writer("dump")->particles(dump, {p, s});

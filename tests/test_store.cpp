@@ -538,8 +538,9 @@ TEST_CASE("a snapshot keeps a radius per particle beside the 4-column rows writt
   store.create_job(new_job("s"));
   const Lease s = claim(store, 1);
   // Three disks of three sizes (x, y, vx, vy, radius), and an old row of two disks without radii.
-  const Snapshot sized{{1, 0, 0.5, 0, 3, "sample"},
-                       {{3, std::int64_t(snapshot_columns)}, {0.5, 1, 0, 0, 0.45, 2, 1, 0, 0, 0.5, 3.5, 1, 0, 0, 0.55}}};
+  const Snapshot sized{
+      {1, 0, 0.5, 0, 3, "sample"},
+      {{3, std::int64_t(snapshot_columns)}, {0.5, 1, 0, 0, 0.45, 2, 1, 0, 0, 0.5, 3.5, 1, 0, 0, 0.55}}};
   const Snapshot old{{0, -1, 0, -0.1, 2, "settled"}, {{2, 4}, {0.5, 1, 0, 0, 2, 1, 0, 0}}};
   REQUIRE(store.add_snapshot(s, old));
   REQUIRE(store.add_snapshot(s, sized));

@@ -344,7 +344,8 @@ TEST_CASE("a snapshot coloured by psi6 fills darker the more ordered a disk is, 
   std::vector<std::pair<double, std::array<int, 3>>> fills;
   std::size_t i = 0;
   for (const Element& e : el)
-    if (e.attrs.count("class") && e.attrs.at("class") == "particle") fills.push_back({q.at(i++), channels(e.attrs.at("fill"))});
+    if (e.attrs.count("class") && e.attrs.at("class") == "particle")
+      fills.push_back({q.at(i++), channels(e.attrs.at("fill"))});
   REQUIRE(fills.size() == q.size());
   std::sort(fills.begin(), fills.end());
   // Every channel falls strictly as |psi_6,i| grows (the stops fall by >= 0x15 per half).
