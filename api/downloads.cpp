@@ -17,17 +17,36 @@ using store::Job;
 using store::JobState;
 using store::rfc3339;
 
-sim::Snapshot to_sim(const store::Snapshot& s) {
-  const std::size_t n = std::size_t(s.meta.particles);
-  sim::Snapshot out{int(s.meta.index), int(s.meta.period), s.meta.time, s.meta.bottom_y, {}, {}, {}, {}};
-  for (std::vector<double>* v : {&out.x, &out.y, &out.vx, &out.vy}) v->resize(n);
+store::Snapshot to_store(const sim::Snapshot& s, const sim::Params& params) {
+  const std::size_t n = s.x.size();
+  const bool sized = s.radius.size() == n;
+  store::Snapshot out{{s.index, s.period, s.time, s.bottom_y, std::int64_t(n), s.period < 0 ? "settled" : "sample"},
+                      {{std::int64_t(n), store::snapshot_columns}, std::vector<double>(store::snapshot_columns * n)}};
   for (std::size_t i = 0; i < n; ++i) {
-    out.x[i] = s.state.data[4 * i];
-    out.y[i] = s.state.data[4 * i + 1];
-    out.vx[i] = s.state.data[4 * i + 2];
-    out.vy[i] = s.state.data[4 * i + 3];
+    double* row = &out.state.data[store::snapshot_columns * i];
+    row[0] = s.x[i];
+    row[1] = s.y[i];
+    row[2] = s.vx[i];
+    row[3] = s.vy[i];
+    row[4] = sized ? s.radius[i] : params.diameter / 2;
   }
   return out;
+}
+
+sim::Snapshot to_sim(const store::Snapshot& s, const sim::Params& params) {
+  const std::size_t n = std::size_t(s.meta.particles);
+  const std::size_t columns = s.state.shape.size() == 2 ? std::size_t(s.state.shape[1]) : 0;
+  if (columns < 4 || s.state.data.size() != columns * n)
+    throw std::runtime_error("snapshot " + std::to_string(s.meta.index) + " is not particles x 4 or x 5");
+  sim::Snapshot out{int(s.meta.index), int(s.meta.period), s.meta.time, s.meta.bottom_y, {}, {}, {}, {}, {}, 0, 0, {}};
+  std::vector<double>* fields[] = {&out.x, &out.y, &out.vx, &out.vy, &out.radius};
+  // A row stored before the sizes were has no radius column: d/2, the size every disk had then.
+  if (columns == 4) out.radius.assign(n, params.diameter / 2);
+  for (std::size_t c = 0; c < std::min<std::size_t>(columns, 5); ++c) {
+    fields[c]->resize(n);
+    for (std::size_t i = 0; i < n; ++i) (*fields[c])[i] = s.state.data[columns * i + c];
+  }
+  return with_sizes_and_order(std::move(out), params);
 }
 
 namespace {
@@ -112,7 +131,7 @@ Reply Downloads::snapshot(const std::string& id, const std::string& index_text, 
   const std::optional<store::Snapshot> s = store_.get_snapshot(id, *index);
   if (!s) return Reply::of(not_found("job " + id + " has no snapshot " + std::to_string(*index)));
   const sim::Params params = job_params(*job);
-  const sim::Snapshot snap = to_sim(*s);
+  const sim::Snapshot snap = to_sim(*s, params);
   std::string body;
   w->particles(body, {params, snap});
   return file(*w, std::move(body), id + "-snapshot-" + std::to_string(*index) + "." + std::string(suffix));
@@ -137,7 +156,7 @@ Reply Downloads::trajectory(const std::string& id) {
     const std::int64_t index = frames->indices[frames->next++];
     const std::optional<store::Snapshot> s = store.get_snapshot(id, index);
     if (!s) throw std::runtime_error("snapshot " + std::to_string(index) + " of job " + id + " went away");
-    const sim::Snapshot snap = to_sim(*s);
+    const sim::Snapshot snap = to_sim(*s, frames->params);
     w.particles(out, {frames->params, snap});
     return frames->next < frames->indices.size();
   };
@@ -191,9 +210,11 @@ Reply Downloads::sweep_table(const std::string& id) {
   Table t;
   t.columns.push_back("kind");
   t.columns.insert(t.columns.end(), varying.begin(), varying.end());
-  for (const char* c : {"seed", "job_id", "state", "J", "R", "J_std", "R_std", "count"}) t.columns.emplace_back(c);
+  for (const char* c :
+       {"seed", "job_id", "state", "J", "R", "J_std", "R_std", "count", "psi6_settled", "psi6_settled_std"})
+    t.columns.emplace_back(c);
   for (const std::vector<Cell>& point : points) {
-    sim::SweepPoint J, R;
+    sim::SweepPoint J, R, psi6;
     for (std::size_t i : members[point]) {
       const Job& job = children[i];
       std::vector<Cell> row{std::string("run")};
@@ -201,19 +222,21 @@ Reply Downloads::sweep_table(const std::string& id) {
       row.push_back(cell_of(sim::value_of(params[i], "seed")));
       row.push_back(job.id);
       row.push_back(std::string(store::to_string(job.state)));
-      const Cell j = result_cell(job.result_json, "J"), r = result_cell(job.result_json, "R");
+      const Cell j = result_cell(job.result_json, "J"), r = result_cell(job.result_json, "R"),
+                 q = result_cell(job.result_json, "psi6_settled");
       row.push_back(j);
       row.push_back(r);
-      row.insert(row.end(), {std::monostate{}, std::monostate{}, std::monostate{}});
+      row.insert(row.end(), {std::monostate{}, std::monostate{}, std::monostate{}, q, std::monostate{}});
       t.rows.push_back(std::move(row));
       if (std::holds_alternative<double>(j)) J.values.push_back(std::get<double>(j));
       if (std::holds_alternative<double>(r)) R.values.push_back(std::get<double>(r));
+      if (std::holds_alternative<double>(q)) psi6.values.push_back(std::get<double>(q));
     }
-    const sim::PointStats j = sim::aggregate(J), r = sim::aggregate(R);
+    const sim::PointStats j = sim::aggregate(J), r = sim::aggregate(R), q = sim::aggregate(psi6);
     std::vector<Cell> row{std::string("mean")};
     row.insert(row.end(), point.begin(), point.end());
     row.insert(row.end(), {std::monostate{}, std::monostate{}, std::monostate{}, j.mean, r.mean, j.std, r.std,
-                           std::int64_t(j.count)});
+                           std::int64_t(j.count), q.mean, q.std});
     t.rows.push_back(std::move(row));
   }
   std::string body;
@@ -246,7 +269,7 @@ Reply Downloads::jobs_table(const std::optional<std::string>& state_text) {
                     [&](const sim::Params& p) { return sim::value_of(p, info.name).has_value(); }))
       names.emplace_back(info.name);
   t.columns.insert(t.columns.end(), names.begin(), names.end());
-  const char* results[] = {"J", "R", "Ybar", "surface_height"};
+  const char* results[] = {"J", "R", "Ybar", "surface_height", "psi6_settled", "psi6_mean"};
   t.columns.insert(t.columns.end(), std::begin(results), std::end(results));
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const Job& job = jobs[i];

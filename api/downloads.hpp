@@ -25,10 +25,12 @@ class Downloads {
   // The flow field of a finished job (csv, vtk).
   Reply flow(const std::string& id, std::string_view suffix);
   // A row per child job (point and seed) and a row per point with the mean
-  // and sample std over its seeds; a column for every parameter that varies.
+  // and sample std over its seeds of J, R and psi6_settled; a column for
+  // every parameter that varies.
   Reply sweep_table(const std::string& id);
   // The jobs (those in `state` when given), newest first, with their
-  // parameters and, once succeeded, J, R, Ybar and the surface height.
+  // parameters and, once succeeded, J, R, Ybar, the surface height,
+  // psi6_settled and psi6_mean.
   Reply jobs_table(const std::optional<std::string>& state);
 
  private:
@@ -40,7 +42,12 @@ class Downloads {
 // application/json (or a wildcard) not given a higher q.
 bool accepts_csv(std::string_view accept);
 
-// The stored form as the writers take it.
-sim::Snapshot to_sim(const store::Snapshot&);
+// A snapshot in the store's form, particles x 5 (x, y, vx, vy, radius; a
+// snapshot without radii gets d/2), and back as the writers take it, with
+// psi_6 recomputed from x, y, radius (sim::bond_order: it is not stored).
+// A row stored before the sizes has 4 columns: its radius is d/2 of the
+// job's params. Throws std::runtime_error on any other shape.
+store::Snapshot to_store(const sim::Snapshot&, const sim::Params&);
+sim::Snapshot to_sim(const store::Snapshot&, const sim::Params&);
 
 }  // namespace grainflow::api

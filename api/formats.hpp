@@ -11,6 +11,8 @@
 //   the JSON. At the samples t_n = 3T/4 + nT the bottom is at y_b = 0 (to
 //   rounding), so only the settled frame (y_b = b) moves visibly.
 // - CSV holds the JSON's own numbers (lab frame), so it reads back equal.
+// - every particle format has each disk's radius d_i/2 and its |psi_6,i|
+//   (sim/order.hpp) as a column "radius" and "psi6".
 // Every double is printed with %.17g, which reads back to the same double.
 
 #include "api/json_codec.hpp"
@@ -31,6 +33,11 @@ struct Frame {
   const sim::Params& params;      // W and d
   const sim::Snapshot& snapshot;  // by particle index
 };
+
+// The snapshot with what a writer draws filled in where it is missing: the
+// radius d/2 of every disk, and psi6, psi6_global, psi6_local by
+// sim::bond_order of x, y, radius.
+sim::Snapshot with_sizes_and_order(sim::Snapshot, const sim::Params&);
 
 // J(X,Y) per cell, the cells d wide.
 struct FlowData {
