@@ -1770,7 +1770,8 @@ components:
         psi6_settled:
           type: number
           minimum: 0
-          description: "bond-orientational order of the settled bed: the mean over disks of |psi_6,i| (docs/model.md), in [0, 1] up to rounding"
+          description: "bond-orientational order of the settled bed: the mean over disks of |psi_6,i| (docs/model.md), in [0, 1]"
+          maximum: 1
         psi6_global_settled: {type: number, minimum: 0, description: "|mean over disks of psi_6,i| of the settled bed"}
         psi6_mean: {type: number, minimum: 0, description: "the mean |psi_6,i| averaged over the measured samples t_n"}
         psi6_stderr: {type: [number, "null"], description: "standard error of psi6_mean by blocking; null with fewer than 16 samples"}
@@ -1908,15 +1909,14 @@ components:
           type: array
           items: {type: number, exclusiveMinimum: 0}
           description: "d_i / 2, one per particle (d/2 for every disk of a snapshot stored before sizes were)"
-        psi6: {type: number, minimum: 0, description: "the mean over disks of |psi_6,i| (docs/model.md)"}
+        psi6: {type: number, minimum: 0, maximum: 1, description: "the mean over disks of |psi_6,i| (docs/model.md)"}
         psi6_global: {type: number, minimum: 0, description: "|mean over disks of psi_6,i|"}
         psi6_local:
           type: array
-          items: {type: number, minimum: 0}
+          items: {type: number, minimum: 0, maximum: 1}
           description: |
             |psi_6,i|, one per particle, 0 for a disk without neighbour;
-            recomputed from x, y, radius when served. At most 1 up to rounding:
-            a perfectly ordered disk may read 1 + 2^-52.
+            recomputed from x, y, radius when served.
 
     ParamList:
       type: object

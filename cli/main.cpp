@@ -198,10 +198,6 @@ int run_command(const std::vector<std::string>& args) {
   const sim::RunResult r = sim::run(params, control);
   progress.reset();
   nlohmann::json out = api::result_to_json(r);
-  out["psi6_settled"] = r.psi6_settled;
-  out["psi6_global_settled"] = r.psi6_global_settled;
-  out["psi6_mean"] = r.psi6_mean;
-  out["psi6_stderr"] = r.psi6_stderr ? nlohmann::json(*r.psi6_stderr) : nlohmann::json(nullptr);
   out["params"] = api::params_to_json(used);
   const api::FlowErrors flow_errors{r.stats.jx_stderr, r.stats.jy_stderr, r.stats.row_flow_corrected};
   out["flow"] = api::flow_to_json(r.flow, r.row_flow, params.diameter, r.stats.valid ? &flow_errors : nullptr);

@@ -65,7 +65,9 @@ BondOrder bond_order(std::span<const double> x, std::span<const double> y, std::
   for (std::size_t i = 0; i < n; ++i) {
     if (out.neighbours[i] == 0) continue;
     const std::complex<double> psi = sum[i] / double(out.neighbours[i]);
-    out.local[i] = std::abs(psi);
+    // |psi_6,i| of six neighbours at exactly 60 degrees can round to
+    // 1 + 2^-52; the order parameter is bounded by 1.
+    out.local[i] = std::min(1.0, std::abs(psi));
     local_sum += out.local[i];
     total += psi;
   }
