@@ -184,6 +184,21 @@ HingeFit fit_hinge(const std::vector<double>& gamma, const std::vector<double>& 
 
 namespace {
 
+// The band from the Gamma_c of the resamples that rise; both ends at the
+// fit's Gamma_c when none does.
+void set_band(OnsetEstimate& est, std::vector<double> gamma_cs) {
+  est.resamples_with_rise = int(gamma_cs.size());
+  if (gamma_cs.empty()) {
+    est.gamma_c_p16 = est.gamma_c_p84 = est.fit.gamma_c;
+  } else {
+    est.gamma_c_std = sample_std(gamma_cs);
+    std::sort(gamma_cs.begin(), gamma_cs.end());
+    est.gamma_c_p16 = percentile(gamma_cs, 0.16);
+    est.gamma_c_p84 = percentile(gamma_cs, 0.84);
+  }
+  est.gamma_c_samples = std::move(gamma_cs);
+}
+
 // Steps 1-3 of the hinge method (the top of onset.hpp) on the points' means,
 // with weights w (empty: unweighted) and resample(rng, out) drawing one
 // bootstrap resample of the means. known_errors: the weights are 1 / sigma^2,
@@ -210,16 +225,7 @@ void fit_and_bootstrap(OnsetEstimate& est, const std::vector<double>& gamma, con
     if (rises(f)) gamma_cs.push_back(f.gamma_c);
   }
 
-  est.resamples_with_rise = int(gamma_cs.size());
-  if (gamma_cs.empty()) {
-    est.gamma_c_p16 = est.gamma_c_p84 = est.fit.gamma_c;
-  } else {
-    est.gamma_c_std = sample_std(gamma_cs);
-    std::sort(gamma_cs.begin(), gamma_cs.end());
-    est.gamma_c_p16 = percentile(gamma_cs, 0.16);
-    est.gamma_c_p84 = percentile(gamma_cs, 0.84);
-  }
-  est.gamma_c_samples = std::move(gamma_cs);
+  set_band(est, std::move(gamma_cs));
 
   // The least-squares standard error of A at the fitted Gamma_c, with three
   // fitted parameters (J0, A, Gamma_c).
@@ -278,33 +284,122 @@ OnsetEstimate estimate_onset(const std::vector<SweepPoint>& points, const OnsetO
   return est;
 }
 
-CorrectedOnsetEstimate estimate_onset_corrected(const std::vector<CorrectedPoint>& points, const OnsetOptions& opt) {
-  std::vector<double> gamma, means, errors;
+namespace {
+
+// The seed means of J2_corrected with their standard errors and weights
+// (1 / stderr^2, a stderr of 0 counting as the sweep's smallest positive
+// one), in the order of the points with data.
+struct CorrectedMeans {
+  std::vector<double> gamma, means, errors, w;
+};
+
+CorrectedMeans corrected_means(const std::vector<CorrectedPoint>& points) {
+  CorrectedMeans c;
   for (const auto& p : points) {
     if (p.J2.empty()) continue;
     const SeedMean m = seed_mean(p.J2, p.J2_stderr);
-    gamma.push_back(p.gamma);
-    means.push_back(m.mean);
-    errors.push_back(m.stderr_of_mean);
+    c.gamma.push_back(p.gamma);
+    c.means.push_back(m.mean);
+    c.errors.push_back(m.stderr_of_mean);
   }
-  CorrectedOnsetEstimate est;
-  if (too_few_gammas(gamma, est)) return est;
-  const std::size_t n = means.size();
-  for (std::size_t i = n; i-- > 0;) {
-    if (!(means[i] > 2 * errors[i])) break;
-    est.has_first_significant = true;
-    est.first_significant = gamma[i];
-  }
-
   double floor = 0;
-  for (double e : errors)
+  for (double e : c.errors)
     if (e > 0 && (floor == 0 || e < floor)) floor = e;
   if (floor == 0) floor = 1;
-  std::vector<double> w(n);
-  for (std::size_t i = 0; i < n; ++i) w[i] = 1 / std::pow(std::max(errors[i], floor), 2);
-  fit_and_bootstrap(est, gamma, means, w, opt, true, [&](std::mt19937_64& rng, std::vector<double>& out) {
-    for (std::size_t i = 0; i < n; ++i) out[i] = means[i] + errors[i] * normal(rng);
+  for (double e : c.errors) c.w.push_back(1 / std::pow(std::max(e, floor), 2));
+  return c;
+}
+
+void first_significant(const CorrectedMeans& c, CorrectedOnsetEstimate& est) {
+  for (std::size_t i = c.means.size(); i-- > 0;) {
+    if (!(c.means[i] > 2 * c.errors[i])) break;
+    est.has_first_significant = true;
+    est.first_significant = c.gamma[i];
+  }
+}
+
+// The weighted hinge and its parametric bootstrap: every resample draws each
+// point's mean from N(mean, stderr^2).
+void corrected_fit(OnsetEstimate& est, const CorrectedMeans& c, const OnsetOptions& opt) {
+  fit_and_bootstrap(est, c.gamma, c.means, c.w, opt, true, [&](std::mt19937_64& rng, std::vector<double>& out) {
+    for (std::size_t i = 0; i < c.means.size(); ++i) out[i] = c.means[i] + c.errors[i] * normal(rng);
   });
+}
+
+// The points with Gamma <= upper.
+CorrectedMeans up_to(const CorrectedMeans& c, double upper) {
+  CorrectedMeans s;
+  for (std::size_t i = 0; i < c.gamma.size(); ++i)
+    if (c.gamma[i] <= upper) {
+      s.gamma.push_back(c.gamma[i]);
+      s.means.push_back(c.means[i]);
+      s.errors.push_back(c.errors[i]);
+      s.w.push_back(c.w[i]);
+    }
+  return s;
+}
+
+}  // namespace
+
+CorrectedOnsetEstimate estimate_onset_corrected(const std::vector<CorrectedPoint>& points, const OnsetOptions& opt) {
+  const CorrectedMeans c = corrected_means(points);
+  CorrectedOnsetEstimate est;
+  if (too_few_gammas(c.gamma, est)) return est;
+  first_significant(c, est);
+  corrected_fit(est, c, opt);
+  return est;
+}
+
+CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>& points, const OnsetOptions& opt) {
+  const CorrectedMeans c = corrected_means(points);
+  CorrectedOnsetEstimate est;
+  if (too_few_gammas(c.gamma, est)) return est;
+  first_significant(c, est);
+
+  // Each candidate cut-off's fit with its share of the resamples, from its
+  // own stream; a cut-off counts when its fit finds a significant rise seen
+  // at min_above Gammas or more above the kink.
+  const std::set<double> distinct(c.gamma.begin(), c.gamma.end());
+  const int k_max = std::max(1, opt.cutoffs);
+  OnsetOptions each = opt;
+  each.resamples = (opt.resamples + k_max - 1) / k_max;
+  std::vector<OnsetEstimate> fits;
+  for (double upper : distinct) {
+    if (int(fits.size()) >= k_max) break;
+    const CorrectedMeans s = up_to(c, upper);
+    if (std::set<double>(s.gamma.begin(), s.gamma.end()).size() < 3) continue;
+    OnsetEstimate f;
+    each.seed = opt.seed + std::uint64_t(est.cutoffs.size());
+    corrected_fit(f, s, each);
+    const double kink = f.fit.gamma_c;
+    const auto above = std::count_if(distinct.begin(), distinct.end(), [&](double g) { return g > kink && g <= upper; });
+    if (!f.found || above < opt.min_above) continue;
+    est.cutoffs.push_back(upper);
+    fits.push_back(std::move(f));
+  }
+  if (fits.empty()) {
+    OnsetEstimate f;
+    corrected_fit(f, c, opt);
+    est.cutoffs.push_back(*distinct.rbegin());
+    fits.push_back(std::move(f));
+  }
+  const int k = int(fits.size());
+  std::vector<double> pooled;
+  for (const OnsetEstimate& f : fits) {
+    est.cutoff_gamma_c.push_back(f.fit.gamma_c);
+    pooled.insert(pooled.end(), f.gamma_c_samples.begin(), f.gamma_c_samples.end());
+  }
+  // The median cut-off by its Gamma_c (the lower middle of an even count).
+  std::vector<int> order(static_cast<std::size_t>(k));
+  for (int i = 0; i < k; ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return est.cutoff_gamma_c[a] < est.cutoff_gamma_c[b]; });
+  const OnsetEstimate& median = fits[order[(k - 1) / 2]];
+  est.fit = median.fit;
+  est.found = median.found;
+  est.reason = median.reason;
+  est.slope_sigma = median.slope_sigma;
+
+  set_band(est, std::move(pooled));
   return est;
 }
 

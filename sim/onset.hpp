@@ -44,6 +44,21 @@
 // not move the answer. The band: a parametric bootstrap, each resample
 // drawing every point's mean from N(mean, stderr^2) and fitting again;
 // 16th-84th percentiles over the resamples that rise.
+//
+// The method "hinge_J2_window" (estimate_onset_windowed, docs/statistics.md,
+// "Model error") is hinge_J2_corrected fitted only to the points up to an
+// upper cut-off U near the onset, with the band pooled over several cut-offs.
+// J2_corrected rises faster than linearly above the onset, so points far
+// above it pull a straight hinge's kink upwards, and by how much depends on
+// where the points are: a statistical band alone then misstates Gamma_c's
+// uncertainty. The cut-offs are the `cutoffs` smallest measured Gammas U for
+// which the fit on the points Gamma <= U has at least `min_above` distinct
+// Gammas above its kink (fewer than that and the rise is a line through one
+// point); below the onset the hinge's flat part is the model, so no lower
+// cut-off. Gamma_c is the median of the cut-offs' fits; the band pools
+// resamples/cutoffs parametric-bootstrap resamples of each cut-off, so it
+// holds the spread over the fit range (the model error) as well as the
+// points' noise.
 
 #include <cstdint>
 #include <string>
@@ -112,6 +127,10 @@ struct OnsetOptions {
   std::uint64_t seed = 20260101;  // of the bootstrap's std::mt19937_64
   double z = 3.0;                 // significance of the rise, in sigma_A
   int grid_points = 400;          // Gamma_c candidates before the golden-section search
+  // hinge_J2_window only: how many upper cut-offs, and the distinct Gammas
+  // each fit needs above its kink.
+  int cutoffs = 3;
+  int min_above = 2;
 };
 
 struct OnsetEstimate {
@@ -146,6 +165,10 @@ struct CorrectedOnsetEstimate : OnsetEstimate {
   // 2 of its standard errors; absent when the highest point does not.
   bool has_first_significant = false;
   double first_significant = 0;
+  // hinge_J2_window only (empty for hinge_J2_corrected): the upper cut-offs
+  // U of the fits pooled in the band, in increasing order, and the Gamma_c
+  // fitted to the points up to each.
+  std::vector<double> cutoffs, cutoff_gamma_c;
 };
 
 // hinge_J2_corrected (see the top of this file). The weights are
@@ -155,5 +178,12 @@ struct CorrectedOnsetEstimate : OnsetEstimate {
 // bootstrap's and the weighted least squares' (scaled by the reduced
 // chi^2 when it exceeds 1).
 CorrectedOnsetEstimate estimate_onset_corrected(const std::vector<CorrectedPoint>&, const OnsetOptions& = {});
+
+// hinge_J2_window (see the top of this file). fit, found, reason and
+// slope_sigma are those of the median cut-off's fit; the band, std,
+// resamples_with_rise and gamma_c_samples pool all cut-offs. When no
+// cut-off has min_above Gammas above its kink, the one cut-off is the
+// largest Gamma (every point: hinge_J2_corrected with its resamples).
+CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>&, const OnsetOptions& = {});
 
 }  // namespace grainflow::sim

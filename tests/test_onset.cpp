@@ -280,3 +280,137 @@ TEST_CASE("hinge_J2_corrected of pure noise finds no onset") {
   }
   CHECK_FALSE(estimate_onset_corrected(points).found);
 }
+
+namespace {
+
+// J2 = 3 h + 3 h^2, h = max(0, Gamma - 1.43): a hinge with curvature above
+// the onset, like the simulation's J2_corrected at the paper's parameters
+// (0.56 at Gamma = 1.6, 1.5 at 1.8, 2.8 at 2.0; docs/statistics.md). Each
+// seed scatters about it by sigma = 0.002 + 0.08 sqrt(J2) (0.04 at 1.5, 0.06
+// at 1.6: the 2-seed runs of 200 + 400 periods), which it states as its error.
+std::vector<CorrectedPoint> curved_onset(const std::vector<double>& gammas, int seeds, std::uint64_t noise_seed) {
+  std::mt19937_64 rng(noise_seed);
+  std::normal_distribution<double> unit(0, 1);
+  std::vector<CorrectedPoint> out;
+  for (double g : gammas) {
+    const double h = std::max(0.0, g - 1.43), truth = 3 * h + 3 * h * h, sigma = 0.002 + 0.08 * std::sqrt(truth);
+    CorrectedPoint p{g, {}, {}};
+    for (int s = 0; s < seeds; ++s) p.J2.push_back(truth + sigma * unit(rng)), p.J2_stderr.push_back(sigma);
+    out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<double> grid(double from, double to, double step) {
+  std::vector<double> g;
+  for (int k = 0; from + k * step <= to + 1e-9; ++k) g.push_back(std::round((from + k * step) * 1e9) / 1e9);
+  return g;
+}
+
+double half_band(const OnsetEstimate& e) { return (e.gamma_c_p84 - e.gamma_c_p16) / 2; }
+
+// Over 60 noise draws of the curved onset on three placements (grids of 0.1
+// and 0.05 over 1.0-2.0, and an adaptive study's points clustered at the
+// kink), how often the truth lies within 2 half-bands of the estimate, and
+// how often each placement's estimate lies within 2 combined half-bands of
+// the next one's.
+struct PlacementAgreement {
+  int truth_within[3] = {0, 0, 0}, agree_with_next[3] = {0, 0, 0};
+};
+
+template <class Estimator>
+PlacementAgreement placement_agreement(Estimator estimate) {
+  const std::vector<double> placements[3] = {
+      grid(1.0, 2.0, 0.1), grid(1.0, 2.0, 0.05), {1.0, 1.2, 1.4, 1.41, 1.435, 1.45, 1.48, 1.51, 1.6, 1.8, 2.0}};
+  PlacementAgreement out;
+  for (std::uint64_t draw = 1; draw <= 60; ++draw) {
+    CorrectedOnsetEstimate e[3];
+    for (int p = 0; p < 3; ++p) {
+      e[p] = estimate(curved_onset(placements[p], 2, draw * 10 + std::uint64_t(p)));
+      REQUIRE(e[p].found);
+      out.truth_within[p] += std::abs(e[p].fit.gamma_c - 1.43) < 2 * half_band(e[p]);
+    }
+    for (int p = 0; p < 3; ++p) {
+      const int q = (p + 1) % 3;
+      out.agree_with_next[p] +=
+          std::abs(e[p].fit.gamma_c - e[q].fit.gamma_c) < 2 * std::hypot(half_band(e[p]), half_band(e[q]));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("hinge_J2_window on a curved rise: the estimate does not move with the placement beyond its band") {
+  // Measured: the truth within 2 half-bands in 55, 57, 58 of 60 draws and
+  // the placements agreeing in 59, 59, 55 (a 2-sigma band holds ~95%, 57 of
+  // 60); 50 leaves room for the bootstrap's own noise.
+  const PlacementAgreement w =
+      placement_agreement([](const std::vector<CorrectedPoint>& p) { return estimate_onset_windowed(p); });
+  for (int p = 0; p < 3; ++p) {
+    CHECK(w.truth_within[p] >= 50);
+    CHECK(w.agree_with_next[p] >= 50);
+  }
+}
+
+TEST_CASE("hinge_J2_corrected on a curved rise moves with the placement beyond its band") {
+  // What hinge_J2_window is for: fitted to every point, the far-above
+  // curvature puts the kink late by 0.031 on the 0.1 grid (the truth within
+  // 2 half-bands in 1 of 60 draws), by 0.010 on the clustered points, and
+  // the clustered and 0.1-grid estimates agree in 19 of 60.
+  const PlacementAgreement h =
+      placement_agreement([](const std::vector<CorrectedPoint>& p) { return estimate_onset_corrected(p); });
+  CHECK(h.truth_within[0] < 10);
+  CHECK(h.agree_with_next[2] < 40);
+}
+
+TEST_CASE("hinge_J2_window fits up to the smallest cut-offs with a significant rise seen at 2 Gammas above the kink") {
+  // A straight hinge, J2 = 3 (Gamma - 1.43)+, on the 0.1 grid: up to 1.5
+  // only one point is above the kink, which a line through it cannot place
+  // (every kink in [1.4, 1.5) fits); 1.6, 1.7 and 1.8 are the cut-offs, and
+  // each finds 1.43.
+  std::vector<CorrectedPoint> points;
+  for (double g : grid(1.0, 2.0, 0.1)) points.push_back({g, {3 * std::max(0.0, g - 1.43)}, {0.001}});
+  const CorrectedOnsetEstimate e = estimate_onset_windowed(points);
+  REQUIRE(e.found);
+  REQUIRE(e.cutoffs.size() == 3);
+  CHECK(e.cutoffs[0] == doctest::Approx(1.6));
+  CHECK(e.cutoffs[2] == doctest::Approx(1.8));
+  for (double gc : e.cutoff_gamma_c) CHECK(gc == doctest::Approx(1.43).epsilon(1e-6));
+  CHECK(e.fit.gamma_c == doctest::Approx(1.43).epsilon(1e-6));
+  // The noise (0.001 on a slope of 3) moves the kink by ~3e-4.
+  CHECK(e.gamma_c_p84 - e.gamma_c_p16 < 0.002);
+}
+
+TEST_CASE("hinge_J2_window with no cut-off short of the top fits every point, as hinge_J2_corrected") {
+  // Only the top point is above the onset: no cut-off has 2 above its kink.
+  std::vector<CorrectedPoint> points;
+  for (double g : {1.0, 1.1, 1.2, 1.3, 1.4}) points.push_back({g, {g > 1.35 ? 0.5 : 0.0, 0.01}, {0.01, 0.01}});
+  const CorrectedOnsetEstimate w = estimate_onset_windowed(points), h = estimate_onset_corrected(points);
+  REQUIRE(w.cutoffs == std::vector<double>{1.4});
+  CHECK(w.fit.gamma_c == h.fit.gamma_c);
+  CHECK(w.found == h.found);
+}
+
+TEST_CASE("hinge_J2_window of pure noise finds no onset") {
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> noise(0, 0.05);
+  std::vector<CorrectedPoint> points;
+  for (int k = 0; k <= 10; ++k) {
+    CorrectedPoint p{1.0 + 0.1 * k, {}, {}};
+    for (int s = 0; s < 3; ++s) p.J2.push_back(noise(rng)), p.J2_stderr.push_back(0.05);
+    points.push_back(p);
+  }
+  CHECK_FALSE(estimate_onset_windowed(points).found);
+}
+
+TEST_CASE("hinge_J2_window finds the same Gamma_c at 400 and 3200 periods") {
+  const Lengths short_runs = onset_at_length(400, 1), long_runs = onset_at_length(3200, 2);
+  const CorrectedOnsetEstimate s = estimate_onset_windowed(short_runs.corrected),
+                               l = estimate_onset_windowed(long_runs.corrected);
+  REQUIRE(s.found);
+  REQUIRE(l.found);
+  CHECK(std::abs(s.fit.gamma_c - 1.25) < 3 * s.gamma_c_std);
+  CHECK(std::abs(l.fit.gamma_c - 1.25) < 3 * l.gamma_c_std);
+  CHECK(std::abs(s.fit.gamma_c - l.fit.gamma_c) < 3 * std::hypot(s.gamma_c_std, l.gamma_c_std));
+}
