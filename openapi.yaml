@@ -1063,9 +1063,10 @@ paths:
         all its runs have finished, places the next round of runs where
         they shrink the Gamma_c band most (at quantiles of the bootstrap
         distribution of Gamma_c; a quantile on a measured Gamma adds seeds
-        there), until the band (16th-84th percentiles, method
-        hinge_J2_corrected) is at most `tolerance` wide with measured points
-        within `tolerance` on both sides of Gamma_c, or the budget is spent
+        there), until the band (16th-84th percentiles, `method`, default
+        hinge_J2_window) is at most `tolerance` wide with measured points
+        within `tolerance` on both sides of Gamma_c and Gamma_c moved by at
+        most `tolerance` / 2 since the previous round, or the budget is spent
         (docs/statistics.md, "The adaptive onset study"). Each run is an
         ordinary job of `base` with its gamma and seed, checked against the
         same limits; the study and every decision are kept in the database,
@@ -1906,9 +1907,9 @@ components:
           items: {type: integer, minimum: 0}
         onset_method:
           type: string
-          enum: [hinge_J2_corrected, hinge_J]
-          default: hinge_J2_corrected
-          description: Which method's estimate `gamma_c` is (both are in `gamma_c_methods`; docs/statistics.md).
+          enum: [hinge_J2_window, hinge_J2_corrected, hinge_J]
+          default: hinge_J2_window
+          description: Which method's estimate `gamma_c` is (all are in `gamma_c_methods`; docs/statistics.md).
 
     Sweep:
       type: object
@@ -1935,7 +1936,7 @@ components:
             seeds: {type: array, items: {type: integer}}
             restitution: {type: array, items: {type: number}}
             collision_time: {type: array, items: {type: number}}
-            onset_method: {type: string, enum: [hinge_J2_corrected, hinge_J], description: "present when the request gave it"}
+            onset_method: {type: string, enum: [hinge_J2_window, hinge_J2_corrected, hinge_J], description: "present when the request gave it"}
         progress:
           type: object
           required: [fraction, jobs_total, jobs_finished, jobs_by_state]
@@ -2002,21 +2003,28 @@ components:
           $ref: "#/components/schemas/GammaC"
           description: |
             The onset of convection by the sweep's onset_method (default
-            hinge_J2_corrected). null until the sweep has succeeded, or with one
+            hinge_J2_window). null until the sweep has succeeded, or with one
             gamma only.
         gamma_c_methods:
           type: [object, "null"]
           description: The estimate of every method, by name; null when gamma_c is.
-          required: [hinge_J2_corrected, hinge_J]
+          required: [hinge_J2_window, hinge_J2_corrected, hinge_J]
           additionalProperties: false
           properties:
+            hinge_J2_window: {$ref: "#/components/schemas/GammaC"}
             hinge_J2_corrected: {$ref: "#/components/schemas/GammaC"}
             hinge_J: {$ref: "#/components/schemas/GammaC"}
 
     GammaC:
       type: [object, "null"]
       description: |
-        An estimate of Gamma_c. hinge_J2_corrected: J2_corrected = J0 + A max(0,
+        An estimate of Gamma_c. hinge_J2_window (the default): the
+        hinge_J2_corrected fit on the points up to each of the 3 smallest
+        upper cut-offs whose fit has a significant rise seen at 2 or more
+        Gammas above the kink, `value` the median cut-off's Gamma_c, the band
+        pooled over the cut-offs' bootstraps, so that it holds the fit
+        range's model error (J2_corrected rises faster than linearly above
+        the onset) as well as the noise. hinge_J2_corrected: J2_corrected = J0 + A max(0,
         Gamma - Gamma_c) fitted to the seed means of the noise-corrected J^2,
         weighted by 1/stderr^2, its band the 16th-84th percentiles of a
         parametric bootstrap of the point means from their standard errors; it
@@ -2029,7 +2037,7 @@ components:
       additionalProperties: false
       properties:
         found: {type: boolean}
-        method: {type: string, enum: [hinge_J2_corrected, hinge_J]}
+        method: {type: string, enum: [hinge_J2_window, hinge_J2_corrected, hinge_J]}
         description: {type: string}
         reason: {type: string, description: "why no onset was found; empty when found"}
         value: {type: number}
@@ -2040,7 +2048,9 @@ components:
         slope: {type: number}
         first_significant_gamma:
           type: [number, "null"]
-          description: hinge_J2_corrected only; the lowest Gamma from which every point's mean J2_corrected exceeds 2 standard errors
+          description: hinge_J2_window and hinge_J2_corrected; the lowest Gamma from which every point's mean J2_corrected exceeds 2 standard errors
+        cutoffs: {type: array, items: {type: number}, description: "hinge_J2_window only: the upper cut-offs of the pooled fits, increasing"}
+        cutoff_gamma_c: {type: array, items: {type: number}, description: "hinge_J2_window only: Gamma_c fitted to the points up to each cut-off"}
 
     SeedStats:
       type: object
@@ -2094,6 +2104,11 @@ components:
           default: 0.02
           description: The widest band (p84 - p16) of Gamma_c that ends the study; at most gamma.to - gamma.from.
         runs_per_round: {type: integer, minimum: 1, maximum: 100, description: "runs placed per round, at least seeds; default 3 x seeds"}
+        method:
+          type: string
+          enum: [hinge_J2_window, hinge_J2_corrected]
+          default: hinge_J2_window
+          description: The Gamma_c estimator the study follows (GammaC; docs/statistics.md, "Model error").
         budget:
           type: object
           additionalProperties: false
@@ -2142,7 +2157,7 @@ components:
               properties:
                 max_runs: {type: integer}
                 max_particle_steps: {type: [number, "null"]}
-            method: {type: string, enum: [hinge_J2_corrected]}
+            method: {type: string, enum: [hinge_J2_window, hinge_J2_corrected], description: "studies stored before the choice say hinge_J2_corrected"}
         progress:
           type: object
           required: [rounds, runs_total, runs_finished, runs_by_state, max_runs, particle_steps, max_particle_steps]
@@ -2234,14 +2249,16 @@ components:
     OnsetEstimate:
       type: [object, "null"]
       description: |
-        Gamma_c by hinge_J2_corrected (as GammaC) over the points so far;
+        Gamma_c by the study's method (as GammaC) over the points so far;
         `width` = p84 - p16 when found; `bracketed`: measured points lie
-        within the tolerance of Gamma_c on both sides.
+        within the tolerance of Gamma_c on both sides; `stable`: Gamma_c is
+        within tolerance / 2 of the previous round's (absent in rounds
+        decided before the rule).
       required: [found, method, reason, bracketed]
       additionalProperties: false
       properties:
         found: {type: boolean}
-        method: {type: string, enum: [hinge_J2_corrected]}
+        method: {type: string, enum: [hinge_J2_window, hinge_J2_corrected]}
         reason: {type: string}
         value: {type: number}
         std: {type: number}
@@ -2251,6 +2268,10 @@ components:
         J0: {type: number}
         slope: {type: number}
         bracketed: {type: boolean}
+        stable: {type: boolean}
+        first_significant_gamma: {type: [number, "null"]}
+        cutoffs: {type: array, items: {type: number}, description: "hinge_J2_window: the upper cut-offs of the pooled fits"}
+        cutoff_gamma_c: {type: array, items: {type: number}, description: "hinge_J2_window: Gamma_c fitted up to each cut-off"}
 
     OnsetList:
       type: object

@@ -21,6 +21,9 @@ namespace {
 
 constexpr int max_seeds = 20, max_points = 50, max_runs_per_round = 100;
 constexpr double min_tolerance = 0.001, max_particle_steps_budget = 1e18;
+// The estimators a study can follow; the first is the default. Studies
+// stored before the choice name hinge_J2_corrected and keep it.
+constexpr const char* study_methods[] = {"hinge_J2_window", "hinge_J2_corrected"};
 
 // A study's request, defaults filled in, as spec_json keeps it.
 struct Spec {
@@ -29,8 +32,11 @@ struct Spec {
   int points = 6, seeds = 2, runs_per_round = 6, max_runs = 200;
   double tolerance = 0.02;
   std::optional<double> max_particle_steps;
+  std::string method = study_methods[0];
 
-  sim::StudySettings settings() const { return {from, to, tolerance, seeds, runs_per_round}; }
+  sim::StudySettings settings() const {
+    return {from, to, tolerance, seeds, runs_per_round, method == "hinge_J2_window"};
+  }
   json to_json() const {
     return {{"base", base},
             {"gamma", {{"from", from}, {"to", to}, {"points", points}}},
@@ -40,7 +46,7 @@ struct Spec {
             {"budget",
              {{"max_runs", max_runs},
               {"max_particle_steps", max_particle_steps ? json(*max_particle_steps) : json(nullptr)}}},
-            {"method", "hinge_J2_corrected"}};
+            {"method", method}};
   }
   static Spec from_json(const json& j) {
     Spec s;
@@ -54,6 +60,7 @@ struct Spec {
     s.max_runs = j["budget"]["max_runs"];
     if (j["budget"]["max_particle_steps"].is_number())
       s.max_particle_steps = j["budget"]["max_particle_steps"].get<double>();
+    s.method = j.value("method", std::string("hinge_J2_corrected"));
     return s;
   }
 };
@@ -117,12 +124,21 @@ double particle_steps(const std::vector<Job>& children) {
   return total;
 }
 
-json estimate_json(const sim::StudyDecision& d) {
-  json g = onset_json(d.estimate, "hinge_J2_corrected");
+json estimate_json(const sim::StudyDecision& d, const std::string& method) {
+  json g = onset_json(d.estimate, method);
   g.erase("description");
   if (d.estimate.found) g["width"] = d.band_width;
   g["bracketed"] = d.bracketed;
+  g["stable"] = d.stable;
   return g;
+}
+
+// The Gamma_c of the last round decided, when it found an onset.
+std::optional<double> previous_gamma_c(const json& history) {
+  if (history.empty()) return std::nullopt;
+  const json& g = history.back().value("gamma_c", json(nullptr));
+  if (!g.is_object() || !g.value("found", false) || !g.contains("value")) return std::nullopt;
+  return g["value"].get<double>();
 }
 
 // The runs the budget still allows: the rest of max_runs, and of
@@ -157,9 +173,9 @@ int advance_one(store::JobStore& store, const std::string& id) {
     round.finished_state = "failed";
   } else {
     const std::map<double, std::vector<const Job*>> points = by_gamma(children);
-    const sim::StudyDecision d =
-        sim::plan_next_round(corrected_points(points), spec.settings(), runs_left(spec, children, spent));
-    entry["gamma_c"] = estimate_json(d);
+    const sim::StudyDecision d = sim::plan_next_round(corrected_points(points), spec.settings(),
+                                                      runs_left(spec, children, spent), previous_gamma_c(history));
+    entry["gamma_c"] = estimate_json(d, spec.method);
     entry["reason"] = d.reason;
     entry["stop"] = d.stop == sim::StudyStop::none ? json(nullptr) : json(sim::to_string(d.stop));
     json next = json::array();
@@ -226,7 +242,7 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
                                          "the body must be a JSON object: {\"base\": {...}, \"gamma\": {\"from\": 1.0, "
                                          "\"to\": 2.0}, \"tolerance\": 0.02, \"budget\": {\"max_runs\": 100}}"}}));
   std::vector<sim::FieldError> errors;
-  unknown_members(doc, "", {"base", "gamma", "seeds", "tolerance", "budget", "runs_per_round"}, errors);
+  unknown_members(doc, "", {"base", "gamma", "seeds", "tolerance", "budget", "runs_per_round", "method"}, errors);
   Spec spec;
   spec.base = doc.value("base", json::object());
   if (!spec.base.is_object()) errors.push_back({"base", "must be an object of run parameters"});
@@ -252,6 +268,13 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
     integer_member(gamma, "points", "gamma.points", 3, max_points, spec.points, errors);
   }
   integer_member(doc, "seeds", "seeds", 1, max_seeds, spec.seeds, errors);
+  if (doc.contains("method")) {
+    const json& m = doc["method"];
+    if (!m.is_string() ||
+        std::find(std::begin(study_methods), std::end(study_methods), m.get<std::string>()) == std::end(study_methods))
+      errors.push_back({"method", "must be \"hinge_J2_window\" (the default) or \"hinge_J2_corrected\""});
+    else spec.method = m;
+  }
   spec.runs_per_round = 3 * spec.seeds;
   integer_member(doc, "runs_per_round", "runs_per_round", spec.seeds, std::max(spec.seeds, max_runs_per_round),
                  spec.runs_per_round, errors);

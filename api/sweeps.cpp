@@ -75,7 +75,7 @@ std::vector<json> axis_values(const json& v, const std::string& name, bool integ
   return out;
 }
 
-constexpr const char* onset_methods[] = {"hinge_J2_corrected", "hinge_J"};
+constexpr const char* onset_methods[] = {"hinge_J2_window", "hinge_J2_corrected", "hinge_J"};
 
 // The method a sweep's gamma_c follows; sweeps from before the choice
 // existed take the default.
@@ -150,6 +150,12 @@ json onset_json(const sim::OnsetEstimate& est, const std::string& method) {
     g["description"] =
         "hinge fit J = J0 + A max(0, Gamma - Gamma_c) to the seed means of J, unweighted; bootstrap over seeds. "
         "J carries the finite-run noise, so this Gamma_c moves with the run length";
+  else if (method == "hinge_J2_window")
+    g["description"] =
+        "the hinge_J2_corrected fit on the points up to each of the 3 smallest upper cut-offs whose fit has a "
+        "significant rise seen at 2 or more Gammas above the kink; value: the median cut-off's Gamma_c; band: "
+        "16th-84th percentiles of the parametric bootstrap pooled over the cut-offs, so it holds the fit range's "
+        "model error as well as the noise (docs/statistics.md)";
   else
     g["description"] =
         "hinge fit J2_corrected = J0 + A max(0, Gamma - Gamma_c) to the seed means of the noise-corrected J^2, "
@@ -162,6 +168,16 @@ json onset_json(const sim::OnsetEstimate& est, const std::string& method) {
     g["p84"] = est.gamma_c_p84;
     g["J0"] = est.fit.j0;
     g["slope"] = est.fit.slope;
+  }
+  return g;
+}
+
+json onset_json(const sim::CorrectedOnsetEstimate& est, const std::string& method) {
+  json g = onset_json(static_cast<const sim::OnsetEstimate&>(est), method);
+  g["first_significant_gamma"] = est.has_first_significant ? json(est.first_significant) : json(nullptr);
+  if (!est.cutoffs.empty()) {
+    g["cutoffs"] = est.cutoffs;
+    g["cutoff_gamma_c"] = est.cutoff_gamma_c;
   }
   return g;
 }
@@ -201,7 +217,8 @@ Reply SweepService::create(const std::string& body, const std::optional<std::str
   const json method = doc.value("onset_method", json(onset_methods[0]));
   if (!method.is_string() || std::find(std::begin(onset_methods), std::end(onset_methods), method.get<std::string>()) ==
                                  std::end(onset_methods))
-    errors.push_back({"onset_method", "must be \"hinge_J2_corrected\" (the default) or \"hinge_J\""});
+    errors.push_back(
+        {"onset_method", "must be \"hinge_J2_window\" (the default), \"hinge_J2_corrected\" or \"hinge_J\""});
   const json base = doc.value("base", json::object());
   if (!base.is_object()) errors.push_back({"base", "must be an object of run parameters"});
 
@@ -362,11 +379,10 @@ json SweepService::sweep_to_json(const store::Sweep& sweep, bool with_curves) {
     }
     json gamma_c = nullptr, methods = nullptr;
     if (state == "succeeded" && c.by_gamma.size() > 1) {
-      const sim::CorrectedOnsetEstimate corrected = sim::estimate_onset_corrected(corrected_points);
-      methods = {{"hinge_J2_corrected", onset_json(corrected, "hinge_J2_corrected")},
-                 {"hinge_J", onset_json(sim::estimate_onset(onset_points), "hinge_J")}};
-      methods["hinge_J2_corrected"]["first_significant_gamma"] =
-          corrected.has_first_significant ? json(corrected.first_significant) : json(nullptr);
+      methods = {
+          {"hinge_J2_window", onset_json(sim::estimate_onset_windowed(corrected_points), "hinge_J2_window")},
+          {"hinge_J2_corrected", onset_json(sim::estimate_onset_corrected(corrected_points), "hinge_J2_corrected")},
+          {"hinge_J", onset_json(sim::estimate_onset(onset_points), "hinge_J")}};
       gamma_c = methods[spec_method(sweep)];
     }
     curves.push_back({{"restitution", c.restitution},

@@ -19,8 +19,11 @@ namespace grainflow::api {
 nlohmann::json stats_json(const std::vector<double>& values, const std::vector<double>* errors = nullptr);
 // J_corrected of a point from its seeds' J2_corrected and their errors.
 nlohmann::json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2_stderr);
-// A Gamma_c estimate of `method` ("hinge_J2_corrected" or "hinge_J") as the documents show it.
+// A Gamma_c estimate of `method` ("hinge_J2_window", "hinge_J2_corrected" or "hinge_J") as the documents show it.
 nlohmann::json onset_json(const sim::OnsetEstimate&, const std::string& method);
+// The same with first_significant_gamma, and for hinge_J2_window its
+// cutoffs and cutoff_gamma_c.
+nlohmann::json onset_json(const sim::CorrectedOnsetEstimate&, const std::string& method);
 // The result value `key` of each succeeded job; a null or absent one reads as 0.
 std::vector<double> results(const std::vector<const store::Job*>& jobs, const char* key);
 

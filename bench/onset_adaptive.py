@@ -10,8 +10,9 @@ on the width of the Gamma_c band (16th-84th percentiles), and a budget of
 range with the same 2 seeds and run lengths. Prints per round of the study
 its runs, particle-steps, Gamma_c and band, and for each the totals: runs,
 particle-steps (steps x particles of every run), Gamma_c and band, and wall
-time. Both use the same estimator (hinge_J2_corrected), so the comparison is
-the cost of reaching a band.
+time. Both use the same estimator (hinge_J2_window, the default), so the
+comparison is the cost of reaching a band; for the grids it also prints the
+other methods the sweep document reports (hinge_J2_corrected: every point).
 
 Requests carry an Idempotency-Key made from their spec, so a second call
 against the same server reads the finished study and sweeps again.
@@ -91,15 +92,15 @@ def main():
     study_steps, study_wall = run_cost(a.url, a.token, jobs)
 
     print(f"## Adaptive onset study {study['id']} ({study['state']}; stop: {study['outcome']['stop']})\n")
-    print("| round | runs so far | particle-steps so far | Γc | band (16-84%) | width | next points (Γ × runs) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| round | runs so far | particle-steps so far | Γc | band (16-84%) | width | stable | next points (Γ × runs) |")
+    print("|---|---|---|---|---|---|---|---|")
     for h in study["history"]:
         g = h.get("gamma_c") or {}
         found = g.get("found")
         nxt = ", ".join(f"{p['gamma']:.3f}×{p['runs']}" for p in h.get("next", [])) or "—"
         print(f"| {h['round']} | {h['runs']} | {h['particle_steps']:.3e} | "
               + (f"{g['value']:.3f} | {g['p16']:.3f}-{g['p84']:.3f} | {g['width']:.3f}" if found else "— | — | —")
-              + f" | {nxt} |")
+              + f" | {'yes' if g.get('stable') else 'no'} | {nxt} |")
     print("\nPoints (Γ: seeds, J2_corrected mean ± stderr):\n")
     for p in study["points"]:
         j2 = p["J2_corrected"]
@@ -115,8 +116,12 @@ def main():
         grid_jobs = [j for p in curve["points"] for j in p["jobs"]]
         steps, wall = run_cost(a.url, a.token, grid_jobs)
         rows.append((f"grid sweep {sid}, step {step}", len(grid_jobs), steps, band(curve["gamma_c"]), wall))
+        for name, g in (curve.get("gamma_c_methods") or {}).items():
+            cut = f", cut-offs {g['cutoffs']} → {[round(x, 3) for x in g['cutoff_gamma_c']]}" if "cutoffs" in g else ""
+            print(f"  step {step}, {name}: {band(g)}{cut}")
 
-    print("\n| | runs | particle-steps | Γc (hinge_J2_corrected) | wall s (first start to last finish) |")
+    print(f"\nStudy's cut-offs: {study['gamma_c'].get('cutoffs')} → {study['gamma_c'].get('cutoff_gamma_c')}")
+    print("\n| | runs | particle-steps | Γc (hinge_J2_window) | wall s (first start to last finish) |")
     print("|---|---|---|---|---|")
     for name, runs, steps, b, wall in rows:
         print(f"| {name} | {runs} | {steps:.3e} | {b} | {wall:.0f} |")

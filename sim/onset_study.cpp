@@ -29,10 +29,15 @@ std::vector<double> coarse_grid(double gamma_from, double gamma_to, int points) 
   return g;
 }
 
+CorrectedOnsetEstimate study_estimate(const std::vector<CorrectedPoint>& points, const StudySettings& s,
+                                      const OnsetOptions& opt) {
+  return s.window ? estimate_onset_windowed(points, opt) : estimate_onset_corrected(points, opt);
+}
+
 StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const StudySettings& s, int runs_left,
-                              const OnsetOptions& opt) {
+                              std::optional<double> previous_gamma_c, const OnsetOptions& opt) {
   StudyDecision d;
-  d.estimate = estimate_onset_corrected(points, opt);
+  d.estimate = study_estimate(points, s, opt);
   const CorrectedOnsetEstimate& e = d.estimate;
   const double tol = s.tolerance, gc = e.fit.gamma_c;
   std::vector<double> measured;
@@ -44,9 +49,12 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
   if (e.found) {
     d.band_width = e.gamma_c_p84 - e.gamma_c_p16;
     d.bracketed = near(gc - tol, gc) && near(gc, gc + tol);
-    if (d.band_width <= tol && d.bracketed) {
+    d.stable = previous_gamma_c && std::abs(gc - *previous_gamma_c) <= tol / 2;
+    if (d.band_width <= tol && d.bracketed && d.stable) {
       d.stop = StudyStop::tolerance;
-      d.reason = "the band is within the tolerance, with points within it on both sides of Gamma_c";
+      d.reason =
+          "the band is within the tolerance, with points within it on both sides of Gamma_c, which moved by at "
+          "most half the tolerance since the previous round";
       return d;
     }
   }
@@ -92,7 +100,9 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
   }
   d.reason = !e.found ? "no significant onset yet (" + e.reason + "): sampling where the rising resamples put Gamma_c"
              : !d.bracketed ? "placing points within the tolerance on both sides of Gamma_c"
-                            : "the band is wider than the tolerance: sampling its bootstrap distribution";
+             : d.band_width > tol ? "the band is wider than the tolerance: sampling its bootstrap distribution"
+                                  : "Gamma_c moved by more than half the tolerance since the previous round (or has "
+                                    "no previous estimate): sampling its bootstrap distribution to check it";
   return d;
 }
 

@@ -3,9 +3,11 @@
 // onset study"): from the points measured so far, where to run next, or
 // why to stop. A pure function, so tests feed it hand-made points.
 //
-// Gamma_c and its band come from hinge_J2_corrected (sim/onset.hpp), the
-// sweeps' estimator: a weighted hinge in J2_corrected with a parametric
-// bootstrap of the point means. The next points sample that bootstrap
+// Gamma_c and its band come from hinge_J2_window (sim/onset.hpp), the
+// sweeps' default estimator: a weighted hinge in J2_corrected fitted up to
+// cut-offs near the onset, with a parametric bootstrap of the point means
+// pooled over the cut-offs (or from hinge_J2_corrected, every point, when
+// the settings ask for it). The next points sample that bootstrap
 // distribution of Gamma_c [choice]: k = runs_per_round / seeds targets at
 // its quantiles (i + 1/2) / k, i = 0 .. k-1 (for k = 3 the 17th, 50th and
 // 83rd percentiles: the band's edges and its middle). Where Gamma_c is
@@ -17,17 +19,23 @@
 //
 // Stop, in this order:
 //  - tolerance: an onset is found, the band (16th-84th percentiles) is at
-//    most `tolerance` wide, and measured points lie within `tolerance` of
+//    most `tolerance` wide, measured points lie within `tolerance` of
 //    Gamma_c on both sides (so the hinge's straight lines are checked near
-//    the kink, not extrapolated from far points); while they do not, the
-//    first targets are Gamma_c - tolerance / 2 and / or + tolerance / 2,
-//    for the side that lacks one;
+//    the kink, not extrapolated from far points), and Gamma_c is stable: it
+//    moved by at most tolerance / 2 since the previous round's estimate,
+//    which an onset must have found [choice: half the tolerated width is one
+//    standard deviation when the band just meets the tolerance; a larger
+//    move means the new points disagreed with what the old ones said, as a
+//    placement-dependent model error would make them]. While the bracket
+//    lacks a side, the first targets are Gamma_c - tolerance / 2 and / or
+//    + tolerance / 2;
 //  - budget: no run is left;
 //  - no_onset: no bootstrap resample rises, so there is no distribution to
 //    sample: the flow is not seen anywhere in the range at this run length.
 
 #include "sim/onset.hpp"
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,6 +46,7 @@ struct StudySettings {
   double tolerance = 0.02;              // on the band's width
   int seeds = 2;                        // runs at a new point, and added at a measured one
   int runs_per_round = 6;
+  bool window = true;  // hinge_J2_window; false: hinge_J2_corrected (studies from before it)
 };
 
 // `runs` more runs at `gamma` (new seeds at a measured one).
@@ -54,6 +63,7 @@ struct StudyDecision {
   CorrectedOnsetEstimate estimate;
   double band_width = 0;   // p84 - p16, when found
   bool bracketed = false;  // measured points within tolerance of Gamma_c on both sides
+  bool stable = false;     // Gamma_c within tolerance / 2 of the previous round's
   StudyStop stop = StudyStop::none;
   std::string reason;           // why it stops, or what the next round is for
   std::vector<Placement> next;  // empty when it stops
@@ -62,9 +72,14 @@ struct StudyDecision {
 // Gamma from gamma_from to gamma_to in `points` equal steps' ends (points >= 2).
 std::vector<double> coarse_grid(double gamma_from, double gamma_to, int points);
 
+// The estimate the settings' method gives for these points.
+CorrectedOnsetEstimate study_estimate(const std::vector<CorrectedPoint>& points, const StudySettings&,
+                                      const OnsetOptions& = {});
+
 // runs_left: the runs the budget still allows (the caller converts a
 // particle-step budget into runs). The placements never exceed it.
+// previous_gamma_c: the previous round's Gamma_c, when it found an onset.
 StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const StudySettings&, int runs_left,
-                              const OnsetOptions& = {});
+                              std::optional<double> previous_gamma_c, const OnsetOptions& = {});
 
 }  // namespace grainflow::sim

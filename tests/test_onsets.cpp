@@ -24,16 +24,18 @@ using test::post_json;
 
 namespace {
 
-// J2_corrected = A max(0, Gamma - gamma_c) per seed, plus Gaussian noise of
-// standard deviation sigma, which each run also reports as its stderr (a
-// run's blocking error is right on average).
+// J2_corrected = A h + B h^2, h = max(0, Gamma - gamma_c), per seed, plus
+// Gaussian noise of standard deviation sigma, which each run also reports
+// as its stderr (a run's blocking error is right on average).
 struct SyntheticHinge {
   double gamma_c, A, sigma;
   std::mt19937_64 rng;
+  double B = 0;
   double draw(double gamma) {
     // Box-Muller from 53-bit uniforms: the same on every standard library.
     const double u1 = (double(rng() >> 11) + 1) * 0x1.0p-53, u2 = double(rng() >> 11) * 0x1.0p-53;
-    return A * std::max(0.0, gamma - gamma_c) + sigma * std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
+    const double h = std::max(0.0, gamma - gamma_c);
+    return A * h + B * h * h + sigma * std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
   }
 };
 
@@ -57,11 +59,13 @@ StudyRun run_study(SyntheticHinge& hinge, const sim::StudySettings& s, int coars
     out.runs += runs;
   };
   for (double g : sim::coarse_grid(s.gamma_from, s.gamma_to, coarse_points)) measure(g, s.seeds);
+  std::optional<double> previous;
   for (int round = 0; round < 1000; ++round) {
     std::vector<sim::CorrectedPoint> v;
     for (const auto& [g, p] : points) v.push_back(p);
-    out.last = sim::plan_next_round(v, s, max_runs - out.runs);
+    out.last = sim::plan_next_round(v, s, max_runs - out.runs, previous);
     if (out.last.stop != sim::StudyStop::none) break;
+    previous = out.last.estimate.found ? std::optional(out.last.estimate.fit.gamma_c) : std::nullopt;
     REQUIRE_FALSE(out.last.next.empty());
     for (const sim::Placement& p : out.last.next) {
       measure(p.gamma, p.runs);
@@ -109,6 +113,50 @@ TEST_CASE(
   }
 }
 
+TEST_CASE("on a rise curved as the simulation's the study converges to the true Gamma_c, not to a far-pulled kink") {
+  // J2 = 3 h + 3 h^2 (the simulation's J2_corrected at the paper's
+  // parameters: 0.56 at Gamma = 1.6, 2.8 at 2.0), sigma = 0.03 per run.
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    CAPTURE(seed);
+    SyntheticHinge hinge{1.43, 3.0, 0.03, std::mt19937_64(seed), 3.0};
+    const StudyRun r = run_study(hinge, paper_like, 6, 200);
+    REQUIRE(r.last.stop == sim::StudyStop::tolerance);
+    const sim::CorrectedOnsetEstimate& e = r.last.estimate;
+    // Measured: 1.424, 1.459, 1.443, 1.432, 1.443 after 18-30 runs, each
+    // band 0.010-0.028 wide; the tolerance is a 2-sigma bound, as above.
+    CHECK(std::abs(e.fit.gamma_c - 1.43) <= 0.03);
+    CHECK(r.runs < 68);
+  }
+}
+
+TEST_CASE(
+    "a study whose band meets the tolerance stops only when Gamma_c moved by at most half of it since the last round") {
+  SyntheticHinge hinge{1.43, 3.0, 0.01, std::mt19937_64(3)};
+  std::vector<sim::CorrectedPoint> points;
+  for (int k = 0; k <= 20; ++k) {
+    const double g = 1.3 + 0.015 * k;
+    points.push_back({g, {hinge.draw(g), hinge.draw(g)}, {0.01, 0.01}});
+  }
+  const sim::StudyDecision first = sim::plan_next_round(points, paper_like, 100, std::nullopt);
+  REQUIRE(first.estimate.found);
+  REQUIRE(first.band_width <= 0.03);
+  REQUIRE(first.bracketed);
+  // Gamma_c 1.429, the band 0.007 wide.
+  const double gc = first.estimate.fit.gamma_c;
+  // No previous estimate (the coarse round): one more round to check it.
+  CHECK(first.stop == sim::StudyStop::none);
+  CHECK_FALSE(first.next.empty());
+  CHECK_FALSE(first.stable);
+  // The previous round 0.02 away: more than half the tolerance.
+  const sim::StudyDecision moved = sim::plan_next_round(points, paper_like, 100, gc + 0.02);
+  CHECK(moved.stop == sim::StudyStop::none);
+  CHECK(moved.reason.find("moved") != std::string::npos);
+  // 0.01 away: stable, it stops.
+  const sim::StudyDecision stable = sim::plan_next_round(points, paper_like, 100, gc - 0.01);
+  CHECK(stable.stable);
+  CHECK(stable.stop == sim::StudyStop::tolerance);
+}
+
 TEST_CASE(
     "where the noise dominates the study adds seeds at measured Gamma values rather than new points beside them") {
   // sigma = 0.3 per run: one run at a point says little, so targets land on
@@ -139,10 +187,10 @@ TEST_CASE("a study whose tolerance cannot be reached stops when the budget is sp
   SyntheticHinge hinge{1.43, 3.0, 0.03, std::mt19937_64(1)};
   std::vector<sim::CorrectedPoint> points;
   for (double g : sim::coarse_grid(1.0, 2.0, 6)) points.push_back({g, {hinge.draw(g), hinge.draw(g)}, {0.03, 0.03}});
-  const sim::StudyDecision d = sim::plan_next_round(points, paper_like, 0);
+  const sim::StudyDecision d = sim::plan_next_round(points, paper_like, 0, std::nullopt);
   CHECK(d.stop == sim::StudyStop::budget);
   CHECK(d.next.empty());
-  const sim::StudyDecision three = sim::plan_next_round(points, paper_like, 3);
+  const sim::StudyDecision three = sim::plan_next_round(points, paper_like, 3, std::nullopt);
   int placed = 0;
   for (const sim::Placement& p : three.next) placed += p.runs;
   CHECK(placed == 3);
@@ -153,7 +201,7 @@ TEST_CASE("a study in which nothing flows stops with no_onset instead of placing
   // bootstrap resample rises and there is no Gamma_c distribution to sample.
   std::vector<sim::CorrectedPoint> points;
   for (double g : sim::coarse_grid(1.0, 2.0, 6)) points.push_back({g, {0, 0}, {0, 0}});
-  const sim::StudyDecision d = sim::plan_next_round(points, paper_like, 100);
+  const sim::StudyDecision d = sim::plan_next_round(points, paper_like, 100, std::nullopt);
   CHECK(d.stop == sim::StudyStop::no_onset);
   CHECK(d.next.empty());
   CHECK(d.reason.find("widen the range") != std::string::npos);
@@ -212,6 +260,9 @@ TEST_CASE("a bad onset study is refused with 400 naming each field and its allow
   }
   CHECK(error_fields(bad(R"({"gamma": {"from": 2.0, "to": 1.0}})")) == std::set<std::string>{"gamma.to"});
   CHECK(error_fields(bad(R"({"gamma": [1, 2]})")) == std::set<std::string>{"gamma"});
+  const json method = bad(R"({"gamma": {"from": 1.0, "to": 2.0}, "method": "hinge_J"})");
+  CHECK(error_fields(method) == std::set<std::string>{"method"});
+  CHECK(method["errors"][0]["message"] == "must be \"hinge_J2_window\" (the default) or \"hinge_J2_corrected\"");
   CHECK(error_fields(bad(R"({"gamma": {"from": 1.0, "to": 2.0}, "tolerance": 1.5})")) ==
         std::set<std::string>{"tolerance"});
   // A bad run parameter is named by its place in base, a bad Gamma by its end of the range.
@@ -240,6 +291,7 @@ TEST_CASE("a small onset study runs round after round on the workers and stops b
   CHECK(r->get_header_value("Location") == "/v1/onsets/" + id);
   CHECK(created["spec"]["gamma"] == json({{"from", 1.0}, {"to", 2.5}, {"points", 4}}));
   CHECK(created["spec"]["base"]["periods_measure"] == 20);
+  CHECK(created["spec"]["method"] == "hinge_J2_window");
   CHECK(created["progress"]["runs_total"] == 4);
   CHECK(created["progress"]["rounds"] == 1);
 
@@ -278,6 +330,9 @@ TEST_CASE("a small onset study runs round after round on the workers and stops b
   }
   CHECK(in_points == runs);
   CHECK(done["gamma_c"] == history.back()["gamma_c"]);
+  CHECK(done["gamma_c"]["method"] == "hinge_J2_window");
+  // The first round has no previous estimate to be stable against.
+  CHECK(history[0]["gamma_c"]["stable"] == false);
   const json list = body_of(c.Get("/v1/onsets?limit=1"));
   REQUIRE(list["onsets"].size() == 1);
   CHECK(list["onsets"][0]["id"] == id);
