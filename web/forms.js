@@ -1,5 +1,5 @@
-// The forms of the overview: a run (POST /v1/jobs) and a Gamma sweep
-// (POST /v1/sweeps), their fields made from the parameter table of
+// The forms of the overview: a run (POST /v1/jobs), a Gamma sweep
+// (POST /v1/sweeps) and an onset study (POST /v1/onsets), their fields made from the parameter table of
 // GET /v1/params, and the errors of a problem+json answer beside the fields
 // they name.
 
@@ -286,6 +286,99 @@ export function sweepForm(params, onCreated) {
       status.append('Submitted sweep ', h('a', { href: `#/sweeps/${encodeURIComponent(sweep.id)}` }, shortId(sweep.id)),
         sweep.progress && sweep.progress.jobs_total !== undefined ? ` with ${sweep.progress.jobs_total} runs.` : '.');
       if (onCreated) onCreated(sweep);
+    } catch (err) {
+      status.textContent = '';
+      showProblem(form, err, lookup);
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return form;
+}
+
+// An adaptive onset study (POST /v1/onsets, docs/statistics.md): the range
+// Gamma_c is looked for in, the coarse grid, seeds, tolerance, budget and
+// estimator, and the base parameters of every run.
+export function onsetForm(params, onCreated) {
+  const formId = 'onset';
+  const base = params.filter((p) => p.name !== 'gamma' && p.name !== 'seed').map((p) => paramField(`${formId}-base`, p));
+  const baseByName = new Map(base.map((f) => [f.name, f]));
+  const from = listField(formId, 'gamma.from', 'Γ from', 'the low end of the range Γc is looked for in', '1.0');
+  const to = listField(formId, 'gamma.to', 'Γ to', 'the high end', '2.0');
+  const points = listField(formId, 'gamma.points', 'Coarse points', 'the first round: this many Γ from the low to the high end (3 to 50)', '6');
+  const seeds = listField(formId, 'seeds', 'Seeds', 'runs at each new point, and added at a measured one (1 to 20)', '2');
+  const tolerance = listField(formId, 'tolerance', 'Tolerance', 'the widest Γc band (16th to 84th percentile) that ends the study', '0.03');
+  const maxRuns = listField(formId, 'budget.max_runs', 'Most runs', 'the budget in runs, at least coarse points × seeds', '120');
+  const maxSteps = listField(formId, 'budget.max_particle_steps', 'Most particle-steps (optional)', 'particles × steps of all runs; blank: no limit', '');
+  for (const f of [from, to, tolerance, maxSteps]) f.input.inputMode = 'decimal';
+  for (const f of [points, seeds, maxRuns]) f.input.inputMode = 'numeric';
+  const methodId = `${formId}-method`;
+  const method = {
+    name: 'method', errId: `${methodId}-error`, hintId: `${methodId}-hint`,
+    input: h('select', { id: methodId, name: 'method', 'aria-describedby': `${methodId}-hint` },
+      ['hinge_J2_window', 'hinge_J2_corrected'].map((v) => h('option', { value: v }, v))),
+  };
+  method.field = h('div', { class: 'field', 'data-field': 'method' },
+    h('label', { for: methodId }, 'Γc estimator'), method.input,
+    h('p', { class: 'hint', id: method.hintId }, 'hinge_J2_window: its band holds the fit range’s model error (the default)'),
+    h('p', { class: 'field-error', id: method.errId, hidden: true }));
+
+  const studyFields = [from, to, points, seeds, tolerance, maxRuns, maxSteps, method];
+  const all = [...studyFields, ...base];
+  const studyByName = new Map(studyFields.map((f) => [f.name, f]));
+  const lookup = (name) => studyByName.get(name)
+    || (name.startsWith('base.') ? baseByName.get(name.slice(5).split('.')[0]) : null)
+    || studyByName.get(name.split('.')[0]) || null;
+
+  const main = MAIN_SWEEP_BASE.map((n) => baseByName.get(n)).filter(Boolean);
+  const rest = base.filter((f) => !MAIN_SWEEP_BASE.includes(f.name));
+  const submit = h('button', { type: 'submit', id: 'onset-submit' }, 'Start onset study');
+  const form = h('form', { id: 'onset-form', class: 'param-form', novalidate: true, 'aria-labelledby': 'onset-form-title' },
+    h('h2', { id: 'onset-form-title' }, 'New onset study'),
+    h('p', { class: 'hint' }, 'A coarse Γ sweep, then rounds of runs placed where they narrow the Γc band most, until the band is within the tolerance and stable, or the budget is spent.'),
+    formSummary(),
+    h('fieldset', null, h('legend', null, 'Γ = bω₀²/g'), h('div', { class: 'grid three' }, from.field, to.field, points.field)),
+    h('div', { class: 'grid' }, seeds.field, tolerance.field, method.field, maxRuns.field, maxSteps.field),
+    h('fieldset', null, h('legend', null, 'Base parameters of every run'),
+      h('div', { class: 'grid' }, main.map((f) => f.field)),
+      h('details', { class: 'more' }, h('summary', null, 'More parameters'), h('div', { class: 'grid' }, rest.map((f) => f.field)))),
+    h('div', { class: 'buttons' }, submit, h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
+    h('p', { class: 'form-status', 'aria-live': 'polite' }));
+  form.addEventListener('reset', () => setTimeout(() => clearErrors(form, all), 0));
+
+  form.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    clearErrors(form, all);
+    const body = { base: {}, gamma: {}, budget: {}, method: method.input.value };
+    let local = false;
+    for (const f of base) {
+      const v = fieldValue(f);
+      if (v && typeof v === 'object' && v.error) { setFieldError(f, v.error); local = true; } else if (v !== undefined) body.base[f.name] = v;
+    }
+    // A blank optional field is left to the server; a required one is marked here.
+    const value = (f, required) => {
+      const t = f.input.value.trim();
+      if (t === '') { if (required) { setFieldError(f, 'is required'); local = true; } return undefined; }
+      const v = Number(t);
+      return Number.isFinite(v) ? v : t;
+    };
+    body.gamma.from = value(from, true);
+    body.gamma.to = value(to, true);
+    for (const [obj, key, f] of [[body.gamma, 'points', points], [body, 'seeds', seeds], [body, 'tolerance', tolerance],
+      [body.budget, 'max_runs', maxRuns], [body.budget, 'max_particle_steps', maxSteps]]) {
+      const v = value(f, false);
+      if (v !== undefined) obj[key] = v;
+    }
+    if (local) { showProblem(form, new ApiError(400, { title: 'Check the marked fields' }), () => null); return; }
+    submit.disabled = true;
+    const status = form.querySelector('.form-status');
+    status.textContent = 'Submitting…';
+    try {
+      const study = await request('/v1/onsets', { method: 'POST', body });
+      status.textContent = '';
+      status.append('Started onset study ', h('a', { href: `#/onsets/${encodeURIComponent(study.id)}` }, shortId(study.id)),
+        study.progress && study.progress.runs_total !== undefined ? ` with ${study.progress.runs_total} runs in its first round.` : '.');
+      if (onCreated) onCreated(study);
     } catch (err) {
       status.textContent = '';
       showProblem(form, err, lookup);

@@ -334,6 +334,30 @@ async function main() {
       await shot(page, 'onset');
     });
 
+    await step('the overview lists onset studies, and its form marks a bad field and starts a study', async () => {
+      await page.goto(`${base}/#/`);
+      await page.locator('section[aria-labelledby="onsets-title"] tbody a[href^="#/onsets/"]').first().waitFor();
+      await page.waitForSelector('#onset-form');
+      await page.fill('#onset-tolerance', '5');
+      await page.click('#onset-submit');
+      const err = page.locator('#onset-tolerance-error');
+      await err.waitFor({ state: 'visible' });
+      expect(/must be a number from/.test(await err.textContent()), 'the tolerance error does not give the range');
+      await page.fill('#onset-tolerance', '0.1');
+      await page.fill('#onset-gamma-to', '2.5');
+      await page.fill('#onset-gamma-points', '3');
+      await page.fill('#onset-seeds', '1');
+      await page.fill('#onset-budget-max_runs', '4');
+      await page.fill('#onset-base-periods_transient', '2');
+      await page.fill('#onset-base-periods_measure', '20');
+      await page.fill('#onset-base-snapshot_every', '0');
+      await page.click('#onset-submit');
+      const link = page.locator('#onset-form .form-status a');
+      await link.waitFor();
+      const id = (await link.getAttribute('href')).split('/').pop();
+      await page.locator(`section[aria-labelledby="onsets-title"] tr[data-id="${id}"]`).waitFor();
+    });
+
     expect(pageErrors.length === 0, `errors in the page: ${pageErrors.join('; ')}`);
     ok('no uncaught error in the page');
   } finally {

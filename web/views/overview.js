@@ -1,11 +1,11 @@
 // The overview at #/ (and #/new-run, #/new-sweep, which focus a form): the
-// live lists of jobs and sweeps, and the forms to submit them.
+// live lists of jobs, sweeps and onset studies, and the forms to submit them.
 
 import { loadParams, problemText, request } from '../api.js';
 import { act, clear, h, view } from '../dom.js';
 import { ACTIVE, badge, gammaCText, jobProgressText, num, progressBar, shortId, sweepProgressText, sweepSpecSummary,
   updateProgress, when } from '../format.js';
-import { runForm, sweepForm } from '../forms.js';
+import { onsetForm, runForm, sweepForm } from '../forms.js';
 import { poller } from '../poll.js';
 
 const PAGE = 20;
@@ -122,6 +122,52 @@ function sweepsTable(refresh) {
   });
 }
 
+// A study's progress: its rounds and runs, and for a finished one why it stopped.
+function onsetProgressText(study) {
+  const p = study.progress || {};
+  let text = `round ${p.rounds ?? '—'}, ${p.runs_finished ?? 0}/${p.runs_total ?? 0} runs (budget ${p.max_runs ?? '—'})`;
+  if (study.outcome && study.outcome.stop) text += `; stop: ${study.outcome.stop}`;
+  return text;
+}
+
+function onsetsTable(refresh) {
+  return liveTable({
+    caption: 'Onset studies, newest first',
+    columns: ['Study', 'State', 'Progress', 'Range', 'Γc', 'Created', ''],
+    empty: 'No onset studies yet.',
+    makeRow(study) {
+      const link = h('a', { href: `#/onsets/${encodeURIComponent(study.id)}`, title: study.id }, h('code', null, shortId(study.id)));
+      const state = h('td');
+      const progress = progressBar(0, `Progress of onset study ${shortId(study.id)}`);
+      const spec = h('td', { class: 'params' });
+      const gc = h('td');
+      const created = h('td');
+      const cancel = h('button', { type: 'button', class: 'small secondary', 'aria-label': `Cancel onset study ${shortId(study.id)}` }, 'Cancel');
+      cancel.addEventListener('click', () => act(cancel, async () => {
+        await request(`/v1/onsets/${encodeURIComponent(study.id)}:cancel`, { method: 'POST' });
+        refresh();
+      }));
+      const tr = h('tr', { 'data-id': study.id }, h('td', null, link), state, h('td', null, progress), spec, gc, created, h('td', null, cancel));
+      return { tr, state, progress, spec, gc, created, cancel, last: null };
+    },
+    updateRow(row, study) {
+      const key = JSON.stringify([study.state, study.progress, study.cancel_requested, study.gamma_c, study.outcome]);
+      if (row.last === key) return;
+      row.last = key;
+      clear(row.state).append(badge(study.state));
+      const p = study.progress || {};
+      // The budget's share spent: a study ends by its tolerance before that.
+      const fraction = study.state === 'succeeded' ? 1 : p.max_runs ? (p.runs_finished || 0) / p.max_runs : 0;
+      updateProgress(row.progress, fraction, onsetProgressText(study));
+      const sp = study.spec || {};
+      row.spec.textContent = sp.gamma ? `Γ ${num(sp.gamma.from)} to ${num(sp.gamma.to)}, tolerance ${num(sp.tolerance)}, ${sp.method || ''}` : '';
+      row.gc.textContent = study.gamma_c ? gammaCText(study.gamma_c) : '—';
+      clear(row.created).append(when(study.created_at));
+      row.cancel.hidden = !ACTIVE.has(study.state) || study.cancel_requested;
+    },
+  });
+}
+
 // A paged list: the first pages are refreshed while anything in them is active.
 function pagedList({ path, key, table, stateFilter }) {
   let shown = PAGE;
@@ -170,6 +216,8 @@ export async function render(ctx) {
     ['queued', 'running', 'succeeded', 'failed', 'cancelled'].map((s) => h('option', { value: s }, s)));
   const jobList = pagedList({ path: '/v1/jobs', key: 'jobs', table: jobs, stateFilter });
   const sweepList = pagedList({ path: '/v1/sweeps', key: 'sweeps', table: sweeps });
+  const onsets = onsetsTable(jobsRefresh);
+  const onsetList = pagedList({ path: '/v1/onsets', key: 'onsets', table: onsets });
   stateFilter.addEventListener('change', () => ctx.poll.kick(true));
   const forms = h('div', { class: 'forms' }, h('p', { class: 'loading' }, 'Loading parameters…'));
 
@@ -185,11 +233,14 @@ export async function render(ctx) {
     h('section', { 'aria-labelledby': 'sweeps-title', class: 'panel' },
       h('div', { class: 'section-head' }, h('h2', { id: 'sweeps-title' }, 'Sweeps')),
       h('div', { class: 'table-wrap' }, sweeps.table), sweepList.status, sweepList.more),
+    h('section', { 'aria-labelledby': 'onsets-title', class: 'panel' },
+      h('div', { class: 'section-head' }, h('h2', { id: 'onsets-title' }, 'Onset studies')),
+      h('div', { class: 'table-wrap' }, onsets.table), onsetList.status, onsetList.more),
     forms);
 
   ctx.poll = poller(async () => {
-    const [a, b] = await Promise.all([jobList.refresh(), sweepList.refresh()]);
-    return a || b;
+    const [a, b, c] = await Promise.all([jobList.refresh(), sweepList.refresh(), onsetList.refresh()]);
+    return a || b || c;
   });
   ctx.poll.kick(true);
 
@@ -211,7 +262,7 @@ async function showForms(ctx, forms) {
     });
     clear(forms).append(h('section', { class: 'panel', id: 'params-error', role: 'alert' },
       h('h2', null, 'The forms are not available'),
-      h('p', { class: 'error' }, 'The run and sweep forms are made from the parameter table of ', h('code', null, 'GET /v1/params'),
+      h('p', { class: 'error' }, 'The run, sweep and onset study forms are made from the parameter table of ', h('code', null, 'GET /v1/params'),
         `, which could not be loaded: ${problemText(err)}`),
       h('div', { class: 'buttons' }, retry)));
     return;
@@ -219,7 +270,8 @@ async function showForms(ctx, forms) {
   if (ctx.gone) return;
   clear(forms).append(
     h('section', { class: 'panel', id: 'new-run' }, runForm(params, () => ctx.poll.kick(true))),
-    h('section', { class: 'panel', id: 'new-sweep' }, sweepForm(params, () => ctx.poll.kick(true))));
+    h('section', { class: 'panel', id: 'new-sweep' }, sweepForm(params, () => ctx.poll.kick(true))),
+    h('section', { class: 'panel', id: 'new-onset' }, onsetForm(params, () => ctx.poll.kick(true))));
   if (ctx.focus) {
     const target = document.getElementById(ctx.focus);
     if (target) { target.scrollIntoView(); const first = target.querySelector('input, select'); if (first) first.focus(); }
