@@ -2104,6 +2104,17 @@ components:
           default: 0.02
           description: The widest band (p84 - p16) of Gamma_c that ends the study; at most gamma.to - gamma.from.
         runs_per_round: {type: integer, minimum: 1, maximum: 100, description: "runs placed per round, at least seeds; default 3 x seeds"}
+        max_length:
+          type: integer
+          minimum: 1
+          maximum: 16
+          default: 4
+          description: |
+            The longest run, in multiples of base's periods_measure. Runs added at
+            a measured Gamma whose error is the runs' own (within-run at least
+            between-seed) measure twice the periods of its longest run so far,
+            up to this; 1: only seeds. Lowered at creation to what this
+            server's limits allow.
         method:
           type: string
           enum: [hinge_J2_window, hinge_J2_corrected]
@@ -2150,6 +2161,7 @@ components:
             seeds: {type: integer}
             tolerance: {type: number}
             runs_per_round: {type: integer}
+            max_length: {type: integer, description: "as asked, lowered to what this server's limits allow; 1 for studies stored before longer runs"}
             budget:
               type: object
               required: [max_runs, max_particle_steps]
@@ -2245,6 +2257,7 @@ components:
             properties:
               gamma: {type: number}
               runs: {type: integer, minimum: 1}
+              length: {type: integer, minimum: 1, description: "each run measures this many times the base's periods_measure (absent in rounds decided before longer runs)"}
 
     OnsetEstimate:
       type: [object, "null"]

@@ -19,7 +19,7 @@ using store::rfc3339;
 
 namespace {
 
-constexpr int max_seeds = 20, max_points = 50, max_runs_per_round = 100;
+constexpr int max_seeds = 20, max_points = 50, max_runs_per_round = 100, max_max_length = 16;
 constexpr double min_tolerance = 0.001, max_particle_steps_budget = 1e18;
 // The estimators a study can follow; the first is the default. Studies
 // stored before the choice name hinge_J2_corrected and keep it.
@@ -29,13 +29,19 @@ constexpr const char* study_methods[] = {"hinge_J2_window", "hinge_J2_corrected"
 struct Spec {
   json base;  // run parameters without gamma and seed
   double from = 0, to = 0;
-  int points = 6, seeds = 2, runs_per_round = 6, max_runs = 200;
+  int points = 6, seeds = 2, runs_per_round = 6, max_runs = 200, max_length = 4;
   double tolerance = 0.02;
   std::optional<double> max_particle_steps;
   std::string method = study_methods[0];
 
   sim::StudySettings settings() const {
-    return {from, to, tolerance, seeds, runs_per_round, method == "hinge_J2_window"};
+    return {.gamma_from = from,
+            .gamma_to = to,
+            .tolerance = tolerance,
+            .seeds = seeds,
+            .runs_per_round = runs_per_round,
+            .max_length = max_length,
+            .window = method == "hinge_J2_window"};
   }
   json to_json() const {
     return {{"base", base},
@@ -43,6 +49,7 @@ struct Spec {
             {"seeds", seeds},
             {"tolerance", tolerance},
             {"runs_per_round", runs_per_round},
+            {"max_length", max_length},
             {"budget",
              {{"max_runs", max_runs},
               {"max_particle_steps", max_particle_steps ? json(*max_particle_steps) : json(nullptr)}}},
@@ -61,17 +68,21 @@ struct Spec {
     if (j["budget"]["max_particle_steps"].is_number())
       s.max_particle_steps = j["budget"]["max_particle_steps"].get<double>();
     s.method = j.value("method", std::string("hinge_J2_corrected"));
+    // Studies stored before longer runs existed never placed one.
+    s.max_length = j.value("max_length", 1);
     return s;
   }
 };
 
-// One run of the study: base with this Gamma and seed. nullopt and errors
-// (named as in base, or gamma_field for Gamma) when the parameters are bad.
-std::optional<Job> child_job(const json& base, double gamma, int seed, std::int64_t now,
+// One run of the study: base with this Gamma and seed, measuring `length`
+// times base's periods. nullopt and errors (named as in base, or
+// gamma_field for Gamma) when the parameters are bad.
+std::optional<Job> child_job(const json& base, double gamma, int seed, int length, std::int64_t now,
                              std::vector<sim::FieldError>& errors, const std::string& gamma_field) {
   json p = base;
   p["gamma"] = gamma;
   p["seed"] = seed;
+  if (length > 1) p["periods_measure"] = base.value("periods_measure", 0) * length;
   ParsedParams parsed = params_from_json(p);
   for (sim::FieldError& e : parsed.errors)
     e.field = e.field == "gamma" ? gamma_field : e.field.empty() ? "base" : "base." + e.field;
@@ -108,10 +119,16 @@ std::map<double, std::vector<const Job*>> by_gamma(const std::vector<Job>& child
   return points;
 }
 
-std::vector<sim::CorrectedPoint> corrected_points(const std::map<double, std::vector<const Job*>>& points) {
+std::vector<sim::CorrectedPoint> corrected_points(const std::map<double, std::vector<const Job*>>& points,
+                                                  const json& base) {
+  const int base_periods = std::max(1, base.value("periods_measure", 1));
   std::vector<sim::CorrectedPoint> out;
-  for (const auto& [gamma, jobs] : points)
-    out.push_back({gamma, results(jobs, "J2_corrected"), results(jobs, "J2_corrected_stderr")});
+  for (const auto& [gamma, jobs] : points) {
+    int longest = 1;
+    for (const Job* j : jobs)
+      longest = std::max(longest, json::parse(j->params_json).value("periods_measure", 0) / base_periods);
+    out.push_back({gamma, results(jobs, "J2_corrected"), results(jobs, "J2_corrected_stderr"), longest});
+  }
   return out;
 }
 
@@ -173,7 +190,7 @@ int advance_one(store::JobStore& store, const std::string& id) {
     round.finished_state = "failed";
   } else {
     const std::map<double, std::vector<const Job*>> points = by_gamma(children);
-    const sim::StudyDecision d = sim::plan_next_round(corrected_points(points), spec.settings(),
+    const sim::StudyDecision d = sim::plan_next_round(corrected_points(points, spec.base), spec.settings(),
                                                       runs_left(spec, children, spent), previous_gamma_c(history));
     entry["gamma_c"] = estimate_json(d, spec.method);
     entry["reason"] = d.reason;
@@ -182,13 +199,13 @@ int advance_one(store::JobStore& store, const std::string& id) {
     std::vector<sim::FieldError> errors;
     const std::int64_t now = now_ms();
     for (const sim::Placement& p : d.next) {
-      next.push_back({{"gamma", p.gamma}, {"runs", p.runs}});
+      next.push_back({{"gamma", p.gamma}, {"runs", p.runs}, {"length", p.length}});
       // New seeds after the highest used at this Gamma, so no run repeats another.
       int seed = 0;
       if (auto it = points.find(p.gamma); it != points.end())
         for (const Job* j : it->second) seed = std::max(seed, json::parse(j->params_json).value("seed", 0));
       for (int k = 0; k < p.runs; ++k)
-        if (auto job = child_job(spec.base, p.gamma, seed + 1 + k, now, errors, "gamma"))
+        if (auto job = child_job(spec.base, p.gamma, seed + 1 + k, p.length, now, errors, "gamma"))
           round.children.push_back(std::move(*job));
     }
     entry["next"] = next;
@@ -242,7 +259,8 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
                                          "the body must be a JSON object: {\"base\": {...}, \"gamma\": {\"from\": 1.0, "
                                          "\"to\": 2.0}, \"tolerance\": 0.02, \"budget\": {\"max_runs\": 100}}"}}));
   std::vector<sim::FieldError> errors;
-  unknown_members(doc, "", {"base", "gamma", "seeds", "tolerance", "budget", "runs_per_round", "method"}, errors);
+  unknown_members(doc, "", {"base", "gamma", "seeds", "tolerance", "budget", "runs_per_round", "method", "max_length"},
+                  errors);
   Spec spec;
   spec.base = doc.value("base", json::object());
   if (!spec.base.is_object()) errors.push_back({"base", "must be an object of run parameters"});
@@ -268,6 +286,7 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
     integer_member(gamma, "points", "gamma.points", 3, max_points, spec.points, errors);
   }
   integer_member(doc, "seeds", "seeds", 1, max_seeds, spec.seeds, errors);
+  integer_member(doc, "max_length", "max_length", 1, max_max_length, spec.max_length, errors);
   if (doc.contains("method")) {
     const json& m = doc["method"];
     if (!m.is_string() ||
@@ -319,7 +338,7 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
     for (int seed = 1; seed <= spec.seeds; ++seed) {
       // A Gamma inside the range is bad only when an end is: named by the lower one.
       const std::string field = i + 1 == grid.size() ? "gamma.to" : "gamma.from";
-      if (auto job = child_job(spec.base, grid[i], seed, now, errors, field)) children.push_back(std::move(*job));
+      if (auto job = child_job(spec.base, grid[i], seed, 1, now, errors, field)) children.push_back(std::move(*job));
     }
   if (!errors.empty()) return Reply::of(validation_failed(errors));
   for (const Job& child : children)
@@ -330,6 +349,18 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
   // The spec as understood, defaults filled in: what a reader needs to repeat it.
   spec.base = json::parse(children.front().params_json);
   for (const char* set_here : {"gamma", "seed"}) spec.base.erase(set_here);
+  // The longest run this server's limits allow at both ends of the range,
+  // at most max_length times the base.
+  const auto allowed = [&](int length) {
+    for (double g : {grid.front(), grid.back()}) {
+      std::vector<sim::FieldError> ignored;
+      const auto run = child_job(spec.base, g, 1, length, now, ignored, "gamma");
+      if (!run || check_limits(limits_, sim::with_defaults(params_from_json(json::parse(run->params_json)).params)))
+        return false;
+    }
+    return true;
+  };
+  while (spec.max_length > 1 && !allowed(spec.max_length)) --spec.max_length;
   store::Onset onset;
   onset.id = new_id();
   onset.spec_json = spec.to_json().dump();

@@ -97,7 +97,8 @@ def main():
     for h in study["history"]:
         g = h.get("gamma_c") or {}
         found = g.get("found")
-        nxt = ", ".join(f"{p['gamma']:.3f}×{p['runs']}" for p in h.get("next", [])) or "—"
+        nxt = ", ".join(f"{p['gamma']:.3f}×{p['runs']}" + (f" (×{p['length']} periods)" if p.get("length", 1) > 1 else "")
+                        for p in h.get("next", [])) or "—"
         print(f"| {h['round']} | {h['runs']} | {h['particle_steps']:.3e} | "
               + (f"{g['value']:.3f} | {g['p16']:.3f}-{g['p84']:.3f} | {g['width']:.3f}" if found else "— | — | —")
               + f" | {'yes' if g.get('stable') else 'no'} | {nxt} |")

@@ -158,6 +158,9 @@ OnsetEstimate estimate_onset(const std::vector<SweepPoint>&, const OnsetOptions&
 struct CorrectedPoint {
   double gamma = 0;
   std::vector<double> J2, J2_stderr;
+  // The adaptive onset study's: its longest run's measured periods, in
+  // multiples of the study's base (the estimators do not use it).
+  int longest = 1;
 };
 
 struct CorrectedOnsetEstimate : OnsetEstimate {

@@ -43,6 +43,15 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
   std::vector<double> measured;
   for (const CorrectedPoint& p : points)
     if (!p.J2.empty()) measured.push_back(p.gamma);
+  // The length of the runs added at a measured Gamma (the top of the header).
+  const auto length_at = [&](double g) {
+    for (const CorrectedPoint& p : points) {
+      if (p.gamma != g || p.J2.empty()) continue;
+      const SeedMean m = seed_mean(p.J2, p.J2_stderr);
+      return m.within >= m.between ? std::min(2 * p.longest, std::max(1, s.max_length)) : 1;
+    }
+    return 1;
+  };
   const auto near = [&](double lo, double hi) {
     return std::any_of(measured.begin(), measured.end(), [&](double g) { return g >= lo && g <= hi; });
   };
@@ -96,7 +105,7 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     left -= runs;
     auto same = std::find_if(d.next.begin(), d.next.end(), [&](const Placement& p) { return p.gamma == g; });
     if (same != d.next.end()) same->runs += runs;
-    else d.next.push_back({g, runs});
+    else d.next.push_back({g, runs, length_at(g)});
   }
   d.reason = !e.found ? "no significant onset yet (" + e.reason + "): sampling where the rising resamples put Gamma_c"
              : !d.bracketed ? "placing points within the tolerance on both sides of Gamma_c"

@@ -17,6 +17,17 @@
 // noise, not the spacing, limits the band. Others snap to the grid
 // gamma_from + n * tolerance / 2.
 //
+// Seeds or longer runs: where new runs go to a measured Gamma and the
+// point's error is the runs' own (the within-run error from blocking at
+// least the between-seed one, sim::seed_mean), they measure twice the
+// periods of the point's longest run, up to max_length times the base's
+// [choice]: both halve the within-run variance of the mean for the same
+// measured periods, but a longer run pays the transient once (at 200 + 400
+// periods, two seeds cost 1,200 periods, one run of 800 measured 1,000).
+// Where the seeds scatter more than their own errors say, the
+// seed-to-seed variation dominates, which only more seeds reduce: base
+// length.
+//
 // Stop, in this order:
 //  - tolerance: an onset is found, the band (16th-84th percentiles) is at
 //    most `tolerance` wide, measured points lie within `tolerance` of
@@ -46,13 +57,16 @@ struct StudySettings {
   double tolerance = 0.02;              // on the band's width
   int seeds = 2;                        // runs at a new point, and added at a measured one
   int runs_per_round = 6;
+  int max_length = 4;  // the longest run, in multiples of the base's measured periods; 1: never longer
   bool window = true;  // hinge_J2_window; false: hinge_J2_corrected (studies from before it)
 };
 
-// `runs` more runs at `gamma` (new seeds at a measured one).
+// `runs` more runs at `gamma` (new seeds at a measured one), each measuring
+// `length` times the base's periods.
 struct Placement {
   double gamma = 0;
   int runs = 0;
+  int length = 1;
   friend bool operator==(const Placement&, const Placement&) = default;
 };
 

@@ -27,15 +27,22 @@ namespace {
 // J2_corrected = A h + B h^2, h = max(0, Gamma - gamma_c), per seed, plus
 // Gaussian noise of standard deviation sigma, which each run also reports
 // as its stderr (a run's blocking error is right on average).
+// A run measuring `length` times the base's periods has the error
+// sigma / sqrt(length). seed_sigma: a seed-to-seed scatter that no run's
+// own error shows (and no length shrinks).
 struct SyntheticHinge {
   double gamma_c, A, sigma;
   std::mt19937_64 rng;
-  double B = 0;
-  double draw(double gamma) {
+  double B = 0, seed_sigma = 0;
+  double normal() {
     // Box-Muller from 53-bit uniforms: the same on every standard library.
     const double u1 = (double(rng() >> 11) + 1) * 0x1.0p-53, u2 = double(rng() >> 11) * 0x1.0p-53;
+    return std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
+  }
+  double error(int length = 1) const { return sigma / std::sqrt(double(length)); }
+  double draw(double gamma, int length = 1) {
     const double h = std::max(0.0, gamma - gamma_c);
-    return A * h + B * h * h + sigma * std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
+    return A * h + B * h * h + error(length) * normal() + seed_sigma * normal();
   }
 };
 
@@ -43,22 +50,24 @@ struct StudyRun {
   sim::StudyDecision last;
   int runs = 0;
   std::vector<sim::Placement> placed;  // every round after the coarse one
+  int added_at_measured = 0;           // placed runs at a Gamma measured before
 };
 
 // The study's loop with the synthetic hinge in place of the workers.
 StudyRun run_study(SyntheticHinge& hinge, const sim::StudySettings& s, int coarse_points, int max_runs) {
   std::map<double, sim::CorrectedPoint> points;
   StudyRun out;
-  const auto measure = [&](double gamma, int runs) {
+  const auto measure = [&](double gamma, int runs, int length) {
     sim::CorrectedPoint& p = points[gamma];
     p.gamma = gamma;
+    p.longest = std::max(p.longest, length);
     for (int k = 0; k < runs; ++k) {
-      p.J2.push_back(hinge.draw(gamma));
-      p.J2_stderr.push_back(hinge.sigma);
+      p.J2.push_back(hinge.draw(gamma, length));
+      p.J2_stderr.push_back(hinge.error(length));
     }
     out.runs += runs;
   };
-  for (double g : sim::coarse_grid(s.gamma_from, s.gamma_to, coarse_points)) measure(g, s.seeds);
+  for (double g : sim::coarse_grid(s.gamma_from, s.gamma_to, coarse_points)) measure(g, s.seeds, 1);
   std::optional<double> previous;
   for (int round = 0; round < 1000; ++round) {
     std::vector<sim::CorrectedPoint> v;
@@ -68,7 +77,8 @@ StudyRun run_study(SyntheticHinge& hinge, const sim::StudySettings& s, int coars
     previous = out.last.estimate.found ? std::optional(out.last.estimate.fit.gamma_c) : std::nullopt;
     REQUIRE_FALSE(out.last.next.empty());
     for (const sim::Placement& p : out.last.next) {
-      measure(p.gamma, p.runs);
+      if (points.count(p.gamma)) out.added_at_measured += p.runs;
+      measure(p.gamma, p.runs, p.length);
       out.placed.push_back(p);
     }
   }
@@ -122,8 +132,8 @@ TEST_CASE("on a rise curved as the simulation's the study converges to the true 
     const StudyRun r = run_study(hinge, paper_like, 6, 200);
     REQUIRE(r.last.stop == sim::StudyStop::tolerance);
     const sim::CorrectedOnsetEstimate& e = r.last.estimate;
-    // Measured: 1.424, 1.459, 1.443, 1.432, 1.443 after 18-30 runs, each
-    // band 0.010-0.028 wide; the tolerance is a 2-sigma bound, as above.
+    // Measured: 1.439, 1.446, 1.413, 1.442, 1.432 after 24-36 runs, each
+    // band 0.011-0.028 wide; the tolerance is a 2-sigma bound, as above.
     CHECK(std::abs(e.fit.gamma_c - 1.43) <= 0.03);
     CHECK(r.runs < 68);
   }
@@ -161,8 +171,11 @@ TEST_CASE(
     "where the noise dominates the study adds seeds at measured Gamma values rather than new points beside them") {
   // sigma = 0.3 per run: one run at a point says little, so targets land on
   // measured points again and again; the band needs many seeds there.
+  // Seeds only (max_length 1): longer runs would take some of them.
+  sim::StudySettings seeds_only = paper_like;
+  seeds_only.max_length = 1;
   SyntheticHinge hinge{1.43, 3.0, 0.3, std::mt19937_64(7)};
-  const StudyRun r = run_study(hinge, paper_like, 6, 400);
+  const StudyRun r = run_study(hinge, seeds_only, 6, 400);
   std::map<double, int> runs_at;
   for (const sim::Placement& p : r.placed) runs_at[p.gamma] += p.runs;
   int most = 0;
@@ -170,6 +183,28 @@ TEST_CASE(
   // More than 4 rounds' worth of seeds (4 x 2) at one Gamma.
   CHECK(most > 8);
   CHECK(r.runs <= 400);
+}
+
+TEST_CASE("where the runs' own noise dominates, the runs added at a measured Gamma are longer, up to max_length") {
+  // The noisy study above: every seed's scatter is its stated error, so
+  // within >= between at a point about half the time by chance (3 seeds'
+  // s is that uncertain), and longer runs follow there: 2, then 4 times.
+  SyntheticHinge hinge{1.43, 3.0, 0.3, std::mt19937_64(7)};
+  const StudyRun r = run_study(hinge, paper_like, 6, 400);
+  std::set<int> lengths;
+  for (const sim::Placement& p : r.placed) lengths.insert(p.length);
+  CHECK(lengths.count(2) == 1);
+  CHECK(lengths.count(4) == 1);
+  CHECK(*lengths.rbegin() == paper_like.max_length);
+}
+
+TEST_CASE("where the seeds scatter more than their own errors, the added runs keep the base length") {
+  // The runs state 0.03, but the seeds scatter by 0.3: seed-to-seed
+  // variation, which longer runs would not shrink.
+  SyntheticHinge hinge{1.43, 3.0, 0.03, std::mt19937_64(7), 0, 0.3};
+  const StudyRun r = run_study(hinge, paper_like, 6, 400);
+  REQUIRE(r.added_at_measured > 0);
+  for (const sim::Placement& p : r.placed) CHECK(p.length == 1);
 }
 
 TEST_CASE("a study whose tolerance cannot be reached stops when the budget is spent, never beyond it") {
@@ -262,6 +297,8 @@ TEST_CASE("a bad onset study is refused with 400 naming each field and its allow
   CHECK(error_fields(bad(R"({"gamma": [1, 2]})")) == std::set<std::string>{"gamma"});
   const json method = bad(R"({"gamma": {"from": 1.0, "to": 2.0}, "method": "hinge_J"})");
   CHECK(error_fields(method) == std::set<std::string>{"method"});
+  CHECK(error_fields(bad(R"({"gamma": {"from": 1.0, "to": 2.0}, "max_length": 0})")) ==
+        std::set<std::string>{"max_length"});
   CHECK(method["errors"][0]["message"] == "must be \"hinge_J2_window\" (the default) or \"hinge_J2_corrected\"");
   CHECK(error_fields(bad(R"({"gamma": {"from": 1.0, "to": 2.0}, "tolerance": 1.5})")) ==
         std::set<std::string>{"tolerance"});
@@ -274,6 +311,19 @@ TEST_CASE("a bad onset study is refused with 400 naming each field and its allow
         std::set<std::string>{"budget.max_runs"});
   CHECK(c.Get("/v1/onsets/nosuchstudy")->status == 404);
   CHECK(post_json(c, "/v1/onsets/nosuchstudy:cancel", "")->status == 404);
+}
+
+TEST_CASE("a study's max_length is lowered to the longest run the server's limits allow") {
+  test::TempDir dir;
+  api::Limits limits;
+  limits.max_periods = 100;  // transient 2 + 20 x 4 = 82 fits, 2 + 20 x 5 = 102 does not
+  test::Service service(dir.file("jobs.db"), {.workers = 0, .limits = limits});
+  auto c = service.client();
+  const auto r = post_json(c, "/v1/onsets",
+                           R"({"base": )" + tiny_base + R"(, "gamma": {"from": 1.0, "to": 2.0}, "max_length": 8})");
+  REQUIRE(r);
+  REQUIRE(r->status == 201);
+  CHECK(body_of(r)["spec"]["max_length"] == 4);
 }
 
 TEST_CASE("a small onset study runs round after round on the workers and stops by tolerance or budget") {
@@ -292,6 +342,7 @@ TEST_CASE("a small onset study runs round after round on the workers and stops b
   CHECK(created["spec"]["gamma"] == json({{"from", 1.0}, {"to", 2.5}, {"points", 4}}));
   CHECK(created["spec"]["base"]["periods_measure"] == 20);
   CHECK(created["spec"]["method"] == "hinge_J2_window");
+  CHECK(created["spec"]["max_length"] == 4);
   CHECK(created["progress"]["runs_total"] == 4);
   CHECK(created["progress"]["rounds"] == 1);
 
