@@ -368,12 +368,15 @@ CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>
     if (int(fits.size()) >= k_max) break;
     const CorrectedMeans s = up_to(c, upper);
     if (std::set<double>(s.gamma.begin(), s.gamma.end()).size() < 3) continue;
+    // The kink of the fit to the means (the bootstrap's fit too) first: a
+    // cut-off with too few points above it needs no bootstrap.
+    const double kink = fit_hinge(s.gamma, s.means, opt.grid_points, s.w).gamma_c;
+    const auto above = std::count_if(distinct.begin(), distinct.end(), [&](double g) { return g > kink && g <= upper; });
+    if (above < opt.min_above) continue;
     OnsetEstimate f;
     each.seed = opt.seed + std::uint64_t(est.cutoffs.size());
     corrected_fit(f, s, each);
-    const double kink = f.fit.gamma_c;
-    const auto above = std::count_if(distinct.begin(), distinct.end(), [&](double g) { return g > kink && g <= upper; });
-    if (!f.found || above < opt.min_above) continue;
+    if (!f.found) continue;
     est.cutoffs.push_back(upper);
     fits.push_back(std::move(f));
   }
