@@ -55,7 +55,8 @@
 // which the fit on the points Gamma <= U has at least `min_above` distinct
 // Gammas above its kink (fewer than that and the rise is a line through one
 // point); below the onset the hinge's flat part is the model, so no lower
-// cut-off. Gamma_c is the median of the cut-offs' fits; the band pools
+// cut-off. Gamma_c is the median of the cut-offs' fits (the lower middle of
+// an even count); the band pools
 // resamples/cutoffs parametric-bootstrap resamples of each cut-off, so it
 // holds the spread over the fit range (the model error) as well as the
 // points' noise.
