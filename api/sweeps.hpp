@@ -21,8 +21,11 @@ nlohmann::json stats_json(const std::vector<double>& values, const std::vector<d
 nlohmann::json corrected_json(const std::vector<double>& J2, const std::vector<double>& J2_stderr);
 // psi6_settled and psi6_mean of a point's succeeded jobs over their seeds.
 nlohmann::json order_json(const std::vector<const store::Job*>& jobs);
-// A Gamma_c estimate of `method` ("hinge_J2_corrected" or "hinge_J") as the documents show it.
+// A Gamma_c estimate of `method` ("hinge_J2_window", "hinge_J2_corrected" or "hinge_J") as the documents show it.
 nlohmann::json onset_json(const sim::OnsetEstimate&, const std::string& method);
+// The same with first_significant_gamma, and for hinge_J2_window its
+// cutoffs and cutoff_gamma_c.
+nlohmann::json onset_json(const sim::CorrectedOnsetEstimate&, const std::string& method);
 // The result value `key` of each succeeded job; a null or absent one reads as 0.
 std::vector<double> results(const std::vector<const store::Job*>& jobs, const char* key);
 
