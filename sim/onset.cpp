@@ -356,13 +356,14 @@ CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>
   if (too_few_gammas(c.gamma, est)) return est;
   first_significant(c, est);
 
-  // Each candidate cut-off's fit with its share of the resamples, from its
-  // own stream; a cut-off counts when its fit finds a significant rise seen
+  // Each candidate cut-off's fit and bootstrap, from its own stream, with
+  // all the resamples: fewer would make the verdict on the rise (A > z
+  // sigma_A, sigma_A from them) noisier than hinge_J2_corrected's on the
+  // same points. A cut-off counts when its fit finds a significant rise seen
   // at min_above Gammas or more above the kink.
   const std::set<double> distinct(c.gamma.begin(), c.gamma.end());
   const int k_max = std::max(1, opt.cutoffs);
   OnsetOptions each = opt;
-  each.resamples = (opt.resamples + k_max - 1) / k_max;
   std::vector<OnsetEstimate> fits;
   for (double upper : distinct) {
     if (int(fits.size()) >= k_max) break;

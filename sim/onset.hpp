@@ -57,7 +57,7 @@
 // point); below the onset the hinge's flat part is the model, so no lower
 // cut-off. Gamma_c is the median of the cut-offs' fits (the lower middle of
 // an even count); the band pools
-// resamples/cutoffs parametric-bootstrap resamples of each cut-off, so it
+// the parametric-bootstrap resamples of every cut-off (all of them each), so it
 // holds the spread over the fit range (the model error) as well as the
 // points' noise.
 

@@ -342,8 +342,8 @@ PlacementAgreement placement_agreement(Estimator estimate) {
 }  // namespace
 
 TEST_CASE("hinge_J2_window on a curved rise: the estimate does not move with the placement beyond its band") {
-  // Measured: the truth within 2 half-bands in 55, 57, 58 of 60 draws and
-  // the placements agreeing in 59, 59, 55 (a 2-sigma band holds ~95%, 57 of
+  // Measured: the truth within 2 half-bands in 55, 56, 59 of 60 draws and
+  // the placements agreeing in 59, 59, 54 (a 2-sigma band holds ~95%, 57 of
   // 60); 50 leaves room for the bootstrap's own noise.
   const PlacementAgreement w =
       placement_agreement([](const std::vector<CorrectedPoint>& p) { return estimate_onset_windowed(p); });
