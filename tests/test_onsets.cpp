@@ -132,8 +132,8 @@ TEST_CASE("on a rise curved as the simulation's the study converges to the true 
     const StudyRun r = run_study(hinge, paper_like, 6, 200);
     REQUIRE(r.last.stop == sim::StudyStop::tolerance);
     const sim::CorrectedOnsetEstimate& e = r.last.estimate;
-    // Measured: 1.439, 1.446, 1.413, 1.442, 1.432 after 24-36 runs, each
-    // band 0.011-0.028 wide; the tolerance is a 2-sigma bound, as above.
+    // Measured: 1.439, 1.446, 1.426, 1.442, 1.435 after 24-36 runs, each
+    // band 0.007-0.028 wide; the tolerance is a 2-sigma bound, as above.
     CHECK(std::abs(e.fit.gamma_c - 1.43) <= 0.03);
     CHECK(r.runs < 68);
   }
