@@ -56,7 +56,9 @@ def main():
     ap.add_argument("--max-runs", type=int, default=120, help="budget of runs per case")
     a = ap.parse_args()
 
-    rows = []
+    # All studies at once, so that the workers stay busy while a study waits
+    # for the last runs of its round.
+    created = []
     for name, base in CASES:
         spec = {
             "base": base,
@@ -66,8 +68,10 @@ def main():
             "budget": {"max_runs": a.max_runs},
         }
         print(f"{name}: POST /v1/onsets", file=sys.stderr)
-        created = call(a.url + "/v1/onsets", "POST", spec, a.token, key_of("dispersity-study-", spec))
-        study = wait(f"{a.url}/v1/onsets/{created['id']}", a.token,
+        created.append(call(a.url + "/v1/onsets", "POST", spec, a.token, key_of("dispersity-study-", spec))["id"])
+    rows = []
+    for (name, _), sid in zip(CASES, created):
+        study = wait(f"{a.url}/v1/onsets/{sid}", a.token,
                      lambda d: f"round {d['progress']['rounds']}, "
                                f"{d['progress']['runs_finished']}/{d['progress']['runs_total']} runs")
         settled, sampled = [], []
