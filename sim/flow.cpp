@@ -13,11 +13,16 @@ Cell cell_of(double x, double y_in_vessel, double d, int columns) {
 
 namespace {
 
+// To exactly the rows needed: resize alone would double the capacity, and a
+// field is columns x rows doubles, at N = 100,000 megabytes each
+// (docs/performance.md, memory).
 void grow(FlowField& f, int rows) {
   if (rows <= f.rows) return;
   f.rows = rows;
-  f.jx.resize(std::size_t(f.rows * f.columns), 0.0);
-  f.jy.resize(std::size_t(f.rows * f.columns), 0.0);
+  for (std::vector<double>* j : {&f.jx, &f.jy}) {
+    j->reserve(std::size_t(f.rows * f.columns));
+    j->resize(std::size_t(f.rows * f.columns), 0.0);
+  }
 }
 
 void add(FlowField& f, const Cell& c, int dX, int dY) {

@@ -134,9 +134,12 @@ void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
 
   // A stable counting sort: the new order depends on the positions alone.
+  // cell_start_[c] is cell c's fill pointer, which leaves it at the start of
+  // cell c + 1; shifted back after, rather than filled from a copy.
   order_.resize(std::size_t(n));
-  fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
-  for (int i = 0; i < n; ++i) order_[std::size_t(fill_[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
+  for (int i = 0; i < n; ++i) order_[std::size_t(cell_start_[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
+  std::copy_backward(cell_start_.begin(), cell_start_.end() - 2, cell_start_.end() - 1);
+  cell_start_[0] = 0;
 
   permute(p, pool);
 }
@@ -149,14 +152,18 @@ void NeighborList::sort_by_id(Particles& p, ThreadPool* pool) {
 }
 
 // Each thread permutes its own part of the new slots, so that little of a
-// rebuild is left on one thread at large N.
+// rebuild is left on one thread at large N. The scratch arrays are ones
+// whose content is dead here: x_built_ (set anew after the sort, or
+// invalidated by sort_by_id) and cell_of_ (read only before the
+// permutation), not arrays of their own: 12 bytes per particle less.
 void NeighborList::permute(Particles& p, ThreadPool* pool) {
   const int n = p.size();
   for (int t = 0; t < parts(); ++t)
     std::tie(parts_[std::size_t(t)].lo, parts_[std::size_t(t)].hi) = part_range(n, parts(), t);
+  const auto scratches = std::tie(x_built_, cell_of_);
   for_each_array(
       [&](const char*, auto& a) {
-        auto& scratch = std::get<std::decay_t<decltype(a)>>(scratch_);
+        auto& scratch = std::get<std::decay_t<decltype(a)>&>(scratches);
         scratch.resize(n);
         run_parts(pool, parts(), [&](int t) {
           for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s)
@@ -166,6 +173,27 @@ void NeighborList::permute(Particles& p, ThreadPool* pool) {
       },
       p);
 }
+
+namespace {
+
+// Room for `count` entries, with an eighth to spare when it must grow: the
+// growth of push_back and resize doubles, and would leave the pair lists
+// and their scratch holding up to twice what they use, at large N the
+// largest arrays there are (docs/performance.md, memory). Never shrunk: a
+// step allocates only when the list has grown past any before.
+template <class T>
+void make_room(std::vector<T>& v, std::size_t count) {
+  if (v.capacity() < count) v.reserve(count + count / 8 + 1024);
+}
+
+void add_pair(NeighborList::Pairs& q, int i, int j) {
+  make_room(q.i, q.size() + 1);
+  make_room(q.j, q.size() + 1);
+  q.i.push_back(i);
+  q.j.push_back(j);
+}
+
+}  // namespace
 
 void NeighborList::build(const Particles& p, int t) {
   Part& part = parts_[std::size_t(t)];
@@ -189,14 +217,14 @@ void NeighborList::build(const Particles& p, int t) {
         for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
           const double rx = x[i] - x[j], ry = y[i] - y[j];
           if (rx * rx + ry * ry >= cutoff2) continue;
-          Pairs& q = j < part.hi ? part.pairs : part.straddling;
-          q.i.push_back(i);
-          q.j.push_back(j);
+          add_pair(j < part.hi ? part.pairs : part.straddling, i, j);
         }
       }
     }
   }
-  part.touching.resize(std::max(part.pairs.size(), part.straddling.size()));
+  const std::size_t most = std::max(part.pairs.size(), part.straddling.size());
+  make_room(part.touching, most);
+  part.touching.resize(most);
 }
 
 }  // namespace grainflow::sim

@@ -16,7 +16,6 @@
 #include "sim/thread_pool.hpp"
 
 #include <cstdint>
-#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -72,10 +71,8 @@ class NeighborList {
   double cell_ = 0, x_lo_ = 0, y_lo_ = 0;
   int nx_ = 0, ny_ = 0;
   bool x_major_ = false;  // cells numbered column by column (the bed is wider than high)
-  std::vector<std::int32_t> cell_start_, cell_of_, order_, fill_;
+  std::vector<std::int32_t> cell_start_, cell_of_, order_;
   Eigen::ArrayXd x_built_, y_built_;
-  // One scratch array of each type in Particles, which permute swaps in.
-  std::tuple<Eigen::ArrayXd, std::vector<std::int32_t>> scratch_;
   double shift_x_ = 0, shift_y_ = 0;  // of the reference motion from D_0
   struct Box {
     double x_lo, x_hi, y_lo, y_hi;
