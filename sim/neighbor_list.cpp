@@ -174,27 +174,6 @@ void NeighborList::permute(Particles& p, ThreadPool* pool) {
       p);
 }
 
-namespace {
-
-// Room for `count` entries, with an eighth to spare when it must grow: the
-// growth of push_back and resize doubles, and would leave the pair lists
-// and their scratch holding up to twice what they use, at large N the
-// largest arrays there are (docs/performance.md, memory). Never shrunk: a
-// step allocates only when the list has grown past any before.
-template <class T>
-void make_room(std::vector<T>& v, std::size_t count) {
-  if (v.capacity() < count) v.reserve(count + count / 8 + 1024);
-}
-
-void add_pair(NeighborList::Pairs& q, int i, int j) {
-  make_room(q.i, q.size() + 1);
-  make_room(q.j, q.size() + 1);
-  q.i.push_back(i);
-  q.j.push_back(j);
-}
-
-}  // namespace
-
 void NeighborList::build(const Particles& p, int t) {
   Part& part = parts_[std::size_t(t)];
   const double cutoff2 = (diameter_ + skin_) * (diameter_ + skin_);
@@ -217,14 +196,14 @@ void NeighborList::build(const Particles& p, int t) {
         for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
           const double rx = x[i] - x[j], ry = y[i] - y[j];
           if (rx * rx + ry * ry >= cutoff2) continue;
-          add_pair(j < part.hi ? part.pairs : part.straddling, i, j);
+          Pairs& q = j < part.hi ? part.pairs : part.straddling;
+          q.i.push_back(i);
+          q.j.push_back(j);
         }
       }
     }
   }
-  const std::size_t most = std::max(part.pairs.size(), part.straddling.size());
-  make_room(part.touching, most);
-  part.touching.resize(most);
+  part.touching.resize(std::max(part.pairs.size(), part.straddling.size()));
 }
 
 }  // namespace grainflow::sim
