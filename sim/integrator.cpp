@@ -86,17 +86,10 @@ void step_to(System& s, Integrator integrator, double t_new) {
 
 void step(System& s, Integrator integrator, double dt) { step_to(s, integrator, s.t + dt); }
 
-std::int64_t advance_to(System& s, Integrator integrator, double dt_max, double alpha, double t_end,
-                        const std::function<bool()>& stop) {
-  std::int64_t n = 0;
-  while (s.t < t_end) {
-    const double dt = adaptive_dt(s, dt_max, alpha);
-    if (dt < dt_max) ++s.speed_limited_steps;
-    step_to(s, integrator, s.t + dt >= t_end ? t_end : s.t + dt);
-    ++n;
-    if (stop && stop()) break;
-  }
-  return n;
+void adaptive_step(System& s, Integrator integrator, double dt_max, double alpha, double t_end) {
+  const double dt = adaptive_dt(s, dt_max, alpha);
+  if (dt < dt_max) ++s.speed_limited_steps;
+  step_to(s, integrator, s.t + dt >= t_end ? t_end : s.t + dt);
 }
 
 }  // namespace grainflow::sim

@@ -11,7 +11,6 @@
 #include "sim/system.hpp"
 
 #include <cstdint>
-#include <functional>
 
 namespace grainflow::sim {
 
@@ -20,9 +19,27 @@ double adaptive_dt(const System&, double dt_max, double alpha);
 // One step of length dt.
 void step(System&, Integrator, double dt);
 
-// Steps until s.t == t_end exactly, or until `stop` (asked after every
-// step) says so. Returns the number of steps taken.
-std::int64_t advance_to(System&, Integrator, double dt_max, double alpha, double t_end,
-                        const std::function<bool()>& stop = nullptr);
+// One step of the adaptive length, shortened to end at t_end if it would
+// pass it.
+void adaptive_step(System&, Integrator, double dt_max, double alpha, double t_end);
+
+// Steps until s.t == t_end exactly, or until stop() (asked after every
+// step) says so. Returns the number of steps taken. A template rather than
+// a std::function, so that a cheap check (sim::run's counts to a stride)
+// is inlined into the loop: at N = 100 a step is about a microsecond.
+template <class Stop>
+std::int64_t advance_to(System& s, Integrator integrator, double dt_max, double alpha, double t_end, Stop&& stop) {
+  std::int64_t n = 0;
+  while (s.t < t_end) {
+    adaptive_step(s, integrator, dt_max, alpha, t_end);
+    ++n;
+    if (stop()) break;
+  }
+  return n;
+}
+
+inline std::int64_t advance_to(System& s, Integrator integrator, double dt_max, double alpha, double t_end) {
+  return advance_to(s, integrator, dt_max, alpha, t_end, [] { return false; });
+}
 
 }  // namespace grainflow::sim

@@ -209,7 +209,7 @@ class Runner {
   // Ybar are measured on it, and it is the first snapshot. false when a stop
   // ended the settling.
   bool settle() {
-    res_.settling = sim::settle(s_, prm_, d_, stop_step_);
+    res_.settling = sim::settle(s_, prm_, d_, [this] { return stop_step(); });
     if (stopped(control_.cancel)) return false;
     res_.surface_height = surface_height(s_.p, s_.vessel.bottom_y(0), prm_.diameter, d_.columns);
     res_.Ybar = surface_row(res_.surface_height, prm_.diameter);
@@ -242,7 +242,7 @@ class Runner {
   // the run stops here.
   bool period(int n, bool measured) {
     const double t_n = 0.75 * d_.T + n * d_.T;  // bottom at y = 0, moving up
-    advance_to(s_, prm_.integrator, d_.dt_max, prm_.alpha, t_n, stop_step_);
+    advance_to(s_, prm_.integrator, d_.dt_max, prm_.alpha, t_n, [this] { return stop_step(); });
     if (s_.t < t_n) {  // stopped within the period
       if (ends_at(n, true)) return false;
       finishing_ = true;
@@ -312,7 +312,7 @@ class Runner {
   // Once a stop has been seen and the run goes on to its next checkpoint
   // (finish_to_checkpoint), its steps no longer stop it.
   bool finishing_ = false;
-  const std::function<bool()> stop_step_ = [this] { return !finishing_ && watch_(); };
+  bool stop_step() { return !finishing_ && watch_(); }
   System s_;
   FlowAccumulator flow_;
   CellSample before_;               // the cells at the last sample

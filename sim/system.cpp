@@ -31,6 +31,23 @@ double baseline(const Particles& p) { return p.size() ? (p.vx.square() + p.vy.sq
 }
 }  // namespace max_speed2_variants
 
+// a_i = (ax0, ay0) before the forces are added, in one vectorised pass
+// instead of Eigen's setZero (a call to memset) and setConstant (SSE2 in
+// the portable build): ~300 instructions a step at N = 100. ax0 is a
+// parameter, not the literal 0, so that GCC does not turn the loop back
+// into memset.
+[[gnu::always_inline]] inline void start_accelerations_body(double* __restrict ax, double* __restrict ay, double ax0,
+                                                            double ay0, int lo, int hi) {
+  for (int i = lo; i < hi; ++i) {
+    ax[i] = ax0;
+    ay[i] = ay0;
+  }
+}
+
+GRAINFLOW_VARIANTS(void, start_accelerations, start_accelerations_body,
+                   (double* __restrict ax, double* __restrict ay, double ax0, double ay0, int lo, int hi),
+                   (ax, ay, ax0, ay0, lo, hi))
+
 }  // namespace
 
 System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w, double g, bool walls_on)
@@ -49,8 +66,7 @@ void System::compute_forces() {
   // two threads' slots follow, in a fixed order.
   run_parts(pool.get(), threads(), [&](int t) {
     const auto [lo, hi] = part_range(p.size(), threads(), t);
-    p.ax.segment(lo, hi - lo).setZero();
-    p.ay.segment(lo, hi - lo).setConstant(-gravity);
+    start_accelerations(p.ax.data(), p.ay.data(), 0.0, -gravity, lo, hi);
     add_contact_forces(contact, neighbors, t, p);
     if (has_walls) add_wall_forces(vessel, walls, bottom.y, bottom.v, lo, hi, p);
   });
