@@ -3,6 +3,7 @@
 #include "sim/dispatch.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <tuple>
@@ -182,24 +183,28 @@ void NeighborList::build(const Particles& p, int t) {
     q->i.clear();
     q->j.clear();
   }
+  // Slots are sorted by cell, so j > i keeps each pair once, and the cells
+  // numbered below i's hold no j > i: only i's cell and the four after it in
+  // the numbering are scanned, in the order of a 3 x 3 scan by rows of
+  // cells (dy outer, dx inner), so that the pairs are listed as that scan
+  // lists them.
+  using Offsets = std::array<std::pair<int, int>, 5>;
+  static constexpr Offsets ahead_x_major = {{{1, -1}, {0, 0}, {1, 0}, {0, 1}, {1, 1}}};
+  static constexpr Offsets ahead_y_major = {{{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}}};
+  const Offsets& ahead = x_major_ ? ahead_x_major : ahead_y_major;
   for (int i = part.lo; i < part.hi; ++i) {
     const int cx = std::min(int((x[i] - x_lo_) / cell_), nx_ - 1);
     const int cy = std::min(int((y[i] - y_lo_) / cell_), ny_ - 1);
-    for (int dy = -1; dy <= 1; ++dy) {
-      const int cy2 = cy + dy;
-      if (cy2 < 0 || cy2 >= ny_) continue;
-      for (int dx = -1; dx <= 1; ++dx) {
-        const int cx2 = cx + dx;
-        if (cx2 < 0 || cx2 >= nx_) continue;
-        const std::size_t c = std::size_t(cell(cx2, cy2));
-        // Slots are sorted by cell, so j > i keeps each pair once.
-        for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
-          const double rx = x[i] - x[j], ry = y[i] - y[j];
-          if (rx * rx + ry * ry >= cutoff2) continue;
-          Pairs& q = j < part.hi ? part.pairs : part.straddling;
-          q.i.push_back(i);
-          q.j.push_back(j);
-        }
+    for (const auto& [dx, dy] : ahead) {
+      const int cx2 = cx + dx, cy2 = cy + dy;
+      if (cx2 < 0 || cx2 >= nx_ || cy2 < 0 || cy2 >= ny_) continue;
+      const std::size_t c = std::size_t(cell(cx2, cy2));
+      for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
+        const double rx = x[i] - x[j], ry = y[i] - y[j];
+        if (rx * rx + ry * ry >= cutoff2) continue;
+        Pairs& q = j < part.hi ? part.pairs : part.straddling;
+        q.i.push_back(i);
+        q.j.push_back(j);
       }
     }
   }
