@@ -3,6 +3,8 @@
 #include "sim/dispatch.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <optional>
 
 namespace grainflow::sim {
 
@@ -34,6 +36,35 @@ namespace {
   }
 }
 
+// The kick and drift, and the first stage of the neighbour list's rebuild
+// test on the drifted positions in the same pass (NeighborList::drift_test):
+// whether a slot is beyond.
+[[gnu::always_inline]] inline bool kick_drift_test_body(double* __restrict x, double* __restrict y,
+                                                        double* __restrict vx, double* __restrict vy,
+                                                        const double* __restrict ax, const double* __restrict ay,
+                                                        double h, double dt, const NeighborList::DriftTest& test,
+                                                        int lo, int hi) {
+  const double* __restrict xb = test.x_built;
+  const double* __restrict yb = test.y_built;
+  const double cx = test.cx, cy = test.cy;
+  const std::int64_t limit_bits = test.limit_bits;
+  std::int64_t beyond = 0;
+  for (int i = lo; i < hi; ++i) {
+    vx[i] += h * ax[i];
+    vy[i] += h * ay[i];
+    x[i] += dt * vx[i];
+    y[i] += dt * vy[i];
+    beyond |= beyond_bits(x[i] - xb[i] - cx, y[i] - yb[i] - cy, limit_bits);
+  }
+  return beyond < 0;
+}
+
+GRAINFLOW_VARIANTS(bool, kick_drift_test_range, kick_drift_test_body,
+                   (double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
+                    const double* __restrict ax, const double* __restrict ay, double h, double dt,
+                    const NeighborList::DriftTest& test, int lo, int hi),
+                   (x, y, vx, vy, ax, ay, h, dt, test, lo, hi))
+
 GRAINFLOW_VARIANTS(void, kick_range, kick_body,
                    (double* __restrict vx, double* __restrict vy, const double* __restrict ax,
                     const double* __restrict ay, double h, int lo, int hi),
@@ -56,15 +87,38 @@ void kick_drift(System& s, double h, double dt) {
   });
 }
 
+// kick_drift, and the neighbour list's first rebuild test on the drifted
+// positions (nullopt when the list rebuilds anyway): the test then costs no
+// pass of its own over the slots. Slot 0's drifted position, from which
+// the test's reference is formed, is computed ahead by the operations the
+// pass applies to it (no contraction: the same bits).
+std::optional<bool> kick_drift_tested(System& s, double h, double dt) {
+  Particles& p = s.p;
+  NeighborList::DriftTest test;
+  const bool tested = p.size() > 0 && s.neighbors.drift_test(p.size(), p.x[0] + dt * (p.vx[0] + h * p.ax[0]),
+                                                             p.y[0] + dt * (p.vy[0] + h * p.ay[0]), test);
+  if (!tested) {
+    kick_drift(s, h, dt);
+    return std::nullopt;
+  }
+  std::atomic<bool> beyond{false};
+  s.for_parts([&](int lo, int hi) {
+    if (kick_drift_test_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, test,
+                              lo, hi))
+      beyond.store(true, std::memory_order_relaxed);
+  });
+  return beyond.load(std::memory_order_relaxed);
+}
+
 // Both steps end exactly at t_new, so that runs land on their sampling times
 // free of rounding in a sum of steps.
 void verlet_step(System& s, double t_new) {
   const double dt = t_new - s.t;
   if (!s.forces_current) s.compute_forces();
   const double h = 0.5 * dt;
-  kick_drift(s, h, dt);
+  const std::optional<bool> beyond = kick_drift_tested(s, h, dt);
   s.t = t_new;
-  s.compute_forces();
+  s.compute_forces(beyond);
   kick(s, h);
 }
 

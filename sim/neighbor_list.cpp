@@ -17,22 +17,13 @@ namespace {
 auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
 
 // Whether |D_i - c|^2 > limit for a slot i in [lo, hi), D_i = (x_i - xb_i,
-// y_i - yb_i). Not as a maximum, nor as an OR of comparisons: GCC
-// vectorises neither in baseline x86-64 (SSE2). For doubles >= 0, as
-// |D_i - c|^2 and the limit are, the order of the values is that of their
-// bits read as integers, so d2 > limit exactly when bits(limit) - bits(d2)
-// is negative: an OR of integer differences, exact in any order, which
-// every variant vectorises. (A NaN, from a bed already blown up, reads as
-// beyond, as it could in the maximum this replaces.)
+// y_i - yb_i): an OR of beyond_bits.
 [[gnu::always_inline]] inline bool any_beyond_body(const double* __restrict x, const double* __restrict xb,
                                                    const double* __restrict y, const double* __restrict yb, double cx,
                                                    double cy, double limit, int lo, int hi) {
   const std::int64_t limit_bits = std::bit_cast<std::int64_t>(limit);
   std::int64_t beyond = 0;
-  for (int i = lo; i < hi; ++i) {
-    const double dx = x[i] - xb[i] - cx, dy = y[i] - yb[i] - cy;
-    beyond |= limit_bits - std::bit_cast<std::int64_t>(dx * dx + dy * dy);
-  }
+  for (int i = lo; i < hi; ++i) beyond |= beyond_bits(x[i] - xb[i] - cx, y[i] - yb[i] - cy, limit_bits);
   return beyond < 0;
 }
 
@@ -58,11 +49,11 @@ void NeighborList::set_parts(int parts) {
 // maximum per part. Only when that fails is the best c sought: the centre of
 // the box of all D_i. If it passes, the list is kept, and its offset from
 // D_0 becomes the shift of the next steps' tests.
-bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
+bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool, std::optional<bool> beyond_first) {
   if (x_built_.size() != p.x.size()) return true;
   const double limit = 0.25 * skin_ * skin_;
   const double d0x = p.x[0] - x_built_[0], d0y = p.y[0] - y_built_[0];
-  if (!beyond(p, pool, d0x + shift_x_, d0y + shift_y_, limit)) return false;
+  if (!(beyond_first ? *beyond_first : beyond(p, pool, d0x + shift_x_, d0y + shift_y_, limit))) return false;
   box_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
@@ -95,8 +86,17 @@ bool NeighborList::beyond(const Particles& p, ThreadPool* pool, double cx, doubl
   return std::find(beyond_.begin(), beyond_.end(), 1) != beyond_.end();
 }
 
-bool NeighborList::update(Particles& p, ThreadPool* pool) {
-  if (!needs_rebuild(p, pool)) return false;
+bool NeighborList::drift_test(int n, double x0, double y0, DriftTest& out) const {
+  if (n == 0 || x_built_.size() != n) return false;
+  // As needs_rebuild forms c from slot 0's displacement, to the bit.
+  const double d0x = x0 - x_built_[0], d0y = y0 - y_built_[0];
+  out = {x_built_.data(), y_built_.data(), d0x + shift_x_, d0y + shift_y_,
+         std::bit_cast<std::int64_t>(0.25 * skin_ * skin_)};
+  return true;
+}
+
+bool NeighborList::update(Particles& p, ThreadPool* pool, std::optional<bool> beyond_first) {
+  if (!needs_rebuild(p, pool, beyond_first)) return false;
   sort_by_cell(p, pool);
   run_parts(pool, parts(), [&](int t) { build(p, t); });
   x_built_ = p.x;

@@ -15,11 +15,24 @@
 #include "sim/particles.hpp"
 #include "sim/thread_pool.hpp"
 
+#include <bit>
 #include <cstdint>
+#include <optional>
 #include <utility>
 #include <vector>
 
 namespace grainflow::sim {
+
+// limit_bits - the bits of dx^2 + dy^2, with limit_bits those of a limit
+// >= 0: negative exactly when dx^2 + dy^2 > limit, since doubles >= 0 are
+// ordered as their bits read as integers. An OR of these over the slots is
+// then negative when any slot is beyond, exact in any order, and every
+// variant vectorises it (GCC vectorises neither a maximum of doubles nor an
+// OR of comparisons in baseline x86-64). A NaN, from a bed already blown
+// up, reads as beyond.
+[[gnu::always_inline]] inline std::int64_t beyond_bits(double dx, double dy, std::int64_t limit_bits) {
+  return limit_bits - std::bit_cast<std::int64_t>(dx * dx + dy * dy);
+}
 
 class NeighborList {
  public:
@@ -31,7 +44,21 @@ class NeighborList {
 
   // Rebuilds when needed (always on the first call). Returns whether it did.
   // With a pool (of parts() threads) the work is shared among its threads.
-  bool update(Particles& p, ThreadPool* pool = nullptr);
+  // `beyond`, if given, is the answer to the test's first stage for the
+  // present positions, found by the caller's own pass over the slots (the
+  // drift, sim/integrator.cpp) with drift_test's reference.
+  bool update(Particles& p, ThreadPool* pool = nullptr, std::optional<bool> beyond = std::nullopt);
+
+  // The first stage of the rebuild test, for a pass that moves the slots:
+  // a slot at x, y is beyond when beyond_bits(x - x_built[i] - cx,
+  // y - y_built[i] - cy, limit_bits) < 0. For slot 0 at (x0, y0) after the
+  // pass. false when the next update rebuilds whatever the positions.
+  struct DriftTest {
+    const double *x_built, *y_built;
+    double cx, cy;
+    std::int64_t limit_bits;
+  };
+  bool drift_test(int n, double x0, double y0, DriftTest& out) const;
 
   // Puts the slots back in id order (slot i holds particle i) and forces the
   // next update to rebuild.
@@ -57,7 +84,7 @@ class NeighborList {
   std::int64_t builds() const { return builds_; }
 
  private:
-  bool needs_rebuild(const Particles& p, ThreadPool* pool);
+  bool needs_rebuild(const Particles& p, ThreadPool* pool, std::optional<bool> beyond_first);
   // Whether |D_i - c|^2 > limit for any slot, D_i = the displacement since the build.
   bool beyond(const Particles& p, ThreadPool* pool, double cx, double cy, double limit);
   void sort_by_cell(Particles& p, ThreadPool* pool);

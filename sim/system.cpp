@@ -59,8 +59,8 @@ System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w,
       has_walls(walls_on),
       neighbors(contact_law.d, neighbor_skin_per_diameter * contact_law.d) {}
 
-void System::compute_forces() {
-  neighbors.update(p, pool.get());
+void System::compute_forces(std::optional<bool> beyond) {
+  neighbors.update(p, pool.get(), beyond);
   const Vessel::Bottom bottom = vessel.bottom(t);
   // Each thread writes the forces of its own slots only; the pairs between
   // two threads' slots follow, in a fixed order.

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 
 namespace grainflow::sim {
 
@@ -33,8 +34,10 @@ struct System {
   bool forces_current = false;           // whether p.ax, p.ay belong to the present x, v, t
   std::unique_ptr<ThreadPool> pool;      // none for one thread
 
-  // dv_i/dt = sum_j F_ij + F_walls,i - g e_y (docs/model.md), at the present state.
-  void compute_forces();
+  // dv_i/dt = sum_j F_ij + F_walls,i - g e_y (docs/model.md), at the present
+  // state. `beyond`: the neighbour list's first rebuild test, if the drift
+  // answered it (NeighborList::update).
+  void compute_forces(std::optional<bool> beyond = std::nullopt);
 
   // The threads that step the system, 1 by default. Each thread owns one
   // contiguous part of the slots (NeighborList); the forces are summed in an
