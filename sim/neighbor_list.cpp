@@ -3,6 +3,7 @@
 #include "sim/dispatch.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <tuple>
@@ -16,22 +17,13 @@ namespace {
 auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
 
 // Whether |D_i - c|^2 > limit for a slot i in [lo, hi), D_i = (x_i - xb_i,
-// y_i - yb_i). Not as a maximum, nor as an OR of comparisons: GCC
-// vectorises neither in baseline x86-64 (SSE2). For doubles >= 0, as
-// |D_i - c|^2 and the limit are, the order of the values is that of their
-// bits read as integers, so d2 > limit exactly when bits(limit) - bits(d2)
-// is negative: an OR of integer differences, exact in any order, which
-// every variant vectorises. (A NaN, from a bed already blown up, reads as
-// beyond, as it could in the maximum this replaces.)
+// y_i - yb_i): an OR of beyond_bits.
 [[gnu::always_inline]] inline bool any_beyond_body(const double* __restrict x, const double* __restrict xb,
                                                    const double* __restrict y, const double* __restrict yb, double cx,
                                                    double cy, double limit, int lo, int hi) {
   const std::int64_t limit_bits = std::bit_cast<std::int64_t>(limit);
   std::int64_t beyond = 0;
-  for (int i = lo; i < hi; ++i) {
-    const double dx = x[i] - xb[i] - cx, dy = y[i] - yb[i] - cy;
-    beyond |= limit_bits - std::bit_cast<std::int64_t>(dx * dx + dy * dy);
-  }
+  for (int i = lo; i < hi; ++i) beyond |= beyond_bits(x[i] - xb[i] - cx, y[i] - yb[i] - cy, limit_bits);
   return beyond < 0;
 }
 
@@ -57,11 +49,11 @@ void NeighborList::set_parts(int parts) {
 // maximum per part. Only when that fails is the best c sought: the centre of
 // the box of all D_i. If it passes, the list is kept, and its offset from
 // D_0 becomes the shift of the next steps' tests.
-bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool) {
+bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool, std::optional<bool> beyond_first) {
   if (x_built_.size() != p.x.size()) return true;
   const double limit = 0.25 * skin_ * skin_;
   const double d0x = p.x[0] - x_built_[0], d0y = p.y[0] - y_built_[0];
-  if (!beyond(p, pool, d0x + shift_x_, d0y + shift_y_, limit)) return false;
+  if (!(beyond_first ? *beyond_first : beyond(p, pool, d0x + shift_x_, d0y + shift_y_, limit))) return false;
   box_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const Part& q = parts_[std::size_t(t)];
@@ -94,8 +86,17 @@ bool NeighborList::beyond(const Particles& p, ThreadPool* pool, double cx, doubl
   return std::find(beyond_.begin(), beyond_.end(), 1) != beyond_.end();
 }
 
-bool NeighborList::update(Particles& p, ThreadPool* pool) {
-  if (!needs_rebuild(p, pool)) return false;
+bool NeighborList::drift_test(int n, double x0, double y0, DriftTest& out) const {
+  if (n == 0 || x_built_.size() != n) return false;
+  // As needs_rebuild forms c from slot 0's displacement, to the bit.
+  const double d0x = x0 - x_built_[0], d0y = y0 - y_built_[0];
+  out = {x_built_.data(), y_built_.data(), d0x + shift_x_, d0y + shift_y_,
+         std::bit_cast<std::int64_t>(0.25 * skin_ * skin_)};
+  return true;
+}
+
+bool NeighborList::update(Particles& p, ThreadPool* pool, std::optional<bool> beyond_first) {
+  if (!needs_rebuild(p, pool, beyond_first)) return false;
   sort_by_cell(p, pool);
   run_parts(pool, parts(), [&](int t) { build(p, t); });
   x_built_ = p.x;
@@ -134,9 +135,12 @@ void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
 
   // A stable counting sort: the new order depends on the positions alone.
+  // cell_start_[c] is cell c's fill pointer, which leaves it at the start of
+  // cell c + 1; shifted back after, rather than filled from a copy.
   order_.resize(std::size_t(n));
-  fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
-  for (int i = 0; i < n; ++i) order_[std::size_t(fill_[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
+  for (int i = 0; i < n; ++i) order_[std::size_t(cell_start_[std::size_t(cell_of_[std::size_t(i)])]++)] = i;
+  std::copy_backward(cell_start_.begin(), cell_start_.end() - 2, cell_start_.end() - 1);
+  cell_start_[0] = 0;
 
   permute(p, pool);
 }
@@ -149,14 +153,18 @@ void NeighborList::sort_by_id(Particles& p, ThreadPool* pool) {
 }
 
 // Each thread permutes its own part of the new slots, so that little of a
-// rebuild is left on one thread at large N.
+// rebuild is left on one thread at large N. The scratch arrays are ones
+// whose content is dead here: x_built_ (set anew after the sort, or
+// invalidated by sort_by_id) and cell_of_ (read only before the
+// permutation), not arrays of their own: 12 bytes per particle less.
 void NeighborList::permute(Particles& p, ThreadPool* pool) {
   const int n = p.size();
   for (int t = 0; t < parts(); ++t)
     std::tie(parts_[std::size_t(t)].lo, parts_[std::size_t(t)].hi) = part_range(n, parts(), t);
+  const auto scratches = std::tie(x_built_, cell_of_);
   for_each_array(
       [&](const char*, auto& a) {
-        auto& scratch = std::get<std::decay_t<decltype(a)>>(scratch_);
+        auto& scratch = std::get<std::decay_t<decltype(a)>&>(scratches);
         scratch.resize(n);
         run_parts(pool, parts(), [&](int t) {
           for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s)
@@ -175,24 +183,28 @@ void NeighborList::build(const Particles& p, int t) {
     q->i.clear();
     q->j.clear();
   }
+  // Slots are sorted by cell, so j > i keeps each pair once, and the cells
+  // numbered below i's hold no j > i: only i's cell and the four after it in
+  // the numbering are scanned, in the order of a 3 x 3 scan by rows of
+  // cells (dy outer, dx inner), so that the pairs are listed as that scan
+  // lists them.
+  using Offsets = std::array<std::pair<int, int>, 5>;
+  static constexpr Offsets ahead_x_major = {{{1, -1}, {0, 0}, {1, 0}, {0, 1}, {1, 1}}};
+  static constexpr Offsets ahead_y_major = {{{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}}};
+  const Offsets& ahead = x_major_ ? ahead_x_major : ahead_y_major;
   for (int i = part.lo; i < part.hi; ++i) {
     const int cx = std::min(int((x[i] - x_lo_) / cell_), nx_ - 1);
     const int cy = std::min(int((y[i] - y_lo_) / cell_), ny_ - 1);
-    for (int dy = -1; dy <= 1; ++dy) {
-      const int cy2 = cy + dy;
-      if (cy2 < 0 || cy2 >= ny_) continue;
-      for (int dx = -1; dx <= 1; ++dx) {
-        const int cx2 = cx + dx;
-        if (cx2 < 0 || cx2 >= nx_) continue;
-        const std::size_t c = std::size_t(cell(cx2, cy2));
-        // Slots are sorted by cell, so j > i keeps each pair once.
-        for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
-          const double rx = x[i] - x[j], ry = y[i] - y[j];
-          if (rx * rx + ry * ry >= cutoff2) continue;
-          Pairs& q = j < part.hi ? part.pairs : part.straddling;
-          q.i.push_back(i);
-          q.j.push_back(j);
-        }
+    for (const auto& [dx, dy] : ahead) {
+      const int cx2 = cx + dx, cy2 = cy + dy;
+      if (cx2 < 0 || cx2 >= nx_ || cy2 < 0 || cy2 >= ny_) continue;
+      const std::size_t c = std::size_t(cell(cx2, cy2));
+      for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
+        const double rx = x[i] - x[j], ry = y[i] - y[j];
+        if (rx * rx + ry * ry >= cutoff2) continue;
+        Pairs& q = j < part.hi ? part.pairs : part.straddling;
+        q.i.push_back(i);
+        q.j.push_back(j);
       }
     }
   }

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 
 namespace grainflow::sim {
 
@@ -36,8 +37,10 @@ struct System {
   bool forces_current = false;           // whether p.ax, p.ay belong to the present x, v, t
   std::unique_ptr<ThreadPool> pool;      // none for one thread
 
-  // dv_i/dt = (sum_j F_ij + F_walls,i) / m_i - g e_y (docs/model.md), at the present state.
-  void compute_forces();
+  // dv_i/dt = (sum_j F_ij + F_walls,i) / m_i - g e_y (docs/model.md), at the
+  // present state. `beyond`: the neighbour list's first rebuild test, if the
+  // drift answered it (NeighborList::update).
+  void compute_forces(std::optional<bool> beyond = std::nullopt);
   // m_i by slot.
   Eigen::ArrayXd masses() const;
 
