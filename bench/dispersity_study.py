@@ -47,6 +47,20 @@ def mean_sd(values):
     return f"{statistics.fmean(values):.3f} ± {sd:.3f} ({len(values)} runs)"
 
 
+def bracket(study):
+    """The model-free interval of the onset: the largest measured Gamma below
+    the first one whose J2_corrected is significant, and that one. The hinge's
+    band can be narrower than this gap when its kink lands on a measured point
+    (docs/reproduction.md); the onset lies in the bracket whatever the shape
+    of the rise."""
+    g = study["gamma_c"] or {}
+    first = g.get("first_significant_gamma")
+    if first is None:
+        return "none significant"
+    below = [p["gamma"] for p in study["points"] if p["gamma"] < first]
+    return f"{max(below):.3f}-{first:.3f}" if below else f"below {first:.3f}"
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--url", default="http://127.0.0.1:8080")
@@ -83,10 +97,11 @@ def main():
                 if result.get("psi6_mean") is not None:
                     sampled.append(result["psi6_mean"])
         runs = sum(len(p["jobs"]) for p in study["points"])
-        rows.append((name, study["id"], runs, band(study["gamma_c"]), mean_sd(settled), mean_sd(sampled)))
+        rows.append((name, study["id"], runs, band(study["gamma_c"]), bracket(study), mean_sd(settled),
+                     mean_sd(sampled)))
 
-    print("| case | study | runs | Γc, band (16-84%) | ψ6 settled | ψ6 over the measured samples |")
-    print("|---|---|---|---|---|---|")
+    print("| case | study | runs | Γc, band (16-84%) | bracket | ψ6 settled | ψ6 over the measured samples |")
+    print("|---|---|---|---|---|---|---|")
     for row in rows:
         print("| " + " | ".join(str(x) for x in row) + " |")
 
