@@ -372,7 +372,8 @@ CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>
     // The kink of the fit to the means (the bootstrap's fit too) first: a
     // cut-off with too few points above it needs no bootstrap.
     const double kink = fit_hinge(s.gamma, s.means, opt.grid_points, s.w).gamma_c;
-    const auto above = std::count_if(distinct.begin(), distinct.end(), [&](double g) { return g > kink && g <= upper; });
+    const auto above =
+        std::count_if(distinct.begin(), distinct.end(), [&](double g) { return g > kink && g <= upper; });
     if (above < opt.min_above) continue;
     OnsetEstimate f;
     each.seed = opt.seed + std::uint64_t(est.cutoffs.size());

@@ -108,7 +108,7 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     else d.next.push_back({g, runs, length_at(g)});
   }
   d.reason = !e.found ? "no significant onset yet (" + e.reason + "): sampling where the rising resamples put Gamma_c"
-             : !d.bracketed ? "placing points within the tolerance on both sides of Gamma_c"
+             : !d.bracketed       ? "placing points within the tolerance on both sides of Gamma_c"
              : d.band_width > tol ? "the band is wider than the tolerance: sampling its bootstrap distribution"
                                   : "Gamma_c moved by more than half the tolerance since the previous round (or has "
                                     "no previous estimate): sampling its bootstrap distribution to check it";

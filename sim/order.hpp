@@ -30,7 +30,7 @@ struct BondOrder {
   // |mean of psi_6,i|: the order of one crystal orientation across the bed;
   // ~ 1/sqrt(N) for an ideal gas or for randomly oriented domains.
   double psi6_global = 0;
-  std::vector<double> local;  // |psi_6,i|, in the order of the input
+  std::vector<double> local;    // |psi_6,i|, in the order of the input
   std::vector<int> neighbours;  // n_i
 };
 

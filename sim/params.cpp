@@ -68,8 +68,9 @@ std::string fmt(double v) {
   return s.str();
 }
 
-using Field = std::variant<int Params::*, std::uint64_t Params::*, double Params::*, std::optional<double> Params::*,
-                           Integrator Params::*, SizeDistribution Params::*, MassRule Params::*, InitialState Params::*>;
+using Field =
+    std::variant<int Params::*, std::uint64_t Params::*, double Params::*, std::optional<double> Params::*,
+                 Integrator Params::*, SizeDistribution Params::*, MassRule Params::*, InitialState Params::*>;
 
 template <class T>
 constexpr bool is_choice = std::is_enum_v<T>;
@@ -352,8 +353,7 @@ namespace {
 // The smallest and largest diameter of the distribution.
 std::pair<double, double> diameter_range(const Params& p) {
   switch (p.size_distribution) {
-    case SizeDistribution::uniform:
-      return {p.diameter * (1 - p.size_dispersity), p.diameter * (1 + p.size_dispersity)};
+    case SizeDistribution::uniform: return {p.diameter * (1 - p.size_dispersity), p.diameter * (1 + p.size_dispersity)};
     case SizeDistribution::bidisperse: {
       const double d_s = small_diameter(p);
       return {d_s, p.size_ratio * d_s};
@@ -398,8 +398,7 @@ std::vector<FieldError> check(const Params& p) {
     fail("width", "must be at most " + fmt(max_columns) + " diameters (the flow field's columns), got " +
                       fmt(p.width / p.diameter));
   if (p.initial_state == InitialState::lattice && p.lattice_spacing < d_max)
-    fail("lattice_spacing",
-         "must be at least the largest diameter " + fmt(d_max) + ", got " + fmt(p.lattice_spacing));
+    fail("lattice_spacing", "must be at least the largest diameter " + fmt(d_max) + ", got " + fmt(p.lattice_spacing));
   if (!errors.empty()) return errors;
 
   const Derived d = derive(p);

@@ -77,8 +77,8 @@ struct Params {
   // Sizes, masses and the start (docs/model.md); the defaults are the
   // specification's monodisperse bed of unit masses on a lattice.
   SizeDistribution size_distribution = SizeDistribution::mono;
-  double size_dispersity = 0;  // uniform: the half-width of d_i / d
-  double size_ratio = 1.2;     // bidisperse: d_large / d_small
+  double size_dispersity = 0;   // uniform: the half-width of d_i / d
+  double size_ratio = 1.2;      // bidisperse: d_large / d_small
   double small_fraction = 0.5;  // bidisperse: the number fraction of small disks
   MassRule mass = MassRule::unit;
   InitialState initial_state = InitialState::lattice;

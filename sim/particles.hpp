@@ -22,7 +22,13 @@ struct Particles {
   std::vector<std::int32_t> id;
 
   explicit Particles(int n = 0, double r = 0)
-      : x(Eigen::ArrayXd::Zero(n)), y(x), vx(x), vy(x), ax(x), ay(x), radius(Eigen::ArrayXd::Constant(n, r)),
+      : x(Eigen::ArrayXd::Zero(n)),
+        y(x),
+        vx(x),
+        vy(x),
+        ax(x),
+        ay(x),
+        radius(Eigen::ArrayXd::Constant(n, r)),
         id(std::size_t(n)) {
     for (int i = 0; i < n; ++i) id[std::size_t(i)] = i;
   }

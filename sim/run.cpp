@@ -91,8 +91,18 @@ Snapshot snapshot(const System& s, int index, int period, double time) {
   const Particles p = by_id(s.p);
   const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
   BondOrder order = order_of(p);
-  return {index,           period,         time, s.vessel.bottom_y(s.t), vec(p.x), vec(p.y), vec(p.vx), vec(p.vy),
-          vec(p.radius),   order.psi6,     order.psi6_global,           std::move(order.local)};
+  return {index,
+          period,
+          time,
+          s.vessel.bottom_y(s.t),
+          vec(p.x),
+          vec(p.y),
+          vec(p.vx),
+          vec(p.vy),
+          vec(p.radius),
+          order.psi6,
+          order.psi6_global,
+          std::move(order.local)};
 }
 
 // Puts the slots in id order and forces a neighbour-list rebuild, so that
@@ -429,10 +439,10 @@ class Runner {
   bool stop_step() { return !finishing_ && watch_(); }
   System s_;
   FlowAccumulator flow_;
-  CellSample before_;               // the cells at the last sample
+  CellSample before_;                 // the cells at the last sample
   std::vector<double> psi6_samples_;  // the mean |psi_6,i| at each measured sample
-  int first_ = 0;                   // the first period to run
-  std::int64_t builds_before_ = 0;  // neighbour builds before the checkpoint resumed from
+  int first_ = 0;                     // the first period to run
+  std::int64_t builds_before_ = 0;    // neighbour builds before the checkpoint resumed from
 };
 
 }  // namespace

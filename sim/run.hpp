@@ -85,7 +85,7 @@ struct RunResult {
   FlowField flow;                // J(X,Y)
   std::vector<double> row_flow;  // J(Y)
   double J = 0, R = 0;
-  FlowStatistics stats;                  // error bars and the noise-corrected J, J(Y), R
+  FlowStatistics stats;  // error bars and the noise-corrected J, J(Y), R
   // psi_6 (sim/order.hpp): the mean |psi_6,i| and |mean psi_6,i| of the
   // settled bed, and the mean |psi_6,i| averaged over the measured samples
   // t_n (the ends of the periods_measure intervals) with its standard error

@@ -26,7 +26,7 @@ struct System {
   Vessel vessel;
   WallLaw walls;
   double gravity;
-  bool has_walls;  // false only in tests of particles in free space
+  bool has_walls;          // false only in tests of particles in free space
   NeighborList neighbors;  // for the largest contact distance: d, or twice the largest radius when sized
   // The mass rule (Params::mass): 0 for m_i = 1; else m_i = (d_i / mass_diameter)^2,
   // d_i = 2 Particles::radius (mass: area, mass_diameter = d).

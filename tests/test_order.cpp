@@ -55,9 +55,9 @@ TEST_CASE("psi_6 of a 3 x 3 square lattice is 4/27, computed by hand") {
   const BondOrder o = bed.order();
   CHECK(o.psi6 == test::relative(4.0 / 27, 1e-14));
   CHECK(o.psi6_global < 1e-15);
-  CHECK(o.local[0] < 1e-15);                               // a corner
-  CHECK(o.local[4] < 1e-15);                               // the centre
-  CHECK(o.local[1] == test::relative(1.0 / 3, 1e-14));     // an edge middle
+  CHECK(o.local[0] < 1e-15);                            // a corner
+  CHECK(o.local[4] < 1e-15);                            // the centre
+  CHECK(o.local[1] == test::relative(1.0 / 3, 1e-14));  // an edge middle
   CHECK(o.neighbours[4] == 4);
 }
 
