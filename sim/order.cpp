@@ -18,16 +18,18 @@ BondOrder bond_order(std::span<const double> x, std::span<const double> y, std::
   // Cells no smaller than the largest neighbour distance, grown when a few
   // far-flung particles would make the grid much larger than the count.
   const double r_max = *std::max_element(radius.begin(), radius.end());
-  const auto [x_lo, x_hi] = std::minmax_element(x.begin(), x.end());
-  const auto [y_lo, y_hi] = std::minmax_element(y.begin(), y.end());
+  const auto x_range = std::minmax_element(x.begin(), x.end());
+  const auto y_range = std::minmax_element(y.begin(), y.end());
+  // Plain values, not structured bindings: clang 14 cannot capture those.
+  const double x_lo = *x_range.first, y_lo = *y_range.first;
   double cell = std::max(2 * cutoff * r_max, 1e-300);
-  const double x_span = *x_hi - *x_lo, y_span = *y_hi - *y_lo;
+  const double x_span = *x_range.second - x_lo, y_span = *y_range.second - y_lo;
   const double max_cells = 2.0 * double(n) + 64;
   const double cells = (x_span / cell + 1) * (y_span / cell + 1);
   if (cells > max_cells) cell *= std::sqrt(cells / max_cells);
   const int nx = int(x_span / cell) + 1, ny = int(y_span / cell) + 1;
   const auto cell_of = [&](std::size_t i) {
-    return std::pair{std::min(int((x[i] - *x_lo) / cell), nx - 1), std::min(int((y[i] - *y_lo) / cell), ny - 1)};
+    return std::pair{std::min(int((x[i] - x_lo) / cell), nx - 1), std::min(int((y[i] - y_lo) / cell), ny - 1)};
   };
   std::vector<int> start(std::size_t(nx) * std::size_t(ny) + 1, 0), members(n);
   for (std::size_t i = 0; i < n; ++i) {
