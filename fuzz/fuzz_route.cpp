@@ -160,7 +160,10 @@ void api_routes(World& w, std::uint8_t flags, const std::string& rest) {
   // The router passes any 1 to 32 characters but '/' as the index.
   if (!index.empty() && index.size() <= 32 && index.find('/') == std::string::npos) {
     fuzz::check_reply(w.jobs.snapshot(id, index), {200, 400, 404}, "snapshot " + ctx + " index " + index);
-    fuzz::check_reply(w.jobs.snapshot_svg(id, index), {200, 400, 404, 409}, "snapshot.svg " + ctx + " index " + index);
+    // The picture's color is any text (an unknown one is 400).
+    const std::optional<std::string> color = (flags & 0x80) ? std::optional(parts[2]) : std::nullopt;
+    fuzz::check_reply(w.jobs.snapshot_svg(id, index, color), {200, 400, 404, 409},
+                      "snapshot.svg " + ctx + " index " + index);
   }
   if (!seeded(id) && (flags & 0x10)) {
     fuzz::check_reply(w.jobs.cancel(id), {200, 404, 409}, "cancel " + ctx);
