@@ -39,9 +39,9 @@ sim::Snapshot to_sim(const store::Snapshot& s, const sim::Params& params) {
   if (columns < 4 || s.state.data.size() != columns * n)
     throw std::runtime_error("snapshot " + std::to_string(s.meta.index) + " is not particles x 4 or x 5");
   sim::Snapshot out{int(s.meta.index), int(s.meta.period), s.meta.time, s.meta.bottom_y, {}, {}, {}, {}, {}, 0, 0, {}};
+  // A row stored before the sizes were has no radius column: with_sizes_and_order gives it d/2, the size every
+  // disk had then.
   std::vector<double>* fields[] = {&out.x, &out.y, &out.vx, &out.vy, &out.radius};
-  // A row stored before the sizes were has no radius column: d/2, the size every disk had then.
-  if (columns == 4) out.radius.assign(n, params.diameter / 2);
   for (std::size_t c = 0; c < std::min<std::size_t>(columns, 5); ++c) {
     fields[c]->resize(n);
     for (std::size_t i = 0; i < n; ++i) (*fields[c])[i] = s.state.data[columns * i + c];

@@ -12,7 +12,7 @@ namespace {
 // for the all-pairs reference.
 inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fxi, double& fyi) {
   const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], d_ij = c.distance(p, i, j);
-  if (!c.touching(rx * rx + ry * ry, d_ij)) return;
+  if (!ContactLaw::touching(rx * rx + ry * ry, d_ij)) return;
   const ContactForce f = c.pair(rx, ry, d_ij).force(p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
   fxi += f.fx;
   fyi += f.fy;
@@ -106,7 +106,7 @@ double contact_potential_energy(const ContactLaw& c, const Particles& p) {
   for (int i = 0; i < p.size(); ++i)
     for (int j = i + 1; j < p.size(); ++j) {
       const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], d_ij = c.distance(p, i, j);
-      if (c.touching(rx * rx + ry * ry, d_ij)) u += c.pair(rx, ry, d_ij).energy();
+      if (ContactLaw::touching(rx * rx + ry * ry, d_ij)) u += c.pair(rx, ry, d_ij).energy();
     }
   return u;
 }

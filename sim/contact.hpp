@@ -61,11 +61,9 @@ struct ContactLaw {
   bool sized = false;
 
   // Whether two disks whose centres are sqrt(r2) apart touch: r < d_ij.
-  bool touching(double r2) const { return touching(r2, d); }
   static bool touching(double r2, double d_ij) { return r2 < d_ij * d_ij; }
 
   // The contact of two touching disks at x_i - x_j = (rx, ry): F_ij on i.
-  Contact pair(double rx, double ry) const { return pair(rx, ry, d); }
   Contact pair(double rx, double ry, double d_ij) const {
     const double r = std::sqrt(rx * rx + ry * ry);
     return Contact(k, eta, d_ij - r, rx, ry, r);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <numeric>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -247,8 +248,13 @@ void fit_and_bootstrap(OnsetEstimate& est, const std::vector<double>& gamma, con
   }
 }
 
+// A hinge has three parameters: it needs three distinct Gammas.
+bool enough_gammas(const std::vector<double>& gamma) {
+  return std::set<double>(gamma.begin(), gamma.end()).size() >= 3;
+}
+
 bool too_few_gammas(const std::vector<double>& gamma, OnsetEstimate& est) {
-  if (std::set<double>(gamma.begin(), gamma.end()).size() >= 3) return false;
+  if (enough_gammas(gamma)) return false;
   est.reason = "fewer than 3 Gamma values with data";
   return true;
 }
@@ -368,7 +374,7 @@ CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>
   for (double upper : distinct) {
     if (int(fits.size()) >= k_max) break;
     const CorrectedMeans s = up_to(c, upper);
-    if (std::set<double>(s.gamma.begin(), s.gamma.end()).size() < 3) continue;
+    if (!enough_gammas(s.gamma)) continue;
     // The kink of the fit to the means (the bootstrap's fit too) first: a
     // cut-off with too few points above it needs no bootstrap.
     const double kink = fit_hinge(s.gamma, s.means, opt.grid_points, s.w).gamma_c;
@@ -396,7 +402,7 @@ CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>
   }
   // The median cut-off by its Gamma_c (the lower middle of an even count).
   std::vector<int> order(static_cast<std::size_t>(k));
-  for (int i = 0; i < k; ++i) order[i] = i;
+  std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](int a, int b) { return est.cutoff_gamma_c[a] < est.cutoff_gamma_c[b]; });
   const OnsetEstimate& median = fits[order[(k - 1) / 2]];
   est.fit = median.fit;

@@ -56,10 +56,9 @@
 // Gammas above its kink (fewer than that and the rise is a line through one
 // point); below the onset the hinge's flat part is the model, so no lower
 // cut-off. Gamma_c is the median of the cut-offs' fits (the lower middle of
-// an even count); the band pools
-// the parametric-bootstrap resamples of every cut-off (all of them each), so it
-// holds the spread over the fit range (the model error) as well as the
-// points' noise.
+// an even count); the band pools the parametric-bootstrap resamples of every
+// cut-off (all of them each), so it holds the spread over the fit range (the
+// model error) as well as the points' noise.
 
 #include <cstdint>
 #include <string>

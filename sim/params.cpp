@@ -51,8 +51,6 @@ std::string_view to_string(SizeDistribution s) { return name_of(s); }
 std::string_view to_string(MassRule m) { return name_of(m); }
 std::string_view to_string(InitialState s) { return name_of(s); }
 
-std::optional<Integrator> parse_integrator(std::string_view s) { return parse<Integrator>(s); }
-
 namespace {
 
 // The flow field has W/d columns; beyond this it would not fit in memory.

@@ -17,7 +17,6 @@ namespace grainflow::sim {
 
 enum class Integrator { verlet, euler };
 std::string_view to_string(Integrator);
-std::optional<Integrator> parse_integrator(std::string_view);
 
 // The disks' diameters d_i (docs/model.md, "Sizes, masses and the start"). d
 // is their number mean in every distribution: mono, d_i = d; uniform, d_i

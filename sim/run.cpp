@@ -78,19 +78,26 @@ CellSample cells(const System& s, int columns) {
   return c;
 }
 
-// Positions and velocities: the accelerations are the integrator's, not the
-// state a snapshot shows.
-// psi_6 of the particles in id order, so that its sums do not depend on
-// the slot order.
-BondOrder order_of(const Particles& p) {
+// The state at a sample in id order, and its psi_6 (in id order, so that
+// its sums do not depend on the slot order): made once per sample, for the
+// psi_6 sums and the snapshot alike.
+struct Sample {
+  Particles p;
+  BondOrder order;
+};
+
+Sample sample_of(const System& s) {
+  Particles p = by_id(s.p);
   const auto span = [](const Eigen::ArrayXd& a) { return std::span<const double>(a.data(), std::size_t(a.size())); };
-  return bond_order(span(p.x), span(p.y), span(p.radius));
+  BondOrder order = bond_order(span(p.x), span(p.y), span(p.radius));
+  return {std::move(p), std::move(order)};
 }
 
-Snapshot snapshot(const System& s, int index, int period, double time) {
-  const Particles p = by_id(s.p);
+// Positions and velocities: the accelerations are the integrator's, not the
+// state a snapshot shows.
+Snapshot snapshot(const System& s, Sample sample, int index, int period, double time) {
+  const Particles& p = sample.p;
   const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
-  BondOrder order = order_of(p);
   return {index,
           period,
           time,
@@ -100,9 +107,9 @@ Snapshot snapshot(const System& s, int index, int period, double time) {
           vec(p.vx),
           vec(p.vy),
           vec(p.radius),
-          order.psi6,
-          order.psi6_global,
-          std::move(order.local)};
+          sample.order.psi6,
+          sample.order.psi6_global,
+          std::move(sample.order.local)};
 }
 
 // Puts the slots in id order and forces a neighbour-list rebuild, so that
@@ -324,10 +331,10 @@ class Runner {
     if (stopped(control_.cancel)) return false;
     res_.surface_height = surface_height(s_.p, s_.vessel.bottom_y(0), prm_.diameter, d_.columns);
     res_.Ybar = surface_row(res_.surface_height, prm_.diameter);
-    const BondOrder order = order_of(by_id(s_.p));
-    res_.psi6_settled = order.psi6;
-    res_.psi6_global_settled = order.psi6_global;
-    if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, -1, 0));
+    Sample settled = sample_of(s_);
+    res_.psi6_settled = settled.order.psi6;
+    res_.psi6_global_settled = settled.order.psi6_global;
+    if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, std::move(settled), res_.snapshots, -1, 0));
     ++res_.snapshots;
     report(0);
     return true;
@@ -367,13 +374,16 @@ class Runner {
     }
     check_stable(s_);
     CellSample now = cells(s_, d_.columns);
+    const bool snapshot_due = prm_.snapshot_every > 0 && n % prm_.snapshot_every == 0;
+    std::optional<Sample> sample;
+    if (measured || (snapshot_due && control_.on_snapshot)) sample = sample_of(s_);
     if (measured) {
       flow_.add_interval(before_, now);
-      psi6_samples_.push_back(order_of(by_id(s_.p)).psi6);
+      psi6_samples_.push_back(sample->order.psi6);
     }
     before_ = std::move(now);
-    if (prm_.snapshot_every > 0 && n % prm_.snapshot_every == 0) {
-      if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, res_.snapshots, n, t_n));
+    if (snapshot_due) {
+      if (control_.on_snapshot) control_.on_snapshot(snapshot(s_, std::move(*sample), res_.snapshots, n, t_n));
       ++res_.snapshots;
     }
     report(n);

@@ -77,11 +77,12 @@ void System::compute_forces(std::optional<bool> beyond) {
   add_straddling_forces(contact, neighbors, p);
   if (!unit_mass)
     for_parts([&](int lo, int hi) {
-      // 1/m_i = (mass_diameter / d_i)^2
-      const Eigen::ArrayXd s = mass_diameter / (2 * p.radius.segment(lo, hi - lo));
-      const Eigen::ArrayXd inverse_mass = s * s;
-      p.ax.segment(lo, hi - lo) *= inverse_mass;
-      p.ay.segment(lo, hi - lo) = p.ay.segment(lo, hi - lo) * inverse_mass - gravity;
+      for (int i = lo; i < hi; ++i) {
+        const double s = mass_diameter / (2 * p.radius[i]);
+        const double inverse_mass = s * s;  // 1/m_i = (mass_diameter / d_i)^2
+        p.ax[i] *= inverse_mass;
+        p.ay[i] = p.ay[i] * inverse_mass - gravity;
+      }
     });
   forces_current = true;
 }

@@ -168,6 +168,70 @@ function formSummary() {
   return h('div', { class: 'form-summary', role: 'alert', tabindex: '-1', hidden: true });
 }
 
+// Reads the parameters of `fields` that differ from their defaults into
+// `into`, marking a field whose number cannot be read.
+function readParams(fields, into) {
+  for (const f of fields) {
+    const v = fieldValue(f);
+    if (v && typeof v === 'object' && v.error) setFieldError(f, v.error);
+    else if (v !== undefined) into[f.name] = v;
+  }
+}
+
+// A number of a sweep's or study's own field (its text when it is none, for
+// the server to say what is wrong); blank: undefined, marked when required.
+function readNumber(f, required) {
+  const t = f.input.value.trim();
+  if (t === '') {
+    if (required) setFieldError(f, 'is required');
+    return undefined;
+  }
+  const v = Number(t);
+  return Number.isFinite(v) ? v : t;
+}
+
+const isMarked = (f) => f.input.getAttribute('aria-invalid') === 'true';
+
+// POSTs `body` to `path` unless one of `fields` is marked, the submit button
+// disabled meanwhile: `done(status, created)` then says in the status line
+// what was made and onCreated learns of it, or the problem's errors go
+// beside the fields `lookup` finds.
+async function submitForm({ form, submit, fields, path, body, lookup, done, onCreated }) {
+  if (fields.some(isMarked)) {
+    showProblem(form, new ApiError(400, { title: 'Check the marked fields' }), () => null);
+    return;
+  }
+  submit.disabled = true;
+  const status = form.querySelector('.form-status');
+  status.textContent = 'Submitting…';
+  try {
+    const created = await request(path, { method: 'POST', body });
+    status.textContent = '';
+    done(status, created);
+    if (onCreated) onCreated(created);
+  } catch (err) {
+    status.textContent = '';
+    showProblem(form, err, lookup);
+  } finally {
+    submit.disabled = false;
+  }
+}
+
+// The base parameters of every run of a sweep or study (gamma and seed are
+// the sweep's or study's own): their fields by name, and their fieldset, the
+// main ones first and the rest under "More parameters", those that apply
+// with one size_distribution only linked to it.
+function baseFields(formId, params) {
+  const fields = params.filter((p) => p.name !== 'gamma' && p.name !== 'seed').map((p) => paramField(`${formId}-base`, p));
+  const byName = new Map(fields.map((f) => [f.name, f]));
+  const main = MAIN_SWEEP_BASE.map((n) => byName.get(n)).filter(Boolean);
+  const rest = fields.filter((f) => !MAIN_SWEEP_BASE.includes(f.name));
+  const fieldset = h('fieldset', null, h('legend', null, 'Base parameters of every run'),
+    h('div', { class: 'grid' }, main.map((f) => f.field)),
+    h('details', { class: 'more' }, h('summary', null, 'More parameters'), h('div', { class: 'grid' }, rest.map((f) => f.field))));
+  return { fields, byName, fieldset, link: (f) => linkApplicable(f, fields) };
+}
+
 export function runForm(params, onCreated) {
   const formId = 'run';
   const fields = params.map((p) => paramField(formId, p));
@@ -190,26 +254,13 @@ export function runForm(params, onCreated) {
     ev.preventDefault();
     clearErrors(form, fields);
     const body = {};
-    let local = false;
-    for (const f of fields) {
-      const v = fieldValue(f);
-      if (v && typeof v === 'object' && v.error) { setFieldError(f, v.error); local = true; } else if (v !== undefined) body[f.name] = v;
-    }
-    if (local) { showProblem(form, new ApiError(400, { title: 'Check the marked fields' }), () => null); return; }
-    submit.disabled = true;
-    const status = form.querySelector('.form-status');
-    status.textContent = 'Submitting…';
-    try {
-      const job = await request('/v1/jobs', { method: 'POST', body });
-      status.textContent = '';
-      status.append('Submitted job ', h('a', { href: `#/jobs/${encodeURIComponent(job.id)}` }, shortId(job.id)), '; its progress shows in the list of jobs.');
-      if (onCreated) onCreated(job);
-    } catch (err) {
-      status.textContent = '';
-      showProblem(form, err, (name) => byName.get(name) || null);
-    } finally {
-      submit.disabled = false;
-    }
+    readParams(fields, body);
+    await submitForm({
+      form, submit, fields, path: '/v1/jobs', body, onCreated,
+      lookup: (name) => byName.get(name) || null,
+      done: (status, job) => status.append('Submitted job ', h('a', { href: `#/jobs/${encodeURIComponent(job.id)}` }, shortId(job.id)),
+        '; its progress shows in the list of jobs.'),
+    });
   });
   return form;
 }
@@ -231,9 +282,7 @@ function parseList(text) {
 
 export function sweepForm(params, onCreated) {
   const formId = 'sweep';
-  const baseParams = params.filter((p) => p.name !== 'gamma' && p.name !== 'seed');
-  const base = baseParams.map((p) => paramField(`${formId}-base`, p));
-  const baseByName = new Map(base.map((f) => [f.name, f]));
+  const base = baseFields(formId, params);
   const from = listField(formId, 'gamma.from', 'Γ from', 'first Gamma', '0.6');
   const to = listField(formId, 'gamma.to', 'Γ to', 'last Gamma (included)', '2.0');
   const step = listField(formId, 'gamma.step', 'Γ step', 'spacing', '0.2');
@@ -252,10 +301,10 @@ export function sweepForm(params, onCreated) {
   modeList.addEventListener('change', syncMode);
 
   const sweepFields = [from, to, step, gammaList, seeds, restitution, collisionTime];
-  const all = [...sweepFields, ...base];
+  const all = [...sweepFields, ...base.fields];
   const sweepByName = new Map(sweepFields.map((f) => [f.name, f]));
   const lookup = (name) => {
-    if (name.startsWith('base.')) return baseByName.get(name.slice(5).split('.')[0]) || null;
+    if (name.startsWith('base.')) return base.byName.get(name.slice(5).split('.')[0]) || null;
     if (sweepByName.has(name)) {
       if (name === 'gamma' && modeRange.checked) return from;
       return sweepByName.get(name);
@@ -263,11 +312,9 @@ export function sweepForm(params, onCreated) {
     const head = name.split('.')[0];
     if (head === 'gamma') return modeRange.checked ? from : gammaList;
     if (sweepByName.has(head)) return sweepByName.get(head);
-    return baseByName.get(head) || null;
+    return base.byName.get(head) || null;
   };
 
-  const main = MAIN_SWEEP_BASE.map((n) => baseByName.get(n)).filter(Boolean);
-  const rest = base.filter((f) => !MAIN_SWEEP_BASE.includes(f.name));
   const submit = h('button', { type: 'submit', id: 'sweep-submit' }, 'Submit sweep');
   const form = h('form', { id: 'sweep-form', class: 'param-form', novalidate: true, 'aria-labelledby': 'sweep-form-title' },
     h('h2', { id: 'sweep-form-title' }, 'New Γ sweep'),
@@ -279,31 +326,20 @@ export function sweepForm(params, onCreated) {
         h('span', null, modeList, h('label', { for: modeList.id }, 'list'))),
       rangeBox, listBox),
     h('div', { class: 'grid' }, seeds.field, restitution.field, collisionTime.field),
-    h('fieldset', null, h('legend', null, 'Base parameters of every run'),
-      h('div', { class: 'grid' }, main.map((f) => f.field)),
-      h('details', { class: 'more' }, h('summary', null, 'More parameters'), h('div', { class: 'grid' }, rest.map((f) => f.field)))),
+    base.fieldset,
     h('div', { class: 'buttons' }, submit, h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
     h('p', { class: 'form-status', 'aria-live': 'polite' }));
   form.addEventListener('reset', () => setTimeout(() => { clearErrors(form, all); syncMode(); }, 0));
-  linkApplicable(form, base);
+  base.link(form);
 
   form.addEventListener('submit', async (ev) => {
     ev.preventDefault();
     clearErrors(form, all);
     const body = { base: {} };
-    let local = false;
-    for (const f of base) {
-      const v = fieldValue(f);
-      if (v && typeof v === 'object' && v.error) { setFieldError(f, v.error); local = true; } else if (v !== undefined) body.base[f.name] = v;
-    }
-    const need = (f) => {
-      const t = f.input.value.trim();
-      if (t === '') { setFieldError(f, 'is required'); local = true; return null; }
-      const v = Number(t);
-      return Number.isFinite(v) ? v : t;
-    };
-    if (modeRange.checked) body.gamma = { from: need(from), to: need(to), step: need(step) };
-    else if (gammaList.input.value.trim() === '') { setFieldError(gammaList, 'give at least one value'); local = true; } else body.gamma = parseList(gammaList.input.value);
+    readParams(base.fields, body.base);
+    if (modeRange.checked) body.gamma = { from: readNumber(from, true), to: readNumber(to, true), step: readNumber(step, true) };
+    else if (gammaList.input.value.trim() === '') setFieldError(gammaList, 'give at least one value');
+    else body.gamma = parseList(gammaList.input.value);
     const seedText = seeds.input.value.trim();
     if (seedText !== '') {
       const list = parseList(seedText);
@@ -311,22 +347,11 @@ export function sweepForm(params, onCreated) {
     }
     if (restitution.input.value.trim() !== '') body.restitution = parseList(restitution.input.value);
     if (collisionTime.input.value.trim() !== '') body.collision_time = parseList(collisionTime.input.value);
-    if (local) { showProblem(form, new ApiError(400, { title: 'Check the marked fields' }), () => null); return; }
-    submit.disabled = true;
-    const status = form.querySelector('.form-status');
-    status.textContent = 'Submitting…';
-    try {
-      const sweep = await request('/v1/sweeps', { method: 'POST', body });
-      status.textContent = '';
-      status.append('Submitted sweep ', h('a', { href: `#/sweeps/${encodeURIComponent(sweep.id)}` }, shortId(sweep.id)),
-        sweep.progress && sweep.progress.jobs_total !== undefined ? ` with ${sweep.progress.jobs_total} runs.` : '.');
-      if (onCreated) onCreated(sweep);
-    } catch (err) {
-      status.textContent = '';
-      showProblem(form, err, lookup);
-    } finally {
-      submit.disabled = false;
-    }
+    await submitForm({
+      form, submit, fields: all, path: '/v1/sweeps', body, lookup, onCreated,
+      done: (status, sweep) => status.append('Submitted sweep ', h('a', { href: `#/sweeps/${encodeURIComponent(sweep.id)}` }, shortId(sweep.id)),
+        sweep.progress && sweep.progress.jobs_total !== undefined ? ` with ${sweep.progress.jobs_total} runs.` : '.'),
+    });
   });
   return form;
 }
@@ -336,8 +361,7 @@ export function sweepForm(params, onCreated) {
 // estimator, and the base parameters of every run.
 export function onsetForm(params, onCreated) {
   const formId = 'onset';
-  const base = params.filter((p) => p.name !== 'gamma' && p.name !== 'seed').map((p) => paramField(`${formId}-base`, p));
-  const baseByName = new Map(base.map((f) => [f.name, f]));
+  const base = baseFields(formId, params);
   const from = listField(formId, 'gamma.from', 'Γ from', 'the low end of the range Γc is looked for in', '1.0');
   const to = listField(formId, 'gamma.to', 'Γ to', 'the high end', '2.0');
   const points = listField(formId, 'gamma.points', 'Coarse points', 'the first round: this many Γ from the low to the high end (3 to 50)', '6');
@@ -359,14 +383,12 @@ export function onsetForm(params, onCreated) {
     h('p', { class: 'field-error', id: method.errId, hidden: true }));
 
   const studyFields = [from, to, points, seeds, tolerance, maxRuns, maxSteps, method];
-  const all = [...studyFields, ...base];
+  const all = [...studyFields, ...base.fields];
   const studyByName = new Map(studyFields.map((f) => [f.name, f]));
   const lookup = (name) => studyByName.get(name)
-    || (name.startsWith('base.') ? baseByName.get(name.slice(5).split('.')[0]) : null)
+    || (name.startsWith('base.') ? base.byName.get(name.slice(5).split('.')[0]) : null)
     || studyByName.get(name.split('.')[0]) || null;
 
-  const main = MAIN_SWEEP_BASE.map((n) => baseByName.get(n)).filter(Boolean);
-  const rest = base.filter((f) => !MAIN_SWEEP_BASE.includes(f.name));
   const submit = h('button', { type: 'submit', id: 'onset-submit' }, 'Start onset study');
   const form = h('form', { id: 'onset-form', class: 'param-form', novalidate: true, 'aria-labelledby': 'onset-form-title' },
     h('h2', { id: 'onset-form-title' }, 'New onset study'),
@@ -374,9 +396,7 @@ export function onsetForm(params, onCreated) {
     formSummary(),
     h('fieldset', null, h('legend', null, 'Γ = bω₀²/g'), h('div', { class: 'grid three' }, from.field, to.field, points.field)),
     h('div', { class: 'grid' }, seeds.field, tolerance.field, method.field, maxRuns.field, maxSteps.field),
-    h('fieldset', null, h('legend', null, 'Base parameters of every run'),
-      h('div', { class: 'grid' }, main.map((f) => f.field)),
-      h('details', { class: 'more' }, h('summary', null, 'More parameters'), h('div', { class: 'grid' }, rest.map((f) => f.field)))),
+    base.fieldset,
     h('div', { class: 'buttons' }, submit, h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
     h('p', { class: 'form-status', 'aria-live': 'polite' }));
   form.addEventListener('reset', () => setTimeout(() => clearErrors(form, all), 0));
@@ -385,41 +405,20 @@ export function onsetForm(params, onCreated) {
     ev.preventDefault();
     clearErrors(form, all);
     const body = { base: {}, gamma: {}, budget: {}, method: method.input.value };
-    let local = false;
-    for (const f of base) {
-      const v = fieldValue(f);
-      if (v && typeof v === 'object' && v.error) { setFieldError(f, v.error); local = true; } else if (v !== undefined) body.base[f.name] = v;
-    }
-    // A blank optional field is left to the server; a required one is marked here.
-    const value = (f, required) => {
-      const t = f.input.value.trim();
-      if (t === '') { if (required) { setFieldError(f, 'is required'); local = true; } return undefined; }
-      const v = Number(t);
-      return Number.isFinite(v) ? v : t;
-    };
-    body.gamma.from = value(from, true);
-    body.gamma.to = value(to, true);
+    readParams(base.fields, body.base);
+    body.gamma.from = readNumber(from, true);
+    body.gamma.to = readNumber(to, true);
+    // A blank optional field is left to the server.
     for (const [obj, key, f] of [[body.gamma, 'points', points], [body, 'seeds', seeds], [body, 'tolerance', tolerance],
       [body.budget, 'max_runs', maxRuns], [body.budget, 'max_particle_steps', maxSteps]]) {
-      const v = value(f, false);
+      const v = readNumber(f, false);
       if (v !== undefined) obj[key] = v;
     }
-    if (local) { showProblem(form, new ApiError(400, { title: 'Check the marked fields' }), () => null); return; }
-    submit.disabled = true;
-    const status = form.querySelector('.form-status');
-    status.textContent = 'Submitting…';
-    try {
-      const study = await request('/v1/onsets', { method: 'POST', body });
-      status.textContent = '';
-      status.append('Started onset study ', h('a', { href: `#/onsets/${encodeURIComponent(study.id)}` }, shortId(study.id)),
-        study.progress && study.progress.runs_total !== undefined ? ` with ${study.progress.runs_total} runs in its first round.` : '.');
-      if (onCreated) onCreated(study);
-    } catch (err) {
-      status.textContent = '';
-      showProblem(form, err, lookup);
-    } finally {
-      submit.disabled = false;
-    }
+    await submitForm({
+      form, submit, fields: all, path: '/v1/onsets', body, lookup, onCreated,
+      done: (status, study) => status.append('Started onset study ', h('a', { href: `#/onsets/${encodeURIComponent(study.id)}` }, shortId(study.id)),
+        study.progress && study.progress.runs_total !== undefined ? ` with ${study.progress.runs_total} runs in its first round.` : '.'),
+    });
   });
   return form;
 }
