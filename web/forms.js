@@ -400,6 +400,7 @@ export function onsetForm(params, onCreated) {
     h('div', { class: 'buttons' }, submit, h('button', { type: 'reset', class: 'secondary' }, 'Reset to defaults')),
     h('p', { class: 'form-status', 'aria-live': 'polite' }));
   form.addEventListener('reset', () => setTimeout(() => clearErrors(form, all), 0));
+  base.link(form);
 
   form.addEventListener('submit', async (ev) => {
     ev.preventDefault();
