@@ -2127,6 +2127,19 @@ components:
           description: hinge_J2_window and hinge_J2_corrected; the lowest Gamma from which every point's mean J2_corrected exceeds 2 standard errors
         cutoffs: {type: array, items: {type: number}, description: "hinge_J2_window only: the upper cut-offs of the pooled fits, increasing"}
         cutoff_gamma_c: {type: array, items: {type: number}, description: "hinge_J2_window only: Gamma_c fitted to the points up to each cut-off"}
+        chi2: {type: number, description: "J2 methods, when found: the weighted chi^2 of the hinge fit (of the median cut-off's for hinge_J2_window)"}
+        dof: {type: integer, description: "its degrees of freedom, the fit's points less 3"}
+        misfit:
+          type: boolean
+          description: >-
+            J2 methods, when found: chi2 exceeds dof + 3 sqrt(2 dof), so no straight hinge fits the
+            points (as where J2_corrected jumps between two measured Gammas, in a polydisperse bed), and
+            the bootstrap band would describe the misfit, not the onset. The band (p16-p84) is then
+            `onset_bracket`, `value` its midpoint and `std` its width / sqrt(12) (docs/statistics.md)
+        onset_bracket:
+          type: array
+          items: {type: number}
+          description: "when misfit, two numbers: the last measured Gamma whose J2_corrected is not above 3 standard errors, and the lowest from which every point's is"
 
     SeedStats:
       type: object
@@ -2361,6 +2374,10 @@ components:
         first_significant_gamma: {type: [number, "null"]}
         cutoffs: {type: array, items: {type: number}, description: "hinge_J2_window: the upper cut-offs of the pooled fits"}
         cutoff_gamma_c: {type: array, items: {type: number}, description: "hinge_J2_window: Gamma_c fitted up to each cut-off"}
+        chi2: {type: number}
+        dof: {type: integer}
+        misfit: {type: boolean, description: "no hinge fits (chi2 > dof + 3 sqrt(2 dof)); the band is then onset_bracket, which the study divides"}
+        onset_bracket: {type: array, items: {type: number}, description: "when misfit: the bracket's two ends"}
 
     OnsetList:
       type: object

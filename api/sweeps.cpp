@@ -190,6 +190,12 @@ json onset_json(const sim::CorrectedOnsetEstimate& est, const std::string& metho
     g["cutoffs"] = est.cutoffs;
     g["cutoff_gamma_c"] = est.cutoff_gamma_c;
   }
+  if (est.found) {
+    g["chi2"] = est.chi2;
+    g["dof"] = est.dof;
+    g["misfit"] = est.misfit;
+    if (est.misfit) g["onset_bracket"] = {est.bracket_from, est.bracket_to};
+  }
   return g;
 }
 

@@ -345,6 +345,33 @@ CorrectedMeans up_to(const CorrectedMeans& c, double upper) {
   return s;
 }
 
+// The hinge's misfit test and the model-free band that replaces the
+// bootstrap's when it fails (the top of onset.hpp). `fitted`: the points of
+// the fit in est.fit; `all`: every point, for the bracket.
+void bracket_if_misfit(CorrectedOnsetEstimate& est, const CorrectedMeans& fitted, const CorrectedMeans& all, double z) {
+  est.dof = int(fitted.gamma.size()) - 3;
+  est.chi2 = est.fit.rss;
+  if (!est.found || est.dof < 1) return;
+  // dof + 3 sqrt(2 dof): three standard deviations of the chi^2
+  // distribution above its mean, exceeded by chance 1-2% of the time for 1
+  // to 10 degrees of freedom.
+  if (est.chi2 <= est.dof + 3 * std::sqrt(2.0 * est.dof)) return;
+  // The bracket's top: the lowest Gamma from which every point is above z
+  // standard errors, the rise's own significance (first_significant's 2
+  // would put it below the onset in ~2% of the points placed just under it).
+  std::size_t top = all.gamma.size();
+  while (top > 0 && all.means[top - 1] > z * all.errors[top - 1]) --top;
+  if (top == 0 || top == all.gamma.size()) return;
+  const double from = all.gamma[top - 1], to = all.gamma[top];
+  est.misfit = true;
+  est.bracket_from = from;
+  est.bracket_to = to;
+  est.fit = fit_at(fitted.gamma, fitted.means, (from + to) / 2, fitted.w);
+  est.gamma_c_p16 = from;
+  est.gamma_c_p84 = to;
+  est.gamma_c_std = (to - from) / std::sqrt(12.0);
+}
+
 }  // namespace
 
 CorrectedOnsetEstimate estimate_onset_corrected(const std::vector<CorrectedPoint>& points, const OnsetOptions& opt) {
@@ -353,6 +380,7 @@ CorrectedOnsetEstimate estimate_onset_corrected(const std::vector<CorrectedPoint
   if (too_few_gammas(c.gamma, est)) return est;
   first_significant(c, est);
   corrected_fit(est, c, opt);
+  bracket_if_misfit(est, c, c, opt.z);
   return est;
 }
 
@@ -404,13 +432,15 @@ CorrectedOnsetEstimate estimate_onset_windowed(const std::vector<CorrectedPoint>
   std::vector<int> order(static_cast<std::size_t>(k));
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](int a, int b) { return est.cutoff_gamma_c[a] < est.cutoff_gamma_c[b]; });
-  const OnsetEstimate& median = fits[order[(k - 1) / 2]];
+  const int m = order[(k - 1) / 2];
+  const OnsetEstimate& median = fits[std::size_t(m)];
   est.fit = median.fit;
   est.found = median.found;
   est.reason = median.reason;
   est.slope_sigma = median.slope_sigma;
 
   set_band(est, std::move(pooled));
+  bracket_if_misfit(est, up_to(c, est.cutoffs[std::size_t(m)]), c, opt.z);
   return est;
 }
 

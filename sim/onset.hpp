@@ -59,6 +59,23 @@
 // an even count); the band pools the parametric-bootstrap resamples of every
 // cut-off (all of them each), so it holds the spread over the fit range (the
 // model error) as well as the points' noise.
+//
+// A hinge that does not fit (both J2 methods) [choice]. Where J2_corrected
+// jumps between two measured Gammas, as in a polydisperse bed, no straight
+// hinge fits: the line through the points above meets zero below the last
+// flat point, and the least-squares kink is a compromise that sits on or
+// near that point (or below it). The flat points' means are ~0 with small
+// errors, so every resample keeps the kink there and the bootstrap band
+// shrinks to nothing: a statement about the hinge, not about the onset. So
+// the fit's weighted chi^2 (its rss, the weights being 1 / stderr^2) is
+// tested against its n - 3 degrees of freedom: above dof + 3 sqrt(2 dof)
+// the hinge is a misfit, and the band is the model-free bracket instead:
+// from the last measured Gamma without significant flow to the lowest from
+// which every point has it, significant meaning above z standard errors as
+// for the rise (first_significant's 2 would put it below the onset in ~2%
+// of the points placed just under it), with Gamma_c its
+// midpoint (fit: the hinge with its kink there) and std the bracket's width
+// / sqrt(12), a uniform's. An adaptive study then divides that bracket.
 
 #include <cstdint>
 #include <string>
@@ -154,7 +171,8 @@ struct OnsetEstimate {
 OnsetEstimate estimate_onset(const std::vector<SweepPoint>&, const OnsetOptions& = {});
 
 // A sweep point for hinge_J2_corrected: each seed's J2_corrected and its
-// standard error.
+// standard error. The estimators take them in increasing Gamma, one per
+// Gamma (first_significant and the bracket read them from the top).
 struct CorrectedPoint {
   double gamma = 0;
   std::vector<double> J2, J2_stderr;
@@ -172,6 +190,13 @@ struct CorrectedOnsetEstimate : OnsetEstimate {
   // U of the fits pooled in the band, in increasing order, and the Gamma_c
   // fitted to the points up to each.
   std::vector<double> cutoffs, cutoff_gamma_c;
+  // The weighted chi^2 of the fit in `fit` (before a misfit's refit) and
+  // its degrees of freedom, n - 3; whether the hinge failed the misfit test
+  // (the top of this file), and then the bracket that is the band.
+  double chi2 = 0;
+  int dof = 0;
+  bool misfit = false;
+  double bracket_from = 0, bracket_to = 0;
 };
 
 // hinge_J2_corrected (see the top of this file). The weights are

@@ -86,7 +86,11 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     if (!near(gc, gc + tol)) targets.push_back(gc + tol / 2);
   }
   const int k = std::max(1, s.runs_per_round / std::max(1, s.seeds));
-  for (int i = 0; i < k; ++i) targets.push_back(percentile(e.gamma_c_samples, (i + 0.5) / k));
+  // A misfit hinge's resamples say where the misfit puts the kink, not the
+  // onset: the band is then the bracket, which k points divide evenly.
+  for (int i = 0; i < k; ++i)
+    targets.push_back(e.misfit ? e.bracket_from + (e.bracket_to - e.bracket_from) * (i + 1) / (k + 1)
+                               : percentile(e.gamma_c_samples, (i + 0.5) / k));
   targets.resize(std::size_t(k));
 
   const double resolution = tol / 2;
@@ -108,7 +112,10 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     else d.next.push_back({g, runs, length_at(g)});
   }
   d.reason = !e.found ? "no significant onset yet (" + e.reason + "): sampling where the rising resamples put Gamma_c"
-             : !d.bracketed       ? "placing points within the tolerance on both sides of Gamma_c"
+             : !d.bracketed ? "placing points within the tolerance on both sides of Gamma_c"
+             : e.misfit && d.band_width > tol
+                 ? "no hinge fits the points (chi^2 too large): dividing the bracket between the last Gamma "
+                   "without significant flow and the first with it"
              : d.band_width > tol ? "the band is wider than the tolerance: sampling its bootstrap distribution"
                                   : "Gamma_c moved by more than half the tolerance since the previous round (or has "
                                     "no previous estimate): sampling its bootstrap distribution to check it";

@@ -15,7 +15,10 @@
 // on a measured Gamma (within half the resolution, tolerance / 2) adds
 // seeds there instead of a new point, so the study adds seeds where the
 // noise, not the spacing, limits the band. Others snap to the grid
-// gamma_from + n * tolerance / 2.
+// gamma_from + n * tolerance / 2. Where no hinge fits the points
+// (CorrectedOnsetEstimate::misfit), the band is the model-free bracket of
+// the onset: the k targets then divide it evenly (for k = 1 they bisect
+// it), until it is within the tolerance.
 //
 // Seeds or longer runs: where new runs go to a measured Gamma and the
 // point's error is the runs' own (the within-run error from blocking at

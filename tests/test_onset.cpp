@@ -356,12 +356,14 @@ TEST_CASE("hinge_J2_window on a curved rise: the estimate does not move with the
 TEST_CASE("hinge_J2_corrected on a curved rise moves with the placement beyond its band") {
   // What hinge_J2_window is for: fitted to every point, the far-above
   // curvature puts the kink late by 0.031 on the 0.1 grid (the truth within
-  // 2 half-bands in 1 of 60 draws), by 0.010 on the clustered points, and
-  // the clustered and 0.1-grid estimates agree in 19 of 60.
+  // 2 half-bands in 15 of 60 draws, 1 before the misfit test, whose bracket
+  // takes over in the draws where the curvature shows in chi^2), by 0.010
+  // on the clustered points, and the clustered and 0.1-grid estimates agree
+  // in 35 of 60 (19 before); a 2-sigma band would hold ~57.
   const PlacementAgreement h =
       placement_agreement([](const std::vector<CorrectedPoint>& p) { return estimate_onset_corrected(p); });
-  CHECK(h.truth_within[0] < 10);
-  CHECK(h.agree_with_next[2] < 40);
+  CHECK(h.truth_within[0] < 30);
+  CHECK(h.agree_with_next[2] < 45);
 }
 
 TEST_CASE("hinge_J2_window fits up to the smallest cut-offs with a significant rise seen at 2 Gammas above the kink") {
@@ -390,6 +392,48 @@ TEST_CASE("hinge_J2_window with no cut-off short of the top fits every point, as
   REQUIRE(w.cutoffs == std::vector<double>{1.4});
   CHECK(w.fit.gamma_c == h.fit.gamma_c);
   CHECK(w.found == h.found);
+}
+
+TEST_CASE("a jump between two measured Gammas fails the misfit test; the band is the bracket between them") {
+  // J2 = 0 up to 1.31 (errors 0.001), then 0.5 + 0.5 (Gamma - 1.40)
+  // (errors 0.01): a line through the points above meets zero at 0.40, so
+  // the least-squares kink is a compromise at ~1.309, kept there by every
+  // resample: the bootstrap band is ~0.001 wide, and chi^2 is ~1e3 on 5 or
+  // fewer degrees of freedom.
+  std::vector<CorrectedPoint> points;
+  for (double g : {1.0, 1.1, 1.2, 1.31}) points.push_back({g, {0.0, 0.0}, {0.001, 0.001}});
+  for (double g : {1.40, 1.50, 1.60, 1.70}) points.push_back({g, {0.5 + 0.5 * (g - 1.40)}, {0.01}});
+  for (const CorrectedOnsetEstimate& e : {estimate_onset_windowed(points), estimate_onset_corrected(points)}) {
+    REQUIRE(e.found);
+    CHECK(e.misfit);
+    CHECK(e.chi2 > e.dof + 3 * std::sqrt(2.0 * e.dof));
+    CHECK(e.bracket_from == 1.31);
+    CHECK(e.bracket_to == 1.40);
+    CHECK(e.gamma_c_p16 == 1.31);
+    CHECK(e.gamma_c_p84 == 1.40);
+    CHECK(e.fit.gamma_c == doctest::Approx(1.355));
+  }
+}
+
+TEST_CASE("a straight hinge with noise at its errors passes the misfit test and keeps its bootstrap band") {
+  // J2 = 3 (Gamma - 1.43)+ plus noise of its stated error 0.02 (2 seeds) on
+  // the 0.05 grid: chi^2 ~ dof, so 10 noise draws give at most one misfit
+  // (the test's false-alarm rate is 1-2%).
+  int misfits = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> noise(0, 0.02);
+    std::vector<CorrectedPoint> points;
+    for (double g : grid(1.0, 2.0, 0.05)) {
+      CorrectedPoint p{g, {}, {}};
+      for (int s = 0; s < 2; ++s) p.J2.push_back(3 * std::max(0.0, g - 1.43) + noise(rng)), p.J2_stderr.push_back(0.02);
+      points.push_back(p);
+    }
+    const CorrectedOnsetEstimate e = estimate_onset_windowed(points);
+    REQUIRE(e.found);
+    misfits += e.misfit;
+  }
+  CHECK(misfits <= 1);
 }
 
 TEST_CASE("hinge_J2_window of pure noise finds no onset") {

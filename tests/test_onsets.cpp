@@ -34,6 +34,7 @@ struct SyntheticHinge {
   double gamma_c, A, sigma;
   std::mt19937_64 rng;
   double B = 0, seed_sigma = 0;
+  double jump = 0;  // J2 steps up by this much at gamma_c
   double normal() {
     // Box-Muller from 53-bit uniforms: the same on every standard library.
     const double u1 = (double(rng() >> 11) + 1) * 0x1.0p-53, u2 = double(rng() >> 11) * 0x1.0p-53;
@@ -42,7 +43,7 @@ struct SyntheticHinge {
   double error(int length = 1) const { return sigma / std::sqrt(double(length)); }
   double draw(double gamma, int length = 1) {
     const double h = std::max(0.0, gamma - gamma_c);
-    return A * h + B * h * h + error(length) * normal() + seed_sigma * normal();
+    return (gamma > gamma_c ? jump : 0.0) + A * h + B * h * h + error(length) * normal() + seed_sigma * normal();
   }
 };
 
@@ -183,6 +184,28 @@ TEST_CASE(
   // More than 4 rounds' worth of seeds (4 x 2) at one Gamma.
   CHECK(most > 8);
   CHECK(r.runs <= 400);
+}
+
+TEST_CASE("where J2 jumps at the onset the study divides the bracket until it is within the tolerance") {
+  // J2 = 0.5 + h above gamma_c = 1.333, errors 0.01 per run, as in a
+  // polydisperse bed: no hinge fits (chi^2 ~ 3e3 on 6 degrees of freedom
+  // at the end), the resamples stay at the misfit's kink, and the study
+  // must place points in the bracket 1.2-1.4 until it is at most 0.03
+  // wide; it then holds the truth (measured: 1.33-1.345 for all five noise
+  // seeds, after 30 runs).
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    CAPTURE(seed);
+    SyntheticHinge hinge{1.333, 1.0, 0.01, std::mt19937_64(seed)};
+    hinge.jump = 0.5;
+    const StudyRun r = run_study(hinge, paper_like, 6, 200);
+    REQUIRE(r.last.stop == sim::StudyStop::tolerance);
+    const sim::CorrectedOnsetEstimate& e = r.last.estimate;
+    CHECK(e.misfit);
+    CHECK(r.last.band_width <= 0.03);
+    CHECK(e.gamma_c_p16 <= 1.333);
+    CHECK(e.gamma_c_p84 >= 1.333);
+    CHECK(std::abs(e.fit.gamma_c - 1.333) <= 0.03);
+  }
 }
 
 TEST_CASE("where the runs' own noise dominates, the runs added at a measured Gamma are longer, up to max_length") {
