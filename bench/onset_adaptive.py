@@ -75,7 +75,9 @@ def run_cost(url, token, job_ids):
 def band(g):
     if not g or not g.get("found"):
         return "none found" + (f" ({g['reason']})" if g and g.get("reason") else "")
-    return f"{g['value']:.3f}, band {g['p16']:.3f}-{g['p84']:.3f} (width {g['p84'] - g['p16']:.3f})"
+    text = f"{g['value']:.3f}, band {g['p16']:.3f}-{g['p84']:.3f} (width {g['p84'] - g['p16']:.3f})"
+    # A hinge that does not fit: the band is the model-free bracket (docs/statistics.md).
+    return text + (f"; misfit, chi2 {g['chi2']:.0f} on {g['dof']}" if g.get("misfit") else "")
 
 
 def main():

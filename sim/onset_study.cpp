@@ -55,9 +55,24 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
   const auto near = [&](double lo, double hi) {
     return std::any_of(measured.begin(), measured.end(), [&](double g) { return g >= lo && g <= hi; });
   };
+  // Above Gamma_c a point must show the rise: a measured point at the kink
+  // itself (where the hinge's kink sits on the last flat point, as in the
+  // polydisperse beds) checks nothing of the line above it. Significant: a
+  // seed mean above z standard errors, as for the rise itself (2, as
+  // first_significant_gamma reads it, is passed by chance by 1 in 40 of the
+  // flat points a study places just under the onset).
+  // The lowest such point in (lo, hi], if any.
+  const auto rising = [&](double lo, double hi) -> std::optional<double> {
+    for (const CorrectedPoint& p : points) {
+      if (p.J2.empty() || p.gamma <= lo || p.gamma > hi) continue;
+      const SeedMean m = seed_mean(p.J2, p.J2_stderr);
+      if (m.mean > opt.z * m.stderr_of_mean) return p.gamma;
+    }
+    return std::nullopt;
+  };
   if (e.found) {
     d.band_width = e.gamma_c_p84 - e.gamma_c_p16;
-    d.bracketed = near(gc - tol, gc) && near(gc, gc + tol);
+    d.bracketed = near(gc - tol, gc) && rising(gc, gc + tol).has_value();
     d.stable = previous_gamma_c && std::abs(gc - *previous_gamma_c) <= tol / 2;
     if (d.band_width <= tol && d.bracketed && d.stable) {
       d.stop = StudyStop::tolerance;
@@ -80,12 +95,20 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
   }
 
   // The missing sides of the bracket first, then the quantiles; k slots in all.
+  const int k = std::max(1, s.runs_per_round / std::max(1, s.seeds));
   std::vector<double> targets;
   if (e.found && !d.bracketed) {
     if (!near(gc - tol, gc)) targets.push_back(gc - tol / 2);
-    if (!near(gc, gc + tol)) targets.push_back(gc + tol / 2);
+    if (!rising(gc, gc + tol)) {
+      // The rise is first seen further up (or nowhere): the onset lies
+      // below that point, and the slots left divide the gap to it, so a
+      // kink stuck on a flat point is bisected towards the rise, not walked
+      // up by tolerance / 2 a round.
+      const double top = rising(gc, s.gamma_to).value_or(gc + tol);
+      const int slots = std::max(1, k - int(targets.size()));
+      for (int i = 1; i <= slots; ++i) targets.push_back(gc + (top - gc) * i / (slots + 1));
+    }
   }
-  const int k = std::max(1, s.runs_per_round / std::max(1, s.seeds));
   // A misfit hinge's resamples say where the misfit puts the kink, not the
   // onset: the band is then the bracket, which k points divide evenly.
   for (int i = 0; i < k; ++i)

@@ -35,14 +35,18 @@
 //  - tolerance: an onset is found, the band (16th-84th percentiles) is at
 //    most `tolerance` wide, measured points lie within `tolerance` of
 //    Gamma_c on both sides (so the hinge's straight lines are checked near
-//    the kink, not extrapolated from far points), and Gamma_c is stable: it
+//    the kink, not extrapolated from far points), the one above with a
+//    significant J2_corrected (above z standard errors: a point at the kink,
+//    where it sits on the last flat point, checks nothing of the rise), and
+//    Gamma_c is stable: it
 //    moved by at most tolerance / 2 since the previous round's estimate,
 //    which an onset must have found [choice: half the tolerated width is one
 //    standard deviation when the band just meets the tolerance; a larger
 //    move means the new points disagreed with what the old ones said, as a
 //    placement-dependent model error would make them]. While the bracket
 //    lacks a side, the first targets are Gamma_c - tolerance / 2 and / or
-//    + tolerance / 2;
+//    the points dividing the gap from Gamma_c to the lowest point above it
+//    with a significant J2_corrected (to Gamma_c + tolerance if none);
 //  - budget: no run is left;
 //  - no_onset: no bootstrap resample rises, so there is no distribution to
 //    sample: the flow is not seen anywhere in the range at this run length.
@@ -78,9 +82,11 @@ const char* to_string(StudyStop);
 
 struct StudyDecision {
   CorrectedOnsetEstimate estimate;
-  double band_width = 0;   // p84 - p16, when found
-  bool bracketed = false;  // measured points within tolerance of Gamma_c on both sides
-  bool stable = false;     // Gamma_c within tolerance / 2 of the previous round's
+  double band_width = 0;  // p84 - p16, when found
+  // A measured point within tolerance below Gamma_c (or at it), and one
+  // within tolerance above it whose J2_corrected is above z standard errors.
+  bool bracketed = false;
+  bool stable = false;  // Gamma_c within tolerance / 2 of the previous round's
   StudyStop stop = StudyStop::none;
   std::string reason;           // why it stops, or what the next round is for
   std::vector<Placement> next;  // empty when it stops

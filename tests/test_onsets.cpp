@@ -208,6 +208,29 @@ TEST_CASE("where J2 jumps at the onset the study divides the bracket until it is
   }
 }
 
+TEST_CASE("where the kink sits on the last flat point the study measures above it until the rise is seen there") {
+  // J2 = 0.5 + 4 h above gamma_c = 1.333, errors 0.06 per run: a line
+  // through the coarse points above (1.4-2.0) meets zero at ~1.21, so the
+  // kink sits on the flat point 1.2, and that point alone would count as
+  // both sides of the bracket; the errors hide the jump from chi^2. The
+  // study must place points in 1.2-1.4 until one within the tolerance above
+  // Gamma_c shows the rise (measured: for all five noise seeds the points
+  // near the jump then fail the misfit test, and the band is the bracket
+  // 1.33-1.345, after 24-30 runs; with the flat point counted as the side
+  // above, two of the five stopped at 1.28 and 1.20).
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    CAPTURE(seed);
+    SyntheticHinge hinge{1.333, 4.0, 0.06, std::mt19937_64(seed)};
+    hinge.jump = 0.5;
+    const StudyRun r = run_study(hinge, paper_like, 6, 200);
+    REQUIRE(r.last.stop == sim::StudyStop::tolerance);
+    const sim::CorrectedOnsetEstimate& e = r.last.estimate;
+    CHECK(e.gamma_c_p16 <= 1.333);
+    CHECK(e.gamma_c_p84 >= 1.333);
+    CHECK(std::abs(e.fit.gamma_c - 1.333) <= 0.03);
+  }
+}
+
 TEST_CASE("where the runs' own noise dominates, the runs added at a measured Gamma are longer, up to max_length") {
   // The noisy study above: every seed's scatter is its stated error, so
   // within >= between at a point about half the time by chance (3 seeds'

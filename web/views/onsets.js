@@ -95,7 +95,7 @@ function summary(study) {
   const lines = [
     `State: ${study.state}${study.outcome ? ` (${study.outcome.stop}: ${study.outcome.reason})` : ''}`,
     `Runs: ${p.runs_finished} of ${p.runs_total} finished, budget ${p.max_runs}; round ${p.rounds}; ${p.particle_steps.toExponential(3)} particle-steps`,
-    `Γc: ${gc && gc.found ? `${fmt(gc.value)}, band ${fmt(gc.p16)}-${fmt(gc.p84)} (width ${fmt(gc.width)}; tolerance ${study.spec.tolerance})` : gc ? `not found (${gc.reason})` : 'after the coarse round'}`,
+    `Γc: ${gc && gc.found ? `${fmt(gc.value)}, band ${fmt(gc.p16)}-${fmt(gc.p84)} (width ${fmt(gc.width)}; tolerance ${study.spec.tolerance})${gc.misfit ? '; no hinge fits these points, so the band is the bracket between the last Γ without significant flow and the first with it' : ''}` : gc ? `not found (${gc.reason})` : 'after the coarse round'}`,
   ];
   return el('ul', { class: 'onset-summary' }, ...lines.map((t) => el('li', {}, t)));
 }
