@@ -49,10 +49,10 @@ def mean_sd(values):
 
 def bracket(study):
     """The model-free interval of the onset: the largest measured Gamma below
-    the first one whose J2_corrected is significant, and that one. The hinge's
-    band can be narrower than this gap when its kink lands on a measured point
-    (docs/reproduction.md); the onset lies in the bracket whatever the shape
-    of the rise."""
+    the first one from which J2_corrected is above 2 standard errors, and
+    that one. It holds the onset whatever the shape of the rise; the hinge's
+    band, which assumes a straight rise, may be narrower or lie partly
+    below it (a weak rise below 2 sigma)."""
     g = study["gamma_c"] or {}
     first = g.get("first_significant_gamma")
     if first is None:
