@@ -1077,7 +1077,8 @@ paths:
         distribution of Gamma_c; a quantile on a measured Gamma adds seeds
         there), until the band (16th-84th percentiles, `method`, default
         hinge_J2_window) is at most `tolerance` wide with measured points
-        within `tolerance` on both sides of Gamma_c and Gamma_c moved by at
+        within `tolerance` on both sides of Gamma_c (the one above with a
+        J2_corrected above 3 standard errors) and Gamma_c moved by at
         most `tolerance` / 2 since the previous round, or the budget is spent
         (docs/statistics.md, "The adaptive onset study"). Each run is an
         ordinary job of `base` with its gamma and seed, checked against the
@@ -2353,7 +2354,9 @@ components:
       description: |
         Gamma_c by the study's method (as GammaC) over the points so far;
         `width` = p84 - p16 when found; `bracketed`: measured points lie
-        within the tolerance of Gamma_c on both sides; `stable`: Gamma_c is
+        within the tolerance of Gamma_c on both sides, the one above with a
+        J2_corrected above 3 standard errors (since 2026-12-21; a point at
+        the kink counted before); `stable`: Gamma_c is
         within tolerance / 2 of the previous round's (absent in rounds
         decided before the rule).
       required: [found, method, reason, bracketed]

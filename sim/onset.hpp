@@ -73,9 +73,9 @@
 // from the last measured Gamma without significant flow to the lowest from
 // which every point has it, significant meaning above z standard errors as
 // for the rise (first_significant's 2 would put it below the onset in ~2%
-// of the points placed just under it), with Gamma_c its
-// midpoint (fit: the hinge with its kink there) and std the bracket's width
-// / sqrt(12), a uniform's. An adaptive study then divides that bracket.
+// of the points placed just under it), with Gamma_c its midpoint (fit: the
+// hinge with its kink there) and std the bracket's width / sqrt(12), a
+// uniform's. An adaptive study then divides that bracket.
 
 #include <cstdint>
 #include <string>

@@ -55,13 +55,13 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
   const auto near = [&](double lo, double hi) {
     return std::any_of(measured.begin(), measured.end(), [&](double g) { return g >= lo && g <= hi; });
   };
-  // Above Gamma_c a point must show the rise: a measured point at the kink
-  // itself (where the hinge's kink sits on the last flat point, as in the
-  // polydisperse beds) checks nothing of the line above it. Significant: a
-  // seed mean above z standard errors, as for the rise itself (2, as
-  // first_significant_gamma reads it, is passed by chance by 1 in 40 of the
-  // flat points a study places just under the onset).
-  // The lowest such point in (lo, hi], if any.
+  // The lowest measured point in (lo, hi] that shows the rise, if any.
+  // Above Gamma_c the bracket needs one: a measured point at the kink
+  // itself (where the kink sits on the last flat point, as in the
+  // polydisperse beds) checks nothing of the line above it. Showing the
+  // rise: a seed mean above z standard errors, the rise's own significance
+  // (2, as first_significant_gamma reads it, is passed by chance by 1 in 40
+  // of the flat points a study places just under the onset).
   const auto rising = [&](double lo, double hi) -> std::optional<double> {
     for (const CorrectedPoint& p : points) {
       if (p.J2.empty() || p.gamma <= lo || p.gamma > hi) continue;
@@ -77,8 +77,8 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     if (d.band_width <= tol && d.bracketed && d.stable) {
       d.stop = StudyStop::tolerance;
       d.reason =
-          "the band is within the tolerance, with points within it on both sides of Gamma_c, which moved by at "
-          "most half the tolerance since the previous round";
+          "the band is within the tolerance, with points within it on both sides of Gamma_c (the one above "
+          "showing the rise), which moved by at most half the tolerance since the previous round";
       return d;
     }
   }
@@ -135,7 +135,8 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     else d.next.push_back({g, runs, length_at(g)});
   }
   d.reason = !e.found ? "no significant onset yet (" + e.reason + "): sampling where the rising resamples put Gamma_c"
-             : !d.bracketed ? "placing points within the tolerance on both sides of Gamma_c"
+             : !d.bracketed ? "placing points within the tolerance on both sides of Gamma_c, above it up to the "
+                              "first that shows the rise"
              : e.misfit && d.band_width > tol
                  ? "no hinge fits the points (chi^2 too large): dividing the bracket between the last Gamma "
                    "without significant flow and the first with it"
