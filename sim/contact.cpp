@@ -2,6 +2,7 @@
 
 #include "sim/dispatch.hpp"
 
+#include <immintrin.h>
 #include <vector>
 
 namespace grainflow::sim {
@@ -20,61 +21,192 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
   p.ay[j] -= f.fy;
 }
 
-// The forces of the pairs of `pairs` that touch: first a loop without
-// branches that picks the touching pairs out (about half of the listed ones;
-// a branch on it would be mispredicted at random), then one over those only.
-// `sized`: the contact distance r_i + r_j of each pair, else the law's d;
-// a separate instance, so that the monodisperse loop reads no radii.
+// The arrays the pair passes read and write, as raw restrict pointers: the
+// compiler may then keep the loads of x and v apart from the stores to a,
+// instead of reloading after every store.
+struct PairArrays {
+  const double* __restrict x;
+  const double* __restrict y;
+  const double* __restrict vx;
+  const double* __restrict vy;
+  const double* __restrict radius;
+  double* __restrict ax;
+  double* __restrict ay;
+  const std::int32_t* __restrict pi;
+  const std::int32_t* __restrict pj;
+};
+
+// For each 4-bit mask of touching lanes, the byte shuffle (_mm_shuffle_epi8)
+// that moves the 32-bit lanes whose bit is set to the front, in order, and
+// their number (a table: AVX2 does not imply POPCNT).
+struct CompressTable {
+  alignas(16) std::uint8_t shuffle[16][16];
+  std::uint8_t count[16];
+};
+constexpr CompressTable compress_table() {
+  CompressTable t{};
+  for (int mask = 0; mask < 16; ++mask) {
+    int to = 0;
+    for (int lane = 0; lane < 4; ++lane)
+      if (mask >> lane & 1) {
+        for (int b = 0; b < 4; ++b) t.shuffle[mask][4 * to + b] = std::uint8_t(4 * lane + b);
+        ++to;
+      }
+    t.count[mask] = std::uint8_t(to);
+    for (int b = 4 * to; b < 16; ++b) t.shuffle[mask][b] = 0x80;
+  }
+  return t;
+}
+constexpr CompressTable compress = compress_table();
+
+// x_i - x_j, y_i - y_j and d_ij of the pairs b, b + 1, ..., b + W - 1, by
+// scalar loads (gathers cost more than they save on this AMD core,
+// docs/performance.md). The empty asm makes each pair's differences before
+// the next pair's slot numbers are loaded: GCC otherwise loads all 2W slot
+// numbers first, runs out of general registers at W = 8 and spills them.
+template <int W, bool sized>
+struct Lanes {
+  double rx[W], ry[W], d_ij[W];
+  [[gnu::always_inline]] void load(const ContactLaw& c, const PairArrays& a, std::size_t b) {
+    for (int l = 0; l < W; ++l) {
+      const std::int32_t i = a.pi[b + std::size_t(l)], j = a.pj[b + std::size_t(l)];
+      rx[l] = a.x[i] - a.x[j];
+      ry[l] = a.y[i] - a.y[j];
+      d_ij[l] = sized ? a.radius[i] + a.radius[j] : c.d;
+      asm volatile("" : "+v"(rx[l]), "+v"(ry[l])::"memory");
+    }
+  }
+};
+
+// A vector of the W values v[0, W).
+[[gnu::target("avx2"), gnu::always_inline]] inline __m256d lanes4(const double* v) {
+  return _mm256_setr_pd(v[0], v[1], v[2], v[3]);
+}
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __m512d lanes8(const double* v) {
+  return _mm512_setr_pd(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]);
+}
+
+// The touching pairs among pairs [0, n - n % 4), picked 4 at a time: r^2 <
+// d_ij^2 as in ContactLaw::touching, with the same operations lane by lane
+// (the same bits), and the numbers of the touching ones stored in order
+// from touch[0]. Returns their number m; the scalar loop picks the rest
+// after them. Each store writes 4 numbers, those past the touching ones
+// overwritten later or beyond m, and all below n.
 template <bool sized>
+[[gnu::target("avx2")]] std::size_t pick_touching_avx2(const ContactLaw& c, const PairArrays& a, std::size_t n,
+                                                       std::int32_t* __restrict touch) {
+  const __m256d d = _mm256_set1_pd(c.d);
+  __m128i k = _mm_setr_epi32(0, 1, 2, 3);
+  const __m128i four = _mm_set1_epi32(4);
+  std::size_t m = 0;
+  for (std::size_t b = 0; b + 4 <= n; b += 4) {
+    Lanes<4, sized> l;
+    l.load(c, a, b);
+    const __m256d rx = lanes4(l.rx), ry = lanes4(l.ry), d_ij = sized ? lanes4(l.d_ij) : d;
+    const __m256d r2 = _mm256_add_pd(_mm256_mul_pd(rx, rx), _mm256_mul_pd(ry, ry));
+    const int mask = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(d_ij, d_ij), _CMP_LT_OQ));
+    const __m128i picked =
+        _mm_shuffle_epi8(k, _mm_load_si128(reinterpret_cast<const __m128i*>(compress.shuffle[mask])));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(touch + m), picked);
+    m += compress.count[mask];
+    k = _mm_add_epi32(k, four);
+  }
+  return m;
+}
+
+// The same, 8 at a time, with the touching lanes' numbers compressed in a
+// register and stored whole (a compressing store to memory is slow on AMD's
+// cores).
+template <bool sized>
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] std::size_t pick_touching_avx512(const ContactLaw& c, const PairArrays& a,
+                                                                          std::size_t n,
+                                                                          std::int32_t* __restrict touch) {
+  const __m512d d = _mm512_set1_pd(c.d);
+  __m256i k = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i eight = _mm256_set1_epi32(8);
+  std::size_t m = 0;
+  for (std::size_t b = 0; b + 8 <= n; b += 8) {
+    Lanes<8, sized> l;
+    l.load(c, a, b);
+    const __m512d rx = lanes8(l.rx), ry = lanes8(l.ry), d_ij = sized ? lanes8(l.d_ij) : d;
+    const __m512d r2 = _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry));
+    const __mmask8 mask = _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(touch + m), _mm256_maskz_compress_epi32(mask, k));
+    m += std::size_t(_mm_popcnt_u32(mask));
+    k = _mm256_add_epi32(k, eight);
+  }
+  return m;
+}
+
+// The forces of the pairs of `pairs` that touch: first a loop without
+// branches that picks the touching pairs out (about a quarter of the listed
+// ones; a branch on it would be mispredicted at random), 4 or 8 pairs at a
+// time in the AVX2 and AVX-512 variants, then a scalar loop over those only
+// (in vectors it was slower, docs/performance.md). `sized`: the contact
+// distance r_i + r_j of each pair, else the law's d; a separate instance,
+// so that the monodisperse loop reads no radii.
+template <bool sized, Isa variant>
 [[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs,
                                                std::vector<std::int32_t>& touching, Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
-  // Raw restrict pointers: the compiler may then keep the loads of x and v
-  // apart from the stores to a, instead of reloading after every store.
-  const double* __restrict x = p.x.data();
-  const double* __restrict y = p.y.data();
-  const double* __restrict vx = p.vx.data();
-  const double* __restrict vy = p.vy.data();
-  double* __restrict ax = p.ax.data();
-  double* __restrict ay = p.ay.data();
-  const double* __restrict radius = p.radius.data();
+  const PairArrays a{p.x.data(),  p.y.data(),  p.vx.data(),    p.vy.data(),   p.radius.data(),
+                     p.ax.data(), p.ay.data(), pairs.i.data(), pairs.j.data()};
   const auto distance = [&](std::int32_t i, std::int32_t j) {
-    if constexpr (sized) return radius[i] + radius[j];
+    if constexpr (sized) return a.radius[i] + a.radius[j];
     else return c.d;
   };
-  const std::int32_t* __restrict pi = pairs.i.data();
-  const std::int32_t* __restrict pj = pairs.j.data();
   std::int32_t* __restrict touch = touching.data();
   const std::size_t n = pairs.size();
-  std::size_t m = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    const double rx = x[pi[k]] - x[pj[k]], ry = y[pi[k]] - y[pj[k]];
+  std::size_t m = 0, k = 0;
+  if constexpr (variant == Isa::avx2) {
+    m = pick_touching_avx2<sized>(c, a, n, touch);
+    k = n - n % 4;
+  }
+  if constexpr (variant == Isa::avx512) {
+    m = pick_touching_avx512<sized>(c, a, n, touch);
+    k = n - n % 8;
+  }
+  for (; k < n; ++k) {
+    const std::int32_t i = a.pi[k], j = a.pj[k];
+    const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j];
     touch[m] = std::int32_t(k);
-    m += ContactLaw::touching(rx * rx + ry * ry, distance(pi[k], pj[k]));
+    m += ContactLaw::touching(rx * rx + ry * ry, distance(i, j));
   }
   for (std::size_t q = 0; q < m; ++q) {
-    const std::int32_t i = pi[touch[q]], j = pj[touch[q]];
-    const ContactForce f = c.pair(x[i] - x[j], y[i] - y[j], distance(i, j)).force(vx[i] - vx[j], vy[i] - vy[j]);
-    ax[i] += f.fx;
-    ay[i] += f.fy;
-    ax[j] -= f.fx;
-    ay[j] -= f.fy;
+    const std::int32_t i = a.pi[touch[q]], j = a.pj[touch[q]];
+    const ContactForce f =
+        c.pair(a.x[i] - a.x[j], a.y[i] - a.y[j], distance(i, j)).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
+    a.ax[i] += f.fx;
+    a.ay[i] += f.fy;
+    a.ax[j] -= f.fx;
+    a.ay[j] -= f.fy;
   }
 }
 
-GRAINFLOW_VARIANTS(void, add_mono_pair_forces, pair_forces<false>,
-                   (const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
-                    Particles& p),
-                   (law, pairs, touching, p))
-GRAINFLOW_VARIANTS(void, add_sized_pair_forces, pair_forces<true>,
-                   (const ContactLaw& law, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
-                    Particles& p),
-                   (law, pairs, touching, p))
+// The three variants of pair_forces (sim/dispatch.hpp), written out rather
+// than with GRAINFLOW_VARIANTS because the body calls a function of its own
+// per variant: intrinsics cannot sit in a body compiled for baseline x86-64.
+template <bool sized>
+void pair_forces_baseline(const ContactLaw& c, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
+                          Particles& p) {
+  pair_forces<sized, Isa::baseline>(c, pairs, touching, p);
+}
+template <bool sized>
+[[gnu::target("avx2")]] void pair_forces_avx2(const ContactLaw& c, const NeighborList::Pairs& pairs,
+                                              std::vector<std::int32_t>& touching, Particles& p) {
+  pair_forces<sized, Isa::avx2>(c, pairs, touching, p);
+}
+template <bool sized>
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] void pair_forces_avx512(const ContactLaw& c, const NeighborList::Pairs& pairs,
+                                                                 std::vector<std::int32_t>& touching, Particles& p) {
+  pair_forces<sized, Isa::avx512>(c, pairs, touching, p);
+}
 
 void add_pair_forces(const ContactLaw& c, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
                      Particles& p) {
-  if (c.sized) add_sized_pair_forces(c, pairs, touching, p);
-  else add_mono_pair_forces(c, pairs, touching, p);
+  if (c.sized)
+    pick(&pair_forces_baseline<true>, &pair_forces_avx2<true>, &pair_forces_avx512<true>)(c, pairs, touching, p);
+  else pick(&pair_forces_baseline<false>, &pair_forces_avx2<false>, &pair_forces_avx512<false>)(c, pairs, touching, p);
 }
 
 }  // namespace

@@ -3,10 +3,14 @@
 
 #include "sim/dispatch.hpp"
 #include "sim/run.hpp"
+#include "sim/system.hpp"
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -29,6 +33,43 @@ struct KeepIsa {
 
 bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+// 200 disks at random, overlapping, in a vessel of width 20, and far above
+// them 24 pairs of their own in rows of 4, by row: at coincident centres
+// (r = 0), at exactly the contact distance 2 (not touching), just inside
+// it. Enough of each that some fall in the vector blocks of the picking,
+// not only in the scalar rest. Sized: diameters in [1, 3], and 2 for the
+// hand-made pairs.
+constexpr int random_disks = 200, hand_made_pairs = 24;
+enum HandMade { coincident, at_contact_distance, just_inside };
+HandMade kind(int pair) { return HandMade(pair / 4 % 3); }
+
+System hand_made_bed(bool sized, int threads) {
+  const Derived d = derive(Params{});
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, 1), v(-1, 1);
+  Particles p(random_disks + 2 * hand_made_pairs, 1.0);
+  for (int i = 0; i < random_disks; ++i) {
+    p.x[i] = 20 * u(rng);
+    p.y[i] = 30 * u(rng);
+    p.vx[i] = v(rng);
+    p.vy[i] = v(rng);
+    if (sized) p.radius[i] = 0.5 + u(rng);
+  }
+  for (int h = 0; h < hand_made_pairs; ++h) {
+    const int i = random_disks + 2 * h;
+    p.x[i] = 1.5 + 5 * (h % 4);  // clear of the walls
+    p.x[i + 1] = kind(h) == coincident ? p.x[i] : p.x[i] + 2;
+    if (kind(h) == just_inside) p.x[i + 1] = std::nextafter(p.x[i + 1], 0.0);
+    p.y[i] = p.y[i + 1] = 100 + 4 * (h / 4);
+    p.vx[i] = 0.5;
+    p.vx[i + 1] = -0.25;
+  }
+  System s(std::move(p), ContactLaw{d.k, d.eta, 2.0, sized}, Vessel{20, 1.1, 1.14, true},
+           WallLaw{d.k, 1.0, 20, d.eta, sized}, 1.0);
+  s.set_threads(threads);
+  return s;
 }
 
 int variant_0() { return 0; }
@@ -73,6 +114,36 @@ TEST_CASE("GRAINFLOW_ISA picks a supported variant; unset, unknown or unsupporte
     CHECK(c.isa == (isa_supported(v) ? v : widest));
     CHECK((c.complaint == nullptr) == isa_supported(v));
   }
+}
+
+TEST_CASE("the contact forces have the same bits under every variant, with and without sizes") {
+  // The picking of the touching pairs runs 4 or 8 pairs at a time in the
+  // vector variants: the pairs it picks, and so every force and sum, must
+  // be the baseline's, at r = 0 and at the contact distance too.
+  const KeepIsa keep;
+  for (bool sized : {false, true})
+    for (int threads : {1, 2}) {
+      CAPTURE(sized);
+      CAPTURE(threads);
+      System s = hand_made_bed(sized, threads);
+      REQUIRE(set_isa(Isa::baseline));
+      s.compute_forces();
+      const Particles base = s.p;
+      // A force on every hand-made pair but those at the contact distance
+      // (at r = 0 the damping's); by id, as the list's build sorted the slots.
+      for (int h = 0; h < hand_made_pairs; ++h) {
+        const auto slot = std::find(base.id.begin(), base.id.end(), random_disks + 2 * h) - base.id.begin();
+        CHECK((base.ax[slot] == 0) == (kind(h) == at_contact_distance));
+      }
+      for (Isa v : supported_variants()) {
+        const std::string variant = isa_name(v);
+        CAPTURE(variant);
+        REQUIRE(set_isa(v));
+        s.compute_forces();
+        CHECK(std::memcmp(s.p.ax.data(), base.ax.data(), sizeof(double) * std::size_t(base.size())) == 0);
+        CHECK(std::memcmp(s.p.ay.data(), base.ay.data(), sizeof(double) * std::size_t(base.size())) == 0);
+      }
+    }
 }
 
 TEST_CASE("a run gives the same bits under every variant this CPU supports, with 1 and 2 threads") {
