@@ -114,33 +114,42 @@ template <bool sized>
   return m;
 }
 
-// The same, 8 at a time, with the touching lanes' numbers compressed in a
+// Which of the pairs b, ..., b + 7 touch, as bits, for pick_touching_avx512.
+template <bool sized>
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __mmask8 touching8(const ContactLaw& c,
+                                                                                       const PairArrays& a,
+                                                                                       std::size_t b, __m512d d) {
+  Lanes<8, sized> l;
+  l.load(c, a, b);
+  const __m512d rx = lanes8(l.rx), ry = lanes8(l.ry), d_ij = sized ? lanes8(l.d_ij) : d;
+  const __m512d r2 = _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry));
+  return _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
+}
+
+// The same for pairs [0, n - n % 16), 16 at a time: two vectors of 8 pairs
+// tested, the numbers of the touching ones among the 16 compressed in one
 // register and stored whole (a compressing store to memory is slow on AMD's
-// cores).
+// cores; 16 rather than 8 a turn was 2-3% faster, docs/performance.md).
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512)]] std::size_t pick_touching_avx512(const ContactLaw& c, const PairArrays& a,
                                                                           std::size_t n,
                                                                           std::int32_t* __restrict touch) {
   const __m512d d = _mm512_set1_pd(c.d);
-  __m256i k = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i eight = _mm256_set1_epi32(8);
+  __m512i k = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512i sixteen = _mm512_set1_epi32(16);
   std::size_t m = 0;
-  for (std::size_t b = 0; b + 8 <= n; b += 8) {
-    Lanes<8, sized> l;
-    l.load(c, a, b);
-    const __m512d rx = lanes8(l.rx), ry = lanes8(l.ry), d_ij = sized ? lanes8(l.d_ij) : d;
-    const __m512d r2 = _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry));
-    const __mmask8 mask = _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(touch + m), _mm256_maskz_compress_epi32(mask, k));
+  for (std::size_t b = 0; b + 16 <= n; b += 16) {
+    const __mmask16 mask = __mmask16(touching8<sized>(c, a, b, d) | unsigned(touching8<sized>(c, a, b + 8, d)) << 8);
+    _mm512_storeu_si512(touch + m, _mm512_maskz_compress_epi32(mask, k));
     m += std::size_t(_mm_popcnt_u32(mask));
-    k = _mm256_add_epi32(k, eight);
+    k = _mm512_add_epi32(k, sixteen);
   }
   return m;
 }
 
 // The forces of the pairs of `pairs` that touch: first a loop without
 // branches that picks the touching pairs out (about a quarter of the listed
-// ones; a branch on it would be mispredicted at random), 4 or 8 pairs at a
+// ones; a branch on it would be mispredicted at random), 4 or 16 pairs at a
 // time in the AVX2 and AVX-512 variants, then a scalar loop over those only
 // (in vectors it was slower, docs/performance.md). `sized`: the contact
 // distance r_i + r_j of each pair, else the law's d; a separate instance,
@@ -164,7 +173,7 @@ template <bool sized, Isa variant>
   }
   if constexpr (variant == Isa::avx512) {
     m = pick_touching_avx512<sized>(c, a, n, touch);
-    k = n - n % 8;
+    k = n - n % 16;
   }
   for (; k < n; ++k) {
     const std::int32_t i = a.pi[k], j = a.pj[k];
