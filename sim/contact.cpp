@@ -37,11 +37,9 @@ struct PairArrays {
 };
 
 // For each 4-bit mask of touching lanes, the byte shuffle (_mm_shuffle_epi8)
-// that moves the 32-bit lanes whose bit is set to the front, in order, and
-// their number (a table: AVX2 does not imply POPCNT).
+// that moves the 32-bit lanes whose bit is set to the front, in order.
 struct CompressTable {
   alignas(16) std::uint8_t shuffle[16][16];
-  std::uint8_t count[16];
 };
 constexpr CompressTable compress_table() {
   CompressTable t{};
@@ -52,7 +50,6 @@ constexpr CompressTable compress_table() {
         for (int b = 0; b < 4; ++b) t.shuffle[mask][4 * to + b] = std::uint8_t(4 * lane + b);
         ++to;
       }
-    t.count[mask] = std::uint8_t(to);
     for (int b = 4 * to; b < 16; ++b) t.shuffle[mask][b] = 0x80;
   }
   return t;
@@ -108,7 +105,7 @@ template <bool sized>
     const __m128i picked =
         _mm_shuffle_epi8(k, _mm_load_si128(reinterpret_cast<const __m128i*>(compress.shuffle[mask])));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(touch + m), picked);
-    m += compress.count[mask];
+    m += std::size_t(_mm_popcnt_u32(unsigned(mask)));
     k = _mm_add_epi32(k, four);
   }
   return m;
