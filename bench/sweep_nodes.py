@@ -5,6 +5,11 @@ submission to the sweep's end, against (sum of the runs' own wall_seconds) / 2.
     bench/sweep_nodes.py GRAINFLOW sqlite      one serve --workers 2 on a SQLite file
     bench/sweep_nodes.py GRAINFLOW postgres    serve --workers 0 + 2 x worker --workers 1
                                                (under pg_virtualenv; bench/sweep_nodes.sh)
+    bench/sweep_nodes.py GRAINFLOW sqlite paper
+                                               the paper's 48-run sweep instead (the 16
+                                               Gamma of bench/reproduce.py x 3 seeds), as
+                                               issue 14 times it: run two builds' binaries
+                                               in turn to compare them
 """
 import json
 import os
@@ -18,6 +23,7 @@ import time
 import urllib.request
 
 SWEEP = {"gamma": [1.2, 1.5, 1.8, 2.1, 2.4, 2.7, 3.0, 3.3], "seeds": 3}
+PAPER = {"gamma": [0.3, 0.5, 0.7, 0.9, 1.0, 1.1, 1.2, 1.3, 1.44, 1.6, 1.8, 2.0, 2.2, 2.4, 2.71, 3.0], "seeds": 3}
 
 
 def start(cmd, log):
@@ -48,6 +54,7 @@ def call(url, path, body=None):
 
 def main():
     binary, mode = os.path.abspath(sys.argv[1]), sys.argv[2]
+    spec = PAPER if sys.argv[3:] == ["paper"] else SWEEP
     with tempfile.TemporaryDirectory() as tmp:
         procs = []
         if mode == "sqlite":
@@ -63,7 +70,7 @@ def main():
                                    os.path.join(tmp, f"worker{i}.log"))[0])
         try:
             t0 = time.time()
-            sweep = call(url, "/v1/sweeps", SWEEP)
+            sweep = call(url, "/v1/sweeps", spec)
             while call(url, f"/v1/sweeps/{sweep['id']}")["state"] not in ("succeeded", "failed", "cancelled"):
                 time.sleep(0.2)
             wall = time.time() - t0
