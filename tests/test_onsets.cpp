@@ -88,6 +88,21 @@ StudyRun run_study(SyntheticHinge& hinge, const sim::StudySettings& s, int coars
 
 const sim::StudySettings paper_like{1.0, 2.0, 0.03, 2, 6};
 
+// A study on J2 = 0.5 + A h above gamma_c = 1.333, errors sigma per run,
+// as in a polydisperse bed; it must stop by tolerance with a band that
+// holds the truth and a Gamma_c within the tolerance of it.
+StudyRun jump_study(double A, double sigma, std::uint64_t seed) {
+  SyntheticHinge hinge{1.333, A, sigma, std::mt19937_64(seed)};
+  hinge.jump = 0.5;
+  StudyRun r = run_study(hinge, paper_like, 6, 200);
+  REQUIRE(r.last.stop == sim::StudyStop::tolerance);
+  const sim::CorrectedOnsetEstimate& e = r.last.estimate;
+  CHECK(e.gamma_c_p16 <= 1.333);
+  CHECK(e.gamma_c_p84 >= 1.333);
+  CHECK(std::abs(e.fit.gamma_c - 1.333) <= 0.03);
+  return r;
+}
+
 }  // namespace
 
 TEST_CASE(
@@ -195,16 +210,9 @@ TEST_CASE("where J2 jumps at the onset the study divides the bracket until it is
   // seeds, after 30 runs).
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     CAPTURE(seed);
-    SyntheticHinge hinge{1.333, 1.0, 0.01, std::mt19937_64(seed)};
-    hinge.jump = 0.5;
-    const StudyRun r = run_study(hinge, paper_like, 6, 200);
-    REQUIRE(r.last.stop == sim::StudyStop::tolerance);
-    const sim::CorrectedOnsetEstimate& e = r.last.estimate;
-    CHECK(e.misfit);
+    const StudyRun r = jump_study(1.0, 0.01, seed);
+    CHECK(r.last.estimate.misfit);
     CHECK(r.last.band_width <= 0.03);
-    CHECK(e.gamma_c_p16 <= 1.333);
-    CHECK(e.gamma_c_p84 >= 1.333);
-    CHECK(std::abs(e.fit.gamma_c - 1.333) <= 0.03);
   }
 }
 
@@ -220,14 +228,7 @@ TEST_CASE("where the kink sits on the last flat point the study measures above i
   // above, two of the five stopped at 1.28 and 1.20).
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     CAPTURE(seed);
-    SyntheticHinge hinge{1.333, 4.0, 0.06, std::mt19937_64(seed)};
-    hinge.jump = 0.5;
-    const StudyRun r = run_study(hinge, paper_like, 6, 200);
-    REQUIRE(r.last.stop == sim::StudyStop::tolerance);
-    const sim::CorrectedOnsetEstimate& e = r.last.estimate;
-    CHECK(e.gamma_c_p16 <= 1.333);
-    CHECK(e.gamma_c_p84 >= 1.333);
-    CHECK(std::abs(e.fit.gamma_c - 1.333) <= 0.03);
+    jump_study(4.0, 0.06, seed);
   }
 }
 
