@@ -4,6 +4,7 @@
 #include "sim/dispatch.hpp"
 #include "sim/run.hpp"
 #include "sim/system.hpp"
+#include "sim/vessel.hpp"
 
 #include <doctest/doctest.h>
 
@@ -142,6 +143,60 @@ TEST_CASE("the contact forces have the same bits under every variant, with and w
         s.compute_forces();
         CHECK(std::memcmp(s.p.ax.data(), base.ax.data(), sizeof(double) * std::size_t(base.size())) == 0);
         CHECK(std::memcmp(s.p.ay.data(), base.ay.data(), sizeof(double) * std::size_t(base.size())) == 0);
+      }
+    }
+}
+
+TEST_CASE("the wall forces have the same bits under every variant, at exactly r from a wall too") {
+  // The vector variants test 4 or 8 slots at a time for x < r, W - x < r,
+  // y - y_b < r: they must miss none of the baseline's particles, down to
+  // one an ulp inside a wall; one at exactly r gets no force (its damping
+  // would show). 37 slots: full blocks and a scalar rest; from
+  // slot 0 and from slot 5, off the blocks' alignment. Sized: radii 0.5,
+  // 0.75, 1.25, so that r + y_b and W - r are exact.
+  const KeepIsa keep;
+  const double W = 20, yb = 0.375, vw = -0.5, radii[] = {0.5, 0.75, 1.25};
+  enum Kind { at_left, inside_left, at_right, inside_right, at_bottom, inside_bottom, corner, kinds };
+  for (bool sized : {false, true})
+    for (int lo : {0, 5}) {
+      CAPTURE(sized);
+      CAPTURE(lo);
+      Particles p(37, 1.0);
+      for (int s = 0; s < p.size(); ++s) {
+        const double r = sized ? radii[s % 3] : 1.0;
+        p.radius[s] = r;
+        p.x[s] = W / 2;
+        p.y[s] = 10;
+        p.vx[s] = 0.3 - 0.01 * s;
+        p.vy[s] = 0.2;
+        switch (Kind(s % kinds)) {
+          case at_left: p.x[s] = r; break;
+          case inside_left: p.x[s] = std::nextafter(r, 0.0); break;
+          case at_right: p.x[s] = W - r; break;
+          case inside_right: p.x[s] = std::nextafter(W - r, W); break;
+          case at_bottom: p.y[s] = yb + r; break;
+          case inside_bottom: p.y[s] = std::nextafter(yb + r, 0.0); break;
+          default: p.x[s] = r / 2, p.y[s] = yb + r / 2;
+        }
+      }
+      const Vessel vessel{W, 1.1, 1.14, true};
+      const WallLaw law{1e5, 1.0, 20, 30, sized};
+      REQUIRE(set_isa(Isa::baseline));
+      Particles base = p;
+      add_wall_forces(vessel, law, yb, vw, lo, base.size(), base);
+      for (int s = lo; s < base.size(); ++s) {
+        CAPTURE(s);
+        const Kind k = Kind(s % kinds);
+        CHECK((base.ax[s] == 0 && base.ay[s] == 0) == (k == at_left || k == at_right || k == at_bottom));
+      }
+      for (Isa v : supported_variants()) {
+        const std::string variant = isa_name(v);
+        CAPTURE(variant);
+        REQUIRE(set_isa(v));
+        Particles q = p;
+        add_wall_forces(vessel, law, yb, vw, lo, q.size(), q);
+        CHECK(std::memcmp(q.ax.data(), base.ax.data(), sizeof(double) * std::size_t(q.size())) == 0);
+        CHECK(std::memcmp(q.ay.data(), base.ay.data(), sizeof(double) * std::size_t(q.size())) == 0);
       }
     }
 }
