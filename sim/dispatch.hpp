@@ -64,7 +64,7 @@ F* pick(F* baseline, F* avx2, F* avx512) {
 // Defines name(PARAMS) that calls body(ARGS) in the variant in use: body is
 // an inline function (marked always_inline) compiled into each of the three
 // variants. PARAMS and ARGS are parenthesised lists. A body whose vector
-// variants call intrinsics (sim/contact.cpp) writes its three out instead:
+// variants call intrinsics (sim/contact.cpp, sim/vessel.cpp) writes its three out instead:
 // an intrinsic cannot be inlined into the baseline one.
 #define GRAINFLOW_VARIANTS(ret, name, body, PARAMS, ARGS)                                                             \
   namespace name##_variants {                                                                                         \
