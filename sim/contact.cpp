@@ -21,17 +21,9 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
   p.ay[j] -= f.fy;
 }
 
-// The arrays the pair passes read and write, as raw restrict pointers: the
-// compiler may then keep the loads of x and v apart from the stores to a,
-// instead of reloading after every store.
-struct PairArrays {
-  const double* __restrict x;
-  const double* __restrict y;
-  const double* __restrict vx;
-  const double* __restrict vy;
-  const double* __restrict radius;
-  double* __restrict ax;
-  double* __restrict ay;
+// The particles' arrays (sim/particles.hpp) and the pair list's slots
+// (i, j) of each pair.
+struct PairArrays : ParticleArrays {
   const std::int32_t* __restrict pi;
   const std::int32_t* __restrict pj;
 };
@@ -64,12 +56,12 @@ constexpr CompressTable compress = compress_table();
 template <int W, bool sized>
 struct Lanes {
   double rx[W], ry[W], d_ij[W];
-  [[gnu::always_inline]] void load(const ContactLaw& c, const PairArrays& a, std::size_t b) {
+  [[gnu::always_inline]] void load(const PairArrays& a, std::size_t b) {
     for (int l = 0; l < W; ++l) {
       const std::int32_t i = a.pi[b + std::size_t(l)], j = a.pj[b + std::size_t(l)];
       rx[l] = a.x[i] - a.x[j];
       ry[l] = a.y[i] - a.y[j];
-      d_ij[l] = sized ? a.radius[i] + a.radius[j] : c.d;
+      if constexpr (sized) d_ij[l] = a.radius[i] + a.radius[j];
       asm volatile("" : "+v"(rx[l]), "+v"(ry[l])::"memory");
     }
   }
@@ -98,7 +90,7 @@ template <bool sized>
   std::size_t m = 0;
   for (std::size_t b = 0; b + 4 <= n; b += 4) {
     Lanes<4, sized> l;
-    l.load(c, a, b);
+    l.load(a, b);
     const __m256d rx = lanes4(l.rx), ry = lanes4(l.ry), d_ij = sized ? lanes4(l.d_ij) : d;
     const __m256d r2 = _mm256_add_pd(_mm256_mul_pd(rx, rx), _mm256_mul_pd(ry, ry));
     const int mask = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(d_ij, d_ij), _CMP_LT_OQ));
@@ -113,11 +105,10 @@ template <bool sized>
 
 // Which of the pairs b, ..., b + 7 touch, as bits, for pick_touching_avx512.
 template <bool sized>
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __mmask8 touching8(const ContactLaw& c,
-                                                                                       const PairArrays& a,
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __mmask8 touching8(const PairArrays& a,
                                                                                        std::size_t b, __m512d d) {
   Lanes<8, sized> l;
-  l.load(c, a, b);
+  l.load(a, b);
   const __m512d rx = lanes8(l.rx), ry = lanes8(l.ry), d_ij = sized ? lanes8(l.d_ij) : d;
   const __m512d r2 = _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry));
   return _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
@@ -136,7 +127,7 @@ template <bool sized>
   const __m512i sixteen = _mm512_set1_epi32(16);
   std::size_t m = 0;
   for (std::size_t b = 0; b + 16 <= n; b += 16) {
-    const __mmask16 mask = __mmask16(touching8<sized>(c, a, b, d) | unsigned(touching8<sized>(c, a, b + 8, d)) << 8);
+    const __mmask16 mask = __mmask16(touching8<sized>(a, b, d) | unsigned(touching8<sized>(a, b + 8, d)) << 8);
     _mm512_storeu_si512(touch + m, _mm512_maskz_compress_epi32(mask, k));
     m += std::size_t(_mm_popcnt_u32(mask));
     k = _mm512_add_epi32(k, sixteen);
@@ -155,8 +146,7 @@ template <bool sized, Isa variant>
 [[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs,
                                                std::vector<std::int32_t>& touching, Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
-  const PairArrays a{p.x.data(),  p.y.data(),  p.vx.data(),    p.vy.data(),   p.radius.data(),
-                     p.ax.data(), p.ay.data(), pairs.i.data(), pairs.j.data()};
+  const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data()};
   const auto distance = [&](std::int32_t i, std::int32_t j) {
     if constexpr (sized) return a.radius[i] + a.radius[j];
     else return c.d;

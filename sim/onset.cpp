@@ -316,12 +316,18 @@ CorrectedMeans corrected_means(const std::vector<CorrectedPoint>& points) {
   return c;
 }
 
+// The index of the lowest point from which every point's mean is above z
+// of its standard errors; the number of points when the top one is not.
+std::size_t significant_from(const CorrectedMeans& c, double z) {
+  std::size_t from = c.means.size();
+  while (from > 0 && c.means[from - 1] > z * c.errors[from - 1]) --from;
+  return from;
+}
+
 void first_significant(const CorrectedMeans& c, CorrectedOnsetEstimate& est) {
-  for (std::size_t i = c.means.size(); i-- > 0;) {
-    if (!(c.means[i] > 2 * c.errors[i])) break;
-    est.has_first_significant = true;
-    est.first_significant = c.gamma[i];
-  }
+  const std::size_t from = significant_from(c, 2);
+  est.has_first_significant = from < c.gamma.size();
+  if (est.has_first_significant) est.first_significant = c.gamma[from];
 }
 
 // The weighted hinge and its parametric bootstrap: every resample draws each
@@ -359,8 +365,7 @@ void bracket_if_misfit(CorrectedOnsetEstimate& est, const CorrectedMeans& fitted
   // The bracket's top: the lowest Gamma from which every point is above z
   // standard errors, the rise's own significance (first_significant's 2
   // would put it below the onset in ~2% of the points placed just under it).
-  std::size_t top = all.gamma.size();
-  while (top > 0 && all.means[top - 1] > z * all.errors[top - 1]) --top;
+  const std::size_t top = significant_from(all, z);
   if (top == 0 || top == all.gamma.size()) return;
   const double from = all.gamma[top - 1], to = all.gamma[top];
   est.misfit = true;

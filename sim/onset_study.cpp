@@ -70,9 +70,10 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
     }
     return std::nullopt;
   };
+  const bool rising_above = e.found && rising(gc, gc + tol).has_value();
   if (e.found) {
     d.band_width = e.gamma_c_p84 - e.gamma_c_p16;
-    d.bracketed = near(gc - tol, gc) && rising(gc, gc + tol).has_value();
+    d.bracketed = near(gc - tol, gc) && rising_above;
     d.stable = previous_gamma_c && std::abs(gc - *previous_gamma_c) <= tol / 2;
     if (d.band_width <= tol && d.bracketed && d.stable) {
       d.stop = StudyStop::tolerance;
@@ -99,7 +100,7 @@ StudyDecision plan_next_round(const std::vector<CorrectedPoint>& points, const S
   std::vector<double> targets;
   if (e.found && !d.bracketed) {
     if (!near(gc - tol, gc)) targets.push_back(gc - tol / 2);
-    if (!rising(gc, gc + tol)) {
+    if (!rising_above) {
       // The rise is first seen further up (or nowhere): the onset lies
       // below that point, and the slots left divide the gap to it, so a
       // kink stuck on a flat point is bisected towards the rise, not walked

@@ -35,6 +35,25 @@ struct Particles {
   int size() const { return int(x.size()); }
 };
 
+// The arrays a force pass reads and writes, as raw restrict pointers: the
+// compiler may then keep the loads of x and v apart from the stores to a,
+// instead of reloading after every store (sim/contact.cpp, sim/vessel.cpp).
+struct ParticleArrays {
+  const double* __restrict x;
+  const double* __restrict y;
+  const double* __restrict vx;
+  const double* __restrict vy;
+  const double* __restrict radius;
+  double* __restrict ax;
+  double* __restrict ay;
+};
+// An aggregate, filled here: with a constructor instead, the contact pass's
+// PairArrays (derived from it) took 101.0 instead of 92.2 instructions per
+// particle-step (AVX2, N = 100, bench/instructions.sh).
+inline ParticleArrays arrays_of(Particles& p) {
+  return {p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.radius.data(), p.ax.data(), p.ay.data()};
+}
+
 // f(name, p.a, q.a, ...) for every per-slot array a of the particles p, q,
 // ..., in this order: the one list of them. Code that must carry every array
 // (the slot permutation, and so the cell sort; checkpoints; snapshots) goes

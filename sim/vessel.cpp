@@ -34,17 +34,6 @@ Vessel::Bottom Vessel::bottom(double t) const {
 
 namespace {
 
-// The arrays the wall pass reads and writes, as raw restrict pointers.
-struct WallArrays {
-  const double* __restrict x;
-  const double* __restrict y;
-  const double* __restrict vx;
-  const double* __restrict vy;
-  const double* __restrict radius;
-  double* __restrict ax;
-  double* __restrict ay;
-};
-
 // The wall test of for_each_wall_contact, x < r || W - x < r || y - y_b <
 // r, for the slots lo, lo + 4, ... in blocks of 4 (AVX2) or 8 (AVX-512),
 // with the scalar test's operations lane by lane (the same particles), and
@@ -52,7 +41,7 @@ struct WallArrays {
 // one by one, as only about a third of the particles touch a wall. Returns
 // the first slot not tested; the scalar loop does the rest.
 template <bool sized, class F>
-[[gnu::target("avx2")]] int touching_walls_avx2(const WallArrays& a, double r, double W, double yb, int lo, int hi,
+[[gnu::target("avx2")]] int touching_walls_avx2(const ParticleArrays& a, double r, double W, double yb, int lo, int hi,
                                                 F&& touch) {
   const __m256d rv = _mm256_set1_pd(r), Wv = _mm256_set1_pd(W), ybv = _mm256_set1_pd(yb);
   int i = lo;
@@ -69,8 +58,8 @@ template <bool sized, class F>
 }
 
 template <bool sized, class F>
-[[gnu::target(GRAINFLOW_TARGET_AVX512)]] int touching_walls_avx512(const WallArrays& a, double r, double W, double yb,
-                                                                   int lo, int hi, F&& touch) {
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] int touching_walls_avx512(const ParticleArrays& a, double r, double W,
+                                                                   double yb, int lo, int hi, F&& touch) {
   const __m512d rv = _mm512_set1_pd(r), Wv = _mm512_set1_pd(W), ybv = _mm512_set1_pd(yb);
   int i = lo;
   for (; i + 8 <= hi; i += 8) {
@@ -93,7 +82,7 @@ template <bool sized, Isa variant>
                                                int hi, Particles& p) {
   const WallLaw w = law;  // a local copy: no store to a can change it
   const double W = v.W;
-  const WallArrays a{p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.radius.data(), p.ax.data(), p.ay.data()};
+  const ParticleArrays a = arrays_of(p);
   const auto touch = [&](int i) {
     for_each_wall_contact(w, sized ? a.radius[i] : w.radius, W, yb, a.x[i], a.y[i], [&](const Contact& c) {
       const ContactForce f = c.force(a.vx[i], a.vy[i] - vw);
