@@ -1,20 +1,38 @@
 #include "sim/thread_pool.hpp"
 
+#include <chrono>
+
 namespace grainflow::sim {
 
 namespace {
 
 constexpr std::uint64_t stop = ~std::uint64_t{0};
 
-// A step of a large bed is a few milliseconds with two or three joins in it:
-// a short spin catches the next job without a system call; past it, the
-// thread sleeps in the kernel and leaves the core to others.
-constexpr int spins = 20000;
+// A join inside a step waits a few microseconds: for the slower part, or
+// for the calling thread's short serial pieces. A system call costs more
+// than that here (a futex wait and its wake-up, 5-50 us on a virtual
+// machine), so a thread spins first, with the CPU's pause hint, for up to
+// spin_budget; past it (a rebuild's serial sort, or the run is idle) it
+// sleeps in the kernel and leaves the core to others. A budget counted in
+// loop turns instead (20,000 plain loads, ~5 us) sent most joins at
+// N = 100,000 to the kernel (docs/performance.md).
+constexpr auto spin_budget = std::chrono::microseconds(200);
+
+inline void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
 
 template <class T, class Pred>
 void await(const std::atomic<T>& a, Pred done) {
-  for (int i = 0; i < spins; ++i)
+  if (done(a.load(std::memory_order_acquire))) return;
+  const auto until = std::chrono::steady_clock::now() + spin_budget;
+  for (int i = 1;; ++i) {
+    pause();
     if (done(a.load(std::memory_order_acquire))) return;
+    if (i % 64 == 0 && std::chrono::steady_clock::now() > until) break;
+  }
   for (T v = a.load(std::memory_order_acquire); !done(v); v = a.load(std::memory_order_acquire)) a.wait(v);
 }
 
