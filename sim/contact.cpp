@@ -211,13 +211,36 @@ void add_contact_forces(const ContactLaw& c, const NeighborList& nl, int t, Part
   add_pair_forces(c, nl.part(t).pairs, nl.part(t).touching, p);
 }
 
-void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, Particles& p) {
-  for (int t = 0; t < nl.parts(); ++t) add_pair_forces(c, nl.part(t).straddling, nl.part(t).touching, p);
+// A part's straddling pairs are a strip's boundary (tens of pairs at
+// N = 100,000): a plain loop, with ContactLaw's operations, so the same bits
+// as the variants'.
+void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, int t, Particles& p) {
+  const ParticleArrays a = arrays_of(p);
+  const int lo = nl.part(t).lo, hi = nl.part(t).hi;
+  for (int s = 0; s <= t; ++s) {
+    const NeighborList::Pairs& q = nl.part(s).straddling;
+    for (std::size_t k = 0; k < q.size(); ++k) {
+      const std::int32_t i = q.i[k], j = q.j[k];
+      if (s < t && (j < lo || j >= hi)) continue;
+      const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j], d_ij = c.sized ? a.radius[i] + a.radius[j] : c.d;
+      if (!ContactLaw::touching(rx * rx + ry * ry, d_ij)) continue;
+      const ContactForce f = c.pair(rx, ry, d_ij).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
+      if (s == t) {
+        a.ax[i] += f.fx;
+        a.ay[i] += f.fy;
+      } else {
+        a.ax[j] -= f.fx;
+        a.ay[j] -= f.fy;
+      }
+    }
+  }
 }
 
 void add_contact_forces(const ContactLaw& c, const NeighborList& nl, Particles& p) {
-  for (int t = 0; t < nl.parts(); ++t) add_contact_forces(c, nl, t, p);
-  add_straddling_forces(c, nl, p);
+  for (int t = 0; t < nl.parts(); ++t) {
+    add_straddling_forces(c, nl, t, p);
+    add_contact_forces(c, nl, t, p);
+  }
 }
 
 void add_contact_forces_all_pairs(const ContactLaw& c, Particles& p) {

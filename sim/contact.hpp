@@ -75,11 +75,14 @@ struct ContactLaw {
 // Adds F_ij to particle i and -F_ij to j for every touching pair in the list.
 void add_contact_forces(const ContactLaw&, const NeighborList&, Particles&);
 
-// The same in two steps, for threads: the pairs within part t, which touch
-// only the forces of part t's slots; then, once all parts are done, the pairs
-// that straddle two parts, in a fixed order.
+// The same in two pieces of part t's, for threads: the pairs within part t,
+// which touch only part t's slots; and the pairs that straddle part t and
+// another. Each of those is evaluated by both of the parts it joins, and
+// each adds the force to its own slot only (F_ji is -F_ij, exactly), in the
+// order of the parts' lists: a slot's sum is the same however the parts are
+// run, and no part waits for another to add its share.
 void add_contact_forces(const ContactLaw&, const NeighborList&, int t, Particles&);
-void add_straddling_forces(const ContactLaw&, const NeighborList&, Particles&);
+void add_straddling_forces(const ContactLaw&, const NeighborList&, int t, Particles&);
 
 // The same forces from a plain loop over all pairs: the reference the
 // neighbor list is tested against.

@@ -74,12 +74,6 @@ GRAINFLOW_VARIANTS(void, kick_drift_range, kick_drift_body,
                     const double* __restrict ax, const double* __restrict ay, double h, double dt, int lo, int hi),
                    (x, y, vx, vy, ax, ay, h, dt, lo, hi))
 
-// Each thread kicks and drifts its own part of the slots.
-void kick(System& s, double h) {
-  Particles& p = s.p;
-  s.for_parts([&](int lo, int hi) { kick_range(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi); });
-}
-
 void kick_drift(System& s, double h, double dt) {
   Particles& p = s.p;
   s.for_parts([&](int lo, int hi) {
@@ -118,8 +112,10 @@ void verlet_step(System& s, double t_new) {
   const double h = 0.5 * dt;
   const std::optional<bool> beyond = kick_drift_tested(s, h, dt);
   s.t = t_new;
-  s.compute_forces(beyond);
-  kick(s, h);
+  // Each thread kicks its part as soon as the part's forces are in.
+  Particles& p = s.p;
+  s.compute_forces(beyond,
+                   [&](int lo, int hi) { kick_range(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi); });
 }
 
 void euler_step(System& s, double t_new) {

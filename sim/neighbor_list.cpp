@@ -208,7 +208,7 @@ void NeighborList::build(const Particles& p, int t) {
       }
     }
   }
-  part.touching.resize(std::max(part.pairs.size(), part.straddling.size()));
+  part.touching.resize(part.pairs.size());
 }
 
 }  // namespace grainflow::sim

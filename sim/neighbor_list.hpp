@@ -8,9 +8,10 @@
 //
 // The slots are split into `parts` contiguous ranges, one per thread. A pair
 // whose slots lie in the same part is in that part's pairs; the few pairs
-// that straddle two parts are kept apart, so that a thread writes only the forces
-// of its own part's slots and the straddling pairs are added in a fixed order
-// afterwards: the sums are deterministic for a fixed number of parts.
+// that straddle two parts are kept apart and evaluated by both parts, so
+// that a thread writes only the forces of its own part's slots
+// (add_straddling_forces, sim/contact.hpp): the sums are deterministic for a
+// fixed number of parts.
 
 #include "sim/particles.hpp"
 #include "sim/thread_pool.hpp"

@@ -60,31 +60,27 @@ System::System(Particles particles, ContactLaw contact_law, Vessel v, WallLaw w,
       neighbors(contact_law.sized && p.size() > 0 ? 2 * p.radius.maxCoeff() : contact_law.d,
                 neighbor_skin_per_diameter * contact_law.d) {}
 
-void System::compute_forces(std::optional<bool> beyond) {
+Vessel::Bottom System::begin_forces(std::optional<bool> beyond) {
   neighbors.update(p, pool.get(), beyond);
-  const Vessel::Bottom bottom = vessel.bottom(t);
-  // Each thread writes the forces of its own slots only; the pairs between
-  // two threads' slots follow, in a fixed order.
-  // With unit masses the sums start from -g and are the accelerations; else
-  // they are the forces, divided by m_i once all are in.
+  return vessel.bottom(t);
+}
+
+// With unit masses the sums start from -g and are the accelerations; else
+// they are the forces, divided by m_i once all are in.
+void System::part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom) {
   const bool unit_mass = mass_diameter == 0;
-  run_parts(pool.get(), threads(), [&](int t) {
-    const auto [lo, hi] = part_range(p.size(), threads(), t);
-    start_accelerations(p.ax.data(), p.ay.data(), 0.0, unit_mass ? -gravity : 0.0, lo, hi);
-    add_contact_forces(contact, neighbors, t, p);
-    if (has_walls) add_wall_forces(vessel, walls, bottom.y, bottom.v, lo, hi, p);
-  });
-  add_straddling_forces(contact, neighbors, p);
+  start_accelerations(p.ax.data(), p.ay.data(), 0.0, unit_mass ? -gravity : 0.0, lo, hi);
+  add_straddling_forces(contact, neighbors, part, p);
+  if (pool) pool->arrive();
+  add_contact_forces(contact, neighbors, part, p);
+  if (has_walls) add_wall_forces(vessel, walls, bottom.y, bottom.v, lo, hi, p);
   if (!unit_mass)
-    for_parts([&](int lo, int hi) {
-      for (int i = lo; i < hi; ++i) {
-        const double s = mass_diameter / (2 * p.radius[i]);
-        const double inverse_mass = s * s;  // 1/m_i = (mass_diameter / d_i)^2
-        p.ax[i] *= inverse_mass;
-        p.ay[i] = p.ay[i] * inverse_mass - gravity;
-      }
-    });
-  forces_current = true;
+    for (int i = lo; i < hi; ++i) {
+      const double s = mass_diameter / (2 * p.radius[i]);
+      const double inverse_mass = s * s;  // 1/m_i = (mass_diameter / d_i)^2
+      p.ax[i] *= inverse_mass;
+      p.ay[i] = p.ay[i] * inverse_mass - gravity;
+    }
 }
 
 void System::set_threads(int n) {

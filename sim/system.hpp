@@ -39,8 +39,25 @@ struct System {
 
   // dv_i/dt = (sum_j F_ij + F_walls,i) / m_i - g e_y (docs/model.md), at the
   // present state. `beyond`: the neighbour list's first rebuild test, if the
-  // drift answered it (NeighborList::update).
-  void compute_forces(std::optional<bool> beyond = std::nullopt);
+  // drift answered it (NeighborList::update). then(lo, hi) runs on each
+  // thread as soon as its part's a_i are complete, in the same fork-join:
+  // a kick there saves a join of the threads per step.
+  // then() may change the part's v_i: it waits until every part has read
+  // the others' v_i (the straddling pairs).
+  template <class Then>
+  void compute_forces(std::optional<bool> beyond, Then&& then) {
+    const Vessel::Bottom bottom = begin_forces(beyond);
+    run_parts(pool.get(), threads(), [&](int t) {
+      const auto [lo, hi] = part_range(p.size(), threads(), t);
+      part_forces(t, lo, hi, bottom);
+      if (pool) pool->await_arrivals();
+      then(lo, hi);
+    });
+    forces_current = true;
+  }
+  void compute_forces(std::optional<bool> beyond = std::nullopt) {
+    compute_forces(beyond, [](int, int) {});
+  }
   // m_i by slot.
   Eigen::ArrayXd masses() const;
 
@@ -64,6 +81,14 @@ struct System {
   double kinetic_energy() const;  // sum m_i v_i^2 / 2
   // Gravity plus the contact and wall springs.
   double potential_energy() const;
+
+ private:
+  // compute_forces' pieces: the list's update and the bottom's y_b, v_b
+  // (once), and the a_i of the slots [lo, hi) of one part, which
+  // arrive()s at the pool once it has read the other parts' slots. (More
+  // parts than one always have a pool: set_threads.)
+  Vessel::Bottom begin_forces(std::optional<bool> beyond);
+  void part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom);
 };
 
 }  // namespace grainflow::sim

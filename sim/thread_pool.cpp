@@ -50,10 +50,19 @@ ThreadPool::~ThreadPool() {
 
 void ThreadPool::dispatch() {
   pending_.store(int(workers_.size()), std::memory_order_relaxed);
+  arrived_.store(0, std::memory_order_relaxed);
   generation_.fetch_add(1, std::memory_order_release);
   generation_.notify_all();
   call_(job_, 0);
   await(pending_, [](int n) { return n == 0; });
+}
+
+void ThreadPool::arrive() {
+  if (arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == size()) arrived_.notify_all();
+}
+
+void ThreadPool::await_arrivals() const {
+  await(arrived_, [n = size()](int a) { return a == n; });
 }
 
 void ThreadPool::work(int t) {

@@ -29,6 +29,12 @@ class ThreadPool {
     dispatch();
   }
 
+  // A meeting point inside a job: after arrive() on every thread of the
+  // current job, await_arrivals() returns on each. A thread that has work
+  // to do between the two rarely waits.
+  void arrive();
+  void await_arrivals() const;
+
  private:
   void dispatch();
   void work(int t);
@@ -37,6 +43,7 @@ class ThreadPool {
   void (*call_)(void*, int) = nullptr;
   std::atomic<std::uint64_t> generation_{0};  // one more for every job; ~0 asks the workers to stop
   std::atomic<int> pending_{0};               // workers still busy with the current job
+  std::atomic<int> arrived_{0};               // threads of the current job past arrive()
   std::vector<std::thread> workers_;
 };
 
