@@ -20,7 +20,7 @@
 //
 //   grainflow_bench [--n 100,1000,10000,100000] [--threads 1,2] [--steps S] [--reps 3] [--rounds 3]
 //   grainflow_bench --child N THREADS STEPS REPS   (one case, as the children run it)
-//   grainflow_bench --run N PERIODS                (sim::run, for bench/instructions.sh)
+//   grainflow_bench --run N PERIODS [THREADS]      (sim::run, for bench/instructions.sh)
 //
 // The timed runs call sim::step with the fixed dt. --run goes the way of a
 // service job instead: sim::run with its settling, the adaptive step
@@ -100,8 +100,8 @@ int child(int n, int threads, int steps, int reps) {
 }
 
 // A service job's way through sim::run (above): PERIODS periods after the settling.
-int run_job(int n, int periods) {
-  sim::Params prm = bench_params(n, 1);
+int run_job(int n, int periods, int threads) {
+  sim::Params prm = bench_params(n, threads);
   prm.settle_time_max = 10;
   prm.periods_transient = 0;
   prm.periods_measure = periods;
@@ -160,7 +160,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.size() == 5 && args[0] == "--child")
     return child(std::stoi(args[1]), std::stoi(args[2]), std::stoi(args[3]), std::stoi(args[4]));
-  if (args.size() == 3 && args[0] == "--run") return run_job(std::stoi(args[1]), std::stoi(args[2]));
+  if ((args.size() == 3 || args.size() == 4) && args[0] == "--run")
+    return run_job(std::stoi(args[1]), std::stoi(args[2]), args.size() == 4 ? std::stoi(args[3]) : 1);
 
   const char* usage = "usage: grainflow_bench [--n N,...] [--threads T,...] [--steps S] [--reps R] [--rounds C]\n";
   std::vector<int> ns = {100, 1000, 10000, 100000}, threads = {1, 2};

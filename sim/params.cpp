@@ -162,7 +162,7 @@ const std::vector<Entry>& entries() {
        ParamType::integer,
        "threads that step the run (worth it from N ~ 1e4); results are bit-identical for a fixed count",
        &Params::threads,
-       {1, 64}},
+       {1, max_threads}},
       {"checkpoint_every",
        ParamType::integer,
        "periods between checkpoints a run can resume from bit-identically; 0: none",

@@ -83,6 +83,7 @@ struct Params {
   InitialState initial_state = InitialState::lattice;
 };
 
+inline constexpr int max_threads = 64;  // the range of Params::threads is [1, max_threads]
 inline constexpr double default_restitution = 0.9;
 inline constexpr double default_collision_time = 0.1;
 inline constexpr double default_gamma = 1.44;

@@ -1,11 +1,15 @@
 #include "sim/system.hpp"
 
 #include "sim/dispatch.hpp"
+#include "sim/params.hpp"
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 
 namespace grainflow::sim {
 
@@ -17,17 +21,22 @@ namespace {
 // -ffinite-math-only; baseline x86-64 has no 64-bit integer compare, and
 // takes Eigen's SSE2 maximum of doubles instead. A maximum is exact in any
 // order: the variants agree to the bit.
-[[gnu::always_inline]] inline double max_speed2_body(const double* __restrict vx, const double* __restrict vy, int n) {
+[[gnu::always_inline]] inline double max_speed2_body(const double* __restrict vx, const double* __restrict vy, int lo,
+                                                     int hi) {
   std::int64_t m = 0;
-  for (int i = 0; i < n; ++i) m = std::max(m, std::bit_cast<std::int64_t>(vx[i] * vx[i] + vy[i] * vy[i]));
+  for (int i = lo; i < hi; ++i) m = std::max(m, std::bit_cast<std::int64_t>(vx[i] * vx[i] + vy[i] * vy[i]));
   return std::bit_cast<double>(m);
 }
 
 namespace max_speed2_variants {
-double baseline(const Particles& p) { return p.size() ? (p.vx.square() + p.vy.square()).maxCoeff() : 0.0; }
-[[gnu::target("avx2")]] double avx2(const Particles& p) { return max_speed2_body(p.vx.data(), p.vy.data(), p.size()); }
-[[gnu::target(GRAINFLOW_TARGET_AVX512)]] double avx512(const Particles& p) {
-  return max_speed2_body(p.vx.data(), p.vy.data(), p.size());
+double baseline(const Particles& p, int lo, int hi) {
+  return hi > lo ? (p.vx.segment(lo, hi - lo).square() + p.vy.segment(lo, hi - lo).square()).maxCoeff() : 0.0;
+}
+[[gnu::target("avx2")]] double avx2(const Particles& p, int lo, int hi) {
+  return max_speed2_body(p.vx.data(), p.vy.data(), lo, hi);
+}
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] double avx512(const Particles& p, int lo, int hi) {
+  return max_speed2_body(p.vx.data(), p.vy.data(), lo, hi);
 }
 }  // namespace max_speed2_variants
 
@@ -84,12 +93,30 @@ void System::part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom)
 }
 
 void System::set_threads(int n) {
+  if (n < 1 || n > max_threads) throw std::invalid_argument("System::set_threads: threads outside [1, max_threads]");
   neighbors.set_parts(n);
   pool = n > 1 ? std::make_unique<ThreadPool>(n) : nullptr;
 }
 
+// With threads, each thread takes its own part: a pass over all v_i on the
+// calling thread alone, every step, left the other waiting, and then pulled
+// its part's v_i into the other core's cache (a 2-thread job at N = 100,000
+// ran 1.3x one thread's speed, docs/performance.md).
 double System::max_speed() const {
-  return std::sqrt(pick(&max_speed2_variants::baseline, &max_speed2_variants::avx2, &max_speed2_variants::avx512)(p));
+  const auto max_speed2 =
+      pick(&max_speed2_variants::baseline, &max_speed2_variants::avx2, &max_speed2_variants::avx512);
+  if (!pool) return std::sqrt(max_speed2(p, 0, p.size()));
+  // A maximum is exact in any order, and doubles >= 0 are ordered as their
+  // bits: the parts meet in an atomic maximum of the bits.
+  std::atomic<std::int64_t> m{0};
+  run_parts(pool.get(), threads(), [&](int t) {
+    const auto [lo, hi] = part_range(p.size(), threads(), t);
+    const std::int64_t v = std::bit_cast<std::int64_t>(max_speed2(p, lo, hi));
+    for (std::int64_t seen = m.load(std::memory_order_relaxed);
+         seen < v && !m.compare_exchange_weak(seen, v, std::memory_order_relaxed);) {
+    }
+  });
+  return std::sqrt(std::bit_cast<double>(m.load(std::memory_order_relaxed)));
 }
 
 Eigen::ArrayXd System::masses() const {
@@ -97,9 +124,21 @@ Eigen::ArrayXd System::masses() const {
   return (2 * p.radius / mass_diameter).square();
 }
 
+// The parts' sums, added in the parts' order: the same bits for a fixed
+// number of threads.
 double System::kinetic_energy() const {
-  if (mass_diameter == 0) return 0.5 * (p.vx.square() + p.vy.square()).sum();
-  return 0.5 * (masses() * (p.vx.square() + p.vy.square())).sum();
+  const int parts = pool ? threads() : 1;
+  std::array<double, max_threads> sums{};
+  run_parts(pool.get(), parts, [&](int t) {
+    const auto [lo, hi] = part_range(p.size(), parts, t);
+    const auto v2 = p.vx.segment(lo, hi - lo).square() + p.vy.segment(lo, hi - lo).square();
+    sums[std::size_t(t)] =
+        0.5 *
+        (mass_diameter == 0 ? v2.sum() : ((2 * p.radius.segment(lo, hi - lo) / mass_diameter).square() * v2).sum());
+  });
+  double e = 0;
+  for (int t = 0; t < parts; ++t) e += sums[std::size_t(t)];
+  return e;
 }
 
 double System::potential_energy() const {
