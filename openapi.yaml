@@ -1621,8 +1621,8 @@ components:
         threads:
           type: integer
           description: |
-            threads that step the run (worth it from N ~ 1e4); results are
-            bit-identical for a fixed count
+            threads that step the run (worth it from N ~ 1e4); the results
+            are the same bits for any count
           default: 1
           minimum: 1
           maximum: 64

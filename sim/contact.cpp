@@ -214,23 +214,24 @@ void add_contact_forces(const ContactLaw& c, const NeighborList& nl, int t, Part
 // A part's straddling pairs are a strip's boundary (tens of pairs at
 // N = 100,000): a plain loop, with ContactLaw's operations, so the same bits
 // as the variants'.
-void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, int t, Particles& p) {
+void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, int t, Straddling side, Particles& p) {
   const ParticleArrays a = arrays_of(p);
   const int lo = nl.part(t).lo, hi = nl.part(t).hi;
-  for (int s = 0; s <= t; ++s) {
+  const bool earlier = side == Straddling::from_earlier_parts;
+  for (int s = earlier ? 0 : t; s < (earlier ? t : t + 1); ++s) {
     const NeighborList::Pairs& q = nl.part(s).straddling;
     for (std::size_t k = 0; k < q.size(); ++k) {
       const std::int32_t i = q.i[k], j = q.j[k];
-      if (s < t && (j < lo || j >= hi)) continue;
+      if (earlier && (j < lo || j >= hi)) continue;
       const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j], d_ij = c.sized ? a.radius[i] + a.radius[j] : c.d;
       if (!ContactLaw::touching(rx * rx + ry * ry, d_ij)) continue;
       const ContactForce f = c.pair(rx, ry, d_ij).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
-      if (s == t) {
-        a.ax[i] += f.fx;
-        a.ay[i] += f.fy;
-      } else {
+      if (earlier) {
         a.ax[j] -= f.fx;
         a.ay[j] -= f.fy;
+      } else {
+        a.ax[i] += f.fx;
+        a.ay[i] += f.fy;
       }
     }
   }
@@ -238,8 +239,9 @@ void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, int t, P
 
 void add_contact_forces(const ContactLaw& c, const NeighborList& nl, Particles& p) {
   for (int t = 0; t < nl.parts(); ++t) {
-    add_straddling_forces(c, nl, t, p);
+    add_straddling_forces(c, nl, t, Straddling::from_earlier_parts, p);
     add_contact_forces(c, nl, t, p);
+    add_straddling_forces(c, nl, t, Straddling::to_later_parts, p);
   }
 }
 

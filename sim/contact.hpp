@@ -75,14 +75,18 @@ struct ContactLaw {
 // Adds F_ij to particle i and -F_ij to j for every touching pair in the list.
 void add_contact_forces(const ContactLaw&, const NeighborList&, Particles&);
 
-// The same in two pieces of part t's, for threads: the pairs within part t,
-// which touch only part t's slots; and the pairs that straddle part t and
+// The same in pieces of part t's, for threads: the pairs within part t,
+// which touch only part t's slots, and the pairs that straddle part t and
 // another. Each of those is evaluated by both of the parts it joins, and
-// each adds the force to its own slot only (F_ji is -F_ij, exactly), in the
-// order of the parts' lists: a slot's sum is the same however the parts are
-// run, and no part waits for another to add its share.
+// each adds the force to its own slot only (F_ji is -F_ij, exactly). Slot
+// k's sum is then, whatever the parts: its F_ik of the pairs (i, k), i < k,
+// by increasing i, then its F_kj, j > k, by increasing j (the list's order,
+// NeighborList): the straddling pairs from earlier parts first, then the
+// part's own, then those to later parts. The same bits for any number of
+// threads and any split of the slots among them.
+enum class Straddling { from_earlier_parts, to_later_parts };
 void add_contact_forces(const ContactLaw&, const NeighborList&, int t, Particles&);
-void add_straddling_forces(const ContactLaw&, const NeighborList&, int t, Particles&);
+void add_straddling_forces(const ContactLaw&, const NeighborList&, int t, Straddling, Particles&);
 
 // The same forces from a plain loop over all pairs: the reference the
 // neighbor list is tested against.

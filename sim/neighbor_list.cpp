@@ -185,11 +185,11 @@ void NeighborList::build(const Particles& p, int t) {
   }
   // Slots are sorted by cell, so j > i keeps each pair once, and the cells
   // numbered below i's hold no j > i: only i's cell and the four after it in
-  // the numbering are scanned, in the order of a 3 x 3 scan by rows of
-  // cells (dy outer, dx inner), so that the pairs are listed as that scan
-  // lists them.
+  // the numbering are scanned, in the order of their numbers, so that each
+  // i's pairs are listed by increasing j. That order makes the force sums
+  // the same for any parts (sim/contact.hpp).
   using Offsets = std::array<std::pair<int, int>, 5>;
-  static constexpr Offsets ahead_x_major = {{{1, -1}, {0, 0}, {1, 0}, {0, 1}, {1, 1}}};
+  static constexpr Offsets ahead_x_major = {{{0, 0}, {0, 1}, {1, -1}, {1, 0}, {1, 1}}};
   static constexpr Offsets ahead_y_major = {{{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}}};
   const Offsets& ahead = x_major_ ? ahead_x_major : ahead_y_major;
   for (int i = part.lo; i < part.hi; ++i) {

@@ -10,8 +10,8 @@
 // whose slots lie in the same part is in that part's pairs; the few pairs
 // that straddle two parts are kept apart and evaluated by both parts, so
 // that a thread writes only the forces of its own part's slots
-// (add_straddling_forces, sim/contact.hpp): the sums are deterministic for a
-// fixed number of parts.
+// (add_straddling_forces, sim/contact.hpp). The sums are the same for any
+// parts: a run's bits do not depend on its number of threads.
 
 #include "sim/particles.hpp"
 #include "sim/thread_pool.hpp"

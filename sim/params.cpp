@@ -160,7 +160,7 @@ const std::vector<Entry>& entries() {
       {"seed", ParamType::integer, "seed of the initial random velocities", &Params::seed, {0, double(max_seed)}},
       {"threads",
        ParamType::integer,
-       "threads that step the run (worth it from N ~ 1e4); results are bit-identical for a fixed count",
+       "threads that step the run (worth it from N ~ 1e4); the results are the same bits for any count",
        &Params::threads,
        {1, max_threads}},
       {"checkpoint_every",

@@ -57,8 +57,8 @@ struct Params {
   int periods_measure = 400;    // M, the number of averaged intervals
   int snapshot_every = 10;      // K periods between snapshots; 0: settled state only
   std::uint64_t seed = 1;
-  // Threads that step one run. The forces are summed in an order that
-  // depends on it, so results are bit-identical for a fixed count only.
+  // Threads that step one run. The forces are summed in the same order for
+  // any count (sim/contact.hpp), so the results are the same bits.
   int threads = 1;
   // Every this many periods the run puts its particles in id order and
   // rebuilds its neighbour list, so that its state is a function of the

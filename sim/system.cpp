@@ -4,12 +4,12 @@
 #include "sim/params.hpp"
 
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
+#include <vector>
 
 namespace grainflow::sim {
 
@@ -79,9 +79,10 @@ Vessel::Bottom System::begin_forces(std::optional<bool> beyond) {
 void System::part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom) {
   const bool unit_mass = mass_diameter == 0;
   start_accelerations(p.ax.data(), p.ay.data(), 0.0, unit_mass ? -gravity : 0.0, lo, hi);
-  add_straddling_forces(contact, neighbors, part, p);
-  if (pool) pool->arrive();
+  add_straddling_forces(contact, neighbors, part, Straddling::from_earlier_parts, p);
   add_contact_forces(contact, neighbors, part, p);
+  add_straddling_forces(contact, neighbors, part, Straddling::to_later_parts, p);
+  if (pool) pool->arrive();
   if (has_walls) add_wall_forces(vessel, walls, bottom.y, bottom.v, lo, hi, p);
   if (!unit_mass)
     for (int i = lo; i < hi; ++i) {
@@ -124,20 +125,26 @@ Eigen::ArrayXd System::masses() const {
   return (2 * p.radius / mass_diameter).square();
 }
 
-// The parts' sums, added in the parts' order: the same bits for a fixed
-// number of threads.
+// Sums of blocks of a fixed size, added in the blocks' order: the same bits
+// for any number of threads, which share the blocks out.
 double System::kinetic_energy() const {
+  constexpr int block = 4096;
+  const int n = p.size(), blocks = std::max(1, (n + block - 1) / block);
+  const auto block_sum = [&](int b) {
+    const int lo = b * block, size = std::min(n, lo + block) - lo;
+    const auto v2 = p.vx.segment(lo, size).square() + p.vy.segment(lo, size).square();
+    return 0.5 *
+           (mass_diameter == 0 ? v2.sum() : ((2 * p.radius.segment(lo, size) / mass_diameter).square() * v2).sum());
+  };
+  if (blocks == 1) return block_sum(0);
+  std::vector<double> sums(std::size_t(blocks), 0.0);
   const int parts = pool ? threads() : 1;
-  std::array<double, max_threads> sums{};
   run_parts(pool.get(), parts, [&](int t) {
-    const auto [lo, hi] = part_range(p.size(), parts, t);
-    const auto v2 = p.vx.segment(lo, hi - lo).square() + p.vy.segment(lo, hi - lo).square();
-    sums[std::size_t(t)] =
-        0.5 *
-        (mass_diameter == 0 ? v2.sum() : ((2 * p.radius.segment(lo, hi - lo) / mass_diameter).square() * v2).sum());
+    const auto [first, last] = part_range(blocks, parts, t);
+    for (int b = first; b < last; ++b) sums[std::size_t(b)] = block_sum(b);
   });
   double e = 0;
-  for (int t = 0; t < parts; ++t) e += sums[std::size_t(t)];
+  for (const double sum : sums) e += sum;
   return e;
 }
 

@@ -47,12 +47,18 @@ struct System {
   template <class Then>
   void compute_forces(std::optional<bool> beyond, Then&& then) {
     const Vessel::Bottom bottom = begin_forces(beyond);
-    run_parts(pool.get(), threads(), [&](int t) {
-      const auto [lo, hi] = part_range(p.size(), threads(), t);
-      part_forces(t, lo, hi, bottom);
-      if (pool) pool->await_arrivals();
-      then(lo, hi);
-    });
+    if (!pool) {
+      part_forces(0, 0, p.size(), bottom);
+      then(0, p.size());
+    } else {
+      auto job = [&](int t) {
+        const NeighborList::Part& part = neighbors.part(t);
+        part_forces(t, part.lo, part.hi, bottom);
+        pool->await_arrivals();
+        then(part.lo, part.hi);
+      };
+      pool->run(job);
+    }
     forces_current = true;
   }
   void compute_forces(std::optional<bool> beyond = std::nullopt) {

@@ -1,6 +1,7 @@
 // The optimised force computation (neighbor list, parts per thread, walls
 // without branches) against a plain loop over all pairs written straight
-// from docs/model.md, and the determinism of runs for a fixed thread count.
+// from docs/model.md, and the determinism of runs: the same bits when
+// repeated, and for any number of threads.
 
 #include "sim/integrator.hpp"
 #include "sim/run.hpp"
@@ -121,6 +122,25 @@ TEST_CASE("stepping is bit-identical across repeated runs for a fixed thread cou
   }
 }
 
+TEST_CASE("stepping gives the same bits for 1, 2 and 3 threads") {
+  auto advance = [&](int threads) {
+    sim::System s = random_bed(600, 156, 9, threads);
+    for (int n = 0; n < 1500; ++n) sim::step(s, sim::Integrator::verlet, 0.002);
+    return s;
+  };
+  const sim::System one = advance(1);
+  for (int threads : {2, 3}) {
+    CAPTURE(threads);
+    const sim::System s = advance(threads);
+    CHECK(s.neighbors.part(0).straddling.size() > 0);
+    CHECK(s.p.id == one.p.id);
+    CHECK(same_bits(s.p.x, one.p.x));
+    CHECK(same_bits(s.p.y, one.p.y));
+    CHECK(same_bits(s.p.vx, one.p.vx));
+    CHECK(same_bits(s.p.vy, one.p.vy));
+  }
+}
+
 TEST_CASE("a run with two threads gives bit-identical J, R and snapshots when repeated") {
   sim::Params prm;
   prm.threads = 2;
@@ -136,6 +156,29 @@ TEST_CASE("a run with two threads gives bit-identical J, R and snapshots when re
   CHECK(std::memcmp(&ra.J, &rb.J, sizeof ra.J) == 0);
   CHECK(std::memcmp(&ra.R, &rb.R, sizeof ra.R) == 0);
   CHECK(ra.steps == rb.steps);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    CHECK(std::memcmp(a[k].x.data(), b[k].x.data(), a[k].x.size() * sizeof(double)) == 0);
+    CHECK(std::memcmp(a[k].vy.data(), b[k].vy.data(), a[k].vy.size() * sizeof(double)) == 0);
+  }
+}
+
+TEST_CASE("a run gives the same J, R and snapshots with 1 and 2 threads") {
+  sim::Params prm;
+  prm.particles = 400;
+  prm.width = 104;
+  prm.settle_time_max = 3;
+  prm.periods_transient = 1;
+  prm.periods_measure = 1;
+  prm.snapshot_every = 1;
+  std::vector<sim::Snapshot> a, b;
+  const sim::RunResult ra = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { a.push_back(s); }, nullptr});
+  prm.threads = 2;
+  const sim::RunResult rb = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { b.push_back(s); }, nullptr});
+  CHECK(std::memcmp(&ra.J, &rb.J, sizeof ra.J) == 0);
+  CHECK(std::memcmp(&ra.R, &rb.R, sizeof ra.R) == 0);
+  CHECK(ra.steps == rb.steps);
+  CHECK(ra.settling.steps == rb.settling.steps);
   REQUIRE(a.size() == b.size());
   for (std::size_t k = 0; k < a.size(); ++k) {
     CHECK(std::memcmp(a[k].x.data(), b[k].x.data(), a[k].x.size() * sizeof(double)) == 0);

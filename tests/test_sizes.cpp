@@ -123,21 +123,24 @@ double largest_relative_overlap(const System& s) {
 
 }  // namespace
 
-// The values of the build before sizes existed (main at f13debb), for the
-// same parameters and seed, printed in hexfloat. A build for its machine
+// The bits of a default run, printed in hexfloat: those of the build before
+// sizes existed (main at f13debb) until the pair list was ordered by
+// increasing j so that the force sums are the same for any threads
+// (issue 14, docs/performance.md); pinned anew then. A change here changes
+// every run's bits and is made on purpose only. A build for its machine
 // (-DGRAINFLOW_NATIVE=ON) may differ in the last bits (docs/model.md, "start"),
 // so the portable build alone is held to them.
-TEST_CASE("a default run gives the bits of the build before disks had sizes") {
+TEST_CASE("a default run gives the bits pinned here, with or without sizes in the code") {
 #if defined(__AVX__)
   MESSAGE("a build for this machine's vector width: the portable build's bits do not apply");
 #else
   const RunResult r = run(short_run());
-  CHECK(same_bits(r.J, 0x1.f8decfe2f68fp+1));
-  CHECK(same_bits(r.R, 0x1.3adee6a2afdcap+1));
-  CHECK(r.steps == 121141);
-  CHECK(r.neighbor_builds == 3042);
+  CHECK(same_bits(r.J, 0x1.9e91e1a5d5462p+1));
+  CHECK(same_bits(r.R, 0x1.ee81aca29d4b9p+0));
+  CHECK(r.steps == 120952);
+  CHECK(r.neighbor_builds == 2998);
   CHECK(r.settling.steps == 19220);
-  CHECK(same_bits(r.surface_height, 0x1.cac7082c4fe0fp+3));
+  CHECK(same_bits(r.surface_height, 0x1.cac7082c5bbd7p+3));
 #endif
 }
 
