@@ -107,10 +107,28 @@ bool NeighborList::update(Particles& p, ThreadPool* pool, std::optional<bool> be
 }
 
 void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
+  // The bounds and each slot's cell on the threads, each its own part (at
+  // N = 100,000 on 2 threads the serial sort had been 2% of a run's time);
+  // the counting sort itself stays on the calling thread.
   const int n = p.size();
-  x_lo_ = p.x.minCoeff();
-  y_lo_ = p.y.minCoeff();
-  const double x_span = p.x.maxCoeff() - x_lo_, y_span = p.y.maxCoeff() - y_lo_;
+  box_.resize(parts_.size());
+  run_parts(pool, parts(), [&](int t) {
+    const auto [lo, hi] = part_range(n, parts(), t);
+    if (hi > lo)
+      box_[std::size_t(t)] = {p.x.segment(lo, hi - lo).minCoeff(), p.x.segment(lo, hi - lo).maxCoeff(),
+                              p.y.segment(lo, hi - lo).minCoeff(), p.y.segment(lo, hi - lo).maxCoeff()};
+    else box_[std::size_t(t)] = {p.x[0], p.x[0], p.y[0], p.y[0]};
+  });
+  double x_hi = box_[0].x_hi, y_hi = box_[0].y_hi;
+  x_lo_ = box_[0].x_lo;
+  y_lo_ = box_[0].y_lo;
+  for (const Box& b : box_) {
+    x_lo_ = std::min(x_lo_, b.x_lo);
+    x_hi = std::max(x_hi, b.x_hi);
+    y_lo_ = std::min(y_lo_, b.y_lo);
+    y_hi = std::max(y_hi, b.y_hi);
+  }
+  const double x_span = x_hi - x_lo_, y_span = y_hi - y_lo_;
   // Cells no smaller than the cutoff; grown when a few far-flung particles
   // would make the grid much larger than the particle count.
   cell_ = diameter_ + skin_;
@@ -125,13 +143,16 @@ void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
   x_major_ = nx_ > ny_;
 
   cell_of_.resize(std::size_t(n));
+  run_parts(pool, parts(), [&](int t) {
+    const auto [lo, hi] = part_range(n, parts(), t);
+    for (int i = lo; i < hi; ++i) {
+      const int cx = std::min(int((p.x[i] - x_lo_) / cell_), nx_ - 1);
+      const int cy = std::min(int((p.y[i] - y_lo_) / cell_), ny_ - 1);
+      cell_of_[std::size_t(i)] = cell(cx, cy);
+    }
+  });
   cell_start_.assign(std::size_t(nx_) * std::size_t(ny_) + 1, 0);
-  for (int i = 0; i < n; ++i) {
-    const int cx = std::min(int((p.x[i] - x_lo_) / cell_), nx_ - 1);
-    const int cy = std::min(int((p.y[i] - y_lo_) / cell_), ny_ - 1);
-    cell_of_[std::size_t(i)] = cell(cx, cy);
-    ++cell_start_[std::size_t(cell_of_[std::size_t(i)]) + 1];
-  }
+  for (int i = 0; i < n; ++i) ++cell_start_[std::size_t(cell_of_[std::size_t(i)]) + 1];
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
 
   // A stable counting sort: the new order depends on the positions alone.
