@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <type_traits>
 
 namespace grainflow::sim {
 
@@ -47,29 +48,30 @@ struct System {
   template <class Then>
   void compute_forces(std::optional<bool> beyond, Then&& then) {
     const Vessel::Bottom bottom = begin_forces(beyond);
+    constexpr bool has_then = !std::is_same_v<std::decay_t<Then>, NoThen>;
     if (!pool) {
       part_forces(0, 0, p.size(), bottom);
-      then(0, p.size());
+      if constexpr (has_then) then(0, p.size());
     } else {
       auto job = [&](int t) {
         const NeighborList::Part& part = neighbors.part(t);
         part_forces(t, part.lo, part.hi, bottom);
-        pool->await_arrivals();
-        then(part.lo, part.hi);
+        if constexpr (has_then) {
+          pool->await_arrivals();
+          then(part.lo, part.hi);
+        }
       };
       pool->run(job);
     }
     forces_current = true;
   }
-  void compute_forces(std::optional<bool> beyond = std::nullopt) {
-    compute_forces(beyond, [](int, int) {});
-  }
+  void compute_forces(std::optional<bool> beyond = std::nullopt) { compute_forces(beyond, NoThen{}); }
   // m_i by slot.
   Eigen::ArrayXd masses() const;
 
   // The threads that step the system, 1 by default. Each thread owns one
-  // contiguous part of the slots (NeighborList); the forces are summed in an
-  // order that depends on the count, and only on it.
+  // contiguous part of the slots (NeighborList); the forces are summed in the
+  // same order for any count (sim/contact.hpp).
   void set_threads(int threads);
   int threads() const { return neighbors.parts(); }
 
@@ -83,12 +85,15 @@ struct System {
     });
   }
 
+  // These two run on the pool's threads, as a step does: not to be called
+  // from inside a job, nor from two threads at once.
   double max_speed() const;
-  double kinetic_energy() const;  // sum m_i v_i^2 / 2
+  double kinetic_energy() const;  // sum m_i v_i^2 / 2, the same bits for any threads
   // Gravity plus the contact and wall springs.
   double potential_energy() const;
 
  private:
+  struct NoThen {};
   // compute_forces' pieces: the list's update and the bottom's y_b, v_b
   // (once), and the a_i of the slots [lo, hi) of one part, which
   // arrive()s at the pool once it has read the other parts' slots. (More

@@ -13,10 +13,13 @@ constexpr std::uint64_t stop = ~std::uint64_t{0};
 // than that here (a futex wait and its wake-up, 5-50 us on a virtual
 // machine), so a thread spins first, with the CPU's pause hint, for up to
 // spin_budget; past it (a rebuild's serial sort, or the run is idle) it
-// sleeps in the kernel and leaves the core to others. A budget counted in
-// loop turns instead (20,000 plain loads, ~5 us) sent most joins at
-// N = 100,000 to the kernel (docs/performance.md).
-constexpr auto spin_budget = std::chrono::microseconds(200);
+// sleeps in the kernel and leaves the core to others. Of a run's 23,500
+// joins at N = 100,000 on 2 threads, 18,603 futex calls with a budget of
+// 20,000 plain loads (a few us), 1,861 with 20 us, 992 with 50 us, 403 with
+// 200 us; 50 us bounds what a spinner takes from others when the cores are
+// shared. A pool with more threads than the machine has does not spin: the
+// thread it waits for may need its core.
+constexpr auto spin_budget = std::chrono::microseconds(50);
 
 inline void pause() {
 #if defined(__x86_64__) || defined(__i386__)
@@ -25,8 +28,12 @@ inline void pause() {
 }
 
 template <class T, class Pred>
-void await(const std::atomic<T>& a, Pred done) {
+void await(const std::atomic<T>& a, bool spin, Pred done) {
   if (done(a.load(std::memory_order_acquire))) return;
+  if (!spin) {
+    for (T v = a.load(std::memory_order_acquire); !done(v); v = a.load(std::memory_order_acquire)) a.wait(v);
+    return;
+  }
   const auto until = std::chrono::steady_clock::now() + spin_budget;
   for (int i = 1;; ++i) {
     pause();
@@ -38,7 +45,8 @@ void await(const std::atomic<T>& a, Pred done) {
 
 }  // namespace
 
-ThreadPool::ThreadPool(int threads) {
+ThreadPool::ThreadPool(int threads)
+    : spin_(std::thread::hardware_concurrency() == 0 || unsigned(threads) <= std::thread::hardware_concurrency()) {
   for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
 }
 
@@ -54,7 +62,7 @@ void ThreadPool::dispatch() {
   generation_.fetch_add(1, std::memory_order_release);
   generation_.notify_all();
   call_(job_, 0);
-  await(pending_, [](int n) { return n == 0; });
+  await(pending_, spin_, [](int n) { return n == 0; });
 }
 
 void ThreadPool::arrive() {
@@ -62,13 +70,13 @@ void ThreadPool::arrive() {
 }
 
 void ThreadPool::await_arrivals() const {
-  await(arrived_, [n = size()](int a) { return a == n; });
+  await(arrived_, spin_, [n = size()](int a) { return a == n; });
 }
 
 void ThreadPool::work(int t) {
   std::uint64_t seen = 0;
   for (;;) {
-    await(generation_, [seen](std::uint64_t g) { return g != seen; });
+    await(generation_, spin_, [seen](std::uint64_t g) { return g != seen; });
     seen = generation_.load(std::memory_order_acquire);
     if (seen == stop) return;
     call_(job_, t);

@@ -45,6 +45,7 @@ class ThreadPool {
   std::atomic<int> pending_{0};               // workers still busy with the current job
   std::atomic<int> arrived_{0};               // threads of the current job past arrive()
   std::vector<std::thread> workers_;
+  bool spin_;  // whether a wait spins before it sleeps (sim/thread_pool.cpp)
 };
 
 // The slots [lo, hi) of part t when n slots are split into `parts` parts.

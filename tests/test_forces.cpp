@@ -163,6 +163,25 @@ TEST_CASE("a run with two threads gives bit-identical J, R and snapshots when re
   }
 }
 
+// 10,000 slots are 3 of kinetic_energy's blocks of 4,096, shared unevenly
+// by 2 and 3 threads; 2 slots leave a third thread a part without any.
+TEST_CASE("the kinetic energy and the largest speed are the same bits for 1, 2 and 3 threads") {
+  for (int n : {10'000, 2}) {
+    CAPTURE(n);
+    auto measure = [&](int threads) {
+      const sim::System s = random_bed(n, n / 4.0 + 4, 11, threads);
+      return std::pair{s.kinetic_energy(), s.max_speed()};
+    };
+    const auto [e1, v1] = measure(1);
+    for (int threads : {2, 3}) {
+      CAPTURE(threads);
+      const auto [e, v] = measure(threads);
+      CHECK(std::memcmp(&e, &e1, sizeof e) == 0);
+      CHECK(std::memcmp(&v, &v1, sizeof v) == 0);
+    }
+  }
+}
+
 TEST_CASE("a run gives the same J, R and snapshots with 1 and 2 threads") {
   sim::Params prm;
   prm.particles = 400;
