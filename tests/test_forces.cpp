@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <vector>
 
 using namespace grainflow;
 
@@ -51,6 +52,45 @@ sim::System random_bed(int n, double W, std::uint64_t seed, int threads, double 
 
 bool same_bits(const Eigen::ArrayXd& a, const Eigen::ArrayXd& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * std::size_t(a.size())) == 0;
+}
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+// 400 disks, a short settling, two periods with a snapshot after each.
+sim::Params short_run(int threads) {
+  sim::Params prm;
+  prm.threads = threads;
+  prm.particles = 400;
+  prm.width = 104;
+  prm.settle_time_max = 3;
+  prm.periods_transient = 1;
+  prm.periods_measure = 1;
+  prm.snapshot_every = 1;
+  return prm;
+}
+
+struct Recorded {
+  sim::RunResult result;
+  std::vector<sim::Snapshot> snapshots;
+};
+
+Recorded record(const sim::Params& prm) {
+  Recorded r;
+  r.result = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { r.snapshots.push_back(s); }, nullptr});
+  return r;
+}
+
+void check_same_bits(const Recorded& a, const Recorded& b) {
+  CHECK(std::memcmp(&a.result.J, &b.result.J, sizeof a.result.J) == 0);
+  CHECK(std::memcmp(&a.result.R, &b.result.R, sizeof a.result.R) == 0);
+  CHECK(a.result.steps == b.result.steps);
+  CHECK(a.result.settling.steps == b.result.settling.steps);
+  REQUIRE(a.snapshots.size() == b.snapshots.size());
+  for (std::size_t k = 0; k < a.snapshots.size(); ++k) {
+    CHECK(same_bits(a.snapshots[k].x, b.snapshots[k].x));
+    CHECK(same_bits(a.snapshots[k].vy, b.snapshots[k].vy));
+  }
 }
 
 }  // namespace
@@ -142,25 +182,8 @@ TEST_CASE("stepping gives the same bits for 1, 2 and 3 threads") {
 }
 
 TEST_CASE("a run with two threads gives bit-identical J, R and snapshots when repeated") {
-  sim::Params prm;
-  prm.threads = 2;
-  prm.particles = 400;
-  prm.width = 104;
-  prm.settle_time_max = 3;
-  prm.periods_transient = 1;
-  prm.periods_measure = 1;
-  prm.snapshot_every = 1;
-  std::vector<sim::Snapshot> a, b;
-  const sim::RunResult ra = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { a.push_back(s); }, nullptr});
-  const sim::RunResult rb = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { b.push_back(s); }, nullptr});
-  CHECK(std::memcmp(&ra.J, &rb.J, sizeof ra.J) == 0);
-  CHECK(std::memcmp(&ra.R, &rb.R, sizeof ra.R) == 0);
-  CHECK(ra.steps == rb.steps);
-  REQUIRE(a.size() == b.size());
-  for (std::size_t k = 0; k < a.size(); ++k) {
-    CHECK(std::memcmp(a[k].x.data(), b[k].x.data(), a[k].x.size() * sizeof(double)) == 0);
-    CHECK(std::memcmp(a[k].vy.data(), b[k].vy.data(), a[k].vy.size() * sizeof(double)) == 0);
-  }
+  const sim::Params prm = short_run(2);
+  check_same_bits(record(prm), record(prm));
 }
 
 // 10,000 slots are 3 of kinetic_energy's blocks of 4,096, shared unevenly
@@ -183,26 +206,7 @@ TEST_CASE("the kinetic energy and the largest speed are the same bits for 1, 2 a
 }
 
 TEST_CASE("a run gives the same J, R and snapshots with 1 and 2 threads") {
-  sim::Params prm;
-  prm.particles = 400;
-  prm.width = 104;
-  prm.settle_time_max = 3;
-  prm.periods_transient = 1;
-  prm.periods_measure = 1;
-  prm.snapshot_every = 1;
-  std::vector<sim::Snapshot> a, b;
-  const sim::RunResult ra = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { a.push_back(s); }, nullptr});
-  prm.threads = 2;
-  const sim::RunResult rb = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { b.push_back(s); }, nullptr});
-  CHECK(std::memcmp(&ra.J, &rb.J, sizeof ra.J) == 0);
-  CHECK(std::memcmp(&ra.R, &rb.R, sizeof ra.R) == 0);
-  CHECK(ra.steps == rb.steps);
-  CHECK(ra.settling.steps == rb.settling.steps);
-  REQUIRE(a.size() == b.size());
-  for (std::size_t k = 0; k < a.size(); ++k) {
-    CHECK(std::memcmp(a[k].x.data(), b[k].x.data(), a[k].x.size() * sizeof(double)) == 0);
-    CHECK(std::memcmp(a[k].vy.data(), b[k].vy.data(), a[k].vy.size() * sizeof(double)) == 0);
-  }
+  check_same_bits(record(short_run(1)), record(short_run(2)));
 }
 
 TEST_CASE("threads is a parameter from 1 to 64") {
