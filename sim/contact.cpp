@@ -3,22 +3,29 @@
 #include "sim/dispatch.hpp"
 
 #include <immintrin.h>
+#include <optional>
 #include <vector>
 
 namespace grainflow::sim {
 
 namespace {
 
-// F_ij for one pair, added to i and subtracted from j: the plain form, kept
-// for the all-pairs reference.
-inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fxi, double& fyi) {
+// F_ij of the slots i and j, if they touch: the plain form, one pair at a
+// time, with the operations of the vector passes (the same bits).
+inline std::optional<ContactForce> pair_force(const ContactLaw& c, const Particles& p, int i, int j) {
   const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], d_ij = c.distance(p, i, j);
-  if (!ContactLaw::touching(rx * rx + ry * ry, d_ij)) return;
-  const ContactForce f = c.pair(rx, ry, d_ij).force(p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
-  fxi += f.fx;
-  fyi += f.fy;
-  p.ax[j] -= f.fx;
-  p.ay[j] -= f.fy;
+  if (!ContactLaw::touching(rx * rx + ry * ry, d_ij)) return std::nullopt;
+  return c.pair(rx, ry, d_ij).force(p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
+}
+
+// F_ij added to i and subtracted from j, for the all-pairs reference.
+inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fxi, double& fyi) {
+  const std::optional<ContactForce> f = pair_force(c, p, i, j);
+  if (!f) return;
+  fxi += f->fx;
+  fyi += f->fy;
+  p.ax[j] -= f->fx;
+  p.ay[j] -= f->fy;
 }
 
 // The particles' arrays (sim/particles.hpp) and the pair list's slots
@@ -212,26 +219,27 @@ void add_contact_forces(const ContactLaw& c, const NeighborList& nl, int t, Part
 }
 
 // A part's straddling pairs are a strip's boundary (tens of pairs at
-// N = 100,000): a plain loop, with ContactLaw's operations, so the same bits
-// as the variants'.
+// N = 100,000): the plain form.
 void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, int t, Straddling side, Particles& p) {
-  const ParticleArrays a = arrays_of(p);
-  const int lo = nl.part(t).lo, hi = nl.part(t).hi;
-  const bool earlier = side == Straddling::from_earlier_parts;
-  for (int s = earlier ? 0 : t; s < (earlier ? t : t + 1); ++s) {
+  const NeighborList::Part& own = nl.part(t);
+  if (side == Straddling::to_later_parts) {
+    for (std::size_t k = 0; k < own.straddling.size(); ++k) {
+      const std::int32_t i = own.straddling.i[k];
+      if (const std::optional<ContactForce> f = pair_force(c, p, i, own.straddling.j[k])) {
+        p.ax[i] += f->fx;
+        p.ay[i] += f->fy;
+      }
+    }
+    return;
+  }
+  for (int s = 0; s < t; ++s) {
     const NeighborList::Pairs& q = nl.part(s).straddling;
     for (std::size_t k = 0; k < q.size(); ++k) {
-      const std::int32_t i = q.i[k], j = q.j[k];
-      if (earlier && (j < lo || j >= hi)) continue;
-      const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j], d_ij = c.sized ? a.radius[i] + a.radius[j] : c.d;
-      if (!ContactLaw::touching(rx * rx + ry * ry, d_ij)) continue;
-      const ContactForce f = c.pair(rx, ry, d_ij).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
-      if (earlier) {
-        a.ax[j] -= f.fx;
-        a.ay[j] -= f.fy;
-      } else {
-        a.ax[i] += f.fx;
-        a.ay[i] += f.fy;
+      const std::int32_t j = q.j[k];
+      if (j < own.lo || j >= own.hi) continue;
+      if (const std::optional<ContactForce> f = pair_force(c, p, q.i[k], j)) {
+        p.ax[j] -= f->fx;
+        p.ay[j] -= f->fy;
       }
     }
   }

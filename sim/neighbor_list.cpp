@@ -60,15 +60,20 @@ bool NeighborList::needs_rebuild(const Particles& p, ThreadPool* pool, std::opti
     const auto dx = slots(p.x, q) - slots(x_built_, q), dy = slots(p.y, q) - slots(y_built_, q);
     box_[std::size_t(t)] = {dx.minCoeff(), dx.maxCoeff(), dy.minCoeff(), dy.maxCoeff()};
   });
-  Box all = box_[0];
-  for (const Box& b : box_)
-    all = {std::min(all.x_lo, b.x_lo), std::max(all.x_hi, b.x_hi), std::min(all.y_lo, b.y_lo),
-           std::max(all.y_hi, b.y_hi)};
+  const Box all = all_boxes();
   const double cx = 0.5 * (all.x_lo + all.x_hi), cy = 0.5 * (all.y_lo + all.y_hi);
   if (beyond(p, pool, cx, cy, limit)) return true;
   shift_x_ = cx - d0x;
   shift_y_ = cy - d0y;
   return false;
+}
+
+NeighborList::Box NeighborList::all_boxes() const {
+  Box all = box_[0];
+  for (const Box& b : box_)
+    all = {std::min(all.x_lo, b.x_lo), std::max(all.x_hi, b.x_hi), std::min(all.y_lo, b.y_lo),
+           std::max(all.y_hi, b.y_hi)};
+  return all;
 }
 
 bool NeighborList::beyond(const Particles& p, ThreadPool* pool, double cx, double cy, double limit) {
@@ -114,21 +119,16 @@ void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {
   box_.resize(parts_.size());
   run_parts(pool, parts(), [&](int t) {
     const auto [lo, hi] = part_range(n, parts(), t);
-    if (hi > lo)
-      box_[std::size_t(t)] = {p.x.segment(lo, hi - lo).minCoeff(), p.x.segment(lo, hi - lo).maxCoeff(),
-                              p.y.segment(lo, hi - lo).minCoeff(), p.y.segment(lo, hi - lo).maxCoeff()};
-    else box_[std::size_t(t)] = {p.x[0], p.x[0], p.y[0], p.y[0]};
+    const auto x = p.x.segment(lo, hi - lo), y = p.y.segment(lo, hi - lo);
+    // A part without slots (fewer slots than threads) takes slot 0's point,
+    // which lies inside the bounds.
+    box_[std::size_t(t)] =
+        hi > lo ? Box{x.minCoeff(), x.maxCoeff(), y.minCoeff(), y.maxCoeff()} : Box{p.x[0], p.x[0], p.y[0], p.y[0]};
   });
-  double x_hi = box_[0].x_hi, y_hi = box_[0].y_hi;
-  x_lo_ = box_[0].x_lo;
-  y_lo_ = box_[0].y_lo;
-  for (const Box& b : box_) {
-    x_lo_ = std::min(x_lo_, b.x_lo);
-    x_hi = std::max(x_hi, b.x_hi);
-    y_lo_ = std::min(y_lo_, b.y_lo);
-    y_hi = std::max(y_hi, b.y_hi);
-  }
-  const double x_span = x_hi - x_lo_, y_span = y_hi - y_lo_;
+  const Box all = all_boxes();
+  x_lo_ = all.x_lo;
+  y_lo_ = all.y_lo;
+  const double x_span = all.x_hi - x_lo_, y_span = all.y_hi - y_lo_;
   // Cells no smaller than the cutoff; grown when a few far-flung particles
   // would make the grid much larger than the particle count.
   cell_ = diameter_ + skin_;

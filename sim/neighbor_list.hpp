@@ -105,6 +105,8 @@ class NeighborList {
   struct Box {
     double x_lo, x_hi, y_lo, y_hi;
   };
+  // The box around the parts' boxes box_[0 .. parts).
+  Box all_boxes() const;
   std::vector<Box> box_;      // by part: of the D_i (needs_rebuild), or of the x_i (sort_by_cell)
   std::vector<char> beyond_;  // by part
   std::int64_t builds_ = 0;

@@ -106,12 +106,10 @@ void System::set_threads(int n) {
 double System::max_speed() const {
   const auto max_speed2 =
       pick(&max_speed2_variants::baseline, &max_speed2_variants::avx2, &max_speed2_variants::avx512);
-  if (!pool) return std::sqrt(max_speed2(p, 0, p.size()));
   // A maximum is exact in any order, and doubles >= 0 are ordered as their
   // bits: the parts meet in an atomic maximum of the bits.
   std::atomic<std::int64_t> m{0};
-  run_parts(pool.get(), threads(), [&](int t) {
-    const auto [lo, hi] = part_range(p.size(), threads(), t);
+  for_parts([&](int lo, int hi) {
     const std::int64_t v = std::bit_cast<std::int64_t>(max_speed2(p, lo, hi));
     for (std::int64_t seen = m.load(std::memory_order_relaxed);
          seen < v && !m.compare_exchange_weak(seen, v, std::memory_order_relaxed);) {
@@ -136,11 +134,10 @@ double System::kinetic_energy() const {
     return 0.5 *
            (mass_diameter == 0 ? v2.sum() : ((2 * p.radius.segment(lo, size) / mass_diameter).square() * v2).sum());
   };
-  if (blocks == 1) return block_sum(0);
+  if (blocks == 1) return block_sum(0);  // no vector to fill: the settling asks every step
   std::vector<double> sums(std::size_t(blocks), 0.0);
-  const int parts = pool ? threads() : 1;
-  run_parts(pool.get(), parts, [&](int t) {
-    const auto [first, last] = part_range(blocks, parts, t);
+  run_parts(pool.get(), threads(), [&](int t) {
+    const auto [first, last] = part_range(blocks, threads(), t);
     for (int b = first; b < last; ++b) sums[std::size_t(b)] = block_sum(b);
   });
   double e = 0;

@@ -48,21 +48,14 @@ struct System {
   template <class Then>
   void compute_forces(std::optional<bool> beyond, Then&& then) {
     const Vessel::Bottom bottom = begin_forces(beyond);
-    constexpr bool has_then = !std::is_same_v<std::decay_t<Then>, NoThen>;
-    if (!pool) {
-      part_forces(0, 0, p.size(), bottom);
-      if constexpr (has_then) then(0, p.size());
-    } else {
-      auto job = [&](int t) {
-        const NeighborList::Part& part = neighbors.part(t);
-        part_forces(t, part.lo, part.hi, bottom);
-        if constexpr (has_then) {
-          pool->await_arrivals();
-          then(part.lo, part.hi);
-        }
-      };
-      pool->run(job);
-    }
+    run_parts(pool.get(), threads(), [&](int t) {
+      const NeighborList::Part& part = neighbors.part(t);
+      part_forces(t, part.lo, part.hi, bottom);
+      if constexpr (!std::is_same_v<std::decay_t<Then>, NoThen>) {
+        if (pool) pool->await_arrivals();
+        then(part.lo, part.hi);
+      }
+    });
     forces_current = true;
   }
   void compute_forces(std::optional<bool> beyond = std::nullopt) { compute_forces(beyond, NoThen{}); }
@@ -77,7 +70,7 @@ struct System {
 
   // f(lo, hi) for every thread's part [lo, hi) of the slots, in parallel.
   template <class F>
-  void for_parts(F&& f) {
+  void for_parts(F&& f) const {
     const int n = p.size(), parts = threads();
     run_parts(pool.get(), parts, [&](int t) {
       const auto [lo, hi] = part_range(n, parts, t);

@@ -27,19 +27,21 @@ inline void pause() {
 #endif
 }
 
+// Whether done(a) came true within the spin budget.
 template <class T, class Pred>
-void await(const std::atomic<T>& a, bool spin, Pred done) {
-  if (done(a.load(std::memory_order_acquire))) return;
-  if (!spin) {
-    for (T v = a.load(std::memory_order_acquire); !done(v); v = a.load(std::memory_order_acquire)) a.wait(v);
-    return;
-  }
+bool spun(const std::atomic<T>& a, Pred done) {
+  if (done(a.load(std::memory_order_acquire))) return true;
   const auto until = std::chrono::steady_clock::now() + spin_budget;
   for (int i = 1;; ++i) {
     pause();
-    if (done(a.load(std::memory_order_acquire))) return;
-    if (i % 64 == 0 && std::chrono::steady_clock::now() > until) break;
+    if (done(a.load(std::memory_order_acquire))) return true;
+    if (i % 64 == 0 && std::chrono::steady_clock::now() > until) return false;
   }
+}
+
+template <class T, class Pred>
+void await(const std::atomic<T>& a, bool spin, Pred done) {
+  if (spin && spun(a, done)) return;
   for (T v = a.load(std::memory_order_acquire); !done(v); v = a.load(std::memory_order_acquire)) a.wait(v);
 }
 

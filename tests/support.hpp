@@ -24,5 +24,22 @@ inline bool same_bits(const std::vector<double>& a, const std::vector<double>& b
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
 }
 inline bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+inline bool same_bits(const Eigen::ArrayXd& a, const Eigen::ArrayXd& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), std::size_t(a.size()) * sizeof(double)) == 0;
+}
+
+// A run's result and the snapshots it made.
+struct Recorded {
+  sim::RunResult result;
+  std::vector<sim::Snapshot> snapshots;
+};
+
+inline Recorded record(const sim::Params& prm) {
+  Recorded r;
+  sim::RunControl control;
+  control.on_snapshot = [&](const sim::Snapshot& s) { r.snapshots.push_back(s); };
+  r.result = sim::run(prm, control);
+  return r;
+}
 
 }  // namespace grainflow::test

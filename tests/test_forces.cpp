@@ -50,11 +50,23 @@ sim::System random_bed(int n, double W, std::uint64_t seed, int threads, double 
   return s;
 }
 
-bool same_bits(const Eigen::ArrayXd& a, const Eigen::ArrayXd& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * std::size_t(a.size())) == 0;
+using test::record;
+using test::Recorded;
+using test::same_bits;
+
+// random_bed(600, ...) after 1500 Verlet steps of 0.002.
+sim::System stepped_bed(int threads) {
+  sim::System s = random_bed(600, 156, 9, threads);
+  for (int n = 0; n < 1500; ++n) sim::step(s, sim::Integrator::verlet, 0.002);
+  return s;
 }
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+
+void check_same_state(const sim::System& a, const sim::System& b) {
+  CHECK(a.p.id == b.p.id);
+  CHECK(same_bits(a.p.x, b.p.x));
+  CHECK(same_bits(a.p.y, b.p.y));
+  CHECK(same_bits(a.p.vx, b.p.vx));
+  CHECK(same_bits(a.p.vy, b.p.vy));
 }
 
 // 400 disks, a short settling, two periods with a snapshot after each.
@@ -68,17 +80,6 @@ sim::Params short_run(int threads) {
   prm.periods_measure = 1;
   prm.snapshot_every = 1;
   return prm;
-}
-
-struct Recorded {
-  sim::RunResult result;
-  std::vector<sim::Snapshot> snapshots;
-};
-
-Recorded record(const sim::Params& prm) {
-  Recorded r;
-  r.result = sim::run(prm, {nullptr, [&](const sim::Snapshot& s) { r.snapshots.push_back(s); }, nullptr});
-  return r;
 }
 
 void check_same_bits(const Recorded& a, const Recorded& b) {
@@ -148,36 +149,17 @@ TEST_CASE("the forces stay exact while the list is reused, also when the whole b
 TEST_CASE("stepping is bit-identical across repeated runs for a fixed thread count") {
   for (int threads : {1, 2}) {
     CAPTURE(threads);
-    auto advance = [&] {
-      sim::System s = random_bed(600, 156, 9, threads);
-      for (int n = 0; n < 1500; ++n) sim::step(s, sim::Integrator::verlet, 0.002);
-      return s;
-    };
-    const sim::System a = advance(), b = advance();
-    CHECK(a.p.id == b.p.id);
-    CHECK(same_bits(a.p.x, b.p.x));
-    CHECK(same_bits(a.p.y, b.p.y));
-    CHECK(same_bits(a.p.vx, b.p.vx));
-    CHECK(same_bits(a.p.vy, b.p.vy));
+    check_same_state(stepped_bed(threads), stepped_bed(threads));
   }
 }
 
 TEST_CASE("stepping gives the same bits for 1, 2 and 3 threads") {
-  auto advance = [&](int threads) {
-    sim::System s = random_bed(600, 156, 9, threads);
-    for (int n = 0; n < 1500; ++n) sim::step(s, sim::Integrator::verlet, 0.002);
-    return s;
-  };
-  const sim::System one = advance(1);
+  const sim::System one = stepped_bed(1);
   for (int threads : {2, 3}) {
     CAPTURE(threads);
-    const sim::System s = advance(threads);
+    const sim::System s = stepped_bed(threads);
     CHECK(s.neighbors.part(0).straddling.size() > 0);
-    CHECK(s.p.id == one.p.id);
-    CHECK(same_bits(s.p.x, one.p.x));
-    CHECK(same_bits(s.p.y, one.p.y));
-    CHECK(same_bits(s.p.vx, one.p.vx));
-    CHECK(same_bits(s.p.vy, one.p.vy));
+    check_same_state(s, one);
   }
 }
 

@@ -34,20 +34,9 @@ Params short_run(double gamma = 2.71, std::uint64_t seed = 7) {
   return p;
 }
 
+using test::record;
+using test::Recorded;
 using test::same_bits;
-
-struct Recorded {
-  RunResult result;
-  std::vector<Snapshot> snapshots;
-};
-
-Recorded record(const Params& prm) {
-  Recorded r;
-  RunControl control;
-  control.on_snapshot = [&](const Snapshot& s) { r.snapshots.push_back(s); };
-  r.result = run(prm, control);
-  return r;
-}
 
 // n disks of diameters in [1, 3] at random in a vessel of width W, many of
 // them overlapping each other or a wall, the vessel vibrating at t = 1.3.
