@@ -55,134 +55,263 @@ constexpr CompressTable compress_table() {
 }
 constexpr CompressTable compress = compress_table();
 
-// x_i - x_j, y_i - y_j and d_ij of the pairs b, b + 1, ..., b + W - 1, by
-// scalar loads (gathers cost more than they save on this AMD core,
-// docs/performance.md). The empty asm makes each pair's differences before
-// the next pair's slot numbers are loaded: GCC otherwise loads all 2W slot
-// numbers first, runs out of general registers at W = 8 and spills them.
-template <int W, bool sized>
-struct Lanes {
-  double rx[W], ry[W], d_ij[W];
-  [[gnu::always_inline]] void load(const PairArrays& a, std::size_t b) {
-    for (int l = 0; l < W; ++l) {
-      const std::int32_t i = a.pi[b + std::size_t(l)], j = a.pj[b + std::size_t(l)];
-      rx[l] = a.x[i] - a.x[j];
-      ry[l] = a.y[i] - a.y[j];
-      if constexpr (sized) d_ij[l] = a.radius[i] + a.radius[j];
-      asm volatile("" : "+v"(rx[l]), "+v"(ry[l])::"memory");
-    }
-  }
+// A block of listed pairs in turn: the touching ones among them picked
+// out, in pair order, with their x_i - x_j, y_i - y_j (and d_ij, sized),
+// so that the spring and the scatter that follow read them in order
+// instead of loading the positions by slot again. Fixed-size scratch on
+// the stack (in L1), and so no per-pair array in the list: `room` leaves
+// space for the whole-vector stores past the touching ones.
+template <bool sized>
+struct Picked {
+  static constexpr std::size_t block = 256;  // listed pairs
+  static constexpr std::size_t room = block + 16;
+  std::size_t m = 0;                          // touching pairs picked
+  alignas(64) std::int32_t i[room], j[room];  // their slots
+  alignas(64) double fx[room], fy[room];      // x_i - x_j, y_i - y_j; then the spring's s (x_i - x_j), s (y_i - y_j)
+  alignas(64) double d_ij[sized ? room : 1];  // their contact distances
 };
 
-// A vector of the W values v[0, W).
-[[gnu::target("avx2"), gnu::always_inline]] inline __m256d lanes4(const double* v) {
-  return _mm256_setr_pd(v[0], v[1], v[2], v[3]);
+// x_i - x_j, y_i - y_j and d_ij of the pairs b and b + 1, as the two lanes
+// of a vector each, by scalar loads (gathers cost more than they save on
+// this AMD core, docs/performance.md). The empty asm makes each pair's
+// differences before the next pair's slot numbers are loaded: GCC otherwise
+// loads all the slot numbers of a block first, runs out of general
+// registers at 8 pairs and spills them. Vectors built from pairs, not from
+// arrays of lanes: GCC kept such arrays on the stack and read them back as
+// whole vectors, each a failed store forwarding.
+struct Lanes2 {
+  __m128d rx, ry, d_ij;
+};
+// Pair b's differences and d_ij.
+template <bool sized>
+[[gnu::always_inline]] inline void lane(const PairArrays& a, std::size_t b, double& rx, double& ry, double& d_ij) {
+  const std::int32_t i = a.pi[b], j = a.pj[b];
+  rx = a.x[i] - a.x[j];
+  ry = a.y[i] - a.y[j];
+  d_ij = sized ? a.radius[i] + a.radius[j] : 0.0;
+  asm volatile("" : "+v"(rx), "+v"(ry));
 }
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __m512d lanes8(const double* v) {
-  return _mm512_setr_pd(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]);
+template <bool sized>
+[[gnu::always_inline]] inline Lanes2 lanes2(const PairArrays& a, std::size_t b) {
+  double rx0, ry0, d0, rx1, ry1, d1;
+  lane<sized>(a, b, rx0, ry0, d0);
+  lane<sized>(a, b + 1, rx1, ry1, d1);
+  return {_mm_unpacklo_pd(_mm_set_sd(rx0), _mm_set_sd(rx1)), _mm_unpacklo_pd(_mm_set_sd(ry0), _mm_set_sd(ry1)),
+          _mm_unpacklo_pd(_mm_set_sd(d0), _mm_set_sd(d1))};
 }
 
-// The touching pairs among pairs [0, n - n % 4), picked 4 at a time: r^2 <
-// d_ij^2 as in ContactLaw::touching, with the same operations lane by lane
-// (the same bits), and the numbers of the touching ones stored in order
-// from touch[0]. Returns their number m; the scalar loop picks the rest
-// after them. Each store writes 4 numbers, those past the touching ones
-// overwritten later or beyond m, and all below n.
+// The same for the pairs b, ..., b + 3 and b, ..., b + 7.
+struct Lanes4 {
+  __m256d rx, ry, d_ij;
+};
 template <bool sized>
-[[gnu::target("avx2")]] std::size_t pick_touching_avx2(const ContactLaw& c, const PairArrays& a, std::size_t n,
-                                                       std::int32_t* __restrict touch) {
+[[gnu::target("avx2"), gnu::always_inline]] inline Lanes4 lanes4(const PairArrays& a, std::size_t b) {
+  const Lanes2 lo = lanes2<sized>(a, b), hi = lanes2<sized>(a, b + 2);
+  return {_mm256_set_m128d(hi.rx, lo.rx), _mm256_set_m128d(hi.ry, lo.ry), _mm256_set_m128d(hi.d_ij, lo.d_ij)};
+}
+struct Lanes8 {
+  __m512d rx, ry, d_ij;
+};
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __m512d join(__m256d lo, __m256d hi) {
+  return _mm512_insertf64x4(_mm512_castpd256_pd512(lo), hi, 1);
+}
+template <bool sized>
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Lanes8 lanes8(const PairArrays& a, std::size_t b) {
+  const Lanes4 lo = lanes4<sized>(a, b), hi = lanes4<sized>(a, b + 4);
+  return {join(lo.rx, hi.rx), join(lo.ry, hi.ry), join(lo.d_ij, hi.d_ij)};
+}
+
+// For each 4-bit mask of touching lanes, the permutation (_mm256_permutevar8x32_epi32)
+// that moves the 64-bit lanes whose bit is set to the front, in order.
+struct CompressTable4x64 {
+  alignas(32) std::int32_t lanes[16][8];
+};
+constexpr CompressTable4x64 compress4x64_table() {
+  CompressTable4x64 t{};
+  for (int mask = 0; mask < 16; ++mask) {
+    int to = 0;
+    for (int lane = 0; lane < 4; ++lane)
+      if (mask >> lane & 1) {
+        t.lanes[mask][2 * to] = 2 * lane;
+        t.lanes[mask][2 * to + 1] = 2 * lane + 1;
+        ++to;
+      }
+  }
+  return t;
+}
+constexpr CompressTable4x64 compress4x64 = compress4x64_table();
+
+// The slots of from[0, 4) that `shuffle` (a row of compress) picks, stored from `to`.
+[[gnu::target("avx2"), gnu::always_inline]] inline void store_compressed4(std::int32_t* to, const std::int32_t* from,
+                                                                          __m128i shuffle) {
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(to),
+                   _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(from)), shuffle));
+}
+// The lanes of v that `lanes` (a row of compress4x64) picks, stored from `to`.
+[[gnu::target("avx2"), gnu::always_inline]] inline void store_compressed4(double* to, __m256d v, __m256i lanes) {
+  _mm256_storeu_pd(to, _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), lanes)));
+}
+
+// The touching pairs among the block's pairs [b, e - (e - b) % 4), picked
+// 4 at a time: r^2 < d_ij^2 as in ContactLaw::touching, with the same
+// operations lane by lane (the same bits), their slots and differences
+// stored in order from out.m. Returns the first pair not tested; the
+// scalar loop picks the rest after them. Each store writes 4 lanes, those
+// past the touching ones overwritten later or beyond m.
+template <bool sized>
+[[gnu::target("avx2")]] std::size_t pick_touching_avx2(const ContactLaw& c, const PairArrays& a, std::size_t b,
+                                                       std::size_t e, Picked<sized>& out) {
   const __m256d d = _mm256_set1_pd(c.d);
-  __m128i k = _mm_setr_epi32(0, 1, 2, 3);
-  const __m128i four = _mm_set1_epi32(4);
-  std::size_t m = 0;
-  for (std::size_t b = 0; b + 4 <= n; b += 4) {
-    Lanes<4, sized> l;
-    l.load(a, b);
-    const __m256d rx = lanes4(l.rx), ry = lanes4(l.ry), d_ij = sized ? lanes4(l.d_ij) : d;
+  std::size_t m = out.m;
+  for (; b + 4 <= e; b += 4) {
+    const Lanes4 l = lanes4<sized>(a, b);
+    const __m256d rx = l.rx, ry = l.ry, d_ij = sized ? l.d_ij : d;
     const __m256d r2 = _mm256_add_pd(_mm256_mul_pd(rx, rx), _mm256_mul_pd(ry, ry));
     const int mask = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(d_ij, d_ij), _CMP_LT_OQ));
-    const __m128i picked =
-        _mm_shuffle_epi8(k, _mm_load_si128(reinterpret_cast<const __m128i*>(compress.shuffle[mask])));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(touch + m), picked);
+    const __m128i slots = _mm_load_si128(reinterpret_cast<const __m128i*>(compress.shuffle[mask]));
+    store_compressed4(out.i + m, a.pi + b, slots);
+    store_compressed4(out.j + m, a.pj + b, slots);
+    const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(compress4x64.lanes[mask]));
+    store_compressed4(out.fx + m, rx, lanes);
+    store_compressed4(out.fy + m, ry, lanes);
+    if constexpr (sized) store_compressed4(out.d_ij + m, d_ij, lanes);
     m += std::size_t(_mm_popcnt_u32(unsigned(mask)));
-    k = _mm_add_epi32(k, four);
   }
-  return m;
+  out.m = m;
+  return b;
 }
 
-// Which of the pairs b, ..., b + 7 touch, as bits, for pick_touching_avx512.
+// Which of the pairs b, ..., b + 7 touch, as bits; their differences (and
+// d_ij) compressed to the front and stored from `at`, for
+// pick_touching_avx512.
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __mmask8 touching8(const PairArrays& a,
-                                                                                       std::size_t b, __m512d d) {
-  Lanes<8, sized> l;
-  l.load(a, b);
-  const __m512d rx = lanes8(l.rx), ry = lanes8(l.ry), d_ij = sized ? lanes8(l.d_ij) : d;
+                                                                                       std::size_t b, __m512d d,
+                                                                                       Picked<sized>& out,
+                                                                                       std::size_t at) {
+  const Lanes8 l = lanes8<sized>(a, b);
+  const __m512d rx = l.rx, ry = l.ry, d_ij = sized ? l.d_ij : d;
   const __m512d r2 = _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry));
-  return _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
+  const __mmask8 mask = _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
+  _mm512_storeu_pd(out.fx + at, _mm512_maskz_compress_pd(mask, rx));
+  _mm512_storeu_pd(out.fy + at, _mm512_maskz_compress_pd(mask, ry));
+  if constexpr (sized) _mm512_storeu_pd(out.d_ij + at, _mm512_maskz_compress_pd(mask, d_ij));
+  return mask;
 }
 
-// The same for pairs [0, n - n % 16), 16 at a time: two vectors of 8 pairs
-// tested, the numbers of the touching ones among the 16 compressed in one
-// register and stored whole (a compressing store to memory is slow on AMD's
-// cores; 16 rather than 8 a turn was 2-3% faster, docs/performance.md).
+// The same for the pairs [b, e - (e - b) % 16), 16 at a time: two vectors
+// of 8 pairs tested, the slots of the touching ones among the 16
+// compressed in one register and stored whole (a compressing store to
+// memory is slow on AMD's cores; 16 rather than 8 a turn was 2-3% faster,
+// docs/performance.md).
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512)]] std::size_t pick_touching_avx512(const ContactLaw& c, const PairArrays& a,
-                                                                          std::size_t n,
-                                                                          std::int32_t* __restrict touch) {
+                                                                          std::size_t b, std::size_t e,
+                                                                          Picked<sized>& out) {
   const __m512d d = _mm512_set1_pd(c.d);
-  __m512i k = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  const __m512i sixteen = _mm512_set1_epi32(16);
-  std::size_t m = 0;
-  for (std::size_t b = 0; b + 16 <= n; b += 16) {
-    const __mmask16 mask = __mmask16(touching8<sized>(a, b, d) | unsigned(touching8<sized>(a, b + 8, d)) << 8);
-    _mm512_storeu_si512(touch + m, _mm512_maskz_compress_epi32(mask, k));
+  std::size_t m = out.m;
+  for (; b + 16 <= e; b += 16) {
+    const __mmask8 lo = touching8<sized>(a, b, d, out, m);
+    const __mmask8 hi = touching8<sized>(a, b + 8, d, out, m + std::size_t(_mm_popcnt_u32(lo)));
+    const __mmask16 mask = __mmask16(lo | unsigned(hi) << 8);
+    _mm512_storeu_si512(out.i + m, _mm512_maskz_compress_epi32(mask, _mm512_loadu_si512(a.pi + b)));
+    _mm512_storeu_si512(out.j + m, _mm512_maskz_compress_epi32(mask, _mm512_loadu_si512(a.pj + b)));
     m += std::size_t(_mm_popcnt_u32(mask));
-    k = _mm512_add_epi32(k, sixteen);
   }
-  return m;
+  out.m = m;
+  return b;
 }
 
-// The forces of the pairs of `pairs` that touch: first a loop without
-// branches that picks the touching pairs out (about a quarter of the listed
-// ones; a branch on it would be mispredicted at random), 4 or 16 pairs at a
-// time in the AVX2 and AVX-512 variants, then a scalar loop over those only
-// (in vectors it was slower, docs/performance.md). `sized`: the contact
-// distance r_i + r_j of each pair, else the law's d; a separate instance,
-// so that the monodisperse loop reads no radii.
+// The spring's part of F_ij, s (x_i - x_j, y_i - y_j) with s = k (d_ij - r)
+// / r (0 at r = 0), for the picked pairs, in place of their differences:
+// Contact's operations (ContactLaw::pair), lane by lane in the vector
+// variants, 4 or 8 pairs at once (the same bits: IEEE sqrt and division are
+// exact in any width). The lanes past m load zeros, and their results,
+// stored in the room past m, are never read.
+template <bool sized>
+[[gnu::always_inline]] inline void springs_scalar(const ContactLaw& c, Picked<sized>& t, std::size_t q) {
+  for (; q < t.m; ++q) {
+    const double rx = t.fx[q], ry = t.fy[q];
+    const double r = std::sqrt(rx * rx + ry * ry), delta = (sized ? t.d_ij[q] : c.d) - r;
+    const double s = r > 0 ? c.k * delta / r : 0.0;
+    t.fx[q] = s * rx;
+    t.fy[q] = s * ry;
+  }
+}
+
+template <bool sized>
+[[gnu::target("avx2")]] void springs_avx2(const ContactLaw& c, Picked<sized>& t) {
+  const __m256d k = _mm256_set1_pd(c.k), d = _mm256_set1_pd(c.d), zero = _mm256_setzero_pd();
+  const __m256i lane = _mm256_setr_epi64x(0, 1, 2, 3);
+  for (std::size_t q = 0; q < t.m; q += 4) {
+    const __m256i in = _mm256_cmpgt_epi64(_mm256_set1_epi64x(std::int64_t(t.m - q)), lane);
+    const __m256d rx = _mm256_maskload_pd(t.fx + q, in), ry = _mm256_maskload_pd(t.fy + q, in);
+    const __m256d r = _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(rx, rx), _mm256_mul_pd(ry, ry)));
+    const __m256d delta = _mm256_sub_pd(sized ? _mm256_maskload_pd(t.d_ij + q, in) : d, r);
+    const __m256d s = _mm256_and_pd(_mm256_cmp_pd(r, zero, _CMP_GT_OQ), _mm256_div_pd(_mm256_mul_pd(k, delta), r));
+    _mm256_store_pd(t.fx + q, _mm256_mul_pd(s, rx));
+    _mm256_store_pd(t.fy + q, _mm256_mul_pd(s, ry));
+  }
+}
+
+template <bool sized>
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] void springs_avx512(const ContactLaw& c, Picked<sized>& t) {
+  const __m512d k = _mm512_set1_pd(c.k), d = _mm512_set1_pd(c.d), zero = _mm512_setzero_pd();
+  for (std::size_t q = 0; q < t.m; q += 8) {
+    const __mmask8 in = t.m - q >= 8 ? __mmask8(0xff) : __mmask8((1u << (t.m - q)) - 1);
+    const __m512d rx = _mm512_maskz_load_pd(in, t.fx + q), ry = _mm512_maskz_load_pd(in, t.fy + q);
+    const __m512d r = _mm512_sqrt_pd(_mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry)));
+    const __m512d delta = _mm512_sub_pd(sized ? _mm512_maskz_load_pd(in, t.d_ij + q) : d, r);
+    const __mmask8 positive = _mm512_cmp_pd_mask(r, zero, _CMP_GT_OQ);
+    const __m512d s = _mm512_maskz_div_pd(positive, _mm512_mul_pd(k, delta), r);
+    _mm512_store_pd(t.fx + q, _mm512_mul_pd(s, rx));
+    _mm512_store_pd(t.fy + q, _mm512_mul_pd(s, ry));
+  }
+}
+
+// The forces of the pairs of `pairs` that touch, a block at a time: first a
+// loop without branches that picks the touching pairs out (about a quarter
+// of the listed ones; a branch on it would be mispredicted at random), 4 or
+// 16 pairs at a time in the AVX2 and AVX-512 variants, then their springs
+// (in vectors there), then the damping and the scatter of F_ij to a_i and
+// -F_ij to a_j, scalar, in pair order. `sized`: the contact distance r_i +
+// r_j of each pair, else the law's d; a separate instance, so that the
+// monodisperse loop reads no radii.
 template <bool sized, Isa variant>
-[[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs,
-                                               std::vector<std::int32_t>& touching, Particles& p) {
+[[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
   const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data()};
-  const auto distance = [&](std::int32_t i, std::int32_t j) {
-    if constexpr (sized) return a.radius[i] + a.radius[j];
-    else return c.d;
-  };
-  std::int32_t* __restrict touch = touching.data();
+  Picked<sized> t;
   const std::size_t n = pairs.size();
-  std::size_t m = 0, k = 0;
-  if constexpr (variant == Isa::avx2) {
-    m = pick_touching_avx2<sized>(c, a, n, touch);
-    k = n - n % 4;
-  }
-  if constexpr (variant == Isa::avx512) {
-    m = pick_touching_avx512<sized>(c, a, n, touch);
-    k = n - n % 16;
-  }
-  for (; k < n; ++k) {
-    const std::int32_t i = a.pi[k], j = a.pj[k];
-    const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j];
-    touch[m] = std::int32_t(k);
-    m += ContactLaw::touching(rx * rx + ry * ry, distance(i, j));
-  }
-  for (std::size_t q = 0; q < m; ++q) {
-    const std::int32_t i = a.pi[touch[q]], j = a.pj[touch[q]];
-    const ContactForce f =
-        c.pair(a.x[i] - a.x[j], a.y[i] - a.y[j], distance(i, j)).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
-    a.ax[i] += f.fx;
-    a.ay[i] += f.fy;
-    a.ax[j] -= f.fx;
-    a.ay[j] -= f.fy;
+  for (std::size_t b = 0; b < n; b += Picked<sized>::block) {
+    const std::size_t e = std::min(n, b + Picked<sized>::block);
+    t.m = 0;
+    std::size_t k = b;
+    if constexpr (variant == Isa::avx2) k = pick_touching_avx2<sized>(c, a, b, e, t);
+    if constexpr (variant == Isa::avx512) k = pick_touching_avx512<sized>(c, a, b, e, t);
+    for (; k < e; ++k) {
+      const std::int32_t i = a.pi[k], j = a.pj[k];
+      const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j];
+      const double d_ij = sized ? a.radius[i] + a.radius[j] : c.d;
+      t.i[t.m] = i;
+      t.j[t.m] = j;
+      t.fx[t.m] = rx;
+      t.fy[t.m] = ry;
+      if constexpr (sized) t.d_ij[t.m] = d_ij;
+      t.m += ContactLaw::touching(rx * rx + ry * ry, d_ij);
+    }
+    if constexpr (variant == Isa::avx2) springs_avx2<sized>(c, t);
+    else if constexpr (variant == Isa::avx512) springs_avx512<sized>(c, t);
+    else springs_scalar<sized>(c, t, 0);
+    // F_ij = s (x_i - x_j) - eta (v_i - v_j), as Contact::force.
+    for (std::size_t q = 0; q < t.m; ++q) {
+      const std::int32_t i = t.i[q], j = t.j[q];
+      const double fx = t.fx[q] - c.eta * (a.vx[i] - a.vx[j]), fy = t.fy[q] - c.eta * (a.vy[i] - a.vy[j]);
+      a.ax[i] += fx;
+      a.ay[i] += fy;
+      a.ax[j] -= fx;
+      a.ay[j] -= fy;
+    }
   }
 }
 
@@ -190,32 +319,28 @@ template <bool sized, Isa variant>
 // than with GRAINFLOW_VARIANTS because the body calls a function of its own
 // per variant: intrinsics cannot sit in a body compiled for baseline x86-64.
 template <bool sized>
-void pair_forces_baseline(const ContactLaw& c, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
-                          Particles& p) {
-  pair_forces<sized, Isa::baseline>(c, pairs, touching, p);
+void pair_forces_baseline(const ContactLaw& c, const NeighborList::Pairs& pairs, Particles& p) {
+  pair_forces<sized, Isa::baseline>(c, pairs, p);
 }
 template <bool sized>
-[[gnu::target("avx2")]] void pair_forces_avx2(const ContactLaw& c, const NeighborList::Pairs& pairs,
-                                              std::vector<std::int32_t>& touching, Particles& p) {
-  pair_forces<sized, Isa::avx2>(c, pairs, touching, p);
+[[gnu::target("avx2")]] void pair_forces_avx2(const ContactLaw& c, const NeighborList::Pairs& pairs, Particles& p) {
+  pair_forces<sized, Isa::avx2>(c, pairs, p);
 }
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512)]] void pair_forces_avx512(const ContactLaw& c, const NeighborList::Pairs& pairs,
-                                                                 std::vector<std::int32_t>& touching, Particles& p) {
-  pair_forces<sized, Isa::avx512>(c, pairs, touching, p);
+                                                                 Particles& p) {
+  pair_forces<sized, Isa::avx512>(c, pairs, p);
 }
 
-void add_pair_forces(const ContactLaw& c, const NeighborList::Pairs& pairs, std::vector<std::int32_t>& touching,
-                     Particles& p) {
-  if (c.sized)
-    pick(&pair_forces_baseline<true>, &pair_forces_avx2<true>, &pair_forces_avx512<true>)(c, pairs, touching, p);
-  else pick(&pair_forces_baseline<false>, &pair_forces_avx2<false>, &pair_forces_avx512<false>)(c, pairs, touching, p);
+void add_pair_forces(const ContactLaw& c, const NeighborList::Pairs& pairs, Particles& p) {
+  if (c.sized) pick(&pair_forces_baseline<true>, &pair_forces_avx2<true>, &pair_forces_avx512<true>)(c, pairs, p);
+  else pick(&pair_forces_baseline<false>, &pair_forces_avx2<false>, &pair_forces_avx512<false>)(c, pairs, p);
 }
 
 }  // namespace
 
 void add_contact_forces(const ContactLaw& c, const NeighborList& nl, int t, Particles& p) {
-  add_pair_forces(c, nl.part(t).pairs, nl.part(t).touching, p);
+  add_pair_forces(c, nl.part(t).pairs, p);
 }
 
 // A part's straddling pairs are a strip's boundary (tens of pairs at

@@ -229,7 +229,6 @@ void NeighborList::build(const Particles& p, int t) {
       }
     }
   }
-  part.touching.resize(part.pairs.size());
 }
 
 }  // namespace grainflow::sim

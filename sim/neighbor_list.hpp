@@ -79,7 +79,6 @@ class NeighborList {
   struct Part {
     int lo = 0, hi = 0;
     Pairs pairs, straddling;
-    mutable std::vector<std::int32_t> touching;  // scratch of the force loop
   };
   const Part& part(int t) const { return parts_[std::size_t(t)]; }
   std::int64_t builds() const { return builds_; }
