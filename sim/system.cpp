@@ -134,14 +134,14 @@ double System::kinetic_energy() const {
     return 0.5 *
            (mass_diameter == 0 ? v2.sum() : ((2 * p.radius.segment(lo, size) / mass_diameter).square() * v2).sum());
   };
-  if (blocks == 1) return block_sum(0);  // no vector to fill: the settling asks every step
-  std::vector<double> sums(std::size_t(blocks), 0.0);
+  if (blocks == 1) return block_sum(0);
+  block_sums_.resize(std::size_t(blocks));
   run_parts(pool.get(), threads(), [&](int t) {
     const auto [first, last] = part_range(blocks, threads(), t);
-    for (int b = first; b < last; ++b) sums[std::size_t(b)] = block_sum(b);
+    for (int b = first; b < last; ++b) block_sums_[std::size_t(b)] = block_sum(b);
   });
   double e = 0;
-  for (const double sum : sums) e += sum;
+  for (const double sum : block_sums_) e += sum;
   return e;
 }
 

@@ -12,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <type_traits>
+#include <vector>
 
 namespace grainflow::sim {
 
@@ -93,6 +94,9 @@ struct System {
   // parts than one always have a pool: set_threads.)
   Vessel::Bottom begin_forces(std::optional<bool> beyond);
   void part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom);
+  // kinetic_energy's block sums, kept so that the settling's call every
+  // step allocates nothing.
+  mutable std::vector<double> block_sums_;
 };
 
 }  // namespace grainflow::sim
