@@ -31,6 +31,12 @@ if(GRAINFLOW_NATIVE)
   endif()
 endif()
 add_compile_options(-ffp-contract=off)
+# Eigen's arrays (the particles' x, y, v, a) on 64-byte boundaries, a cache
+# line: the portable build's default is SSE2's 16, and then three in four of
+# the AVX-512 variants' loads and stores of 64 bytes straddled two lines
+# (docs/performance.md). Every translation unit must agree, as Eigen frees
+# what it allocates by this setting: one definition for the whole tree.
+add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=64)
 
 option(GRAINFLOW_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 if(GRAINFLOW_SANITIZE)
