@@ -90,6 +90,12 @@ add_library(grainflow_sim
   sim/checkpoint.cpp
   sim/statistics.cpp
   sim/order.cpp)
+# GCC 12's AVX-512 intrinsics (_mm512_sqrt_pd, _mm512_setr_pd, ...) start
+# from an undefined vector and trip -Wmaybe-uninitialized where they are
+# inlined (GCC bug 105593): the contact pass's AVX-512 variant.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  set_source_files_properties(sim/contact.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+endif()
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
 

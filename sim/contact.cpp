@@ -71,18 +71,11 @@ struct Picked {
   alignas(64) double d_ij[sized ? room : 1];  // their contact distances
 };
 
-// x_i - x_j, y_i - y_j and d_ij of the pairs b and b + 1, as the two lanes
-// of a vector each, by scalar loads (gathers cost more than they save on
-// this AMD core, docs/performance.md). The empty asm makes each pair's
-// differences before the next pair's slot numbers are loaded: GCC otherwise
-// loads all the slot numbers of a block first, runs out of general
-// registers at 8 pairs and spills them. Vectors built from pairs, not from
-// arrays of lanes: GCC kept such arrays on the stack and read them back as
-// whole vectors, each a failed store forwarding.
-struct Lanes2 {
-  __m128d rx, ry, d_ij;
-};
-// Pair b's differences and d_ij.
+// x_i - x_j, y_i - y_j and d_ij of pair b, by scalar loads (gathers cost
+// more than they save on this AMD core, docs/performance.md). The empty asm
+// makes each pair's differences before the next pair's slot numbers are
+// loaded: GCC otherwise loads all the slot numbers of a block first, runs
+// out of general registers at 8 pairs and spills them.
 template <bool sized>
 [[gnu::always_inline]] inline void lane(const PairArrays& a, std::size_t b, double& rx, double& ry, double& d_ij) {
   const std::int32_t i = a.pi[b], j = a.pj[b];
@@ -91,34 +84,39 @@ template <bool sized>
   d_ij = sized ? a.radius[i] + a.radius[j] : 0.0;
   asm volatile("" : "+v"(rx), "+v"(ry));
 }
-template <bool sized>
-[[gnu::always_inline]] inline Lanes2 lanes2(const PairArrays& a, std::size_t b) {
-  double rx0, ry0, d0, rx1, ry1, d1;
-  lane<sized>(a, b, rx0, ry0, d0);
-  lane<sized>(a, b + 1, rx1, ry1, d1);
-  return {_mm_unpacklo_pd(_mm_set_sd(rx0), _mm_set_sd(rx1)), _mm_unpacklo_pd(_mm_set_sd(ry0), _mm_set_sd(ry1)),
-          _mm_unpacklo_pd(_mm_set_sd(d0), _mm_set_sd(d1))};
-}
 
-// The same for the pairs b, ..., b + 3 and b, ..., b + 7.
+// The same for the pairs b, ..., b + 3 and b, ..., b + 7, as vectors, put
+// together from scalars: from arrays of lanes instead, GCC kept the arrays
+// on the stack and read each back as a whole vector, a failed store
+// forwarding per vector (docs/performance.md).
 struct Lanes4 {
   __m256d rx, ry, d_ij;
 };
 template <bool sized>
 [[gnu::target("avx2"), gnu::always_inline]] inline Lanes4 lanes4(const PairArrays& a, std::size_t b) {
-  const Lanes2 lo = lanes2<sized>(a, b), hi = lanes2<sized>(a, b + 2);
-  return {_mm256_set_m128d(hi.rx, lo.rx), _mm256_set_m128d(hi.ry, lo.ry), _mm256_set_m128d(hi.d_ij, lo.d_ij)};
+  double x0, y0, d0, x1, y1, d1, x2, y2, d2, x3, y3, d3;
+  lane<sized>(a, b, x0, y0, d0);
+  lane<sized>(a, b + 1, x1, y1, d1);
+  lane<sized>(a, b + 2, x2, y2, d2);
+  lane<sized>(a, b + 3, x3, y3, d3);
+  return {_mm256_setr_pd(x0, x1, x2, x3), _mm256_setr_pd(y0, y1, y2, y3), _mm256_setr_pd(d0, d1, d2, d3)};
 }
 struct Lanes8 {
   __m512d rx, ry, d_ij;
 };
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __m512d join(__m256d lo, __m256d hi) {
-  return _mm512_insertf64x4(_mm512_castpd256_pd512(lo), hi, 1);
-}
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Lanes8 lanes8(const PairArrays& a, std::size_t b) {
-  const Lanes4 lo = lanes4<sized>(a, b), hi = lanes4<sized>(a, b + 4);
-  return {join(lo.rx, hi.rx), join(lo.ry, hi.ry), join(lo.d_ij, hi.d_ij)};
+  double x0, y0, d0, x1, y1, d1, x2, y2, d2, x3, y3, d3, x4, y4, d4, x5, y5, d5, x6, y6, d6, x7, y7, d7;
+  lane<sized>(a, b, x0, y0, d0);
+  lane<sized>(a, b + 1, x1, y1, d1);
+  lane<sized>(a, b + 2, x2, y2, d2);
+  lane<sized>(a, b + 3, x3, y3, d3);
+  lane<sized>(a, b + 4, x4, y4, d4);
+  lane<sized>(a, b + 5, x5, y5, d5);
+  lane<sized>(a, b + 6, x6, y6, d6);
+  lane<sized>(a, b + 7, x7, y7, d7);
+  return {_mm512_setr_pd(x0, x1, x2, x3, x4, x5, x6, x7), _mm512_setr_pd(y0, y1, y2, y3, y4, y5, y6, y7),
+          _mm512_setr_pd(d0, d1, d2, d3, d4, d5, d6, d7)};
 }
 
 // For each 4-bit mask of touching lanes, the permutation (_mm256_permutevar8x32_epi32)
