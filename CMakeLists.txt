@@ -31,12 +31,6 @@ if(GRAINFLOW_NATIVE)
   endif()
 endif()
 add_compile_options(-ffp-contract=off)
-# Eigen's arrays (the particles' x, y, v, a) on 64-byte boundaries, a cache
-# line: the portable build's default is SSE2's 16, and then three in four of
-# the AVX-512 variants' loads and stores of 64 bytes straddled two lines
-# (docs/performance.md). Every translation unit must agree, as Eigen frees
-# what it allocates by this setting: one definition for the whole tree.
-add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=64)
 
 option(GRAINFLOW_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 if(GRAINFLOW_SANITIZE)
@@ -98,6 +92,13 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
 endif()
 target_include_directories(grainflow_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(grainflow_sim PUBLIC Eigen3::Eigen)
+# Eigen's arrays (the particles' x, y, v, a) on 64-byte boundaries, a cache
+# line: the portable build's default is SSE2's 16, and then three in four of
+# the AVX-512 variants' loads and stores of 64 bytes straddled two lines
+# (docs/performance.md). Every translation unit must agree, as Eigen frees
+# what it allocates by this setting: PUBLIC, so that whatever links the
+# core (the one way to Eigen here) gets it too; sim/particles.hpp checks.
+target_compile_definitions(grainflow_sim PUBLIC EIGEN_MAX_ALIGN_BYTES=64)
 
 # store: persistence of jobs, results, flow fields and snapshots, and the queue's leases, on
 # SQLite (a file) or PostgreSQL (a server, through libpq).

@@ -237,10 +237,12 @@ void one(int n, int rounds) {
   };
   const double lim = median(limit), got = median(ours);
   // Flops per particle-step; bytes that grainflow's loops load and store
-  // (sim/contact.cpp: 8 B of indices, 32 B of positions and 4 B of the
-  // picked index per listed pair; 4 + 8 + 64 B loaded and 32 B stored per
-  // touching pair, as a_i and a_j are read and written; the slot passes 224 B).
-  const double flops = 5 * L + 21 * T + 22, bytes = 44 * L + 140 * T + 224;
+  // (sim/contact.cpp, the touching lanes only: 8 B of indices and 32 B of
+  // positions per listed pair; per touching pair 24 B of slots and
+  // differences picked, 16 B read and 16 B written by the springs, 8 + 16 B
+  // of picked slots and springs, 32 B of velocities and 32 B of a_i, a_j
+  // read, and 32 B written by the scatter; the slot passes 224 B).
+  const double flops = 5 * L + 21 * T + 22, bytes = 40 * L + 176 * T + 224;
   std::printf(" %7.1f %7.0f %7.2f %7.2f %7.2f %11.3g %11.3g %7.2f %11.3g\n", flops, bytes, median(test_ns),
               median(force_ns), median(slot_ns), lim, got, lim / got, lim * flops);
   std::fflush(stdout);

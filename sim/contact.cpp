@@ -2,6 +2,7 @@
 
 #include "sim/dispatch.hpp"
 
+#include <algorithm>
 #include <immintrin.h>
 #include <optional>
 #include <vector>
@@ -59,23 +60,26 @@ constexpr CompressTable compress = compress_table();
 // out, in pair order, with their x_i - x_j, y_i - y_j (and d_ij, sized),
 // so that the spring and the scatter that follow read them in order
 // instead of loading the positions by slot again. Fixed-size scratch on
-// the stack (in L1), and so no per-pair array in the list: `room` leaves
-// space for the whole-vector stores past the touching ones.
+// the stack (in L1: 6.4 KB, 8.5 KB sized), and so no per-pair array in the
+// list. The whole-vector stores past the touching ones stay inside the
+// block: a turn of 4 or 16 pairs starts with at most as many pairs picked
+// as tested, and the block is a whole number of turns.
 template <bool sized>
 struct Picked {
   static constexpr std::size_t block = 256;  // listed pairs
-  static constexpr std::size_t room = block + 16;
-  std::size_t m = 0;                          // touching pairs picked
-  alignas(64) std::int32_t i[room], j[room];  // their slots
-  alignas(64) double fx[room], fy[room];      // x_i - x_j, y_i - y_j; then the spring's s (x_i - x_j), s (y_i - y_j)
-  alignas(64) double d_ij[sized ? room : 1];  // their contact distances
+  static_assert(block % 16 == 0, "a block is a whole number of the widest picking's turns");
+  std::size_t m = 0;                            // touching pairs picked
+  alignas(64) std::int32_t i[block], j[block];  // their slots
+  alignas(64) double fx[block], fy[block];      // x_i - x_j, y_i - y_j; then the spring's s (x_i - x_j), s (y_i - y_j)
+  alignas(64) double d_ij[sized ? block : 1];   // their contact distances
 };
 
 // x_i - x_j, y_i - y_j and d_ij of pair b, by scalar loads (gathers cost
 // more than they save on this AMD core, docs/performance.md). The empty asm
-// makes each pair's differences before the next pair's slot numbers are
-// loaded: GCC otherwise loads all the slot numbers of a block first, runs
-// out of general registers at 8 pairs and spills them.
+// has each pair's differences formed in vector registers there; without
+// it GCC loaded all the slot numbers of a turn first, ran out of general
+// registers at 8 pairs and spilled them. It does not order the loads
+// itself: GCC 12 emits each pair's loads in turn (the disassembly).
 template <bool sized>
 [[gnu::always_inline]] inline void lane(const PairArrays& a, std::size_t b, double& rx, double& ry, double& d_ij) {
   const std::int32_t i = a.pi[b], j = a.pj[b];
@@ -225,10 +229,10 @@ template <bool sized>
 // Contact's operations (ContactLaw::pair), lane by lane in the vector
 // variants, 4 or 8 pairs at once (the same bits: IEEE sqrt and division are
 // exact in any width). The lanes past m load zeros, and their results,
-// stored in the room past m, are never read.
+// stored past m inside the block, are never read.
 template <bool sized>
-[[gnu::always_inline]] inline void springs_scalar(const ContactLaw& c, Picked<sized>& t, std::size_t q) {
-  for (; q < t.m; ++q) {
+[[gnu::always_inline]] inline void springs_scalar(const ContactLaw& c, Picked<sized>& t) {
+  for (std::size_t q = 0; q < t.m; ++q) {
     const double rx = t.fx[q], ry = t.fy[q];
     const double r = std::sqrt(rx * rx + ry * ry), delta = (sized ? t.d_ij[q] : c.d) - r;
     const double s = r > 0 ? c.k * delta / r : 0.0;
@@ -300,7 +304,7 @@ template <bool sized, Isa variant>
     }
     if constexpr (variant == Isa::avx2) springs_avx2<sized>(c, t);
     else if constexpr (variant == Isa::avx512) springs_avx512<sized>(c, t);
-    else springs_scalar<sized>(c, t, 0);
+    else springs_scalar<sized>(c, t);
     // F_ij = s (x_i - x_j) - eta (v_i - v_j), as Contact::force.
     for (std::size_t q = 0; q < t.m; ++q) {
       const std::int32_t i = t.i[q], j = t.j[q];

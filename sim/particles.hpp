@@ -8,6 +8,11 @@
 #include <cstdint>
 #include <vector>
 
+// CMakeLists.txt sets it for every target that links the core: a
+// translation unit with Eigen's default would free the arrays by another
+// rule than the one that allocated them.
+static_assert(EIGEN_MAX_ALIGN_BYTES == 64, "build with EIGEN_MAX_ALIGN_BYTES=64 (CMakeLists.txt)");
+
 namespace grainflow::sim {
 
 struct Particles {

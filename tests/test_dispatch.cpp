@@ -118,7 +118,7 @@ TEST_CASE("GRAINFLOW_ISA picks a supported variant; unset, unknown or unsupporte
 }
 
 TEST_CASE("the contact forces have the same bits under every variant, with and without sizes") {
-  // The picking of the touching pairs runs 4 or 8 pairs at a time in the
+  // The picking of the touching pairs runs 4 or 16 pairs at a time in the
   // vector variants: the pairs it picks, and so every force and sum, must
   // be the baseline's, at r = 0 and at the contact distance too.
   const KeepIsa keep;
