@@ -36,25 +36,29 @@ struct PairArrays : ParticleArrays {
   const std::int32_t* __restrict pj;
 };
 
-// For each 4-bit mask of touching lanes, the byte shuffle (_mm_shuffle_epi8)
-// that moves the 32-bit lanes whose bit is set to the front, in order.
-struct CompressTable {
-  alignas(16) std::uint8_t shuffle[16][16];
+// For each 4-bit mask of touching lanes, what moves the lanes whose bit is
+// set to the front, in order: for 32-bit lanes (slots) the byte shuffle of
+// _mm_shuffle_epi8 (0x80 clears the rest), for 64-bit lanes (differences)
+// the 32-bit permutation of _mm256_permutevar8x32_epi32.
+struct CompressTables {
+  alignas(16) std::uint8_t bytes[16][16];
+  alignas(32) std::int32_t dwords[16][8];
 };
-constexpr CompressTable compress_table() {
-  CompressTable t{};
+constexpr CompressTables compress_tables() {
+  CompressTables t{};
   for (int mask = 0; mask < 16; ++mask) {
     int to = 0;
     for (int lane = 0; lane < 4; ++lane)
       if (mask >> lane & 1) {
-        for (int b = 0; b < 4; ++b) t.shuffle[mask][4 * to + b] = std::uint8_t(4 * lane + b);
+        for (int b = 0; b < 4; ++b) t.bytes[mask][4 * to + b] = std::uint8_t(4 * lane + b);
+        for (int w = 0; w < 2; ++w) t.dwords[mask][2 * to + w] = 2 * lane + w;
         ++to;
       }
-    for (int b = 4 * to; b < 16; ++b) t.shuffle[mask][b] = 0x80;
+    for (int b = 4 * to; b < 16; ++b) t.bytes[mask][b] = 0x80;
   }
   return t;
 }
-constexpr CompressTable compress = compress_table();
+constexpr CompressTables compress = compress_tables();
 
 // A block of listed pairs in turn: the touching ones among them picked
 // out, in pair order, with their x_i - x_j, y_i - y_j (and d_ij, sized),
@@ -123,33 +127,13 @@ template <bool sized>
           _mm512_setr_pd(d0, d1, d2, d3, d4, d5, d6, d7)};
 }
 
-// For each 4-bit mask of touching lanes, the permutation (_mm256_permutevar8x32_epi32)
-// that moves the 64-bit lanes whose bit is set to the front, in order.
-struct CompressTable4x64 {
-  alignas(32) std::int32_t lanes[16][8];
-};
-constexpr CompressTable4x64 compress4x64_table() {
-  CompressTable4x64 t{};
-  for (int mask = 0; mask < 16; ++mask) {
-    int to = 0;
-    for (int lane = 0; lane < 4; ++lane)
-      if (mask >> lane & 1) {
-        t.lanes[mask][2 * to] = 2 * lane;
-        t.lanes[mask][2 * to + 1] = 2 * lane + 1;
-        ++to;
-      }
-  }
-  return t;
-}
-constexpr CompressTable4x64 compress4x64 = compress4x64_table();
-
-// The slots of from[0, 4) that `shuffle` (a row of compress) picks, stored from `to`.
+// The slots of from[0, 4) that `shuffle` (a row of compress.bytes) picks, stored from `to`.
 [[gnu::target("avx2"), gnu::always_inline]] inline void store_compressed4(std::int32_t* to, const std::int32_t* from,
                                                                           __m128i shuffle) {
   _mm_storeu_si128(reinterpret_cast<__m128i*>(to),
                    _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(from)), shuffle));
 }
-// The lanes of v that `lanes` (a row of compress4x64) picks, stored from `to`.
+// The lanes of v that `lanes` (a row of compress.dwords) picks, stored from `to`.
 [[gnu::target("avx2"), gnu::always_inline]] inline void store_compressed4(double* to, __m256d v, __m256i lanes) {
   _mm256_storeu_pd(to, _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), lanes)));
 }
@@ -170,10 +154,10 @@ template <bool sized>
     const __m256d rx = l.rx, ry = l.ry, d_ij = sized ? l.d_ij : d;
     const __m256d r2 = _mm256_add_pd(_mm256_mul_pd(rx, rx), _mm256_mul_pd(ry, ry));
     const int mask = _mm256_movemask_pd(_mm256_cmp_pd(r2, _mm256_mul_pd(d_ij, d_ij), _CMP_LT_OQ));
-    const __m128i slots = _mm_load_si128(reinterpret_cast<const __m128i*>(compress.shuffle[mask]));
+    const __m128i slots = _mm_load_si128(reinterpret_cast<const __m128i*>(compress.bytes[mask]));
     store_compressed4(out.i + m, a.pi + b, slots);
     store_compressed4(out.j + m, a.pj + b, slots);
-    const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(compress4x64.lanes[mask]));
+    const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(compress.dwords[mask]));
     store_compressed4(out.fx + m, rx, lanes);
     store_compressed4(out.fy + m, ry, lanes);
     if constexpr (sized) store_compressed4(out.d_ij + m, d_ij, lanes);
@@ -234,10 +218,9 @@ template <bool sized>
 [[gnu::always_inline]] inline void springs_scalar(const ContactLaw& c, Picked<sized>& t) {
   for (std::size_t q = 0; q < t.m; ++q) {
     const double rx = t.fx[q], ry = t.fy[q];
-    const double r = std::sqrt(rx * rx + ry * ry), delta = (sized ? t.d_ij[q] : c.d) - r;
-    const double s = r > 0 ? c.k * delta / r : 0.0;
-    t.fx[q] = s * rx;
-    t.fy[q] = s * ry;
+    const ContactForce f = c.pair(rx, ry, sized ? t.d_ij[q] : c.d).spring();
+    t.fx[q] = f.fx;
+    t.fy[q] = f.fy;
   }
 }
 
