@@ -210,20 +210,10 @@ template <bool sized>
 
 // The spring's part of F_ij, s (x_i - x_j, y_i - y_j) with s = k (d_ij - r)
 // / r (0 at r = 0), for the picked pairs, in place of their differences:
-// Contact's operations (ContactLaw::pair), lane by lane in the vector
-// variants, 4 or 8 pairs at once (the same bits: IEEE sqrt and division are
-// exact in any width). The lanes past m load zeros, and their results,
-// stored past m inside the block, are never read.
-template <bool sized>
-[[gnu::always_inline]] inline void springs_scalar(const ContactLaw& c, Picked<sized>& t) {
-  for (std::size_t q = 0; q < t.m; ++q) {
-    const double rx = t.fx[q], ry = t.fy[q];
-    const ContactForce f = c.pair(rx, ry, sized ? t.d_ij[q] : c.d).spring();
-    t.fx[q] = f.fx;
-    t.fy[q] = f.fy;
-  }
-}
-
+// Contact's operations (ContactLaw::pair), lane by lane, 4 or 8 pairs at
+// once (the same bits: IEEE sqrt and division are exact in any width). The
+// lanes past m load zeros, and their results, stored past m inside the
+// block, are never read.
 template <bool sized>
 [[gnu::target("avx2")]] void springs_avx2(const ContactLaw& c, Picked<sized>& t) {
   const __m256d k = _mm256_set1_pd(c.k), d = _mm256_set1_pd(c.d), zero = _mm256_setzero_pd();
@@ -254,16 +244,17 @@ template <bool sized>
   }
 }
 
-// The forces of the pairs of `pairs` that touch, a block at a time: first a
-// loop without branches that picks the touching pairs out (about a quarter
-// of the listed ones; a branch on it would be mispredicted at random), 4 or
-// 16 pairs at a time in the AVX2 and AVX-512 variants, then their springs
-// (in vectors there), then the damping and the scatter of F_ij to a_i and
-// -F_ij to a_j, scalar, in pair order. `sized`: the contact distance r_i +
-// r_j of each pair, else the law's d; a separate instance, so that the
-// monodisperse loop reads no radii.
+// The forces of the pairs of `pairs` that touch, a block at a time, in the
+// vector variants: first a loop without branches that picks the touching
+// pairs out (about a quarter of the listed ones; a branch on it would be
+// mispredicted at random), 4 or 16 pairs at a time, then their springs in
+// vectors, then the damping and the scatter of F_ij to a_i and -F_ij to a_j,
+// scalar, in pair order. `sized`: the contact distance r_i + r_j of each
+// pair, else the law's d; a separate instance, so that the monodisperse
+// loop reads no radii.
 template <bool sized, Isa variant>
 [[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, Particles& p) {
+  static_assert(variant != Isa::baseline, "the baseline variant is pair_forces_baseline");
   const ContactLaw c = law;  // a local copy: no store to a can change it
   const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data()};
   Picked<sized> t;
@@ -286,8 +277,7 @@ template <bool sized, Isa variant>
       t.m += ContactLaw::touching(rx * rx + ry * ry, d_ij);
     }
     if constexpr (variant == Isa::avx2) springs_avx2<sized>(c, t);
-    else if constexpr (variant == Isa::avx512) springs_avx512<sized>(c, t);
-    else springs_scalar<sized>(c, t);
+    else springs_avx512<sized>(c, t);
     // F_ij = s (x_i - x_j) - eta (v_i - v_j), as Contact::force.
     for (std::size_t q = 0; q < t.m; ++q) {
       const std::int32_t i = t.i[q], j = t.j[q];
@@ -300,12 +290,42 @@ template <bool sized, Isa variant>
   }
 }
 
-// The three variants of pair_forces (sim/dispatch.hpp), written out rather
-// than with GRAINFLOW_VARIANTS because the body calls a function of its own
-// per variant: intrinsics cannot sit in a body compiled for baseline x86-64.
+// The three variants of the contact pass (sim/dispatch.hpp), written out
+// rather than with GRAINFLOW_VARIANTS because each calls functions of its
+// own: intrinsics cannot sit in a body compiled for baseline x86-64.
+//
+// Without vectors, the stores of every listed pair's differences and the
+// separate springs pass cost more than they save (0.36 s against 0.28 s for
+// 300,000 steps at N = 100, docs/performance.md): the baseline variant
+// picks only the numbers of the touching pairs of a block, branch-free,
+// then evaluates each of them through Contact from the positions.
 template <bool sized>
-void pair_forces_baseline(const ContactLaw& c, const NeighborList::Pairs& pairs, Particles& p) {
-  pair_forces<sized, Isa::baseline>(c, pairs, p);
+void pair_forces_baseline(const ContactLaw& law, const NeighborList::Pairs& pairs, Particles& p) {
+  const ContactLaw c = law;  // a local copy: no store to a can change it
+  const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data()};
+  const auto distance = [&](std::int32_t i, std::int32_t j) { return sized ? a.radius[i] + a.radius[j] : c.d; };
+  constexpr std::size_t block = Picked<sized>::block;
+  std::int32_t touching[block];
+  const std::size_t n = pairs.size();
+  for (std::size_t b = 0; b < n; b += block) {
+    const std::size_t e = std::min(n, b + block);
+    std::size_t m = 0;
+    for (std::size_t k = b; k < e; ++k) {
+      const std::int32_t i = a.pi[k], j = a.pj[k];
+      const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j];
+      touching[m] = std::int32_t(k);
+      m += ContactLaw::touching(rx * rx + ry * ry, distance(i, j));
+    }
+    for (std::size_t q = 0; q < m; ++q) {
+      const std::int32_t i = a.pi[touching[q]], j = a.pj[touching[q]];
+      const ContactForce f =
+          c.pair(a.x[i] - a.x[j], a.y[i] - a.y[j], distance(i, j)).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
+      a.ax[i] += f.fx;
+      a.ay[i] += f.fy;
+      a.ax[j] -= f.fx;
+      a.ay[j] -= f.fy;
+    }
+  }
 }
 template <bool sized>
 [[gnu::target("avx2")]] void pair_forces_avx2(const ContactLaw& c, const NeighborList::Pairs& pairs, Particles& p) {

@@ -45,8 +45,6 @@ class Contact {
 
   // F on body i, with v_i - v_j = (dvx, dvy).
   ContactForce force(double dvx, double dvy) const { return {s_ * nx_ - eta_ * dvx, s_ * ny_ - eta_ * dvy}; }
-  // The spring's part of F, k delta n: force()'s first terms.
-  ContactForce spring() const { return {s_ * nx_, s_ * ny_}; }
   // U.
   double energy() const { return 0.5 * k_ * delta_ * delta_; }
 
