@@ -200,34 +200,76 @@ void NeighborList::build(const Particles& p, int t) {
   Part& part = parts_[std::size_t(t)];
   const double cutoff2 = (diameter_ + skin_) * (diameter_ + skin_);
   const double *x = p.x.data(), *y = p.y.data();
-  for (Pairs* q : {&part.pairs, &part.straddling}) {
-    q->i.clear();
-    q->j.clear();
+  // The pairs are written without a branch on the distance: about a third
+  // of the candidates are listed, at random, and a branch on it was
+  // mispredicted (docs/performance.md). Each candidate is written at the
+  // fill count, which the test then advances; the arrays are kept longer
+  // than the count (at their capacity, grown as push_back would) and cut to
+  // it at the end.
+  struct Filling {
+    Pairs& q;
+    std::size_t m = 0;  // pairs listed
+  };
+  Filling own{part.pairs}, straddling{part.straddling};
+  for (Filling* f : {&own, &straddling}) {
+    f->q.i.resize(f->q.i.capacity());
+    f->q.j.resize(f->q.j.capacity());
   }
+  const auto append = [&](Filling& f, int i, int j0, int j1) {
+    if (j0 >= j1) return;
+    const std::size_t room = f.m + std::size_t(j1 - j0);
+    if (room > f.q.size()) {
+      f.q.i.resize(std::max(room, 2 * f.q.size()));
+      f.q.j.resize(f.q.i.size());
+    }
+    std::int32_t *qi = f.q.i.data(), *qj = f.q.j.data();
+    std::size_t m = f.m;
+    for (int j = j0; j < j1; ++j) {
+      const double rx = x[i] - x[j], ry = y[i] - y[j];
+      qi[m] = i;
+      qj[m] = j;
+      m += rx * rx + ry * ry < cutoff2;
+    }
+    f.m = m;
+  };
   // Slots are sorted by cell, so j > i keeps each pair once, and the cells
   // numbered below i's hold no j > i: only i's cell and the four after it in
   // the numbering are scanned, in the order of their numbers, so that each
   // i's pairs are listed by increasing j. That order makes the force sums
-  // the same for any parts (sim/contact.hpp).
+  // the same for any parts (sim/contact.hpp). The build follows the sort
+  // (update), so cell c's slots are [cell_start_[c], cell_start_[c + 1]):
+  // the part is taken cell by cell, and each cell's neighbours are found
+  // once for its slots. A cell's slots are contiguous, and those from
+  // part.hi on straddle.
   using Offsets = std::array<std::pair<int, int>, 5>;
   static constexpr Offsets ahead_x_major = {{{0, 0}, {0, 1}, {1, -1}, {1, 0}, {1, 1}}};
   static constexpr Offsets ahead_y_major = {{{0, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1}}};
   const Offsets& ahead = x_major_ ? ahead_x_major : ahead_y_major;
-  for (int i = part.lo; i < part.hi; ++i) {
-    const int cx = std::min(int((x[i] - x_lo_) / cell_), nx_ - 1);
-    const int cy = std::min(int((y[i] - y_lo_) / cell_), ny_ - 1);
-    for (const auto& [dx, dy] : ahead) {
-      const int cx2 = cx + dx, cy2 = cy + dy;
-      if (cx2 < 0 || cx2 >= nx_ || cy2 < 0 || cy2 >= ny_) continue;
-      const std::size_t c = std::size_t(cell(cx2, cy2));
-      for (int j = std::max(cell_start_[c], i + 1); j < cell_start_[c + 1]; ++j) {
-        const double rx = x[i] - x[j], ry = y[i] - y[j];
-        if (rx * rx + ry * ry >= cutoff2) continue;
-        Pairs& q = j < part.hi ? part.pairs : part.straddling;
-        q.i.push_back(i);
-        q.j.push_back(j);
+  if (part.lo < part.hi) {
+    const int cells = nx_ * ny_;
+    const auto first = std::upper_bound(cell_start_.begin(), cell_start_.end(), part.lo) - 1;
+    for (int c = int(first - cell_start_.begin()); c < cells && cell_start_[std::size_t(c)] < part.hi; ++c) {
+      const int cx = x_major_ ? c / ny_ : c % nx_, cy = x_major_ ? c % ny_ : c / nx_;
+      std::array<std::pair<int, int>, 5> around;  // the slots of the cells scanned
+      int scanned = 0;
+      for (const auto& [dx, dy] : ahead) {
+        const int cx2 = cx + dx, cy2 = cy + dy;
+        if (cx2 < 0 || cx2 >= nx_ || cy2 < 0 || cy2 >= ny_) continue;
+        const std::size_t c2 = std::size_t(cell(cx2, cy2));
+        around[std::size_t(scanned++)] = {cell_start_[c2], cell_start_[c2 + 1]};
       }
+      const int i_end = std::min(cell_start_[std::size_t(c) + 1], part.hi);
+      for (int i = std::max(cell_start_[std::size_t(c)], part.lo); i < i_end; ++i)
+        for (int k = 0; k < scanned; ++k) {
+          const int j0 = std::max(around[std::size_t(k)].first, i + 1), j1 = around[std::size_t(k)].second;
+          append(own, i, j0, std::min(j1, part.hi));
+          append(straddling, i, std::max(j0, part.hi), j1);
+        }
     }
+  }
+  for (Filling* f : {&own, &straddling}) {
+    f->q.i.resize(f->m);
+    f->q.j.resize(f->m);
   }
 }
 
