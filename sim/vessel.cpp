@@ -34,41 +34,87 @@ Vessel::Bottom Vessel::bottom(double t) const {
 
 namespace {
 
-// The wall test of for_each_wall_contact, x < r || W - x < r || y - y_b <
-// r, for the slots lo, lo + 4, ... in blocks of 4 (AVX2) or 8 (AVX-512),
-// with the scalar test's operations lane by lane (the same particles), and
-// touch(i) for the slots that pass, in increasing order: bits of a mask
-// one by one, as only about a third of the particles touch a wall. Returns
-// the first slot not tested; the scalar loop does the rest.
-template <bool sized, class F>
-[[gnu::target("avx2")]] int touching_walls_avx2(const ParticleArrays& a, double r, double W, double yb, int lo, int hi,
-                                                F&& touch) {
-  const __m256d rv = _mm256_set1_pd(r), Wv = _mm256_set1_pd(W), ybv = _mm256_set1_pd(yb);
+// One wall's contacts on the lanes of `on`, added to (ax, ay): Contact's
+// force with len = 1 and the normal (nx, ny), lane by lane in its
+// operations, with delta = r - dist (the same bits as
+// for_each_wall_contact). AVX2 has no masked add: a blend keeps the other
+// lanes' a as they were (adding 0 would turn a -0 into +0).
+[[gnu::target("avx2"), gnu::always_inline]] inline void add_wall_avx2(__m256d on, __m256d k, __m256d eta, __m256d ri,
+                                                                      __m256d dist, double nx, double ny, __m256d dvx,
+                                                                      __m256d dvy, __m256d& ax, __m256d& ay) {
+  const __m256d s = _mm256_div_pd(_mm256_mul_pd(k, _mm256_sub_pd(ri, dist)), _mm256_set1_pd(1.0));
+  const __m256d fx = _mm256_sub_pd(_mm256_mul_pd(s, _mm256_set1_pd(nx)), _mm256_mul_pd(eta, dvx));
+  const __m256d fy = _mm256_sub_pd(_mm256_mul_pd(s, _mm256_set1_pd(ny)), _mm256_mul_pd(eta, dvy));
+  ax = _mm256_blendv_pd(ax, _mm256_add_pd(ax, fx), on);
+  ay = _mm256_blendv_pd(ay, _mm256_add_pd(ay, fy), on);
+}
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline void add_wall_avx512(
+    __mmask8 on, __m512d k, __m512d eta, __m512d ri, __m512d dist, double nx, double ny, __m512d dvx, __m512d dvy,
+    __m512d& ax, __m512d& ay) {
+  const __m512d s = _mm512_div_pd(_mm512_mul_pd(k, _mm512_sub_pd(ri, dist)), _mm512_set1_pd(1.0));
+  const __m512d fx = _mm512_sub_pd(_mm512_mul_pd(s, _mm512_set1_pd(nx)), _mm512_mul_pd(eta, dvx));
+  const __m512d fy = _mm512_sub_pd(_mm512_mul_pd(s, _mm512_set1_pd(ny)), _mm512_mul_pd(eta, dvy));
+  ax = _mm512_mask_add_pd(ax, on, ax, fx);
+  ay = _mm512_mask_add_pd(ay, on, ay, fy);
+}
+
+// The wall pass 4 (AVX2) or 8 (AVX-512) slots at a time: the three walls'
+// tests of for_each_wall_contact in vectors, with its operations lane by
+// lane (the same particles), and each wall that any of the slots touches
+// in vectors on the lanes that touch it, in for_each_wall_contact's order
+// (left, right, bottom), so that each slot's sum is taken in the same
+// order. The branches are per wall and block: the bottom's is nearly
+// always taken, the sides' nearly never. Returns the first slot not done;
+// the scalar loop does the rest.
+template <bool sized>
+[[gnu::target("avx2")]] int walls_avx2(const WallLaw& w, const ParticleArrays& a, double W, double yb, double vw,
+                                       int lo, int hi) {
+  const __m256d rv = _mm256_set1_pd(w.radius), Wv = _mm256_set1_pd(W), ybv = _mm256_set1_pd(yb),
+                vwv = _mm256_set1_pd(vw), k = _mm256_set1_pd(w.k), eta_side = _mm256_set1_pd(w.eta_side),
+                eta_bottom = _mm256_set1_pd(w.eta_bottom);
   int i = lo;
   for (; i + 4 <= hi; i += 4) {
     const __m256d x = _mm256_loadu_pd(a.x + i), y = _mm256_loadu_pd(a.y + i);
     const __m256d ri = sized ? _mm256_loadu_pd(a.radius + i) : rv;
-    const __m256d any = _mm256_or_pd(
-        _mm256_or_pd(_mm256_cmp_pd(x, ri, _CMP_LT_OQ), _mm256_cmp_pd(_mm256_sub_pd(Wv, x), ri, _CMP_LT_OQ)),
-        _mm256_cmp_pd(_mm256_sub_pd(y, ybv), ri, _CMP_LT_OQ));
-    for (unsigned mask = unsigned(_mm256_movemask_pd(any)); mask != 0; mask &= mask - 1)
-      touch(i + int(__builtin_ctz(mask)));
+    const __m256d left = x, right = _mm256_sub_pd(Wv, x), bottom = _mm256_sub_pd(y, ybv);
+    const __m256d on_left = _mm256_cmp_pd(left, ri, _CMP_LT_OQ), on_right = _mm256_cmp_pd(right, ri, _CMP_LT_OQ),
+                  on_bottom = _mm256_cmp_pd(bottom, ri, _CMP_LT_OQ);
+    const int left_bits = _mm256_movemask_pd(on_left), right_bits = _mm256_movemask_pd(on_right),
+              bottom_bits = _mm256_movemask_pd(on_bottom);
+    if ((left_bits | right_bits | bottom_bits) == 0) continue;
+    const __m256d dvx = _mm256_loadu_pd(a.vx + i), dvy = _mm256_sub_pd(_mm256_loadu_pd(a.vy + i), vwv);
+    __m256d ax = _mm256_loadu_pd(a.ax + i), ay = _mm256_loadu_pd(a.ay + i);
+    if (left_bits) add_wall_avx2(on_left, k, eta_side, ri, left, 1, 0, dvx, dvy, ax, ay);
+    if (right_bits) add_wall_avx2(on_right, k, eta_side, ri, right, -1, 0, dvx, dvy, ax, ay);
+    if (bottom_bits) add_wall_avx2(on_bottom, k, eta_bottom, ri, bottom, 0, 1, dvx, dvy, ax, ay);
+    _mm256_storeu_pd(a.ax + i, ax);
+    _mm256_storeu_pd(a.ay + i, ay);
   }
   return i;
 }
 
-template <bool sized, class F>
-[[gnu::target(GRAINFLOW_TARGET_AVX512)]] int touching_walls_avx512(const ParticleArrays& a, double r, double W,
-                                                                   double yb, int lo, int hi, F&& touch) {
-  const __m512d rv = _mm512_set1_pd(r), Wv = _mm512_set1_pd(W), ybv = _mm512_set1_pd(yb);
+template <bool sized>
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] int walls_avx512(const WallLaw& w, const ParticleArrays& a, double W,
+                                                          double yb, double vw, int lo, int hi) {
+  const __m512d rv = _mm512_set1_pd(w.radius), Wv = _mm512_set1_pd(W), ybv = _mm512_set1_pd(yb),
+                vwv = _mm512_set1_pd(vw), k = _mm512_set1_pd(w.k), eta_side = _mm512_set1_pd(w.eta_side),
+                eta_bottom = _mm512_set1_pd(w.eta_bottom);
   int i = lo;
   for (; i + 8 <= hi; i += 8) {
     const __m512d x = _mm512_loadu_pd(a.x + i), y = _mm512_loadu_pd(a.y + i);
     const __m512d ri = sized ? _mm512_loadu_pd(a.radius + i) : rv;
-    const unsigned any = unsigned(_mm512_cmp_pd_mask(x, ri, _CMP_LT_OQ)) |
-                         unsigned(_mm512_cmp_pd_mask(_mm512_sub_pd(Wv, x), ri, _CMP_LT_OQ)) |
-                         unsigned(_mm512_cmp_pd_mask(_mm512_sub_pd(y, ybv), ri, _CMP_LT_OQ));
-    for (unsigned mask = any; mask != 0; mask &= mask - 1) touch(i + int(__builtin_ctz(mask)));
+    const __m512d left = x, right = _mm512_sub_pd(Wv, x), bottom = _mm512_sub_pd(y, ybv);
+    const __mmask8 on_left = _mm512_cmp_pd_mask(left, ri, _CMP_LT_OQ),
+                   on_right = _mm512_cmp_pd_mask(right, ri, _CMP_LT_OQ),
+                   on_bottom = _mm512_cmp_pd_mask(bottom, ri, _CMP_LT_OQ);
+    if ((on_left | on_right | on_bottom) == 0) continue;
+    const __m512d dvx = _mm512_loadu_pd(a.vx + i), dvy = _mm512_sub_pd(_mm512_loadu_pd(a.vy + i), vwv);
+    __m512d ax = _mm512_loadu_pd(a.ax + i), ay = _mm512_loadu_pd(a.ay + i);
+    if (on_left) add_wall_avx512(on_left, k, eta_side, ri, left, 1, 0, dvx, dvy, ax, ay);
+    if (on_right) add_wall_avx512(on_right, k, eta_side, ri, right, -1, 0, dvx, dvy, ax, ay);
+    if (on_bottom) add_wall_avx512(on_bottom, k, eta_bottom, ri, bottom, 0, 1, dvx, dvy, ax, ay);
+    _mm512_storeu_pd(a.ax + i, ax);
+    _mm512_storeu_pd(a.ay + i, ay);
   }
   return i;
 }
@@ -83,19 +129,17 @@ template <bool sized, Isa variant>
   const WallLaw w = law;  // a local copy: no store to a can change it
   const double W = v.W;
   const ParticleArrays a = arrays_of(p);
-  const auto touch = [&](int i) {
+  int i = lo;
+  if constexpr (variant == Isa::avx2) i = walls_avx2<sized>(w, a, W, yb, vw, lo, hi);
+  if constexpr (variant == Isa::avx512) i = walls_avx512<sized>(w, a, W, yb, vw, lo, hi);
+  // Plain branches: few particles touch a wall, mostly the same ones as in
+  // the step before, so the branches are well predicted.
+  for (; i < hi; ++i)
     for_each_wall_contact(w, sized ? a.radius[i] : w.radius, W, yb, a.x[i], a.y[i], [&](const Contact& c) {
       const ContactForce f = c.force(a.vx[i], a.vy[i] - vw);
       a.ax[i] += f.fx;
       a.ay[i] += f.fy;
     });
-  };
-  int i = lo;
-  if constexpr (variant == Isa::avx2) i = touching_walls_avx2<sized>(a, w.radius, W, yb, lo, hi, touch);
-  if constexpr (variant == Isa::avx512) i = touching_walls_avx512<sized>(a, w.radius, W, yb, lo, hi, touch);
-  // Plain branches: few particles touch a wall, mostly the same ones as in
-  // the step before, so the branches are well predicted.
-  for (; i < hi; ++i) touch(i);
 }
 
 // The three variants (sim/dispatch.hpp), written out as the vector ones
