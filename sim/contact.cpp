@@ -127,6 +127,47 @@ template <bool sized>
           _mm512_setr_pd(d0, d1, d2, d3, d4, d5, d6, d7)};
 }
 
+// v[j_0], ..., v[j_7] as a vector, by scalar loads, two to an xmm register.
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __m512d gather8(const double* v,
+                                                                                    const std::int32_t* j) {
+  const __m128d v01 = _mm_loadh_pd(_mm_load_sd(v + j[0]), v + j[1]),
+                v23 = _mm_loadh_pd(_mm_load_sd(v + j[2]), v + j[3]),
+                v45 = _mm_loadh_pd(_mm_load_sd(v + j[4]), v + j[5]),
+                v67 = _mm_loadh_pd(_mm_load_sd(v + j[6]), v + j[7]);
+  const __m256d v03 = _mm256_insertf128_pd(_mm256_castpd128_pd256(v01), v23, 1),
+                v47 = _mm256_insertf128_pd(_mm256_castpd128_pd256(v45), v67, 1);
+  return _mm512_insertf64x4(_mm512_castpd256_pd512(v03), v47, 1);
+}
+
+// v[at_0], ..., v[at_7] for at_l < 16, from the masked loads of v[0, 8)
+// and v[8, 16).
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __m512d of_window(const double* v, __m512i at,
+                                                                                      __mmask8 lo, __mmask8 hi) {
+  return _mm512_permutex2var_pd(_mm512_maskz_loadu_pd(lo, v), at, _mm512_maskz_loadu_pd(hi, v + 8));
+}
+
+// The same as lanes8 where the slots i of the pairs b, ..., b + 7 span
+// fewer than 16 (nearly always: the list is by i, about 2.3 pairs to an
+// i): x_i, y_i (r_i) are then two vector loads of the slots from i_b on and
+// a permutation, and only x_j, y_j (r_j) are loaded by slot. The loads are
+// masked to the slots up to the last i, inside the arrays. Returns false,
+// and fills nothing, where the span is wider.
+template <bool sized>
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline bool window8(const PairArrays& a, std::size_t b,
+                                                                                 Lanes8& l) {
+  const std::int32_t first = a.pi[b], span = a.pi[b + 7] - first;
+  if (span >= 16) return false;
+  const __m512i at = _mm512_cvtepi32_epi64(
+      _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pi + b)), _mm256_set1_epi32(first)));
+  const unsigned in = (2u << span) - 1;
+  const __mmask8 lo = __mmask8(in), hi = __mmask8(in >> 8);
+  const std::int32_t* j = a.pj + b;
+  l.rx = _mm512_sub_pd(of_window(a.x + first, at, lo, hi), gather8(a.x, j));
+  l.ry = _mm512_sub_pd(of_window(a.y + first, at, lo, hi), gather8(a.y, j));
+  if constexpr (sized) l.d_ij = _mm512_add_pd(of_window(a.radius + first, at, lo, hi), gather8(a.radius, j));
+  return true;
+}
+
 // The slots of from[0, 4) that `shuffle` (a row of compress.bytes) picks, stored from `to`.
 [[gnu::target("avx2"), gnu::always_inline]] inline void store_compressed4(std::int32_t* to, const std::int32_t* from,
                                                                           __m128i shuffle) {
@@ -175,7 +216,8 @@ template <bool sized>
                                                                                        std::size_t b, __m512d d,
                                                                                        Picked<sized>& out,
                                                                                        std::size_t at) {
-  const Lanes8 l = lanes8<sized>(a, b);
+  Lanes8 l;
+  if (!window8<sized>(a, b, l)) l = lanes8<sized>(a, b);
   const __m512d rx = l.rx, ry = l.ry, d_ij = sized ? l.d_ij : d;
   const __m512d r2 = _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry));
   const __mmask8 mask = _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
