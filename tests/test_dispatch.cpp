@@ -40,9 +40,12 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
 // them 24 pairs of their own in rows of 4, by row: at coincident centres
 // (r = 0), at exactly the contact distance 2 (not touching), just inside
 // it. Enough of each that some fall in the vector blocks of the picking,
-// not only in the scalar rest. Sized: diameters in [1, 3], and 2 for the
-// hand-made pairs.
-constexpr int random_disks = 200, hand_made_pairs = 24;
+// not only in the scalar rest. Between the rows, rows of 5 lonely disks,
+// out of every pair's reach: then the slots i of 8 pairs in a row span 16
+// or more, which the AVX-512 picking's window of slots does not cover
+// (it takes those by slot). Sized: diameters in [1, 3], and 2 for the
+// hand-made and lonely disks.
+constexpr int random_disks = 200, hand_made_pairs = 24, lonely_rows = 6, lonely_per_row = 5;
 enum HandMade { coincident, at_contact_distance, just_inside };
 HandMade kind(int pair) { return HandMade(pair / 4 % 3); }
 
@@ -50,7 +53,7 @@ System hand_made_bed(bool sized, int threads) {
   const Derived d = derive(Params{});
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(0, 1), v(-1, 1);
-  Particles p(random_disks + 2 * hand_made_pairs, 1.0);
+  Particles p(random_disks + 2 * hand_made_pairs + lonely_rows * lonely_per_row, 1.0);
   for (int i = 0; i < random_disks; ++i) {
     p.x[i] = 20 * u(rng);
     p.y[i] = 30 * u(rng);
@@ -63,9 +66,14 @@ System hand_made_bed(bool sized, int threads) {
     p.x[i] = 1.5 + 5 * (h % 4);  // clear of the walls
     p.x[i + 1] = kind(h) == coincident ? p.x[i] : p.x[i] + 2;
     if (kind(h) == just_inside) p.x[i + 1] = std::nextafter(p.x[i + 1], 0.0);
-    p.y[i] = p.y[i + 1] = 100 + 4 * (h / 4);
+    p.y[i] = p.y[i + 1] = 100 + 8 * (h / 4);
     p.vx[i] = 0.5;
     p.vx[i + 1] = -0.25;
+  }
+  for (int l = 0; l < lonely_rows * lonely_per_row; ++l) {
+    const int i = random_disks + 2 * hand_made_pairs + l;
+    p.x[i] = 1.5 + 3.5 * (l % lonely_per_row);  // farther apart than the list's cutoff, 3.4 sized
+    p.y[i] = 104 + 8 * (l / lonely_per_row);
   }
   System s(std::move(p), ContactLaw{d.k, d.eta, 2.0, sized}, Vessel{20, 1.1, 1.14, true},
            WallLaw{d.k, 1.0, 20, d.eta, sized}, 1.0);
