@@ -34,6 +34,7 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
 struct PairArrays : ParticleArrays {
   const std::int32_t* __restrict pi;
   const std::int32_t* __restrict pj;
+  std::int32_t slots;  // the particles' arrays' length
 };
 
 // For each 4-bit mask of touching lanes, what moves the lanes whose bit is
@@ -139,32 +140,56 @@ template <bool sized>
   return _mm512_insertf64x4(_mm512_castpd256_pd512(v03), v47, 1);
 }
 
-// v[at_0], ..., v[at_7] for at_l < 16, from the masked loads of v[0, 8)
-// and v[8, 16).
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline __m512d of_window(const double* v, __m512i at,
-                                                                                      __mmask8 lo, __mmask8 hi) {
-  return _mm512_permutex2var_pd(_mm512_maskz_loadu_pd(lo, v), at, _mm512_maskz_loadu_pd(hi, v + 8));
+// v[0, 16), masked by lo and hi, in two registers; at(k) is v[k_0], ...,
+// v[k_7] for k_l < 16.
+struct Window {
+  __m512d lo, hi;
+  [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] __m512d at(__m512i k) const {
+    return _mm512_permutex2var_pd(lo, k, hi);
+  }
+};
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Window window(const double* v, __mmask8 lo,
+                                                                                  __mmask8 hi) {
+  return {_mm512_maskz_loadu_pd(lo, v), _mm512_maskz_loadu_pd(hi, v + 8)};
 }
 
-// The same as lanes8 where the slots i of the pairs b, ..., b + 7 span
-// fewer than 16 (nearly always: the list is by i, about 2.3 pairs to an
-// i): x_i, y_i (r_i) are then two vector loads of the slots from i_b on and
-// a permutation, and only x_j, y_j (r_j) are loaded by slot. The loads are
-// masked to the slots up to the last i, inside the arrays. Returns false,
-// and fills nothing, where the span is wider.
+// The same as lanes8 from a window of the 16 slots from the first pair's
+// i on, where it holds the slots of the 8 pairs: the list is by i, about
+// 2.3 pairs to an i, so their i nearly always span fewer than 16 slots;
+// and in a bed wider than high, whose cells are numbered column by column
+// with a few cells to a column, their j (> i) nearly always lie inside the
+// window too (98-99% of the 8-pair groups in the bench's beds of width
+// 26 N / 100, N = 100 to 100,000). x_i, y_i (r_i) are then two vector
+// loads of the window and a permutation each, and x_j, y_j (r_j) the same
+// where the window holds them, else loaded by slot, two to an xmm
+// register. The loads are masked to the arrays' length. Returns false,
+// and fills nothing, where the i span 16 or more.
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline bool window8(const PairArrays& a, std::size_t b,
                                                                                  Lanes8& l) {
-  const std::int32_t first = a.pi[b], span = a.pi[b + 7] - first;
-  if (span >= 16) return false;
-  const __m512i at = _mm512_cvtepi32_epi64(
-      _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pi + b)), _mm256_set1_epi32(first)));
-  const unsigned in = (2u << span) - 1;
+  const std::int32_t first = a.pi[b];
+  if (a.pi[b + 7] - first >= 16) return false;
+  const __m256i from = _mm256_set1_epi32(first);
+  const __m256i i_at = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pi + b)), from),
+                j_at = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pj + b)), from);
+  const unsigned in = (1u << std::min(16, a.slots - first)) - 1;
   const __mmask8 lo = __mmask8(in), hi = __mmask8(in >> 8);
+  const __m512i i8 = _mm512_cvtepi32_epi64(i_at);
+  if (_mm256_movemask_epi8(_mm256_cmpgt_epi32(j_at, _mm256_set1_epi32(15))) == 0) {
+    const __m512i j8 = _mm512_cvtepi32_epi64(j_at);
+    const Window x = window(a.x + first, lo, hi), y = window(a.y + first, lo, hi);
+    l.rx = _mm512_sub_pd(x.at(i8), x.at(j8));
+    l.ry = _mm512_sub_pd(y.at(i8), y.at(j8));
+    if constexpr (sized) {
+      const Window r = window(a.radius + first, lo, hi);
+      l.d_ij = _mm512_add_pd(r.at(i8), r.at(j8));
+    }
+    return true;
+  }
   const std::int32_t* j = a.pj + b;
-  l.rx = _mm512_sub_pd(of_window(a.x + first, at, lo, hi), gather8(a.x, j));
-  l.ry = _mm512_sub_pd(of_window(a.y + first, at, lo, hi), gather8(a.y, j));
-  if constexpr (sized) l.d_ij = _mm512_add_pd(of_window(a.radius + first, at, lo, hi), gather8(a.radius, j));
+  l.rx = _mm512_sub_pd(window(a.x + first, lo, hi).at(i8), gather8(a.x, j));
+  l.ry = _mm512_sub_pd(window(a.y + first, lo, hi).at(i8), gather8(a.y, j));
+  if constexpr (sized) l.d_ij = _mm512_add_pd(window(a.radius + first, lo, hi).at(i8), gather8(a.radius, j));
   return true;
 }
 
@@ -298,7 +323,7 @@ template <bool sized, Isa variant>
 [[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, Particles& p) {
   static_assert(variant != Isa::baseline, "the baseline variant is pair_forces_baseline");
   const ContactLaw c = law;  // a local copy: no store to a can change it
-  const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data()};
+  const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data(), p.size()};
   Picked<sized> t;
   const std::size_t n = pairs.size();
   for (std::size_t b = 0; b < n; b += Picked<sized>::block) {
@@ -344,7 +369,7 @@ template <bool sized, Isa variant>
 template <bool sized>
 void pair_forces_baseline(const ContactLaw& law, const NeighborList::Pairs& pairs, Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
-  const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data()};
+  const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data(), p.size()};
   const auto distance = [&](std::int32_t i, std::int32_t j) { return sized ? a.radius[i] + a.radius[j] : c.d; };
   constexpr std::size_t block = Picked<sized>::block;
   std::int32_t touching[block];
