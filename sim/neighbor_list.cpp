@@ -203,24 +203,27 @@ void NeighborList::build(const Particles& p, int t) {
   // The pairs are written without a branch on the distance: about a third
   // of the candidates are listed, at random, and a branch on it was
   // mispredicted (docs/performance.md). Each candidate is written at the
-  // fill count, which the test then advances; the arrays are kept longer
-  // than the count (at their capacity, grown as push_back would) and cut to
-  // it at the end.
+  // fill count, which the test then advances; the arrays are kept a little
+  // longer than the count and cut to it at the end. A little: grown `slack`
+  // pairs past what a candidate range needs, not to their capacity, whose
+  // pages would then all be touched (9 bytes per particle more at
+  // N = 100,000, bench/memory.sh).
   struct Filling {
     Pairs& q;
     std::size_t m = 0;  // pairs listed
   };
+  constexpr std::size_t slack = 256;
   Filling own{part.pairs}, straddling{part.straddling};
-  for (Filling* f : {&own, &straddling}) {
-    f->q.i.resize(f->q.i.capacity());
-    f->q.j.resize(f->q.j.capacity());
+  for (Pairs* q : {&part.pairs, &part.straddling}) {
+    q->i.clear();
+    q->j.clear();
   }
   const auto append = [&](Filling& f, int i, int j0, int j1) {
     if (j0 >= j1) return;
     const std::size_t room = f.m + std::size_t(j1 - j0);
     if (room > f.q.size()) {
-      f.q.i.resize(std::max(room, 2 * f.q.size()));
-      f.q.j.resize(f.q.i.size());
+      f.q.i.resize(room + slack);
+      f.q.j.resize(room + slack);
     }
     std::int32_t *qi = f.q.i.data(), *qj = f.q.j.data();
     std::size_t m = f.m;
