@@ -3,6 +3,7 @@
 #include "sim/dispatch.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <immintrin.h>
 #include <optional>
 #include <vector>
@@ -148,9 +149,13 @@ struct Window {
     return _mm512_permutex2var_pd(lo, k, hi);
   }
 };
+// The upper half's address is formed as an integer: near the arrays' end
+// v + 8 would lie past them, which C++ leaves undefined even unread (its
+// mask is then 0, and a masked-off lane neither reads nor faults).
 [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Window window(const double* v, __mmask8 lo,
                                                                                   __mmask8 hi) {
-  return {_mm512_maskz_loadu_pd(lo, v), _mm512_maskz_loadu_pd(hi, v + 8)};
+  const auto upper = reinterpret_cast<const double*>(reinterpret_cast<std::uintptr_t>(v) + 8 * sizeof(double));
+  return {_mm512_maskz_loadu_pd(lo, v), _mm512_maskz_loadu_pd(hi, upper)};
 }
 
 // The same as lanes8 from a window of the 16 slots from the first pair's
@@ -162,8 +167,10 @@ struct Window {
 // 26 N / 100, N = 100 to 100,000). x_i, y_i (r_i) are then two vector
 // loads of the window and a permutation each, and x_j, y_j (r_j) the same
 // where the window holds them, else loaded by slot, two to an xmm
-// register. The loads are masked to the arrays' length. Returns false,
-// and fills nothing, where the i span 16 or more.
+// register. The window's loads are masked to the arrays' length, as near
+// the last slots the 16 run past it; every i and j is below it, so no
+// masked-off lane is ever picked. Returns false, and fills nothing, where
+// the i span 16 or more.
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline bool window8(const PairArrays& a, std::size_t b,
                                                                                  Lanes8& l) {
@@ -312,13 +319,14 @@ template <bool sized>
 }
 
 // The forces of the pairs of `pairs` that touch, a block at a time, in the
-// vector variants: first a loop without branches that picks the touching
-// pairs out (about a quarter of the listed ones; a branch on it would be
-// mispredicted at random), 4 or 16 pairs at a time, then their springs in
-// vectors, then the damping and the scatter of F_ij to a_i and -F_ij to a_j,
-// scalar, in pair order. `sized`: the contact distance r_i + r_j of each
-// pair, else the law's d; a separate instance, so that the monodisperse
-// loop reads no radii.
+// vector variants: first a loop without a branch on the contact test that
+// picks the touching pairs out (about a quarter of the listed ones; a
+// branch on it would be mispredicted at random; window8's branches are on
+// the list's layout, and predicted), 4 or 16 pairs at a time, then their
+// springs in vectors, then the damping and the scatter of F_ij to a_i and
+// -F_ij to a_j, scalar, in pair order. `sized`: the contact distance
+// r_i + r_j of each pair, else the law's d; a separate instance, so that
+// the monodisperse loop reads no radii.
 template <bool sized, Isa variant>
 [[gnu::always_inline]] inline void pair_forces(const ContactLaw& law, const NeighborList::Pairs& pairs, Particles& p) {
   static_assert(variant != Isa::baseline, "the baseline variant is pair_forces_baseline");
@@ -372,7 +380,7 @@ void pair_forces_baseline(const ContactLaw& law, const NeighborList::Pairs& pair
   const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data(), p.size()};
   const auto distance = [&](std::int32_t i, std::int32_t j) { return sized ? a.radius[i] + a.radius[j] : c.d; };
   constexpr std::size_t block = Picked<sized>::block;
-  std::int32_t touching[block];
+  std::int32_t touching[block];  // pair numbers from the block's start
   const std::size_t n = pairs.size();
   for (std::size_t b = 0; b < n; b += block) {
     const std::size_t e = std::min(n, b + block);
@@ -380,11 +388,12 @@ void pair_forces_baseline(const ContactLaw& law, const NeighborList::Pairs& pair
     for (std::size_t k = b; k < e; ++k) {
       const std::int32_t i = a.pi[k], j = a.pj[k];
       const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j];
-      touching[m] = std::int32_t(k);
+      touching[m] = std::int32_t(k - b);
       m += ContactLaw::touching(rx * rx + ry * ry, distance(i, j));
     }
     for (std::size_t q = 0; q < m; ++q) {
-      const std::int32_t i = a.pi[touching[q]], j = a.pj[touching[q]];
+      const std::size_t k = b + std::size_t(touching[q]);
+      const std::int32_t i = a.pi[k], j = a.pj[k];
       const ContactForce f =
           c.pair(a.x[i] - a.x[j], a.y[i] - a.y[j], distance(i, j)).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
       a.ax[i] += f.fx;

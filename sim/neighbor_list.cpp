@@ -231,7 +231,9 @@ void NeighborList::build(const Particles& p, int t) {
       const double rx = x[i] - x[j], ry = y[i] - y[j];
       qi[m] = i;
       qj[m] = j;
-      m += rx * rx + ry * ry < cutoff2;
+      // Not <: a NaN distance is listed, so that a blown-up bed's NaN
+      // reaches the forces instead of its pairs vanishing.
+      m += !(rx * rx + ry * ry >= cutoff2);
     }
     f.m = m;
   };
