@@ -38,6 +38,15 @@ struct PairArrays : ParticleArrays {
   std::int32_t slots;  // the particles' arrays' length
 };
 
+// d_ij of the slots i and j, as ContactLaw::distance, with `sized` known at
+// compile time: the monodisperse passes read no radii.
+template <bool sized>
+[[gnu::always_inline]] inline double distance(const ContactLaw& c, const PairArrays& a, std::int32_t i,
+                                              std::int32_t j) {
+  if constexpr (sized) return a.radius[i] + a.radius[j];
+  else return c.d;
+}
+
 // For each 4-bit mask of touching lanes, what moves the lanes whose bit is
 // set to the front, in order: for 32-bit lanes (slots) the byte shuffle of
 // _mm_shuffle_epi8 (0x80 clears the rest), for 64-bit lanes (differences)
@@ -80,12 +89,13 @@ struct Picked {
   alignas(64) double d_ij[sized ? block : 1];   // their contact distances
 };
 
-// x_i - x_j, y_i - y_j and d_ij of pair b, by scalar loads (gathers cost
-// more than they save on this AMD core, docs/performance.md). The empty asm
-// has each pair's differences formed in vector registers there; without
-// it GCC loaded all the slot numbers of a turn first, ran out of general
-// registers at 8 pairs and spilled them. It does not order the loads
-// itself: GCC 12 emits each pair's loads in turn (the disassembly).
+// x_i - x_j, y_i - y_j and d_ij of pair b, by scalar loads, for the AVX2
+// picking (gathers cost more than they save on this AMD core,
+// docs/performance.md). The empty asm has each pair's differences formed
+// in vector registers there; without it GCC loaded all the slot numbers of
+// a turn first, which at 8 pairs a turn ran out of general registers and
+// spilled. It does not order the loads itself: GCC 12 emits each pair's
+// loads in turn (the disassembly).
 template <bool sized>
 [[gnu::always_inline]] inline void lane(const PairArrays& a, std::size_t b, double& rx, double& ry, double& d_ij) {
   const std::int32_t i = a.pi[b], j = a.pj[b];
@@ -95,10 +105,10 @@ template <bool sized>
   asm volatile("" : "+v"(rx), "+v"(ry));
 }
 
-// The same for the pairs b, ..., b + 3 and b, ..., b + 7, as vectors, put
-// together from scalars: from arrays of lanes instead, GCC kept the arrays
-// on the stack and read each back as a whole vector, a failed store
-// forwarding per vector (docs/performance.md).
+// The same for the pairs b, ..., b + 3, as vectors, put together from
+// scalars: from arrays of lanes instead, GCC kept the arrays on the stack
+// and read each back as a whole vector, a failed store forwarding per
+// vector (docs/performance.md).
 struct Lanes4 {
   __m256d rx, ry, d_ij;
 };
@@ -110,23 +120,6 @@ template <bool sized>
   lane<sized>(a, b + 2, x2, y2, d2);
   lane<sized>(a, b + 3, x3, y3, d3);
   return {_mm256_setr_pd(x0, x1, x2, x3), _mm256_setr_pd(y0, y1, y2, y3), _mm256_setr_pd(d0, d1, d2, d3)};
-}
-struct Lanes8 {
-  __m512d rx, ry, d_ij;
-};
-template <bool sized>
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Lanes8 lanes8(const PairArrays& a, std::size_t b) {
-  double x0, y0, d0, x1, y1, d1, x2, y2, d2, x3, y3, d3, x4, y4, d4, x5, y5, d5, x6, y6, d6, x7, y7, d7;
-  lane<sized>(a, b, x0, y0, d0);
-  lane<sized>(a, b + 1, x1, y1, d1);
-  lane<sized>(a, b + 2, x2, y2, d2);
-  lane<sized>(a, b + 3, x3, y3, d3);
-  lane<sized>(a, b + 4, x4, y4, d4);
-  lane<sized>(a, b + 5, x5, y5, d5);
-  lane<sized>(a, b + 6, x6, y6, d6);
-  lane<sized>(a, b + 7, x7, y7, d7);
-  return {_mm512_setr_pd(x0, x1, x2, x3, x4, x5, x6, x7), _mm512_setr_pd(y0, y1, y2, y3, y4, y5, y6, y7),
-          _mm512_setr_pd(d0, d1, d2, d3, d4, d5, d6, d7)};
 }
 
 // v[j_0], ..., v[j_7] as a vector, by scalar loads, two to an xmm register.
@@ -158,46 +151,43 @@ struct Window {
   return {_mm512_maskz_loadu_pd(lo, v), _mm512_maskz_loadu_pd(hi, upper)};
 }
 
-// The same as lanes8 from a window of the 16 slots from the first pair's
-// i on, where it holds the slots of the 8 pairs: the list is by i, about
-// 2.3 pairs to an i, so their i nearly always span fewer than 16 slots;
-// and in a bed wider than high, whose cells are numbered column by column
-// with a few cells to a column, their j (> i) nearly always lie inside the
-// window too (98-99% of the 8-pair groups in the bench's beds of width
-// 26 N / 100, N = 100 to 100,000). x_i, y_i (r_i) are then two vector
-// loads of the window and a permutation each, and x_j, y_j (r_j) the same
-// where the window holds them, else loaded by slot, two to an xmm
-// register. The window's loads are masked to the arrays' length, as near
-// the last slots the 16 run past it; every i and j is below it, so no
-// masked-off lane is ever picked. Returns false, and fills nothing, where
-// the i span 16 or more.
+// x_i - x_j, y_i - y_j and d_ij of the pairs b, ..., b + 7, as vectors,
+// from a window of the 16 slots from the first pair's i on: the list is by
+// i, about 2.3 pairs to an i, so their i nearly always span fewer than 16
+// slots; and in a bed wider than high, whose cells are numbered column by
+// column with a few cells to a column, their j (> i) nearly always lie
+// inside the window too (98-99% of the 8-pair groups in the bench's beds
+// of width 26 N / 100, N = 100 to 100,000). x_i, y_i (r_i) are then two
+// vector loads of the window and a permutation each, and x_j, y_j (r_j)
+// the same where the window holds them, else loaded by slot (gather8), as
+// are the i where they span 16 or more. The window's loads are masked to
+// the arrays' length, as near the last slots the 16 run past it; every i
+// and j is below it, so no masked-off lane is ever picked. The
+// differences are those of the scalar form, lane by lane: the same bits.
+struct Lanes8 {
+  __m512d rx, ry, d_ij;
+};
 template <bool sized>
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline bool window8(const PairArrays& a, std::size_t b,
-                                                                                 Lanes8& l) {
-  const std::int32_t first = a.pi[b];
-  if (a.pi[b + 7] - first >= 16) return false;
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Lanes8 lanes8(const PairArrays& a, std::size_t b) {
+  const std::int32_t *i = a.pi + b, *j = a.pj + b, first = i[0];
+  if (i[7] - first >= 16)
+    return {_mm512_sub_pd(gather8(a.x, i), gather8(a.x, j)), _mm512_sub_pd(gather8(a.y, i), gather8(a.y, j)),
+            sized ? _mm512_add_pd(gather8(a.radius, i), gather8(a.radius, j)) : _mm512_setzero_pd()};
   const __m256i from = _mm256_set1_epi32(first);
-  const __m256i i_at = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pi + b)), from),
-                j_at = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pj + b)), from);
+  const __m256i i_at = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(i)), from),
+                j_at = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(j)), from);
+  const bool j_inside = _mm256_movemask_epi8(_mm256_cmpgt_epi32(j_at, _mm256_set1_epi32(15))) == 0;
+  const __m512i i8 = _mm512_cvtepi32_epi64(i_at), j8 = _mm512_cvtepi32_epi64(j_at);
   const unsigned in = (1u << std::min(16, a.slots - first)) - 1;
   const __mmask8 lo = __mmask8(in), hi = __mmask8(in >> 8);
-  const __m512i i8 = _mm512_cvtepi32_epi64(i_at);
-  if (_mm256_movemask_epi8(_mm256_cmpgt_epi32(j_at, _mm256_set1_epi32(15))) == 0) {
-    const __m512i j8 = _mm512_cvtepi32_epi64(j_at);
-    const Window x = window(a.x + first, lo, hi), y = window(a.y + first, lo, hi);
-    l.rx = _mm512_sub_pd(x.at(i8), x.at(j8));
-    l.ry = _mm512_sub_pd(y.at(i8), y.at(j8));
-    if constexpr (sized) {
-      const Window r = window(a.radius + first, lo, hi);
-      l.d_ij = _mm512_add_pd(r.at(i8), r.at(j8));
-    }
-    return true;
+  const Window x = window(a.x + first, lo, hi), y = window(a.y + first, lo, hi);
+  Lanes8 l{_mm512_sub_pd(x.at(i8), j_inside ? x.at(j8) : gather8(a.x, j)),
+           _mm512_sub_pd(y.at(i8), j_inside ? y.at(j8) : gather8(a.y, j)), _mm512_setzero_pd()};
+  if constexpr (sized) {
+    const Window r = window(a.radius + first, lo, hi);
+    l.d_ij = _mm512_add_pd(r.at(i8), j_inside ? r.at(j8) : gather8(a.radius, j));
   }
-  const std::int32_t* j = a.pj + b;
-  l.rx = _mm512_sub_pd(window(a.x + first, lo, hi).at(i8), gather8(a.x, j));
-  l.ry = _mm512_sub_pd(window(a.y + first, lo, hi).at(i8), gather8(a.y, j));
-  if constexpr (sized) l.d_ij = _mm512_add_pd(window(a.radius + first, lo, hi).at(i8), gather8(a.radius, j));
-  return true;
+  return l;
 }
 
 // The slots of from[0, 4) that `shuffle` (a row of compress.bytes) picks, stored from `to`.
@@ -248,8 +238,7 @@ template <bool sized>
                                                                                        std::size_t b, __m512d d,
                                                                                        Picked<sized>& out,
                                                                                        std::size_t at) {
-  Lanes8 l;
-  if (!window8<sized>(a, b, l)) l = lanes8<sized>(a, b);
+  const Lanes8 l = lanes8<sized>(a, b);
   const __m512d rx = l.rx, ry = l.ry, d_ij = sized ? l.d_ij : d;
   const __m512d r2 = _mm512_add_pd(_mm512_mul_pd(rx, rx), _mm512_mul_pd(ry, ry));
   const __mmask8 mask = _mm512_cmp_pd_mask(r2, _mm512_mul_pd(d_ij, d_ij), _CMP_LT_OQ);
@@ -321,7 +310,7 @@ template <bool sized>
 // The forces of the pairs of `pairs` that touch, a block at a time, in the
 // vector variants: first a loop without a branch on the contact test that
 // picks the touching pairs out (about a quarter of the listed ones; a
-// branch on it would be mispredicted at random; window8's branches are on
+// branch on it would be mispredicted at random; lanes8's branches are on
 // the list's layout, and predicted), 4 or 16 pairs at a time, then their
 // springs in vectors, then the damping and the scatter of F_ij to a_i and
 // -F_ij to a_j, scalar, in pair order. `sized`: the contact distance
@@ -343,7 +332,7 @@ template <bool sized, Isa variant>
     for (; k < e; ++k) {
       const std::int32_t i = a.pi[k], j = a.pj[k];
       const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j];
-      const double d_ij = sized ? a.radius[i] + a.radius[j] : c.d;
+      const double d_ij = distance<sized>(c, a, i, j);
       t.i[t.m] = i;
       t.j[t.m] = j;
       t.fx[t.m] = rx;
@@ -378,7 +367,6 @@ template <bool sized>
 void pair_forces_baseline(const ContactLaw& law, const NeighborList::Pairs& pairs, Particles& p) {
   const ContactLaw c = law;  // a local copy: no store to a can change it
   const PairArrays a{arrays_of(p), pairs.i.data(), pairs.j.data(), p.size()};
-  const auto distance = [&](std::int32_t i, std::int32_t j) { return sized ? a.radius[i] + a.radius[j] : c.d; };
   constexpr std::size_t block = Picked<sized>::block;
   std::int32_t touching[block];  // pair numbers from the block's start
   const std::size_t n = pairs.size();
@@ -389,13 +377,13 @@ void pair_forces_baseline(const ContactLaw& law, const NeighborList::Pairs& pair
       const std::int32_t i = a.pi[k], j = a.pj[k];
       const double rx = a.x[i] - a.x[j], ry = a.y[i] - a.y[j];
       touching[m] = std::int32_t(k - b);
-      m += ContactLaw::touching(rx * rx + ry * ry, distance(i, j));
+      m += ContactLaw::touching(rx * rx + ry * ry, distance<sized>(c, a, i, j));
     }
     for (std::size_t q = 0; q < m; ++q) {
       const std::size_t k = b + std::size_t(touching[q]);
       const std::int32_t i = a.pi[k], j = a.pj[k];
-      const ContactForce f =
-          c.pair(a.x[i] - a.x[j], a.y[i] - a.y[j], distance(i, j)).force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
+      const ContactForce f = c.pair(a.x[i] - a.x[j], a.y[i] - a.y[j], distance<sized>(c, a, i, j))
+                                 .force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
       a.ax[i] += f.fx;
       a.ay[i] += f.fy;
       a.ax[j] -= f.fx;

@@ -214,9 +214,9 @@ void NeighborList::build(const Particles& p, int t) {
   };
   constexpr std::size_t slack = 256;
   Filling own{part.pairs}, straddling{part.straddling};
-  for (Pairs* q : {&part.pairs, &part.straddling}) {
-    q->i.clear();
-    q->j.clear();
+  for (Filling* f : {&own, &straddling}) {
+    f->q.i.clear();
+    f->q.j.clear();
   }
   const auto append = [&](Filling& f, int i, int j0, int j1) {
     if (j0 >= j1) return;

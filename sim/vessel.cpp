@@ -37,12 +37,13 @@ namespace {
 // One wall's contacts on the lanes of `on`, added to (ax, ay): Contact's
 // force with len = 1 and the normal (nx, ny), lane by lane in its
 // operations, with delta = r - dist (the same bits as
-// for_each_wall_contact). AVX2 has no masked add: a blend keeps the other
-// lanes' a as they were (adding 0 would turn a -0 into +0).
+// for_each_wall_contact; its k delta / len is k delta, x / 1 being exact,
+// and GCC drops the division there too). AVX2 has no masked add: a blend
+// keeps the other lanes' a as they were (adding 0 would turn a -0 into +0).
 [[gnu::target("avx2"), gnu::always_inline]] inline void add_wall_avx2(__m256d on, __m256d k, __m256d eta, __m256d ri,
                                                                       __m256d dist, double nx, double ny, __m256d dvx,
                                                                       __m256d dvy, __m256d& ax, __m256d& ay) {
-  const __m256d s = _mm256_div_pd(_mm256_mul_pd(k, _mm256_sub_pd(ri, dist)), _mm256_set1_pd(1.0));
+  const __m256d s = _mm256_mul_pd(k, _mm256_sub_pd(ri, dist));
   const __m256d fx = _mm256_sub_pd(_mm256_mul_pd(s, _mm256_set1_pd(nx)), _mm256_mul_pd(eta, dvx));
   const __m256d fy = _mm256_sub_pd(_mm256_mul_pd(s, _mm256_set1_pd(ny)), _mm256_mul_pd(eta, dvy));
   ax = _mm256_blendv_pd(ax, _mm256_add_pd(ax, fx), on);
@@ -51,7 +52,7 @@ namespace {
 [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline void add_wall_avx512(
     __mmask8 on, __m512d k, __m512d eta, __m512d ri, __m512d dist, double nx, double ny, __m512d dvx, __m512d dvy,
     __m512d& ax, __m512d& ay) {
-  const __m512d s = _mm512_div_pd(_mm512_mul_pd(k, _mm512_sub_pd(ri, dist)), _mm512_set1_pd(1.0));
+  const __m512d s = _mm512_mul_pd(k, _mm512_sub_pd(ri, dist));
   const __m512d fx = _mm512_sub_pd(_mm512_mul_pd(s, _mm512_set1_pd(nx)), _mm512_mul_pd(eta, dvx));
   const __m512d fy = _mm512_sub_pd(_mm512_mul_pd(s, _mm512_set1_pd(ny)), _mm512_mul_pd(eta, dvy));
   ax = _mm512_mask_add_pd(ax, on, ax, fx);
