@@ -86,7 +86,14 @@ std::string error_as_nobody(const std::string& db) {
 // A raw connection of SQLite's own, as another program would hold one.
 struct RawConnection {
   sqlite3* db = nullptr;
-  explicit RawConnection(const std::string& path) { REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK); }
+  // It waits out the service's own short writes (a worker's claim, a
+  // lease's renewal) as any SQLite client would: without a busy timeout,
+  // BEGIN EXCLUSIVE failed at once (SQLITE_BUSY) when it met one, as it did
+  // once under the sanitizers.
+  explicit RawConnection(const std::string& path) {
+    REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+  }
   ~RawConnection() { sqlite3_close(db); }
   int exec(const std::string& sql) { return sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr); }
 };
