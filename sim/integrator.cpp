@@ -16,7 +16,10 @@ double adaptive_dt(const System& s, double dt_max, double alpha) {
 namespace {
 
 // One pass over the slots [lo, hi) per kick and drift. Restrict parameters
-// let the compiler vectorise: no store to x or v changes a.
+// let the compiler vectorise: no store to x or v changes a. The drifts
+// then set a_i to its start (a0x, a0y; System::start_ay) for the forces at
+// the drifted positions, which need no pass of their own over the slots
+// for it.
 [[gnu::always_inline]] inline void kick_body(double* __restrict vx, double* __restrict vy, const double* __restrict ax,
                                              const double* __restrict ay, double h, int lo, int hi) {
   for (int i = lo; i < hi; ++i) {
@@ -26,13 +29,15 @@ namespace {
 }
 
 [[gnu::always_inline]] inline void kick_drift_body(double* __restrict x, double* __restrict y, double* __restrict vx,
-                                                   double* __restrict vy, const double* __restrict ax,
-                                                   const double* __restrict ay, double h, double dt, int lo, int hi) {
+                                                   double* __restrict vy, double* __restrict ax, double* __restrict ay,
+                                                   double h, double dt, double a0x, double a0y, int lo, int hi) {
   for (int i = lo; i < hi; ++i) {
     vx[i] += h * ax[i];
     vy[i] += h * ay[i];
     x[i] += dt * vx[i];
     y[i] += dt * vy[i];
+    ax[i] = a0x;
+    ay[i] = a0y;
   }
 }
 
@@ -41,9 +46,9 @@ namespace {
 // whether a slot is beyond.
 [[gnu::always_inline]] inline bool kick_drift_test_body(double* __restrict x, double* __restrict y,
                                                         double* __restrict vx, double* __restrict vy,
-                                                        const double* __restrict ax, const double* __restrict ay,
-                                                        double h, double dt, const NeighborList::DriftTest& test,
-                                                        int lo, int hi) {
+                                                        double* __restrict ax, double* __restrict ay, double h,
+                                                        double dt, double a0x, double a0y,
+                                                        const NeighborList::DriftTest& test, int lo, int hi) {
   const double* __restrict xb = test.x_built;
   const double* __restrict yb = test.y_built;
   const double cx = test.cx, cy = test.cy;
@@ -54,6 +59,8 @@ namespace {
     vy[i] += h * ay[i];
     x[i] += dt * vx[i];
     y[i] += dt * vy[i];
+    ax[i] = a0x;
+    ay[i] = a0y;
     beyond |= beyond_bits(x[i] - xb[i] - cx, y[i] - yb[i] - cy, limit_bits);
   }
   return beyond < 0;
@@ -61,9 +68,9 @@ namespace {
 
 GRAINFLOW_VARIANTS(bool, kick_drift_test_range, kick_drift_test_body,
                    (double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
-                    const double* __restrict ax, const double* __restrict ay, double h, double dt,
+                    double* __restrict ax, double* __restrict ay, double h, double dt, double a0x, double a0y,
                     const NeighborList::DriftTest& test, int lo, int hi),
-                   (x, y, vx, vy, ax, ay, h, dt, test, lo, hi))
+                   (x, y, vx, vy, ax, ay, h, dt, a0x, a0y, test, lo, hi))
 
 GRAINFLOW_VARIANTS(void, kick_range, kick_body,
                    (double* __restrict vx, double* __restrict vy, const double* __restrict ax,
@@ -71,13 +78,15 @@ GRAINFLOW_VARIANTS(void, kick_range, kick_body,
                    (vx, vy, ax, ay, h, lo, hi))
 GRAINFLOW_VARIANTS(void, kick_drift_range, kick_drift_body,
                    (double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
-                    const double* __restrict ax, const double* __restrict ay, double h, double dt, int lo, int hi),
-                   (x, y, vx, vy, ax, ay, h, dt, lo, hi))
+                    double* __restrict ax, double* __restrict ay, double h, double dt, double a0x, double a0y, int lo,
+                    int hi),
+                   (x, y, vx, vy, ax, ay, h, dt, a0x, a0y, lo, hi))
 
 void kick_drift(System& s, double h, double dt) {
   Particles& p = s.p;
   s.for_parts([&](int lo, int hi) {
-    kick_drift_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, lo, hi);
+    kick_drift_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, 0.0,
+                     s.start_ay(), lo, hi);
   });
 }
 
@@ -97,8 +106,8 @@ std::optional<bool> kick_drift_tested(System& s, double h, double dt) {
   }
   std::atomic<bool> beyond{false};
   s.for_parts([&](int lo, int hi) {
-    if (kick_drift_test_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, test,
-                              lo, hi))
+    if (kick_drift_test_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, 0.0,
+                              s.start_ay(), test, lo, hi))
       beyond.store(true, std::memory_order_relaxed);
   });
   return beyond.load(std::memory_order_relaxed);
@@ -112,10 +121,7 @@ void verlet_step(System& s, double t_new) {
   const double h = 0.5 * dt;
   const std::optional<bool> beyond = kick_drift_tested(s, h, dt);
   s.t = t_new;
-  // Each thread kicks its part as soon as the part's forces are in.
-  Particles& p = s.p;
-  s.compute_forces(beyond,
-                   [&](int lo, int hi) { kick_range(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi); });
+  s.compute_forces({.beyond = beyond, .started = true, .kick = h});
 }
 
 void euler_step(System& s, double t_new) {
@@ -133,6 +139,10 @@ void step_to(System& s, Integrator integrator, double t_new) {
 }
 
 }  // namespace
+
+void kick(Particles& p, double h, int lo, int hi) {
+  kick_range(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi);
+}
 
 void step(System& s, Integrator integrator, double dt) { step_to(s, integrator, s.t + dt); }
 

@@ -16,6 +16,10 @@ namespace grainflow::sim {
 
 double adaptive_dt(const System&, double dt_max, double alpha);
 
+// v_i += h a_i on the slots [lo, hi): the velocity Verlet step's end kick,
+// where System::compute_forces cannot fold it into the wall pass.
+void kick(Particles&, double h, int lo, int hi);
+
 // One step of length dt.
 void step(System&, Integrator, double dt);
 

@@ -104,11 +104,31 @@ bool NeighborList::update(Particles& p, ThreadPool* pool, std::optional<bool> be
   if (!needs_rebuild(p, pool, beyond_first)) return false;
   sort_by_cell(p, pool);
   run_parts(pool, parts(), [&](int t) { build(p, t); });
+  find_unshared();
   x_built_ = p.x;
   y_built_ = p.y;
   shift_x_ = shift_y_ = 0;
   ++builds_;
   return true;
+}
+
+// Slots are numbered cell by cell along the strips, so a part's slots in
+// straddling pairs sit at its two ends (tens of pairs at N = 100,000): those
+// that earlier parts read from its start, those that later ones read to its
+// end. Without an unshared slot between them (parts of a few cells) the
+// range is empty, at lo.
+void NeighborList::find_unshared() {
+  for (int t = 0; t < parts(); ++t) {
+    Part& own = parts_[std::size_t(t)];
+    int first = own.lo, last = own.hi;
+    for (int s = 0; s < t; ++s)
+      for (const std::int32_t j : parts_[std::size_t(s)].straddling.j)
+        if (j < own.hi) first = std::max(first, j + 1);
+    for (const std::int32_t i : own.straddling.i) last = std::min(last, int(i));
+    if (first >= last) first = last = own.lo;
+    own.unshared_lo = first;
+    own.unshared_hi = last;
+  }
 }
 
 void NeighborList::sort_by_cell(Particles& p, ThreadPool* pool) {

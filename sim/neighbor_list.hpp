@@ -76,9 +76,14 @@ class NeighborList {
     std::vector<std::int32_t> i, j;
     std::size_t size() const { return i.size(); }
   };
+  // [unshared_lo, unshared_hi): the part's slots that no other part reads
+  // (none of them in a straddling pair), between those that the earlier
+  // parts read and those that the later ones do: a thread may change their
+  // v before the others are done with the straddling pairs.
   struct Part {
     int lo = 0, hi = 0;
     Pairs pairs, straddling;
+    int unshared_lo = 0, unshared_hi = 0;
   };
   const Part& part(int t) const { return parts_[std::size_t(t)]; }
   std::int64_t builds() const { return builds_; }
@@ -91,6 +96,7 @@ class NeighborList {
   // Slot s takes what slot order_[s] held, in every array and the ids.
   void permute(Particles& p, ThreadPool* pool);
   void build(const Particles& p, int t);
+  void find_unshared();
   int cell(int cx, int cy) const { return x_major_ ? cx * ny_ + cy : cy * nx_ + cx; }
 
   double diameter_, skin_;

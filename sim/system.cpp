@@ -1,6 +1,7 @@
 #include "sim/system.hpp"
 
 #include "sim/dispatch.hpp"
+#include "sim/integrator.hpp"
 #include "sim/params.hpp"
 
 #include <algorithm>
@@ -74,23 +75,46 @@ Vessel::Bottom System::begin_forces(std::optional<bool> beyond) {
   return vessel.bottom(t);
 }
 
-// With unit masses the sums start from -g and are the accelerations; else
-// they are the forces, divided by m_i once all are in.
-void System::part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom) {
+void System::compute_forces(const Folded& folded) {
+  const Vessel::Bottom bottom = begin_forces(folded.beyond);
+  run_parts(pool.get(), threads(), [&](int part) {
+    const NeighborList::Part& own = neighbors.part(part);
+    part_forces(part, own.lo, own.hi, bottom, folded);
+  });
+  forces_current = true;
+}
+
+void System::part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom, const Folded& folded) {
   const bool unit_mass = mass_diameter == 0;
-  start_accelerations(p.ax.data(), p.ay.data(), 0.0, unit_mass ? -gravity : 0.0, lo, hi);
+  if (!folded.started) start_accelerations(p.ax.data(), p.ay.data(), 0.0, start_ay(), lo, hi);
   add_straddling_forces(contact, neighbors, part, Straddling::from_earlier_parts, p);
   add_contact_forces(contact, neighbors, part, p);
   add_straddling_forces(contact, neighbors, part, Straddling::to_later_parts, p);
   if (pool) pool->arrive();
-  if (has_walls) add_wall_forces(vessel, walls, bottom.y, bottom.v, lo, hi, p);
-  if (!unit_mass)
-    for (int i = lo; i < hi; ++i) {
-      const double s = mass_diameter / (2 * p.radius[i]);
-      const double inverse_mass = s * s;  // 1/m_i = (mass_diameter / d_i)^2
-      p.ax[i] *= inverse_mass;
-      p.ay[i] = p.ay[i] * inverse_mass - gravity;
-    }
+  // The walls, the division by m_i and the kick of the slots [from, to),
+  // the kick folded into the wall pass where nothing comes between them.
+  const bool kick_in_walls = folded.kick && has_walls && unit_mass;
+  const auto finish = [&](int from, int to) {
+    if (has_walls)
+      add_wall_forces(vessel, walls, bottom.y, bottom.v, from, to, p, kick_in_walls ? folded.kick : std::nullopt);
+    if (!unit_mass)
+      for (int i = from; i < to; ++i) {
+        const double s = mass_diameter / (2 * p.radius[i]);
+        const double inverse_mass = s * s;  // 1/m_i = (mass_diameter / d_i)^2
+        p.ax[i] *= inverse_mass;
+        p.ay[i] = p.ay[i] * inverse_mass - gravity;
+      }
+    if (folded.kick && !kick_in_walls) kick(p, *folded.kick, from, to);
+  };
+  if (!pool || !folded.kick) return finish(lo, hi);
+  // The slots no other part reads first, while the others may still be
+  // reading this part's v_i in their straddling pairs; the rest once all
+  // have.
+  const NeighborList::Part& own = neighbors.part(part);
+  finish(own.unshared_lo, own.unshared_hi);
+  pool->await_arrivals();
+  finish(lo, own.unshared_lo);
+  finish(own.unshared_hi, hi);
 }
 
 void System::set_threads(int n) {

@@ -11,7 +11,6 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
-#include <type_traits>
 #include <vector>
 
 namespace grainflow::sim {
@@ -19,6 +18,23 @@ namespace grainflow::sim {
 // 0.2 d: rebuilds every few dozen steps at the paper's speeds. It changes the
 // order in which forces are summed, never which pairs interact.
 inline constexpr double neighbor_skin_per_diameter = 0.2;
+
+// What a step folds into System::compute_forces' passes over the slots.
+struct Folded {
+  // The neighbour list's first rebuild test, if the drift answered it
+  // (NeighborList::update).
+  std::optional<bool> beyond;
+  // Whether the drift's pass has set a_i to their start already
+  // (start_accelerations).
+  bool started = false;
+  // h of the velocity Verlet end kick v_i += h a_i, run on each thread as
+  // soon as its part's a_i are complete, in the same fork-join (a join of
+  // the threads less per step), and in the wall pass where it can be: that
+  // pass is the last to write a_i. The slots that other parts read in
+  // their straddling pairs wait until every part has read them
+  // (NeighborList::Part's unshared range goes first).
+  std::optional<double> kick;
+};
 
 struct System {
   System(Particles particles, ContactLaw contact, Vessel vessel, WallLaw walls, double gravity, bool has_walls = true);
@@ -40,26 +56,12 @@ struct System {
   std::unique_ptr<ThreadPool> pool;      // none for one thread
 
   // dv_i/dt = (sum_j F_ij + F_walls,i) / m_i - g e_y (docs/model.md), at the
-  // present state. `beyond`: the neighbour list's first rebuild test, if the
-  // drift answered it (NeighborList::update). then(lo, hi) runs on each
-  // thread as soon as its part's a_i are complete, in the same fork-join:
-  // a kick there saves a join of the threads per step.
-  // then() may change the part's v_i: it waits until every part has read
-  // the others' v_i (the straddling pairs).
-  template <class Then>
-  void compute_forces(std::optional<bool> beyond, Then&& then) {
-    const Vessel::Bottom bottom = begin_forces(beyond);
-    run_parts(pool.get(), threads(), [&](int t) {
-      const NeighborList::Part& part = neighbors.part(t);
-      part_forces(t, part.lo, part.hi, bottom);
-      if constexpr (!std::is_same_v<std::decay_t<Then>, NoThen>) {
-        if (pool) pool->await_arrivals();
-        then(part.lo, part.hi);
-      }
-    });
-    forces_current = true;
-  }
-  void compute_forces(std::optional<bool> beyond = std::nullopt) { compute_forces(beyond, NoThen{}); }
+  // present state.
+  void compute_forces(const Folded& folded = {});
+  // The y of a_i before any force is added (x: 0): -g with unit masses,
+  // whose sums are the accelerations; else 0, the sums being the forces,
+  // divided by m_i once all are in.
+  double start_ay() const { return mass_diameter == 0 ? -gravity : 0.0; }
   // m_i by slot.
   Eigen::ArrayXd masses() const;
 
@@ -87,13 +89,12 @@ struct System {
   double potential_energy() const;
 
  private:
-  struct NoThen {};
   // compute_forces' pieces: the list's update and the bottom's y_b, v_b
   // (once), and the a_i of the slots [lo, hi) of one part, which
   // arrive()s at the pool once it has read the other parts' slots. (More
   // parts than one always have a pool: set_threads.)
   Vessel::Bottom begin_forces(std::optional<bool> beyond);
-  void part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom);
+  void part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom, const Folded& folded);
   // kinetic_energy's block sums, kept so that the settling's call every
   // step allocates nothing.
   mutable std::vector<double> block_sums_;

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <immintrin.h>
+#include <optional>
 
 namespace grainflow::sim {
 
@@ -33,6 +34,18 @@ Vessel::Bottom Vessel::bottom(double t) const {
 }
 
 namespace {
+
+// The arrays of the wall pass, which with the end kick writes v as well as
+// a (ParticleArrays reads v only).
+struct WallArrays {
+  const double* __restrict x;
+  const double* __restrict y;
+  const double* __restrict radius;
+  double* __restrict vx;
+  double* __restrict vy;
+  double* __restrict ax;
+  double* __restrict ay;
+};
 
 // One wall's contacts on the lanes of `on`, added to (ax, ay): Contact's
 // force with len = 1 and the normal (nx, ny), lane by lane in its
@@ -65,14 +78,15 @@ namespace {
 // in vectors on the lanes that touch it, in for_each_wall_contact's order
 // (left, right, bottom), so that each slot's sum is taken in the same
 // order. The branches are per wall and block: the bottom's is nearly
-// always taken, the sides' nearly never. Returns the first slot not done;
-// the scalar loop does the rest.
+// always taken, the sides' nearly never. With `kick`, each block's v is
+// kicked once its a is in. Returns the first slot not done; the scalar
+// loop does the rest.
 template <bool sized>
-[[gnu::target("avx2")]] int walls_avx2(const WallLaw& w, const ParticleArrays& a, double W, double yb, double vw,
-                                       int lo, int hi) {
+[[gnu::target("avx2")]] int walls_avx2(const WallLaw& w, const WallArrays& a, double W, double yb, double vw,
+                                       std::optional<double> kick, int lo, int hi) {
   const __m256d rv = _mm256_set1_pd(w.radius), Wv = _mm256_set1_pd(W), ybv = _mm256_set1_pd(yb),
                 vwv = _mm256_set1_pd(vw), k = _mm256_set1_pd(w.k), eta_side = _mm256_set1_pd(w.eta_side),
-                eta_bottom = _mm256_set1_pd(w.eta_bottom);
+                eta_bottom = _mm256_set1_pd(w.eta_bottom), h = _mm256_set1_pd(kick.value_or(0));
   int i = lo;
   for (; i + 4 <= hi; i += 4) {
     const __m256d x = _mm256_loadu_pd(a.x + i), y = _mm256_loadu_pd(a.y + i);
@@ -82,24 +96,31 @@ template <bool sized>
                   on_bottom = _mm256_cmp_pd(bottom, ri, _CMP_LT_OQ);
     const int left_bits = _mm256_movemask_pd(on_left), right_bits = _mm256_movemask_pd(on_right),
               bottom_bits = _mm256_movemask_pd(on_bottom);
-    if ((left_bits | right_bits | bottom_bits) == 0) continue;
-    const __m256d dvx = _mm256_loadu_pd(a.vx + i), dvy = _mm256_sub_pd(_mm256_loadu_pd(a.vy + i), vwv);
+    const bool touching = (left_bits | right_bits | bottom_bits) != 0;
+    if (!touching && !kick) continue;
+    const __m256d vx = _mm256_loadu_pd(a.vx + i), vy = _mm256_loadu_pd(a.vy + i), dvy = _mm256_sub_pd(vy, vwv);
     __m256d ax = _mm256_loadu_pd(a.ax + i), ay = _mm256_loadu_pd(a.ay + i);
-    if (left_bits) add_wall_avx2(on_left, k, eta_side, ri, left, 1, 0, dvx, dvy, ax, ay);
-    if (right_bits) add_wall_avx2(on_right, k, eta_side, ri, right, -1, 0, dvx, dvy, ax, ay);
-    if (bottom_bits) add_wall_avx2(on_bottom, k, eta_bottom, ri, bottom, 0, 1, dvx, dvy, ax, ay);
-    _mm256_storeu_pd(a.ax + i, ax);
-    _mm256_storeu_pd(a.ay + i, ay);
+    if (left_bits) add_wall_avx2(on_left, k, eta_side, ri, left, 1, 0, vx, dvy, ax, ay);
+    if (right_bits) add_wall_avx2(on_right, k, eta_side, ri, right, -1, 0, vx, dvy, ax, ay);
+    if (bottom_bits) add_wall_avx2(on_bottom, k, eta_bottom, ri, bottom, 0, 1, vx, dvy, ax, ay);
+    if (touching) {
+      _mm256_storeu_pd(a.ax + i, ax);
+      _mm256_storeu_pd(a.ay + i, ay);
+    }
+    if (kick) {
+      _mm256_storeu_pd(a.vx + i, _mm256_add_pd(vx, _mm256_mul_pd(h, ax)));
+      _mm256_storeu_pd(a.vy + i, _mm256_add_pd(vy, _mm256_mul_pd(h, ay)));
+    }
   }
   return i;
 }
 
 template <bool sized>
-[[gnu::target(GRAINFLOW_TARGET_AVX512)]] int walls_avx512(const WallLaw& w, const ParticleArrays& a, double W,
-                                                          double yb, double vw, int lo, int hi) {
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] int walls_avx512(const WallLaw& w, const WallArrays& a, double W, double yb,
+                                                          double vw, std::optional<double> kick, int lo, int hi) {
   const __m512d rv = _mm512_set1_pd(w.radius), Wv = _mm512_set1_pd(W), ybv = _mm512_set1_pd(yb),
                 vwv = _mm512_set1_pd(vw), k = _mm512_set1_pd(w.k), eta_side = _mm512_set1_pd(w.eta_side),
-                eta_bottom = _mm512_set1_pd(w.eta_bottom);
+                eta_bottom = _mm512_set1_pd(w.eta_bottom), h = _mm512_set1_pd(kick.value_or(0));
   int i = lo;
   for (; i + 8 <= hi; i += 8) {
     const __m512d x = _mm512_loadu_pd(a.x + i), y = _mm512_loadu_pd(a.y + i);
@@ -108,14 +129,21 @@ template <bool sized>
     const __mmask8 on_left = _mm512_cmp_pd_mask(left, ri, _CMP_LT_OQ),
                    on_right = _mm512_cmp_pd_mask(right, ri, _CMP_LT_OQ),
                    on_bottom = _mm512_cmp_pd_mask(bottom, ri, _CMP_LT_OQ);
-    if ((on_left | on_right | on_bottom) == 0) continue;
-    const __m512d dvx = _mm512_loadu_pd(a.vx + i), dvy = _mm512_sub_pd(_mm512_loadu_pd(a.vy + i), vwv);
+    const bool touching = (on_left | on_right | on_bottom) != 0;
+    if (!touching && !kick) continue;
+    const __m512d vx = _mm512_loadu_pd(a.vx + i), vy = _mm512_loadu_pd(a.vy + i), dvy = _mm512_sub_pd(vy, vwv);
     __m512d ax = _mm512_loadu_pd(a.ax + i), ay = _mm512_loadu_pd(a.ay + i);
-    if (on_left) add_wall_avx512(on_left, k, eta_side, ri, left, 1, 0, dvx, dvy, ax, ay);
-    if (on_right) add_wall_avx512(on_right, k, eta_side, ri, right, -1, 0, dvx, dvy, ax, ay);
-    if (on_bottom) add_wall_avx512(on_bottom, k, eta_bottom, ri, bottom, 0, 1, dvx, dvy, ax, ay);
-    _mm512_storeu_pd(a.ax + i, ax);
-    _mm512_storeu_pd(a.ay + i, ay);
+    if (on_left) add_wall_avx512(on_left, k, eta_side, ri, left, 1, 0, vx, dvy, ax, ay);
+    if (on_right) add_wall_avx512(on_right, k, eta_side, ri, right, -1, 0, vx, dvy, ax, ay);
+    if (on_bottom) add_wall_avx512(on_bottom, k, eta_bottom, ri, bottom, 0, 1, vx, dvy, ax, ay);
+    if (touching) {
+      _mm512_storeu_pd(a.ax + i, ax);
+      _mm512_storeu_pd(a.ay + i, ay);
+    }
+    if (kick) {
+      _mm512_storeu_pd(a.vx + i, _mm512_add_pd(vx, _mm512_mul_pd(h, ax)));
+      _mm512_storeu_pd(a.vy + i, _mm512_add_pd(vy, _mm512_mul_pd(h, ay)));
+    }
   }
   return i;
 }
@@ -123,50 +151,61 @@ template <bool sized>
 // `sized`: each disk's own radius, else the law's (a separate instance, so
 // that the monodisperse loop reads no radii). The vessel moves at
 // v_w = (0, vw). Each particle's wall forces are added to its own a in the
-// same order in every variant: the same bits.
+// same order in every variant, and the kick is v + h a in every one: the
+// same bits.
 template <bool sized, Isa variant>
-[[gnu::always_inline]] inline void wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw, int lo,
-                                               int hi, Particles& p) {
-  const WallLaw w = law;  // a local copy: no store to a can change it
+[[gnu::always_inline]] inline void wall_forces(const Vessel& v, const WallLaw& law, double yb, double vw,
+                                               std::optional<double> kick, int lo, int hi, Particles& p) {
+  const WallLaw w = law;  // a local copy: no store to a or v can change it
   const double W = v.W;
-  const ParticleArrays a = arrays_of(p);
+  const WallArrays a{p.x.data(), p.y.data(), p.radius.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data()};
   int i = lo;
-  if constexpr (variant == Isa::avx2) i = walls_avx2<sized>(w, a, W, yb, vw, lo, hi);
-  if constexpr (variant == Isa::avx512) i = walls_avx512<sized>(w, a, W, yb, vw, lo, hi);
+  if constexpr (variant == Isa::avx2) i = walls_avx2<sized>(w, a, W, yb, vw, kick, lo, hi);
+  if constexpr (variant == Isa::avx512) i = walls_avx512<sized>(w, a, W, yb, vw, kick, lo, hi);
   // Plain branches: few particles touch a wall, mostly the same ones as in
   // the step before, so the branches are well predicted.
-  for (; i < hi; ++i)
+  for (; i < hi; ++i) {
     for_each_wall_contact(w, sized ? a.radius[i] : w.radius, W, yb, a.x[i], a.y[i], [&](const Contact& c) {
       const ContactForce f = c.force(a.vx[i], a.vy[i] - vw);
       a.ax[i] += f.fx;
       a.ay[i] += f.fy;
     });
+    if (kick) {
+      a.vx[i] += *kick * a.ax[i];
+      a.vy[i] += *kick * a.ay[i];
+    }
+  }
 }
 
 // The three variants (sim/dispatch.hpp), written out as the vector ones
 // call intrinsics.
 template <bool sized>
-void wall_forces_baseline(const Vessel& v, const WallLaw& w, double yb, double vw, int lo, int hi, Particles& p) {
-  wall_forces<sized, Isa::baseline>(v, w, yb, vw, lo, hi, p);
+void wall_forces_baseline(const Vessel& v, const WallLaw& w, double yb, double vw, std::optional<double> kick, int lo,
+                          int hi, Particles& p) {
+  wall_forces<sized, Isa::baseline>(v, w, yb, vw, kick, lo, hi, p);
 }
 template <bool sized>
-[[gnu::target("avx2")]] void wall_forces_avx2(const Vessel& v, const WallLaw& w, double yb, double vw, int lo, int hi,
-                                              Particles& p) {
-  wall_forces<sized, Isa::avx2>(v, w, yb, vw, lo, hi, p);
+[[gnu::target("avx2")]] void wall_forces_avx2(const Vessel& v, const WallLaw& w, double yb, double vw,
+                                              std::optional<double> kick, int lo, int hi, Particles& p) {
+  wall_forces<sized, Isa::avx2>(v, w, yb, vw, kick, lo, hi, p);
 }
 template <bool sized>
 [[gnu::target(GRAINFLOW_TARGET_AVX512)]] void wall_forces_avx512(const Vessel& v, const WallLaw& w, double yb,
-                                                                 double vw, int lo, int hi, Particles& p) {
-  wall_forces<sized, Isa::avx512>(v, w, yb, vw, lo, hi, p);
+                                                                 double vw, std::optional<double> kick, int lo, int hi,
+                                                                 Particles& p) {
+  wall_forces<sized, Isa::avx512>(v, w, yb, vw, kick, lo, hi, p);
 }
 
 }  // namespace
 
-void add_wall_forces(const Vessel& v, const WallLaw& w, double yb, double vw, int lo, int hi, Particles& p) {
+void add_wall_forces(const Vessel& v, const WallLaw& w, double yb, double vw, int lo, int hi, Particles& p,
+                     std::optional<double> kick) {
   if (w.sized)
-    pick(&wall_forces_baseline<true>, &wall_forces_avx2<true>, &wall_forces_avx512<true>)(v, w, yb, vw, lo, hi, p);
+    pick(&wall_forces_baseline<true>, &wall_forces_avx2<true>, &wall_forces_avx512<true>)(v, w, yb, vw, kick, lo, hi,
+                                                                                          p);
   else
-    pick(&wall_forces_baseline<false>, &wall_forces_avx2<false>, &wall_forces_avx512<false>)(v, w, yb, vw, lo, hi, p);
+    pick(&wall_forces_baseline<false>, &wall_forces_avx2<false>, &wall_forces_avx512<false>)(v, w, yb, vw, kick, lo, hi,
+                                                                                             p);
 }
 
 double wall_potential_energy(const Vessel& v, const WallLaw& w, double t, const Particles& p) {

@@ -5,6 +5,8 @@
 
 #include "sim/particles.hpp"
 
+#include <optional>
+
 namespace grainflow::sim {
 
 struct Vessel {
@@ -34,8 +36,12 @@ struct WallLaw {
 
 // Adds the contact force (sim/contact.hpp, with eta_w and v_w) of every wall
 // that a particle in the slots [lo, hi) touches, with the bottom at y_b
-// moving at v_w (Vessel::bottom, evaluated once for all parts).
-void add_wall_forces(const Vessel&, const WallLaw&, double y_b, double v_w, int lo, int hi, Particles&);
+// moving at v_w (Vessel::bottom, evaluated once for all parts). Given
+// `kick` = h, then kicks each slot, v_i += h a_i: the velocity Verlet
+// step's end kick (sim/integrator.hpp), folded into this pass, the last to
+// write the a_i, instead of a pass of its own over the slots.
+void add_wall_forces(const Vessel&, const WallLaw&, double y_b, double v_w, int lo, int hi, Particles&,
+                     std::optional<double> kick = std::nullopt);
 
 // The walls' spring energy (sim/contact.hpp), for energy checks.
 double wall_potential_energy(const Vessel&, const WallLaw&, double t, const Particles&);

@@ -114,6 +114,32 @@ TEST_CASE("the parts of two threads have pairs between them, and they are counte
   CHECK(force_error(s) <= 1e-12);
 }
 
+TEST_CASE("no part's unshared slots are in a straddling pair, and most of a wide bed's slots are unshared") {
+  // A thread kicks its unshared slots before the others are done with
+  // their straddling pairs (System::compute_forces): none of those pairs may
+  // read them. In a bed 260 wide the straddling pairs are those of a strip
+  // boundary, a few dozen slots of a part's hundreds.
+  for (int threads : {2, 3}) {
+    CAPTURE(threads);
+    sim::System s = random_bed(1000, 260, 5, threads);
+    s.compute_forces();
+    for (int t = 0; t < threads; ++t) {
+      CAPTURE(t);
+      const sim::NeighborList::Part& own = s.neighbors.part(t);
+      CHECK(own.lo <= own.unshared_lo);
+      CHECK(own.unshared_lo <= own.unshared_hi);
+      CHECK(own.unshared_hi <= own.hi);
+      CHECK(own.unshared_hi - own.unshared_lo > 0.8 * (own.hi - own.lo));
+      for (int u = 0; u < threads; ++u) {
+        const sim::NeighborList::Pairs& q = s.neighbors.part(u).straddling;
+        for (std::size_t k = 0; k < q.size(); ++k)
+          for (const std::int32_t slot : {q.i[k], q.j[k]})
+            CHECK_FALSE((slot >= own.unshared_lo && slot < own.unshared_hi));
+      }
+    }
+  }
+}
+
 TEST_CASE("the forces stay exact while the list is reused, also when the whole bed moves") {
   // A bed drifting as a whole (as it does with the vessel) keeps its list
   // long; the pairs moving against each other force rebuilds. The forces
