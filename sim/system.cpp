@@ -21,17 +21,24 @@ namespace {
 // which GCC vectorises, a maximum of doubles it does not without
 // -ffinite-math-only; baseline x86-64 has no 64-bit integer compare, and
 // takes Eigen's SSE2 maximum of doubles instead. A maximum is exact in any
-// order: the variants agree to the bit.
+// order: the variants agree to the bit. A NaN velocity (an unstable step,
+// which run's check_stable reports at the next sample) gives NaN in every
+// variant: the bits' sign is cleared, so that a NaN whose sign bit is set
+// (x86's default NaN is one) stays above +inf instead of below 0, and the
+// baseline's maximum propagates NaN.
+constexpr std::int64_t magnitude = INT64_MAX;  // all bits but the sign
 [[gnu::always_inline]] inline double max_speed2_body(const double* __restrict vx, const double* __restrict vy, int lo,
                                                      int hi) {
   std::int64_t m = 0;
-  for (int i = lo; i < hi; ++i) m = std::max(m, std::bit_cast<std::int64_t>(vx[i] * vx[i] + vy[i] * vy[i]));
+  for (int i = lo; i < hi; ++i) m = std::max(m, std::bit_cast<std::int64_t>(vx[i] * vx[i] + vy[i] * vy[i]) & magnitude);
   return std::bit_cast<double>(m);
 }
 
 namespace max_speed2_variants {
 double baseline(const Particles& p, int lo, int hi) {
-  return hi > lo ? (p.vx.segment(lo, hi - lo).square() + p.vy.segment(lo, hi - lo).square()).maxCoeff() : 0.0;
+  return hi > lo
+             ? (p.vx.segment(lo, hi - lo).square() + p.vy.segment(lo, hi - lo).square()).maxCoeff<Eigen::PropagateNaN>()
+             : 0.0;
 }
 [[gnu::target("avx2")]] double avx2(const Particles& p, int lo, int hi) {
   return max_speed2_body(p.vx.data(), p.vy.data(), lo, hi);
@@ -134,7 +141,7 @@ double System::max_speed() const {
   // bits: the parts meet in an atomic maximum of the bits.
   std::atomic<std::int64_t> m{0};
   for_parts([&](int lo, int hi) {
-    const std::int64_t v = std::bit_cast<std::int64_t>(max_speed2(p, lo, hi));
+    const std::int64_t v = std::bit_cast<std::int64_t>(max_speed2(p, lo, hi)) & magnitude;
     for (std::int64_t seen = m.load(std::memory_order_relaxed);
          seen < v && !m.compare_exchange_weak(seen, v, std::memory_order_relaxed);) {
     }

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -207,6 +208,29 @@ TEST_CASE("the wall forces have the same bits under every variant, at exactly r 
         CHECK(std::memcmp(q.ay.data(), base.ay.data(), sizeof(double) * std::size_t(q.size())) == 0);
       }
     }
+}
+
+TEST_CASE("the largest speed is NaN under every variant and thread count once a velocity is NaN of either sign") {
+  // x86's default NaN (0 * inf, inf - inf) has its sign bit set: read as an
+  // integer it is below every speed, and a maximum of the bits lost it.
+  const KeepIsa keep;
+  for (const double nan : {std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::quiet_NaN()}) {
+    for (int threads : {1, 2}) {
+      for (Isa v : supported_variants()) {
+        CAPTURE(std::signbit(nan));
+        CAPTURE(threads);
+        CAPTURE(isa_name(v));
+        REQUIRE(set_isa(v));
+        System s = hand_made_bed(false, threads);
+        CHECK(std::isfinite(s.max_speed()));
+        for (int slot : {0, s.p.size() - 1}) {
+          System t = hand_made_bed(false, threads);
+          t.p.vy[slot] = nan;
+          CHECK(std::isnan(t.max_speed()));
+        }
+      }
+    }
+  }
 }
 
 TEST_CASE("a run gives the same bits under every variant this CPU supports, with 1 and 2 threads") {
