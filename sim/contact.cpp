@@ -77,8 +77,8 @@ constexpr CompressTables compress = compress_tables();
 // instead of loading the positions by slot again. Fixed-size scratch on
 // the stack (in L1: 6.4 KB, 8.5 KB sized), and so no per-pair array in the
 // list. The whole-vector stores past the touching ones stay inside the
-// block: a turn of 4 or 16 pairs starts with at most as many pairs picked
-// as tested, and the block is a whole number of turns.
+// block: a turn of 4, 8 or 16 pairs starts with at most as many pairs
+// picked as tested, and the block is a whole number of turns.
 template <bool sized>
 struct Picked {
   static constexpr std::size_t block = 256;  // listed pairs
@@ -248,8 +248,8 @@ template <bool sized>
   return mask;
 }
 
-// The same for the pairs [b, e - (e - b) % 16), 16 at a time: two vectors
-// of 8 pairs tested, the slots of the touching ones among the 16
+// The same for the pairs [b, e - (e - b) % 8), 16 at a time and a last 8:
+// two vectors of 8 pairs tested, the slots of the touching ones among the 16
 // compressed in one register and stored whole (a compressing store to
 // memory is slow on AMD's cores; 16 rather than 8 a turn was 2-3% faster,
 // docs/performance.md).
@@ -266,6 +266,17 @@ template <bool sized>
     _mm512_storeu_si512(out.i + m, _mm512_maskz_compress_epi32(mask, _mm512_loadu_si512(a.pi + b)));
     _mm512_storeu_si512(out.j + m, _mm512_maskz_compress_epi32(mask, _mm512_loadu_si512(a.pj + b)));
     m += std::size_t(_mm_popcnt_u32(mask));
+  }
+  // 8 of the rest in one turn of 8, not the scalar loop: a list shorter
+  // than a block (232 pairs at N = 100) has its 8 left over every step.
+  if (b + 8 <= e) {
+    const __mmask8 mask = touching8<sized>(a, b, d, out, m);
+    const __m256i i = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pi + b)),
+                  j = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(a.pj + b));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out.i + m), _mm256_maskz_compress_epi32(mask, i));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out.j + m), _mm256_maskz_compress_epi32(mask, j));
+    m += std::size_t(_mm_popcnt_u32(mask));
+    b += 8;
   }
   out.m = m;
   return b;
