@@ -84,14 +84,13 @@ Vessel::Bottom System::begin_forces(std::optional<bool> beyond) {
 
 void System::compute_forces(const Folded& folded) {
   const Vessel::Bottom bottom = begin_forces(folded.beyond);
-  run_parts(pool.get(), threads(), [&](int part) {
-    const NeighborList::Part& own = neighbors.part(part);
-    part_forces(part, own.lo, own.hi, bottom, folded);
-  });
+  run_parts(pool.get(), threads(), [&](int part) { part_forces(part, bottom, folded); });
   forces_current = true;
 }
 
-void System::part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom, const Folded& folded) {
+void System::part_forces(int part, const Vessel::Bottom& bottom, const Folded& folded) {
+  const NeighborList::Part& own = neighbors.part(part);
+  const int lo = own.lo, hi = own.hi;
   const bool unit_mass = mass_diameter == 0;
   if (!folded.started) start_accelerations(p.ax.data(), p.ay.data(), 0.0, start_ay(), lo, hi);
   add_straddling_forces(contact, neighbors, part, Straddling::from_earlier_parts, p);
@@ -117,7 +116,6 @@ void System::part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom,
   // The slots no other part reads first, while the others may still be
   // reading this part's v_i in their straddling pairs; the rest once all
   // have.
-  const NeighborList::Part& own = neighbors.part(part);
   finish(own.unshared_lo, own.unshared_hi);
   pool->await_arrivals();
   finish(lo, own.unshared_lo);

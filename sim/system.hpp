@@ -90,11 +90,11 @@ struct System {
 
  private:
   // compute_forces' pieces: the list's update and the bottom's y_b, v_b
-  // (once), and the a_i of the slots [lo, hi) of one part, which
+  // (once), and the a_i of one part's slots, which
   // arrive()s at the pool once it has read the other parts' slots. (More
   // parts than one always have a pool: set_threads.)
   Vessel::Bottom begin_forces(std::optional<bool> beyond);
-  void part_forces(int part, int lo, int hi, const Vessel::Bottom& bottom, const Folded& folded);
+  void part_forces(int part, const Vessel::Bottom& bottom, const Folded& folded);
   // kinetic_energy's block sums, kept so that the settling's call every
   // step allocates nothing.
   mutable std::vector<double> block_sums_;
