@@ -2,9 +2,13 @@
 // step, and how far grainflow is from it (docs/performance.md, "The limit").
 //
 // The bench case of grainflow_bench (Gamma = 1.44, b = 1.1, W = 26 N/100,
-// dt = 0.002, verlet) is settled and run for one period; over the next
-// period the program counts the listed pairs L and the touching pairs T per
-// particle-step. A step's work is then
+// dt = 0.002, verlet) is settled and run for one period, then for
+// warm_periods more, into the state the long bench runs spend their time in:
+// at N = 100 the bed takes some 20 periods to reach it, its touching pairs
+// per particle-step rising from 0.59 in the first period to about 1.0
+// (N = 1,000 and 10,000 stay at 0.6-0.7 from the start). Over the next
+// count_periods periods the program counts the listed pairs L and the
+// touching pairs T per particle-step. A step's work is then
 //   L x the contact test (x_i - x_j, y_i - y_j, r^2 < d^2: 5 flops),
 //   T x the force (21 flops, one sqrt and one division among them, and the
 //       four additions into a_i and a_j),
@@ -16,7 +20,8 @@
 //   1 / (L t_test + T t_force + t_slot)
 // is the compute limit, the rate of a step whose loads and stores were free
 // of indexing and whose arithmetic was fully vectorised. The program also
-// times grainflow's own steps in the same process, right after, and prints
+// times grainflow's own steps in the same process, right after, from the
+// same state, and prints
 // the bytes per particle-step grainflow's loops move. Times are the
 // thread's CPU time, which the other processes of a shared machine change
 // less than the wall time.
@@ -147,14 +152,17 @@ double per_call(F&& f) {
 
 volatile double sink;  // keeps the timed results alive
 
+constexpr int warm_periods = 30, count_periods = 10;
+
 void one(int n, int rounds) {
   sim::System s = bench::settled_bed(n, 1);
   const int period = bench::steps_per_period();
+  for (int i = 0; i < warm_periods * period; ++i) sim::step(s, sim::Integrator::verlet, dt);
 
-  // L and T over one period, from the list the steps use.
+  // L and T over count_periods periods, from the list the steps use.
   double listed = 0, touching = 0;
   const double d2 = s.contact.d * s.contact.d;
-  for (int i = 0; i < period; ++i) {
+  for (int i = 0; i < count_periods * period; ++i) {
     sim::step(s, sim::Integrator::verlet, dt);
     for (int t = 0; t < s.neighbors.parts(); ++t)
       for (const auto* q : {&s.neighbors.part(t).pairs, &s.neighbors.part(t).straddling}) {
@@ -165,7 +173,8 @@ void one(int n, int rounds) {
         }
       }
   }
-  const double L = listed / (double(n) * period), T = touching / (double(n) * period);
+  const double L = listed / (double(n) * count_periods * period),
+               T = touching / (double(n) * count_periods * period);
 
   // Arrays of the bed's sizes, filled from the bed's own pairs and slots,
   // so that the share of touching pairs is the bed's.
