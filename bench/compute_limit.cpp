@@ -173,8 +173,7 @@ void one(int n, int rounds) {
         }
       }
   }
-  const double L = listed / (double(n) * count_periods * period),
-               T = touching / (double(n) * count_periods * period);
+  const double L = listed / (double(n) * count_periods * period), T = touching / (double(n) * count_periods * period);
 
   // Arrays of the bed's sizes, filled from the bed's own pairs and slots,
   // so that the share of touching pairs is the bed's.
