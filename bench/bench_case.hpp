@@ -32,8 +32,8 @@ inline int steps_per_period() {
 }
 
 // The bed settled for 10 time units with the vessel at rest, then vibrated
-// for one period (warm-up).
-inline sim::System settled_bed(int n, int threads) {
+// for warm_periods periods (warm-up).
+inline sim::System settled_bed(int n, int threads, int warm_periods = 1) {
   const sim::Params prm = bench_params(n, threads);
   sim::System s = sim::initial_system(prm, sim::derive(prm));
   s.vessel.vibrating = false;
@@ -41,7 +41,7 @@ inline sim::System settled_bed(int n, int threads) {
   s.t = 0;
   s.vessel.vibrating = true;
   s.forces_current = false;
-  for (int i = 0; i < steps_per_period(); ++i) sim::step(s, sim::Integrator::verlet, dt);
+  for (int i = 0; i < warm_periods * steps_per_period(); ++i) sim::step(s, sim::Integrator::verlet, dt);
   return s;
 }
 

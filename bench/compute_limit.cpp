@@ -2,8 +2,8 @@
 // step, and how far grainflow is from it (docs/performance.md, "The limit").
 //
 // The bench case of grainflow_bench (Gamma = 1.44, b = 1.1, W = 26 N/100,
-// dt = 0.002, verlet) is settled and run for one period, then for
-// warm_periods more, into the state the long bench runs spend their time in:
+// dt = 0.002, verlet) is settled and run for warm_periods periods, into the
+// state the long bench runs spend their time in:
 // at N = 100 the bed takes some 20 periods to reach it, its touching pairs
 // per particle-step rising from 0.59 in the first period to about 1.0
 // (N = 1,000 and 10,000 stay at 0.6-0.7 from the start). Over the next
@@ -152,17 +152,17 @@ double per_call(F&& f) {
 
 volatile double sink;  // keeps the timed results alive
 
-constexpr int warm_periods = 30, count_periods = 10;
+constexpr int warm_periods = 31, count_periods = 10;
 
 void one(int n, int rounds) {
-  sim::System s = bench::settled_bed(n, 1);
+  sim::System s = bench::settled_bed(n, 1, warm_periods);
   const int period = bench::steps_per_period();
-  for (int i = 0; i < warm_periods * period; ++i) sim::step(s, sim::Integrator::verlet, dt);
 
   // L and T over count_periods periods, from the list the steps use.
   double listed = 0, touching = 0;
   const double d2 = s.contact.d * s.contact.d;
-  for (int i = 0; i < count_periods * period; ++i) {
+  const int counted = count_periods * period;
+  for (int i = 0; i < counted; ++i) {
     sim::step(s, sim::Integrator::verlet, dt);
     for (int t = 0; t < s.neighbors.parts(); ++t)
       for (const auto* q : {&s.neighbors.part(t).pairs, &s.neighbors.part(t).straddling}) {
@@ -173,7 +173,7 @@ void one(int n, int rounds) {
         }
       }
   }
-  const double L = listed / (double(n) * count_periods * period), T = touching / (double(n) * count_periods * period);
+  const double L = listed / (double(n) * counted), T = touching / (double(n) * counted);
 
   // Arrays of the bed's sizes, filled from the bed's own pairs and slots,
   // so that the share of touching pairs is the bed's.
