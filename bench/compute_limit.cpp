@@ -197,21 +197,23 @@ void one(int n, int rounds) {
       if (m < nt && rx * rx + ry * ry < d2) {
         pa.xi[std::size_t(m)] = s.p.x[i], pa.xj[std::size_t(m)] = s.p.x[j];
         pa.yi[std::size_t(m)] = s.p.y[i], pa.yj[std::size_t(m)] = s.p.y[j];
-        pa.vxi[std::size_t(m)] = s.p.vx[i], pa.vxj[std::size_t(m)] = s.p.vx[j];
-        pa.vyi[std::size_t(m)] = s.p.vy[i], pa.vyj[std::size_t(m)] = s.p.vy[j];
+        pa.vxi[std::size_t(m)] = s.p.vx()[i], pa.vxj[std::size_t(m)] = s.p.vx()[j];
+        pa.vyi[std::size_t(m)] = s.p.vy()[i], pa.vyj[std::size_t(m)] = s.p.vy()[j];
         ++m;
       }
     }
     for (; m < nt; ++m) pa.xi[std::size_t(m)] = 0.5, pa.xj[std::size_t(m)] = 0.0;  // a touching pair
   }
   SlotArrays sa;
+  // The limit's passes take each component in an array of its own.
+  const Eigen::ArrayXd vx = s.p.vx(), vy = s.p.vy(), ax = s.p.ax(), ay = s.p.ay();
   using Copy = std::pair<std::vector<double>*, const Eigen::ArrayXd*>;
   for (auto [v, src] : std::initializer_list<Copy>{{&sa.x, &s.p.x},
                                                    {&sa.y, &s.p.y},
-                                                   {&sa.vx, &s.p.vx},
-                                                   {&sa.vy, &s.p.vy},
-                                                   {&sa.ax, &s.p.ax},
-                                                   {&sa.ay, &s.p.ay},
+                                                   {&sa.vx, &vx},
+                                                   {&sa.vy, &vy},
+                                                   {&sa.ax, &ax},
+                                                   {&sa.ay, &ay},
                                                    {&sa.xb, &s.p.x},
                                                    {&sa.yb, &s.p.y}})
     v->assign(src->data(), src->data() + n);

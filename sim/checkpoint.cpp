@@ -14,9 +14,13 @@ static_assert(std::endian::native == std::endian::little, "the checkpoint format
 constexpr std::uint64_t magic = 0x33'50'4b'43'57'4f'4c'46;  // "FLOWCKP3"
 
 // The particles' arrays that a checkpoint stores, in for_each_array's order:
-// the doubles. The ids are not stored, as the particles are by id.
+// the doubles, v and a component by component (x, y, vx, vy, ax, ay,
+// radius, as before they were interleaved in memory). The ids are not
+// stored, as the particles are by id.
 template <class A>
-constexpr bool stored = std::is_same_v<std::decay_t<A>, Eigen::ArrayXd>;
+constexpr bool stored =
+    std::is_same_v<std::decay_t<A>, Eigen::ArrayXd> || std::is_same_v<std::decay_t<A>, Particles::Component> ||
+    std::is_same_v<std::decay_t<A>, Particles::ConstComponent>;
 template <class A>
 constexpr bool implied = std::is_same_v<std::decay_t<A>, decltype(Particles::id)>;
 
@@ -29,6 +33,10 @@ class Writer {
   void doubles(const V& v) {
     u64(std::uint64_t(v.size()));
     raw(v.data(), std::size_t(v.size()) * sizeof(double));
+  }
+  void doubles(const Particles::ConstComponent& v) {
+    u64(std::uint64_t(v.size()));
+    for (Eigen::Index k = 0; k < v.size(); ++k) f64(v[k]);
   }
   void field(const FlowField& f) {
     i64(f.columns);
@@ -133,15 +141,27 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
   bool ok = r.u64(m) && m == magic && r.i32(c.period) && r.f64(c.t) && r.i64(c.steps) && r.i64(c.speed_limited_steps) &&
             r.i64(c.neighbor_builds) && r.f64(c.settling_time) && r.f64(c.settling_energy) && r.i64(converged) &&
             r.i64(c.settling_steps) && r.f64(c.surface_height) && r.i32(c.Ybar) && r.i32(c.snapshots);
+  // Read as separate arrays, then put in place once their length, the
+  // particle count, is known (the components need v and a sized).
+  std::vector<Eigen::ArrayXd> arrays;
   for_each_array(
-      [&](const char*, auto& a) {
-        if constexpr (stored<decltype(a)>) ok = ok && r.doubles(a, max_values);
+      [&](const char*, const auto& a) {
+        if constexpr (stored<decltype(a)>) ok = ok && r.doubles(arrays.emplace_back(), max_values);
       },
       c.particles);
+  if (!ok) return std::nullopt;
+  const std::size_t n = std::size_t(arrays.front().size());
+  if (n > std::size_t(INT32_MAX / 2)) return std::nullopt;  // v and a hold 2 n values
+  for (const Eigen::ArrayXd& a : arrays)
+    if (std::size_t(a.size()) != n) return std::nullopt;
+  c.particles = Particles(int(n));
   Particles& p = c.particles;
-  const std::size_t n = std::size_t(p.x.size());
-  p.id.resize(n);
-  std::iota(p.id.begin(), p.id.end(), 0);
+  std::size_t next = 0;
+  for_each_array(
+      [&](const char*, auto&& a) {
+        if constexpr (stored<decltype(a)>) a = arrays[next++];
+      },
+      p);
   std::uint64_t blocks = 0;
   ok = ok && r.field(c.flow_sum, max_values) && r.i32(c.flow_intervals) && r.u64(blocks) &&
        blocks <= std::uint64_t(max_flow_blocks);
@@ -157,9 +177,7 @@ std::optional<Checkpoint> decode(std::span<const std::byte> bytes) {
     if (!r.i32(cell.X) || !r.i32(cell.Y)) return std::nullopt;
   if (!r.f64(c.psi6_settled) || !r.f64(c.psi6_global_settled) || !r.doubles(c.psi6_samples, max_values))
     return std::nullopt;
-  bool consistent = r.done();
-  for_each_array([&](const char*, const auto& a) { consistent = consistent && std::size_t(a.size()) == n; }, p);
-  if (!consistent) return std::nullopt;
+  if (!r.done()) return std::nullopt;
   return c;
 }
 

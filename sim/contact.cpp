@@ -17,7 +17,7 @@ namespace {
 inline std::optional<ContactForce> pair_force(const ContactLaw& c, const Particles& p, int i, int j) {
   const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], d_ij = c.distance(p, i, j);
   if (!ContactLaw::touching(rx * rx + ry * ry, d_ij)) return std::nullopt;
-  return c.pair(rx, ry, d_ij).force(p.vx[i] - p.vx[j], p.vy[i] - p.vy[j]);
+  return c.pair(rx, ry, d_ij).force(p.v[2 * i] - p.v[2 * j], p.v[2 * i + 1] - p.v[2 * j + 1]);
 }
 
 // F_ij added to i and subtracted from j, for the all-pairs reference.
@@ -26,8 +26,8 @@ inline void add_pair(const ContactLaw& c, Particles& p, int i, int j, double& fx
   if (!f) return;
   fxi += f->fx;
   fyi += f->fy;
-  p.ax[j] -= f->fx;
-  p.ay[j] -= f->fy;
+  p.a[2 * j] -= f->fx;
+  p.a[2 * j + 1] -= f->fy;
 }
 
 // The particles' arrays (sim/particles.hpp) and the pair list's slots
@@ -353,14 +353,17 @@ template <bool sized, Isa variant>
     }
     if constexpr (variant == Isa::avx2) springs_avx2<sized>(c, t);
     else springs_avx512<sized>(c, t);
-    // F_ij = s (x_i - x_j) - eta (v_i - v_j), as Contact::force.
+    // F_ij = s (x_i - x_j) - eta (v_i - v_j), as Contact::force, both
+    // components at once: v_i and a_i are one 16-byte vector each
+    // (Particles), so that a pair takes 7 loads and 2 stores instead of 12
+    // and 4 (docs/performance.md, ninth round).
+    const __m128d eta = _mm_set1_pd(c.eta);
     for (std::size_t q = 0; q < t.m; ++q) {
       const std::int32_t i = t.i[q], j = t.j[q];
-      const double fx = t.fx[q] - c.eta * (a.vx[i] - a.vx[j]), fy = t.fy[q] - c.eta * (a.vy[i] - a.vy[j]);
-      a.ax[i] += fx;
-      a.ay[i] += fy;
-      a.ax[j] -= fx;
-      a.ay[j] -= fy;
+      const __m128d dv = _mm_sub_pd(_mm_load_pd(a.v + 2 * i), _mm_load_pd(a.v + 2 * j));
+      const __m128d f = _mm_sub_pd(_mm_setr_pd(t.fx[q], t.fy[q]), _mm_mul_pd(eta, dv));
+      _mm_store_pd(a.a + 2 * i, _mm_add_pd(_mm_load_pd(a.a + 2 * i), f));
+      _mm_store_pd(a.a + 2 * j, _mm_sub_pd(_mm_load_pd(a.a + 2 * j), f));
     }
   }
 }
@@ -394,11 +397,11 @@ void pair_forces_baseline(const ContactLaw& law, const NeighborList::Pairs& pair
       const std::size_t k = b + std::size_t(touching[q]);
       const std::int32_t i = a.pi[k], j = a.pj[k];
       const ContactForce f = c.pair(a.x[i] - a.x[j], a.y[i] - a.y[j], distance<sized>(c, a, i, j))
-                                 .force(a.vx[i] - a.vx[j], a.vy[i] - a.vy[j]);
-      a.ax[i] += f.fx;
-      a.ay[i] += f.fy;
-      a.ax[j] -= f.fx;
-      a.ay[j] -= f.fy;
+                                 .force(a.v[2 * i] - a.v[2 * j], a.v[2 * i + 1] - a.v[2 * j + 1]);
+      a.a[2 * i] += f.fx;
+      a.a[2 * i + 1] += f.fy;
+      a.a[2 * j] -= f.fx;
+      a.a[2 * j + 1] -= f.fy;
     }
   }
 }
@@ -431,8 +434,8 @@ void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, int t, S
     for (std::size_t k = 0; k < own.straddling.size(); ++k) {
       const std::int32_t i = own.straddling.i[k];
       if (const std::optional<ContactForce> f = pair_force(c, p, i, own.straddling.j[k])) {
-        p.ax[i] += f->fx;
-        p.ay[i] += f->fy;
+        p.a[2 * i] += f->fx;
+        p.a[2 * i + 1] += f->fy;
       }
     }
     return;
@@ -443,8 +446,8 @@ void add_straddling_forces(const ContactLaw& c, const NeighborList& nl, int t, S
       const std::int32_t j = q.j[k];
       if (j < own.lo || j >= own.hi) continue;
       if (const std::optional<ContactForce> f = pair_force(c, p, q.i[k], j)) {
-        p.ax[j] -= f->fx;
-        p.ay[j] -= f->fy;
+        p.a[2 * j] -= f->fx;
+        p.a[2 * j + 1] -= f->fy;
       }
     }
   }
@@ -462,8 +465,8 @@ void add_contact_forces_all_pairs(const ContactLaw& c, Particles& p) {
   for (int i = 0; i < p.size(); ++i) {
     double fxi = 0, fyi = 0;
     for (int j = i + 1; j < p.size(); ++j) add_pair(c, p, i, j, fxi, fyi);
-    p.ax[i] += fxi;
-    p.ay[i] += fyi;
+    p.a[2 * i] += fxi;
+    p.a[2 * i + 1] += fyi;
   }
 }
 

@@ -15,78 +15,70 @@ double adaptive_dt(const System& s, double dt_max, double alpha) {
 
 namespace {
 
-// One pass over the slots [lo, hi) per kick and drift. Restrict parameters
-// let the compiler vectorise: no store to x or v changes a. The drifts
-// then set a_i to its start (a0x, a0y; System::start_ay) for the forces at
-// the drifted positions, which need no pass of their own over the slots
-// for it.
-[[gnu::always_inline]] inline void kick_body(double* __restrict vx, double* __restrict vy, const double* __restrict ax,
-                                             const double* __restrict ay, double h, int lo, int hi) {
-  for (int i = lo; i < hi; ++i) {
-    vx[i] += h * ax[i];
-    vy[i] += h * ay[i];
-  }
+// One pass over the slots [lo, hi) per kick and drift, v and a interleaved
+// (Particles). Restrict parameters let the compiler vectorise: no store to
+// x or v changes a. The drifts then set a_i to its start (a0x, a0y;
+// System::start_ay) for the forces at the drifted positions, which need no
+// pass of their own over the slots for it.
+[[gnu::always_inline]] inline void kick_body(double* __restrict v, const double* __restrict a, double h, int lo,
+                                             int hi) {
+  for (int k = 2 * lo; k < 2 * hi; ++k) v[k] += h * a[k];
 }
 
-[[gnu::always_inline]] inline void kick_drift_body(double* __restrict x, double* __restrict y, double* __restrict vx,
-                                                   double* __restrict vy, double* __restrict ax, double* __restrict ay,
-                                                   double h, double dt, double a0x, double a0y, int lo, int hi) {
-  for (int i = lo; i < hi; ++i) {
-    vx[i] += h * ax[i];
-    vy[i] += h * ay[i];
-    x[i] += dt * vx[i];
-    y[i] += dt * vy[i];
-    ax[i] = a0x;
-    ay[i] = a0y;
-  }
+// Slot i's kick, drift and start of a_i, for the two passes below.
+[[gnu::always_inline]] inline void kick_drift_slot(double* __restrict x, double* __restrict y, double* __restrict v,
+                                                   double* __restrict a, double h, double dt, double a0x, double a0y,
+                                                   int i) {
+  const double vx = v[2 * i] + h * a[2 * i], vy = v[2 * i + 1] + h * a[2 * i + 1];
+  v[2 * i] = vx;
+  v[2 * i + 1] = vy;
+  x[i] += dt * vx;
+  y[i] += dt * vy;
+  a[2 * i] = a0x;
+  a[2 * i + 1] = a0y;
+}
+
+[[gnu::always_inline]] inline void kick_drift_body(double* __restrict x, double* __restrict y, double* __restrict v,
+                                                   double* __restrict a, double h, double dt, double a0x, double a0y,
+                                                   int lo, int hi) {
+  for (int i = lo; i < hi; ++i) kick_drift_slot(x, y, v, a, h, dt, a0x, a0y, i);
 }
 
 // The kick and drift, and the first stage of the neighbour list's rebuild
 // test on the drifted positions in the same pass (NeighborList::drift_test):
 // whether a slot is beyond.
 [[gnu::always_inline]] inline bool kick_drift_test_body(double* __restrict x, double* __restrict y,
-                                                        double* __restrict vx, double* __restrict vy,
-                                                        double* __restrict ax, double* __restrict ay, double h,
-                                                        double dt, double a0x, double a0y,
-                                                        const NeighborList::DriftTest& test, int lo, int hi) {
+                                                        double* __restrict v, double* __restrict a, double h, double dt,
+                                                        double a0x, double a0y, const NeighborList::DriftTest& test,
+                                                        int lo, int hi) {
   const double* __restrict xb = test.x_built;
   const double* __restrict yb = test.y_built;
   const double cx = test.cx, cy = test.cy;
   const std::int64_t limit_bits = test.limit_bits;
   std::int64_t beyond = 0;
   for (int i = lo; i < hi; ++i) {
-    vx[i] += h * ax[i];
-    vy[i] += h * ay[i];
-    x[i] += dt * vx[i];
-    y[i] += dt * vy[i];
-    ax[i] = a0x;
-    ay[i] = a0y;
+    kick_drift_slot(x, y, v, a, h, dt, a0x, a0y, i);
     beyond |= beyond_bits(x[i] - xb[i] - cx, y[i] - yb[i] - cy, limit_bits);
   }
   return beyond < 0;
 }
 
 GRAINFLOW_VARIANTS(bool, kick_drift_test_range, kick_drift_test_body,
-                   (double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
-                    double* __restrict ax, double* __restrict ay, double h, double dt, double a0x, double a0y,
-                    const NeighborList::DriftTest& test, int lo, int hi),
-                   (x, y, vx, vy, ax, ay, h, dt, a0x, a0y, test, lo, hi))
+                   (double* __restrict x, double* __restrict y, double* __restrict v, double* __restrict a, double h,
+                    double dt, double a0x, double a0y, const NeighborList::DriftTest& test, int lo, int hi),
+                   (x, y, v, a, h, dt, a0x, a0y, test, lo, hi))
 
 GRAINFLOW_VARIANTS(void, kick_range, kick_body,
-                   (double* __restrict vx, double* __restrict vy, const double* __restrict ax,
-                    const double* __restrict ay, double h, int lo, int hi),
-                   (vx, vy, ax, ay, h, lo, hi))
+                   (double* __restrict v, const double* __restrict a, double h, int lo, int hi), (v, a, h, lo, hi))
 GRAINFLOW_VARIANTS(void, kick_drift_range, kick_drift_body,
-                   (double* __restrict x, double* __restrict y, double* __restrict vx, double* __restrict vy,
-                    double* __restrict ax, double* __restrict ay, double h, double dt, double a0x, double a0y, int lo,
-                    int hi),
-                   (x, y, vx, vy, ax, ay, h, dt, a0x, a0y, lo, hi))
+                   (double* __restrict x, double* __restrict y, double* __restrict v, double* __restrict a, double h,
+                    double dt, double a0x, double a0y, int lo, int hi),
+                   (x, y, v, a, h, dt, a0x, a0y, lo, hi))
 
 void kick_drift(System& s, double h, double dt) {
   Particles& p = s.p;
   s.for_parts([&](int lo, int hi) {
-    kick_drift_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, 0.0,
-                     s.start_ay(), lo, hi);
+    kick_drift_range(p.x.data(), p.y.data(), p.v.data(), p.a.data(), h, dt, 0.0, s.start_ay(), lo, hi);
   });
 }
 
@@ -98,16 +90,15 @@ void kick_drift(System& s, double h, double dt) {
 std::optional<bool> kick_drift_tested(System& s, double h, double dt) {
   Particles& p = s.p;
   NeighborList::DriftTest test;
-  const bool tested = p.size() > 0 && s.neighbors.drift_test(p.size(), p.x[0] + dt * (p.vx[0] + h * p.ax[0]),
-                                                             p.y[0] + dt * (p.vy[0] + h * p.ay[0]), test);
+  const bool tested = p.size() > 0 && s.neighbors.drift_test(p.size(), p.x[0] + dt * (p.v[0] + h * p.a[0]),
+                                                             p.y[0] + dt * (p.v[1] + h * p.a[1]), test);
   if (!tested) {
     kick_drift(s, h, dt);
     return std::nullopt;
   }
   std::atomic<bool> beyond{false};
   s.for_parts([&](int lo, int hi) {
-    if (kick_drift_test_range(p.x.data(), p.y.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, dt, 0.0,
-                              s.start_ay(), test, lo, hi))
+    if (kick_drift_test_range(p.x.data(), p.y.data(), p.v.data(), p.a.data(), h, dt, 0.0, s.start_ay(), test, lo, hi))
       beyond.store(true, std::memory_order_relaxed);
   });
   return beyond.load(std::memory_order_relaxed);
@@ -140,9 +131,7 @@ void step_to(System& s, Integrator integrator, double t_new) {
 
 }  // namespace
 
-void kick(Particles& p, double h, int lo, int hi) {
-  kick_range(p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data(), h, lo, hi);
-}
+void kick(Particles& p, double h, int lo, int hi) { kick_range(p.v.data(), p.a.data(), h, lo, hi); }
 
 void step(System& s, Integrator integrator, double dt) { step_to(s, integrator, s.t + dt); }
 

@@ -197,21 +197,29 @@ void NeighborList::sort_by_id(Particles& p, ThreadPool* pool) {
 // rebuild is left on one thread at large N. The scratch arrays are ones
 // whose content is dead here: x_built_ (set anew after the sort, or
 // invalidated by sort_by_id) and cell_of_ (read only before the
-// permutation), not arrays of their own: 12 bytes per particle less.
+// permutation), not arrays of their own: 12 bytes per particle less. An
+// array is swapped with its permuted scratch; a component of v or a (a
+// view into the interleaved array) takes its values back from it, once
+// every part has been permuted.
 void NeighborList::permute(Particles& p, ThreadPool* pool) {
   const int n = p.size();
   for (int t = 0; t < parts(); ++t)
     std::tie(parts_[std::size_t(t)].lo, parts_[std::size_t(t)].hi) = part_range(n, parts(), t);
   const auto scratches = std::tie(x_built_, cell_of_);
   for_each_array(
-      [&](const char*, auto& a) {
-        auto& scratch = std::get<std::decay_t<decltype(a)>&>(scratches);
+      [&](const char*, auto&& a) {
+        using A = std::decay_t<decltype(a)>;
+        constexpr bool component = std::is_same_v<A, Particles::Component>;
+        auto& scratch = std::get<std::conditional_t<component, Eigen::ArrayXd, A>&>(scratches);
         scratch.resize(n);
-        run_parts(pool, parts(), [&](int t) {
-          for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s)
-            scratch[s] = a[order_[std::size_t(s)]];
-        });
-        a.swap(scratch);
+        const auto each_part = [&](auto&& f) {
+          run_parts(pool, parts(), [&](int t) {
+            for (int s = parts_[std::size_t(t)].lo; s < parts_[std::size_t(t)].hi; ++s) f(s);
+          });
+        };
+        each_part([&](int s) { scratch[s] = a[order_[std::size_t(s)]]; });
+        if constexpr (component) each_part([&](int s) { a[s] = scratch[s]; });
+        else a.swap(scratch);
       },
       p);
 }

@@ -58,12 +58,12 @@ void check_stable(const System& s) {
   const double yb = s.vessel.bottom_y(s.t), d = s.contact.d;
   for (int i = 0; i < p.size(); ++i) {
     const bool finite =
-        std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.vx[i]) && std::isfinite(p.vy[i]);
+        std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.v[2 * i]) && std::isfinite(p.v[2 * i + 1]);
     const bool inside = p.x[i] > -d && p.x[i] < s.vessel.W + d && p.y[i] > yb - d;
     if (!finite || !inside) {
       std::ostringstream m;
       m << "the integration became unstable at t = " << s.t << ": particle " << p.id[std::size_t(i)] << " is at ("
-        << p.x[i] << ", " << p.y[i] << ") with velocity (" << p.vx[i] << ", " << p.vy[i]
+        << p.x[i] << ", " << p.y[i] << ") with velocity (" << p.v[2 * i] << ", " << p.v[2 * i + 1]
         << "); try a smaller dt_max or alpha";
       throw std::runtime_error(m.str());
     }
@@ -97,15 +97,15 @@ Sample sample_of(const System& s) {
 // state a snapshot shows.
 Snapshot snapshot(const System& s, Sample sample, int index, int period, double time) {
   const Particles& p = sample.p;
-  const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
+  const auto vec = [](const auto& a) { return std::vector<double>(a.begin(), a.end()); };
   return {index,
           period,
           time,
           s.vessel.bottom_y(s.t),
           vec(p.x),
           vec(p.y),
-          vec(p.vx),
-          vec(p.vy),
+          vec(p.vx()),
+          vec(p.vy()),
           vec(p.radius),
           sample.order.psi6,
           sample.order.psi6_global,
@@ -264,8 +264,8 @@ System initial_system(const Params& prm, const Derived& d) {
   else deposition_start(prm, d, p);
   std::mt19937_64 rng(prm.seed);
   for (int i = 0; i < prm.particles; ++i) {
-    p.vx[i] = prm.initial_speed * symmetric_unit(rng);
-    p.vy[i] = prm.initial_speed * symmetric_unit(rng);
+    p.v[2 * i] = prm.initial_speed * symmetric_unit(rng);
+    p.v[2 * i + 1] = prm.initial_speed * symmetric_unit(rng);
   }
   System s(std::move(p), ContactLaw{d.k, d.eta, prm.diameter, sized}, Vessel{prm.width, d.b, d.omega0, false},
            WallLaw{d.k, prm.diameter / 2, d.eta_side, d.eta_bottom, sized}, prm.gravity);

@@ -20,50 +20,46 @@ namespace {
 // maximum of the bits read as integers (the same order for doubles >= 0),
 // which GCC vectorises, a maximum of doubles it does not without
 // -ffinite-math-only; baseline x86-64 has no 64-bit integer compare, and
-// takes Eigen's SSE2 maximum of doubles instead. A maximum is exact in any
+// takes Eigen's maximum of doubles instead. A maximum is exact in any
 // order: the variants agree to the bit. A NaN velocity (an unstable step,
 // which run's check_stable reports at the next sample) gives NaN in every
 // variant: the bits' sign is cleared, so that a NaN whose sign bit is set
 // (x86's default NaN is one) stays above +inf instead of below 0, and the
 // baseline's maximum propagates NaN.
 constexpr std::int64_t magnitude = INT64_MAX;  // all bits but the sign
-[[gnu::always_inline]] inline double max_speed2_body(const double* __restrict vx, const double* __restrict vy, int lo,
-                                                     int hi) {
+[[gnu::always_inline]] inline double max_speed2_body(const double* __restrict v, int lo, int hi) {
   std::int64_t m = 0;
-  for (int i = lo; i < hi; ++i) m = std::max(m, std::bit_cast<std::int64_t>(vx[i] * vx[i] + vy[i] * vy[i]) & magnitude);
+  for (int i = lo; i < hi; ++i)
+    m = std::max(m, std::bit_cast<std::int64_t>(v[2 * i] * v[2 * i] + v[2 * i + 1] * v[2 * i + 1]) & magnitude);
   return std::bit_cast<double>(m);
 }
 
 namespace max_speed2_variants {
 double baseline(const Particles& p, int lo, int hi) {
-  return hi > lo
-             ? (p.vx.segment(lo, hi - lo).square() + p.vy.segment(lo, hi - lo).square()).maxCoeff<Eigen::PropagateNaN>()
-             : 0.0;
+  return hi > lo ? (p.vx().segment(lo, hi - lo).square() + p.vy().segment(lo, hi - lo).square())
+                       .maxCoeff<Eigen::PropagateNaN>()
+                 : 0.0;
 }
-[[gnu::target("avx2")]] double avx2(const Particles& p, int lo, int hi) {
-  return max_speed2_body(p.vx.data(), p.vy.data(), lo, hi);
-}
+[[gnu::target("avx2")]] double avx2(const Particles& p, int lo, int hi) { return max_speed2_body(p.v.data(), lo, hi); }
 [[gnu::target(GRAINFLOW_TARGET_AVX512)]] double avx512(const Particles& p, int lo, int hi) {
-  return max_speed2_body(p.vx.data(), p.vy.data(), lo, hi);
+  return max_speed2_body(p.v.data(), lo, hi);
 }
 }  // namespace max_speed2_variants
 
-// a_i = (ax0, ay0) before the forces are added, in one vectorised pass
-// instead of Eigen's setZero (a call to memset) and setConstant (SSE2 in
-// the portable build): ~300 instructions a step at N = 100. ax0 is a
-// parameter, not the literal 0, so that GCC does not turn the loop back
-// into memset.
-[[gnu::always_inline]] inline void start_accelerations_body(double* __restrict ax, double* __restrict ay, double ax0,
-                                                            double ay0, int lo, int hi) {
+// a_i = (ax0, ay0) before the forces are added (a interleaved), in one
+// vectorised pass instead of Eigen's setConstant: ~300 instructions a step
+// at N = 100. ax0 is a parameter, not the literal 0, so that GCC does not
+// turn the loop into memset.
+[[gnu::always_inline]] inline void start_accelerations_body(double* __restrict a, double ax0, double ay0, int lo,
+                                                            int hi) {
   for (int i = lo; i < hi; ++i) {
-    ax[i] = ax0;
-    ay[i] = ay0;
+    a[2 * i] = ax0;
+    a[2 * i + 1] = ay0;
   }
 }
 
 GRAINFLOW_VARIANTS(void, start_accelerations, start_accelerations_body,
-                   (double* __restrict ax, double* __restrict ay, double ax0, double ay0, int lo, int hi),
-                   (ax, ay, ax0, ay0, lo, hi))
+                   (double* __restrict a, double ax0, double ay0, int lo, int hi), (a, ax0, ay0, lo, hi))
 
 }  // namespace
 
@@ -92,7 +88,7 @@ void System::part_forces(int part, const Vessel::Bottom& bottom, const Folded& f
   const NeighborList::Part& own = neighbors.part(part);
   const int lo = own.lo, hi = own.hi;
   const bool unit_mass = mass_diameter == 0;
-  if (!folded.started) start_accelerations(p.ax.data(), p.ay.data(), 0.0, start_ay(), lo, hi);
+  if (!folded.started) start_accelerations(p.a.data(), 0.0, start_ay(), lo, hi);
   add_straddling_forces(contact, neighbors, part, Straddling::from_earlier_parts, p);
   add_contact_forces(contact, neighbors, part, p);
   add_straddling_forces(contact, neighbors, part, Straddling::to_later_parts, p);
@@ -107,8 +103,8 @@ void System::part_forces(int part, const Vessel::Bottom& bottom, const Folded& f
       for (int i = from; i < to; ++i) {
         const double s = mass_diameter / (2 * p.radius[i]);
         const double inverse_mass = s * s;  // 1/m_i = (mass_diameter / d_i)^2
-        p.ax[i] *= inverse_mass;
-        p.ay[i] = p.ay[i] * inverse_mass - gravity;
+        p.a[2 * i] *= inverse_mass;
+        p.a[2 * i + 1] = p.a[2 * i + 1] * inverse_mass - gravity;
       }
     if (folded.kick && !kick_in_walls) kick(p, *folded.kick, from, to);
   };
@@ -153,13 +149,19 @@ Eigen::ArrayXd System::masses() const {
 }
 
 // Sums of blocks of a fixed size, added in the blocks' order: the same bits
-// for any number of threads, which share the blocks out.
+// for any number of threads, which share the blocks out. Each block's
+// v_i^2 are formed in an array of their own (one per thread, kept), so that
+// Eigen sums them in vectors as it did the v_i of separate arrays: the
+// same bits as before v was interleaved.
 double System::kinetic_energy() const {
   constexpr int block = 4096;
   const int n = p.size(), blocks = std::max(1, (n + block - 1) / block);
   const auto block_sum = [&](int b) {
     const int lo = b * block, size = std::min(n, lo + block) - lo;
-    const auto v2 = p.vx.segment(lo, size).square() + p.vy.segment(lo, size).square();
+    thread_local Eigen::ArrayXd v2_of_block;
+    v2_of_block.resize(size);
+    v2_of_block = p.vx().segment(lo, size).square() + p.vy().segment(lo, size).square();
+    const auto& v2 = v2_of_block;
     return 0.5 *
            (mass_diameter == 0 ? v2.sum() : ((2 * p.radius.segment(lo, size) / mass_diameter).square() * v2).sum());
   };

@@ -52,7 +52,7 @@ struct System {
   double t = 0;
   std::int64_t steps = 0;
   std::int64_t speed_limited_steps = 0;  // steps shortened by alpha / max|v|
-  bool forces_current = false;           // whether p.ax, p.ay belong to the present x, v, t
+  bool forces_current = false;           // whether p.a belongs to the present x, v, t
   std::unique_ptr<ThreadPool> pool;      // none for one thread
 
   // dv_i/dt = (sum_j F_ij + F_walls,i) / m_i - g e_y (docs/model.md), at the

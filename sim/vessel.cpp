@@ -36,16 +36,43 @@ Vessel::Bottom Vessel::bottom(double t) const {
 namespace {
 
 // The arrays of the wall pass, which with the end kick writes v as well as
-// a (ParticleArrays reads v only).
+// a (ParticleArrays reads v only); v and a interleaved, as Particles.
 struct WallArrays {
   const double* __restrict x;
   const double* __restrict y;
   const double* __restrict radius;
-  double* __restrict vx;
-  double* __restrict vy;
-  double* __restrict ax;
-  double* __restrict ay;
+  double* __restrict v;
+  double* __restrict a;
 };
+
+// Slots i, ..., i + 3 of an interleaved array (Particles::v, a) as their x
+// and y components, and back.
+struct Pair4 {
+  __m256d x, y;
+};
+[[gnu::target("avx2"), gnu::always_inline]] inline Pair4 load_pair4(const double* v, int i) {
+  const __m256d lo = _mm256_loadu_pd(v + 2 * i), hi = _mm256_loadu_pd(v + 2 * i + 4);  // x0 y0 x1 y1, x2 y2 x3 y3
+  return {_mm256_permute4x64_pd(_mm256_unpacklo_pd(lo, hi), 0xd8),
+          _mm256_permute4x64_pd(_mm256_unpackhi_pd(lo, hi), 0xd8)};
+}
+[[gnu::target("avx2"), gnu::always_inline]] inline void store_pair4(double* v, int i, __m256d x, __m256d y) {
+  const __m256d xs = _mm256_permute4x64_pd(x, 0xd8), ys = _mm256_permute4x64_pd(y, 0xd8);  // x0 x2 x1 x3, y0 y2 y1 y3
+  _mm256_storeu_pd(v + 2 * i, _mm256_unpacklo_pd(xs, ys));
+  _mm256_storeu_pd(v + 2 * i + 4, _mm256_unpackhi_pd(xs, ys));
+}
+struct Pair8 {
+  __m512d x, y;
+};
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Pair8 load_pair8(const double* v, int i) {
+  const __m512d lo = _mm512_loadu_pd(v + 2 * i), hi = _mm512_loadu_pd(v + 2 * i + 8);
+  return {_mm512_permutex2var_pd(lo, _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14), hi),
+          _mm512_permutex2var_pd(lo, _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15), hi)};
+}
+[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline void store_pair8(double* v, int i, __m512d x,
+                                                                                     __m512d y) {
+  _mm512_storeu_pd(v + 2 * i, _mm512_permutex2var_pd(x, _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), y));
+  _mm512_storeu_pd(v + 2 * i + 8, _mm512_permutex2var_pd(x, _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15), y));
+}
 
 // One wall's contacts on the lanes of `on`, added to (ax, ay): Contact's
 // force with len = 1 and the normal (nx, ny), lane by lane in its
@@ -98,19 +125,14 @@ template <bool sized>
               bottom_bits = _mm256_movemask_pd(on_bottom);
     const bool touching = (left_bits | right_bits | bottom_bits) != 0;
     if (!touching && !kick) continue;
-    const __m256d vx = _mm256_loadu_pd(a.vx + i), vy = _mm256_loadu_pd(a.vy + i), dvy = _mm256_sub_pd(vy, vwv);
-    __m256d ax = _mm256_loadu_pd(a.ax + i), ay = _mm256_loadu_pd(a.ay + i);
+    const auto [vx, vy] = load_pair4(a.v, i);
+    const __m256d dvy = _mm256_sub_pd(vy, vwv);
+    auto [ax, ay] = load_pair4(a.a, i);
     if (left_bits) add_wall_avx2(on_left, k, eta_side, ri, left, 1, 0, vx, dvy, ax, ay);
     if (right_bits) add_wall_avx2(on_right, k, eta_side, ri, right, -1, 0, vx, dvy, ax, ay);
     if (bottom_bits) add_wall_avx2(on_bottom, k, eta_bottom, ri, bottom, 0, 1, vx, dvy, ax, ay);
-    if (touching) {
-      _mm256_storeu_pd(a.ax + i, ax);
-      _mm256_storeu_pd(a.ay + i, ay);
-    }
-    if (kick) {
-      _mm256_storeu_pd(a.vx + i, _mm256_add_pd(vx, _mm256_mul_pd(h, ax)));
-      _mm256_storeu_pd(a.vy + i, _mm256_add_pd(vy, _mm256_mul_pd(h, ay)));
-    }
+    if (touching) store_pair4(a.a, i, ax, ay);
+    if (kick) store_pair4(a.v, i, _mm256_add_pd(vx, _mm256_mul_pd(h, ax)), _mm256_add_pd(vy, _mm256_mul_pd(h, ay)));
   }
   return i;
 }
@@ -131,19 +153,14 @@ template <bool sized>
                    on_bottom = _mm512_cmp_pd_mask(bottom, ri, _CMP_LT_OQ);
     const bool touching = (on_left | on_right | on_bottom) != 0;
     if (!touching && !kick) continue;
-    const __m512d vx = _mm512_loadu_pd(a.vx + i), vy = _mm512_loadu_pd(a.vy + i), dvy = _mm512_sub_pd(vy, vwv);
-    __m512d ax = _mm512_loadu_pd(a.ax + i), ay = _mm512_loadu_pd(a.ay + i);
+    const auto [vx, vy] = load_pair8(a.v, i);
+    const __m512d dvy = _mm512_sub_pd(vy, vwv);
+    auto [ax, ay] = load_pair8(a.a, i);
     if (on_left) add_wall_avx512(on_left, k, eta_side, ri, left, 1, 0, vx, dvy, ax, ay);
     if (on_right) add_wall_avx512(on_right, k, eta_side, ri, right, -1, 0, vx, dvy, ax, ay);
     if (on_bottom) add_wall_avx512(on_bottom, k, eta_bottom, ri, bottom, 0, 1, vx, dvy, ax, ay);
-    if (touching) {
-      _mm512_storeu_pd(a.ax + i, ax);
-      _mm512_storeu_pd(a.ay + i, ay);
-    }
-    if (kick) {
-      _mm512_storeu_pd(a.vx + i, _mm512_add_pd(vx, _mm512_mul_pd(h, ax)));
-      _mm512_storeu_pd(a.vy + i, _mm512_add_pd(vy, _mm512_mul_pd(h, ay)));
-    }
+    if (touching) store_pair8(a.a, i, ax, ay);
+    if (kick) store_pair8(a.v, i, _mm512_add_pd(vx, _mm512_mul_pd(h, ax)), _mm512_add_pd(vy, _mm512_mul_pd(h, ay)));
   }
   return i;
 }
@@ -158,7 +175,7 @@ template <bool sized, Isa variant>
                                                std::optional<double> kick, int lo, int hi, Particles& p) {
   const WallLaw w = law;  // a local copy: no store to a or v can change it
   const double W = v.W;
-  const WallArrays a{p.x.data(), p.y.data(), p.radius.data(), p.vx.data(), p.vy.data(), p.ax.data(), p.ay.data()};
+  const WallArrays a{p.x.data(), p.y.data(), p.radius.data(), p.v.data(), p.a.data()};
   int i = lo;
   if constexpr (variant == Isa::avx2) i = walls_avx2<sized>(w, a, W, yb, vw, kick, lo, hi);
   if constexpr (variant == Isa::avx512) i = walls_avx512<sized>(w, a, W, yb, vw, kick, lo, hi);
@@ -166,13 +183,13 @@ template <bool sized, Isa variant>
   // the step before, so the branches are well predicted.
   for (; i < hi; ++i) {
     for_each_wall_contact(w, sized ? a.radius[i] : w.radius, W, yb, a.x[i], a.y[i], [&](const Contact& c) {
-      const ContactForce f = c.force(a.vx[i], a.vy[i] - vw);
-      a.ax[i] += f.fx;
-      a.ay[i] += f.fy;
+      const ContactForce f = c.force(a.v[2 * i], a.v[2 * i + 1] - vw);
+      a.a[2 * i] += f.fx;
+      a.a[2 * i + 1] += f.fy;
     });
     if (kick) {
-      a.vx[i] += *kick * a.ax[i];
-      a.vy[i] += *kick * a.ay[i];
+      a.v[2 * i] += *kick * a.a[2 * i];
+      a.v[2 * i + 1] += *kick * a.a[2 * i + 1];
     }
   }
 }

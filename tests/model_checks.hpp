@@ -41,8 +41,8 @@ inline void reference_accelerations(const sim::System& s, Eigen::ArrayXd& ax, Ei
       const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], r = std::hypot(rx, ry);
       const double d = s.contact.sized ? p.radius[i] + p.radius[j] : s.contact.d;
       if (j == i || r >= d) continue;
-      ax[i] += -k * (r - d) * rx / r - eta * (p.vx[i] - p.vx[j]);
-      ay[i] += -k * (r - d) * ry / r - eta * (p.vy[i] - p.vy[j]);
+      ax[i] += -k * (r - d) * rx / r - eta * (p.vx()[i] - p.vx()[j]);
+      ay[i] += -k * (r - d) * ry / r - eta * (p.vy()[i] - p.vy()[j]);
     }
   if (s.has_walls) {
     const auto [yb, vw] = s.vessel.bottom(s.t);
@@ -56,8 +56,8 @@ inline void reference_accelerations(const sim::System& s, Eigen::ArrayXd& ax, Ei
                    {p.y[i] - yb, 0, 1, s.walls.eta_bottom}};
       for (const auto& w : walls)
         if (w.gap < R) {
-          ax[i] += s.walls.k * (R - w.gap) * w.nx - w.eta * p.vx[i];
-          ay[i] += s.walls.k * (R - w.gap) * w.ny - w.eta * (p.vy[i] - vw);
+          ax[i] += s.walls.k * (R - w.gap) * w.nx - w.eta * p.vx()[i];
+          ay[i] += s.walls.k * (R - w.gap) * w.ny - w.eta * (p.vy()[i] - vw);
         }
     }
   }
@@ -78,7 +78,7 @@ inline Collision head_on(sim::Integrator integrator, const sim::Params& prm) {
   sim::Particles p(2);
   p.x << 10, 12.5 + 0.3 * d.dt_max;
   p.y << 10, 10;
-  p.vx << 0.5, -0.5;
+  p.vx() << 0.5, -0.5;
   sim::System s = free_space(std::move(p), d);
   const double v_before = 1.0;
   auto gap = [&] { return std::hypot(s.p.x[1] - s.p.x[0], s.p.y[1] - s.p.y[0]) - prm.diameter; };
@@ -93,7 +93,7 @@ inline Collision head_on(sim::Integrator integrator, const sim::Params& prm) {
   }
   if (t_out < 0) throw std::runtime_error("head_on: the contact did not end within 5 time units");
   // The particles are apart but may still be sorted in either slot order.
-  const double v_after = std::abs(s.p.vx[1] - s.p.vx[0]);
+  const double v_after = std::abs(s.p.vx()[1] - s.p.vx()[0]);
   return {v_after / v_before, t_out - t_in};
 }
 
@@ -123,8 +123,8 @@ inline double elastic_lattice_drift(int steps) {
   for (int i = 0; i < 36; ++i) {
     p.x[i] = 2.2 * (i % 6);
     p.y[i] = 2.2 * (i / 6);
-    p.vx[i] = u(rng);
-    p.vy[i] = u(rng);
+    p.vx()[i] = u(rng);
+    p.vy()[i] = u(rng);
   }
   sim::System s = free_space(std::move(p), d);
   return energy_drift(s, prm, steps);

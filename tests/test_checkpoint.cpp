@@ -93,7 +93,7 @@ Particles distinct(const std::vector<std::int32_t>& ids) {
   p.id = ids;
   int k = 0;
   for_each_array(
-      [&](const char* name, auto& a) {
+      [&](const char* name, auto&& a) {
         ++k;
         if (std::string_view(name) == "id") return;
         using Index = decltype(a.size());
@@ -133,6 +133,28 @@ TEST_CASE("every array of the particles survives a checkpoint's encode and decod
   CHECK(back->particles == c.particles);
 }
 
+TEST_CASE(
+    "a checkpoint stores x, y, vx, vy, ax, ay and radius as arrays of their own, as before v and a were interleaved") {
+  // The format (FLOWCKP3) is that of checkpoints already in the stores: 13
+  // 8-byte header values, then each array as its length and its values.
+  Checkpoint c;
+  c.particles = distinct(in_id_order(5));
+  c.last_cells.resize(5);
+  const std::vector<std::byte> bytes = encode(c);
+  const Particles& p = c.particles;
+  const std::vector<Eigen::ArrayXd> arrays = {p.x, p.y, p.vx(), p.vy(), p.ax(), p.ay(), p.radius};
+  std::size_t at = 13 * 8;
+  for (const Eigen::ArrayXd& a : arrays) {
+    std::uint64_t n = 0;
+    std::memcpy(&n, bytes.data() + at, sizeof n);
+    REQUIRE(n == 5);
+    Eigen::ArrayXd stored(5);
+    std::memcpy(stored.data(), bytes.data() + at + 8, 5 * sizeof(double));
+    CHECK(same_bits(stored, a));
+    at += 8 + 5 * sizeof(double);
+  }
+}
+
 TEST_CASE("a snapshot holds the particles by id, as the checkpoint of the same sample does") {
   // Snapshots every 3 periods and checkpoints every 5 meet at samples 0 and
   // 15; the snapshot is taken from the slots in cell order, the checkpoint
@@ -143,11 +165,11 @@ TEST_CASE("a snapshot holds the particles by id, as the checkpoint of the same s
     for (const Snapshot& s : r.snapshots)
       if (s.period == c.period) {
         CAPTURE(c.period);
-        const auto vec = [](const Eigen::ArrayXd& a) { return std::vector<double>(a.begin(), a.end()); };
+        const auto vec = [](const auto& a) { return std::vector<double>(a.begin(), a.end()); };
         CHECK(same_bits(s.x, vec(c.particles.x)));
         CHECK(same_bits(s.y, vec(c.particles.y)));
-        CHECK(same_bits(s.vx, vec(c.particles.vx)));
-        CHECK(same_bits(s.vy, vec(c.particles.vy)));
+        CHECK(same_bits(s.vx, vec(c.particles.vx())));
+        CHECK(same_bits(s.vy, vec(c.particles.vy())));
         ++compared;
       }
   CHECK(compared == 2);

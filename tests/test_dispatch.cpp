@@ -58,8 +58,8 @@ System hand_made_bed(bool sized, int threads) {
   for (int i = 0; i < random_disks; ++i) {
     p.x[i] = 20 * u(rng);
     p.y[i] = 30 * u(rng);
-    p.vx[i] = v(rng);
-    p.vy[i] = v(rng);
+    p.vx()[i] = v(rng);
+    p.vy()[i] = v(rng);
     if (sized) p.radius[i] = 0.5 + u(rng);
   }
   for (int h = 0; h < hand_made_pairs; ++h) {
@@ -68,8 +68,8 @@ System hand_made_bed(bool sized, int threads) {
     p.x[i + 1] = kind(h) == coincident ? p.x[i] : p.x[i] + 2;
     if (kind(h) == just_inside) p.x[i + 1] = std::nextafter(p.x[i + 1], 0.0);
     p.y[i] = p.y[i + 1] = 100 + 8 * (h / 4);
-    p.vx[i] = 0.5;
-    p.vx[i + 1] = -0.25;
+    p.vx()[i] = 0.5;
+    p.vx()[i + 1] = -0.25;
   }
   for (int l = 0; l < lonely_rows * lonely_per_row; ++l) {
     const int i = random_disks + 2 * hand_made_pairs + l;
@@ -143,15 +143,14 @@ TEST_CASE("the contact forces have the same bits under every variant, with and w
       // (at r = 0 the damping's); by id, as the list's build sorted the slots.
       for (int h = 0; h < hand_made_pairs; ++h) {
         const auto slot = std::find(base.id.begin(), base.id.end(), random_disks + 2 * h) - base.id.begin();
-        CHECK((base.ax[slot] == 0) == (kind(h) == at_contact_distance));
+        CHECK((base.ax()[slot] == 0) == (kind(h) == at_contact_distance));
       }
       for (Isa v : supported_variants()) {
         const std::string variant = isa_name(v);
         CAPTURE(variant);
         REQUIRE(set_isa(v));
         s.compute_forces();
-        CHECK(std::memcmp(s.p.ax.data(), base.ax.data(), sizeof(double) * std::size_t(base.size())) == 0);
-        CHECK(std::memcmp(s.p.ay.data(), base.ay.data(), sizeof(double) * std::size_t(base.size())) == 0);
+        CHECK(std::memcmp(s.p.a.data(), base.a.data(), sizeof(double) * std::size_t(base.a.size())) == 0);
       }
     }
 }
@@ -176,8 +175,8 @@ TEST_CASE("the wall forces have the same bits under every variant, at exactly r 
         p.radius[s] = r;
         p.x[s] = W / 2;
         p.y[s] = 10;
-        p.vx[s] = 0.3 - 0.01 * s;
-        p.vy[s] = 0.2;
+        p.vx()[s] = 0.3 - 0.01 * s;
+        p.vy()[s] = 0.2;
         switch (Kind(s % kinds)) {
           case at_left: p.x[s] = r; break;
           case inside_left: p.x[s] = std::nextafter(r, 0.0); break;
@@ -196,7 +195,7 @@ TEST_CASE("the wall forces have the same bits under every variant, at exactly r 
       for (int s = lo; s < base.size(); ++s) {
         CAPTURE(s);
         const Kind k = Kind(s % kinds);
-        CHECK((base.ax[s] == 0 && base.ay[s] == 0) == (k == at_left || k == at_right || k == at_bottom));
+        CHECK((base.ax()[s] == 0 && base.ay()[s] == 0) == (k == at_left || k == at_right || k == at_bottom));
       }
       for (Isa v : supported_variants()) {
         const std::string variant = isa_name(v);
@@ -204,8 +203,7 @@ TEST_CASE("the wall forces have the same bits under every variant, at exactly r 
         REQUIRE(set_isa(v));
         Particles q = p;
         add_wall_forces(vessel, law, yb, vw, lo, q.size(), q);
-        CHECK(std::memcmp(q.ax.data(), base.ax.data(), sizeof(double) * std::size_t(q.size())) == 0);
-        CHECK(std::memcmp(q.ay.data(), base.ay.data(), sizeof(double) * std::size_t(q.size())) == 0);
+        CHECK(std::memcmp(q.a.data(), base.a.data(), sizeof(double) * std::size_t(q.a.size())) == 0);
       }
     }
 }
@@ -225,7 +223,7 @@ TEST_CASE("the largest speed is NaN under every variant and thread count once a 
         CHECK(std::isfinite(s.max_speed()));
         for (int slot : {0, s.p.size() - 1}) {
           System t = hand_made_bed(false, threads);
-          t.p.vy[slot] = nan;
+          t.p.vy()[slot] = nan;
           CHECK(std::isnan(t.max_speed()));
         }
       }

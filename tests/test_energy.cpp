@@ -52,8 +52,8 @@ TEST_CASE("elastic particles bouncing in a resting vessel with elastic walls kee
   for (int i = 0; i < 100; ++i) {
     s.p.x[i] = 2 + 2.2 * (i % 11);
     s.p.y[i] = 1.5 + 2.2 * (i / 11);
-    s.p.vx[i] = u(rng);
-    s.p.vy[i] = u(rng);
+    s.p.vx()[i] = u(rng);
+    s.p.vy()[i] = u(rng);
   }
   CHECK(test::energy_drift(s, prm, 100'000) < 1e-3);
 }
@@ -68,7 +68,7 @@ TEST_CASE("a single particle in free fall follows y0 - t^2/2 exactly with verlet
     // Verlet is exact for a constant force; only rounding remains, about
     // one ulp per step over up to 5,000 steps: below 1e-12 relative.
     CHECK(s.p.y[0] == test::relative(100 - t * t / 2, 1e-12));
-    CHECK(s.p.vy[0] == test::relative(-t, 1e-12));
+    CHECK(s.p.vy()[0] == test::relative(-t, 1e-12));
   }
 }
 
@@ -82,5 +82,5 @@ TEST_CASE("a single particle in free fall follows y0 - t^2/2 with euler to first
   // Semi-implicit Euler falls ahead by t dt / 2 for steps of length dt; the
   // adaptive step (alpha / |v| once |v| > 5) only makes them shorter.
   CHECK(std::abs(s.p.y[0] - (100 - t * t / 2)) <= t * d.dt_max / 2 + 1e-9);
-  CHECK(s.p.vy[0] == test::relative(-t, 1e-12));  // exact for a constant force, to rounding
+  CHECK(s.p.vy()[0] == test::relative(-t, 1e-12));  // exact for a constant force, to rounding
 }

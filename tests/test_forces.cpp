@@ -26,7 +26,7 @@ double force_error(sim::System& s) {
   Eigen::ArrayXd ax, ay;
   test::reference_accelerations(s, ax, ay);
   const double scale = std::max({ax.abs().maxCoeff(), ay.abs().maxCoeff(), DBL_MIN});
-  return std::max((s.p.ax - ax).abs().maxCoeff(), (s.p.ay - ay).abs().maxCoeff()) / scale;
+  return std::max((s.p.ax() - ax).abs().maxCoeff(), (s.p.ay() - ay).abs().maxCoeff()) / scale;
 }
 
 // n disks at random in a vessel of width W, about `layers` deep, many of
@@ -40,8 +40,8 @@ sim::System random_bed(int n, double W, std::uint64_t seed, int threads, double 
   for (int i = 0; i < n; ++i) {
     p.x[i] = -0.3 + (W + 0.6) * u(rng);
     p.y[i] = -0.3 + height * u(rng);
-    p.vx[i] = v(rng);
-    p.vy[i] = v(rng);
+    p.vx()[i] = v(rng);
+    p.vy()[i] = v(rng);
   }
   sim::System s(std::move(p), sim::ContactLaw{d.k, d.eta, 2.0}, sim::Vessel{W, 1.1, 1.14, true},
                 sim::WallLaw{d.k, 1.0, 20, d.eta}, 1.0);
@@ -65,8 +65,8 @@ void check_same_state(const sim::System& a, const sim::System& b) {
   CHECK(a.p.id == b.p.id);
   CHECK(same_bits(a.p.x, b.p.x));
   CHECK(same_bits(a.p.y, b.p.y));
-  CHECK(same_bits(a.p.vx, b.p.vx));
-  CHECK(same_bits(a.p.vy, b.p.vy));
+  CHECK(same_bits(a.p.vx(), b.p.vx()));
+  CHECK(same_bits(a.p.vy(), b.p.vy()));
 }
 
 // 400 disks, a short settling, two periods with a snapshot after each.
@@ -154,8 +154,8 @@ TEST_CASE("the forces stay exact while the list is reused, also when the whole b
     for (int i = 0; i < p.size(); ++i) {
       p.x[i] = 2.2 * (i % 20);
       p.y[i] = 2.2 * (i / 20);
-      p.vx[i] = 3 + 0.2 * v(rng);
-      p.vy[i] = -2 + 0.2 * v(rng);
+      p.vx()[i] = 3 + 0.2 * v(rng);
+      p.vy()[i] = -2 + 0.2 * v(rng);
     }
     sim::System s = test::free_space(std::move(p), sim::derive(sim::Params{}));
     s.set_threads(threads);

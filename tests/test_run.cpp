@@ -93,22 +93,22 @@ TEST_CASE("the neighbor list gives the forces of a plain all-pairs loop to 1e-12
     for (int i = 0; i < p.size(); ++i) {
       p.x[i] = pos(rng);
       p.y[i] = pos(rng);
-      p.vx[i] = vel(rng);
-      p.vy[i] = vel(rng);
+      p.vx()[i] = vel(rng);
+      p.vy()[i] = vel(rng);
     }
     NeighborList nl(2.0, 0.4);
     nl.update(p);  // sorts the slots by cell; the reference sees the same slots
     Particles ref = p;
-    p.ax.setZero();
-    p.ay.setZero();
-    ref.ax.setZero();
-    ref.ay.setZero();
+    p.ax().setZero();
+    p.ay().setZero();
+    ref.ax().setZero();
+    ref.ay().setZero();
     add_contact_forces(law, nl, p);
     add_contact_forces_all_pairs(law, ref);
-    const double scale = ref.ax.abs().maxCoeff() + ref.ay.abs().maxCoeff();
+    const double scale = ref.ax().abs().maxCoeff() + ref.ay().abs().maxCoeff();
     CHECK(scale > 0);
-    CHECK((p.ax - ref.ax).abs().maxCoeff() <= 1e-12 * scale);
-    CHECK((p.ay - ref.ay).abs().maxCoeff() <= 1e-12 * scale);
+    CHECK((p.ax() - ref.ax()).abs().maxCoeff() <= 1e-12 * scale);
+    CHECK((p.ay() - ref.ay()).abs().maxCoeff() <= 1e-12 * scale);
   }
 }
 
@@ -122,8 +122,8 @@ TEST_CASE("the cell sort and sort_by_id carry every per-particle array with its 
   Particles p(300);
   int a = 0;
   for_each_array(
-      [&](const char*, auto& v) {
-        if constexpr (std::is_same_v<std::decay_t<decltype(v)>, Eigen::ArrayXd>)
+      [&](const char*, auto&& v) {
+        if constexpr (!std::is_same_v<std::decay_t<decltype(v)>, std::vector<std::int32_t>>)
           for (int s = 0; s < p.size(); ++s) v[s] = a < 2 ? pos(rng) : 1000.0 * a + s;
         ++a;
       },
@@ -223,8 +223,8 @@ TEST_CASE("the wall law run builds takes side and bottom damping and the radius 
     const int slot = int(std::find(s.p.id.begin(), s.p.id.end(), i) - s.p.id.begin());
     s.p.x[slot] = cases[i].x;
     s.p.y[slot] = cases[i].y;
-    s.p.vx[slot] = cases[i].vx;
-    s.p.vy[slot] = cases[i].vy;
+    s.p.vx()[slot] = cases[i].vx;
+    s.p.vy()[slot] = cases[i].vy;
   }
   s.neighbors.invalidate();
   s.compute_forces();
@@ -232,8 +232,8 @@ TEST_CASE("the wall law run builds takes side and bottom damping and the radius 
     const int slot = int(std::find(s.p.id.begin(), s.p.id.end(), i) - s.p.id.begin());
     CAPTURE(i);
     // A handful of operations on numbers of order k: a few ulps.
-    CHECK(s.p.ax[slot] == test::relative(cases[i].ax, 1e-12));
-    CHECK(s.p.ay[slot] == test::relative(cases[i].ay, 1e-12));
+    CHECK(s.p.ax()[slot] == test::relative(cases[i].ax, 1e-12));
+    CHECK(s.p.ay()[slot] == test::relative(cases[i].ay, 1e-12));
   }
 }
 

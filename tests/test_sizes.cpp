@@ -49,8 +49,8 @@ System random_sized_bed(int n, double W, std::uint64_t seed, int threads, bool a
   for (int i = 0; i < n; ++i) {
     p.x[i] = -0.3 + (W + 0.6) * u(rng);
     p.y[i] = -0.3 + height * u(rng);
-    p.vx[i] = v(rng);
-    p.vy[i] = v(rng);
+    p.vx()[i] = v(rng);
+    p.vy()[i] = v(rng);
     p.radius[i] = 0.5 + u(rng);
   }
   System s(std::move(p), ContactLaw{d.k, d.eta, 2.0, true}, Vessel{W, 1.1, 1.14, true},
@@ -74,7 +74,7 @@ test::Collision unequal_head_on(double d_i, double d_j, bool area_mass) {
   p.y << 10, 10;
   // Zero total momentum: v_i m_i + v_j m_j = 0, v_i - v_j = 1.
   const double m_i = area_mass ? std::pow(d_i / 2, 2) : 1, m_j = area_mass ? std::pow(d_j / 2, 2) : 1;
-  p.vx << m_j / (m_i + m_j), -m_i / (m_i + m_j);
+  p.vx() << m_j / (m_i + m_j), -m_i / (m_i + m_j);
   p.radius << d_i / 2, d_j / 2;
   System s(std::move(p), ContactLaw{d.k, d.eta, 2.0, true}, Vessel{1e9, 0, 0, false}, WallLaw{d.k, 1.0, 0, 0, true},
            0.0, /*has_walls=*/false);
@@ -90,7 +90,7 @@ test::Collision unequal_head_on(double d_i, double d_j, bool area_mass) {
     t_prev = s.t;
   }
   REQUIRE(t_out > 0);
-  return {std::abs(s.p.vx[1] - s.p.vx[0]), t_out - t_in};
+  return {std::abs(s.p.vx()[1] - s.p.vx()[0]), t_out - t_in};
 }
 
 // The largest overlap of two disks, or of a disk with a wall or the bottom,
@@ -164,7 +164,7 @@ TEST_CASE("the sized forces equal a plain all-pairs loop to 1e-12, walls and mas
         test::reference_accelerations(s, ax, ay);
         // Relative to the largest acceleration: the sums differ in order only.
         const double scale = std::max({ax.abs().maxCoeff(), ay.abs().maxCoeff(), DBL_MIN});
-        CHECK(std::max((s.p.ax - ax).abs().maxCoeff(), (s.p.ay - ay).abs().maxCoeff()) / scale <= 1e-12);
+        CHECK(std::max((s.p.ax() - ax).abs().maxCoeff(), (s.p.ay() - ay).abs().maxCoeff()) / scale <= 1e-12);
       }
 }
 
@@ -178,7 +178,7 @@ TEST_CASE("the neighbour list of sized disks misses no contact while the bed mov
     s.compute_forces();
     test::reference_accelerations(s, ax, ay);
     const double scale = std::max({ax.abs().maxCoeff(), ay.abs().maxCoeff(), DBL_MIN});
-    CHECK(std::max((s.p.ax - ax).abs().maxCoeff(), (s.p.ay - ay).abs().maxCoeff()) / scale <= 1e-12);
+    CHECK(std::max((s.p.ax() - ax).abs().maxCoeff(), (s.p.ay() - ay).abs().maxCoeff()) / scale <= 1e-12);
   }
 }
 
@@ -251,8 +251,8 @@ TEST_CASE("the velocities of a start do not change when only its sizes or its st
   sized.initial_state = InitialState::random;
   const Derived d = derive(mono);
   const System a = initial_system(mono, d), b = initial_system(sized, derive(sized));
-  CHECK((a.p.vx == b.p.vx).all());
-  CHECK((a.p.vy == b.p.vy).all());
+  CHECK((a.p.vx() == b.p.vx()).all());
+  CHECK((a.p.vy() == b.p.vy()).all());
   CHECK_FALSE((a.p.radius == b.p.radius).all());
 }
 
