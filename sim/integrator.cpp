@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <immintrin.h>
 #include <optional>
 
 namespace grainflow::sim {
@@ -63,10 +64,65 @@ namespace {
   return beyond < 0;
 }
 
-GRAINFLOW_VARIANTS(bool, kick_drift_test_range, kick_drift_test_body,
-                   (double* __restrict x, double* __restrict y, double* __restrict v, double* __restrict a, double h,
-                    double dt, double a0x, double a0y, const NeighborList::DriftTest& test, int lo, int hi),
-                   (x, y, v, a, h, dt, a0x, a0y, test, lo, hi))
+// The same for AVX-512 by hand, 8 slots a turn: GCC's vectorisation of
+// kick_drift_slot forms v + h a twice, once interleaved for the store and
+// once by component for the drift. Here the kick runs on the interleaved
+// vectors and its result is split into vx, vy by two permutations: the same
+// operations on every value (the same bits), 8 fewer a turn.
+[[gnu::target(GRAINFLOW_TARGET_AVX512)]] bool kick_drift_test_avx512(double* __restrict x, double* __restrict y,
+                                                                     double* __restrict v, double* __restrict a,
+                                                                     double h, double dt, double a0x, double a0y,
+                                                                     const NeighborList::DriftTest& test, int lo,
+                                                                     int hi) {
+  const __m512d hv = _mm512_set1_pd(h), dtv = _mm512_set1_pd(dt), cx = _mm512_set1_pd(test.cx),
+                cy = _mm512_set1_pd(test.cy), a0 = _mm512_setr_pd(a0x, a0y, a0x, a0y, a0x, a0y, a0x, a0y);
+  const __m512i even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14), odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15),
+                limit = _mm512_set1_epi64(test.limit_bits);
+  __m512i beyond = _mm512_setzero_si512();
+  int i = lo;
+  for (; i + 8 <= hi; i += 8) {
+    const __m512d v_lo = _mm512_add_pd(_mm512_loadu_pd(v + 2 * i), _mm512_mul_pd(hv, _mm512_loadu_pd(a + 2 * i)));
+    const __m512d v_hi =
+        _mm512_add_pd(_mm512_loadu_pd(v + 2 * i + 8), _mm512_mul_pd(hv, _mm512_loadu_pd(a + 2 * i + 8)));
+    _mm512_storeu_pd(v + 2 * i, v_lo);
+    _mm512_storeu_pd(v + 2 * i + 8, v_hi);
+    _mm512_storeu_pd(a + 2 * i, a0);
+    _mm512_storeu_pd(a + 2 * i + 8, a0);
+    const __m512d vx = _mm512_permutex2var_pd(v_lo, even, v_hi), vy = _mm512_permutex2var_pd(v_lo, odd, v_hi);
+    const __m512d xi = _mm512_add_pd(_mm512_loadu_pd(x + i), _mm512_mul_pd(dtv, vx));
+    const __m512d yi = _mm512_add_pd(_mm512_loadu_pd(y + i), _mm512_mul_pd(dtv, vy));
+    _mm512_storeu_pd(x + i, xi);
+    _mm512_storeu_pd(y + i, yi);
+    const __m512d dx = _mm512_sub_pd(_mm512_sub_pd(xi, _mm512_loadu_pd(test.x_built + i)), cx);
+    const __m512d dy = _mm512_sub_pd(_mm512_sub_pd(yi, _mm512_loadu_pd(test.y_built + i)), cy);
+    const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+    beyond = _mm512_or_si512(beyond, _mm512_sub_epi64(limit, _mm512_castpd_si512(d2)));
+  }
+  std::int64_t rest = 0;
+  for (; i < hi; ++i) {
+    kick_drift_slot(x, y, v, a, h, dt, a0x, a0y, i);
+    rest |= beyond_bits(x[i] - test.x_built[i] - test.cx, y[i] - test.y_built[i] - test.cy, test.limit_bits);
+  }
+  return _mm512_movepi64_mask(beyond) != 0 || rest < 0;  // a sign bit set
+}
+
+// The other two variants (sim/dispatch.hpp), from the plain body.
+bool kick_drift_test_baseline(double* __restrict x, double* __restrict y, double* __restrict v, double* __restrict a,
+                              double h, double dt, double a0x, double a0y, const NeighborList::DriftTest& test, int lo,
+                              int hi) {
+  return kick_drift_test_body(x, y, v, a, h, dt, a0x, a0y, test, lo, hi);
+}
+[[gnu::target("avx2")]] bool kick_drift_test_avx2(double* __restrict x, double* __restrict y, double* __restrict v,
+                                                  double* __restrict a, double h, double dt, double a0x, double a0y,
+                                                  const NeighborList::DriftTest& test, int lo, int hi) {
+  return kick_drift_test_body(x, y, v, a, h, dt, a0x, a0y, test, lo, hi);
+}
+bool kick_drift_test_range(double* __restrict x, double* __restrict y, double* __restrict v, double* __restrict a,
+                           double h, double dt, double a0x, double a0y, const NeighborList::DriftTest& test, int lo,
+                           int hi) {
+  return pick(&kick_drift_test_baseline, &kick_drift_test_avx2, &kick_drift_test_avx512)(x, y, v, a, h, dt, a0x, a0y,
+                                                                                         test, lo, hi);
+}
 
 GRAINFLOW_VARIANTS(void, kick_range, kick_body,
                    (double* __restrict v, const double* __restrict a, double h, int lo, int hi), (v, a, h, lo, hi))

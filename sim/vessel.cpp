@@ -46,7 +46,7 @@ struct WallArrays {
 };
 
 // Slots i, ..., i + 3 of an interleaved array (Particles::v, a) as their x
-// and y components, and back.
+// and y components, and back, for AVX2.
 struct Pair4 {
   __m256d x, y;
 };
@@ -60,18 +60,15 @@ struct Pair4 {
   _mm256_storeu_pd(v + 2 * i, _mm256_unpacklo_pd(xs, ys));
   _mm256_storeu_pd(v + 2 * i + 4, _mm256_unpackhi_pd(xs, ys));
 }
-struct Pair8 {
-  __m512d x, y;
-};
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline Pair8 load_pair8(const double* v, int i) {
-  const __m512d lo = _mm512_loadu_pd(v + 2 * i), hi = _mm512_loadu_pd(v + 2 * i + 8);
-  return {_mm512_permutex2var_pd(lo, _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14), hi),
-          _mm512_permutex2var_pd(lo, _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15), hi)};
-}
-[[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline void store_pair8(double* v, int i, __m512d x,
-                                                                                     __m512d y) {
-  _mm512_storeu_pd(v + 2 * i, _mm512_permutex2var_pd(x, _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), y));
-  _mm512_storeu_pd(v + 2 * i + 8, _mm512_permutex2var_pd(x, _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15), y));
+
+// Bit l of `on` (slot l of 8) on bits 2l and 2l + 1: the lanes of slot l in
+// an interleaved pair of vectors (lanes 0-7 the first, 8-15 the second).
+inline unsigned doubled_bits(unsigned on) {
+  unsigned m = on & 0xffu;
+  m = (m | m << 4) & 0x0f0fu;
+  m = (m | m << 2) & 0x3333u;
+  m = (m | m << 1) & 0x5555u;
+  return m | m << 1;
 }
 
 // One wall's contacts on the lanes of `on`, added to (ax, ay): Contact's
@@ -89,14 +86,20 @@ struct Pair8 {
   ax = _mm256_blendv_pd(ax, _mm256_add_pd(ax, fx), on);
   ay = _mm256_blendv_pd(ay, _mm256_add_pd(ay, fy), on);
 }
+// AVX-512 adds the force to a as it lies in memory, interleaved (a_lo: slots
+// 0-3, a_hi: 4-7): the force's components are interleaved instead, two
+// permutations per wall touched rather than four for a's load and store.
 [[gnu::target(GRAINFLOW_TARGET_AVX512), gnu::always_inline]] inline void add_wall_avx512(
     __mmask8 on, __m512d k, __m512d eta, __m512d ri, __m512d dist, double nx, double ny, __m512d dvx, __m512d dvy,
-    __m512d& ax, __m512d& ay) {
+    __m512d& a_lo, __m512d& a_hi) {
   const __m512d s = _mm512_mul_pd(k, _mm512_sub_pd(ri, dist));
   const __m512d fx = _mm512_sub_pd(_mm512_mul_pd(s, _mm512_set1_pd(nx)), _mm512_mul_pd(eta, dvx));
   const __m512d fy = _mm512_sub_pd(_mm512_mul_pd(s, _mm512_set1_pd(ny)), _mm512_mul_pd(eta, dvy));
-  ax = _mm512_mask_add_pd(ax, on, ax, fx);
-  ay = _mm512_mask_add_pd(ay, on, ay, fy);
+  const unsigned lanes = doubled_bits(on);
+  a_lo = _mm512_mask_add_pd(a_lo, __mmask8(lanes), a_lo,
+                            _mm512_permutex2var_pd(fx, _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), fy));
+  a_hi = _mm512_mask_add_pd(a_hi, __mmask8(lanes >> 8), a_hi,
+                            _mm512_permutex2var_pd(fx, _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15), fy));
 }
 
 // The wall pass 4 (AVX2) or 8 (AVX-512) slots at a time: the three walls'
@@ -107,7 +110,9 @@ struct Pair8 {
 // order. The branches are per wall and block: the bottom's is nearly
 // always taken, the sides' nearly never. With `kick`, each block's v is
 // kicked once its a is in. Returns the first slot not done; the scalar
-// loop does the rest.
+// loop does the rest. AVX2 takes v and a apart into components and puts
+// them back (load_pair4, store_pair4); AVX-512 keeps them interleaved, and
+// takes v apart only for the damping of a block that touches a wall.
 template <bool sized>
 [[gnu::target("avx2")]] int walls_avx2(const WallLaw& w, const WallArrays& a, double W, double yb, double vw,
                                        std::optional<double> kick, int lo, int hi) {
@@ -153,14 +158,22 @@ template <bool sized>
                    on_bottom = _mm512_cmp_pd_mask(bottom, ri, _CMP_LT_OQ);
     const bool touching = (on_left | on_right | on_bottom) != 0;
     if (!touching && !kick) continue;
-    const auto [vx, vy] = load_pair8(a.v, i);
-    const __m512d dvy = _mm512_sub_pd(vy, vwv);
-    auto [ax, ay] = load_pair8(a.a, i);
-    if (on_left) add_wall_avx512(on_left, k, eta_side, ri, left, 1, 0, vx, dvy, ax, ay);
-    if (on_right) add_wall_avx512(on_right, k, eta_side, ri, right, -1, 0, vx, dvy, ax, ay);
-    if (on_bottom) add_wall_avx512(on_bottom, k, eta_bottom, ri, bottom, 0, 1, vx, dvy, ax, ay);
-    if (touching) store_pair8(a.a, i, ax, ay);
-    if (kick) store_pair8(a.v, i, _mm512_add_pd(vx, _mm512_mul_pd(h, ax)), _mm512_add_pd(vy, _mm512_mul_pd(h, ay)));
+    const __m512d v_lo = _mm512_loadu_pd(a.v + 2 * i), v_hi = _mm512_loadu_pd(a.v + 2 * i + 8);
+    __m512d a_lo = _mm512_loadu_pd(a.a + 2 * i), a_hi = _mm512_loadu_pd(a.a + 2 * i + 8);
+    if (touching) {
+      const __m512d vx = _mm512_permutex2var_pd(v_lo, _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14), v_hi);
+      const __m512d vy = _mm512_permutex2var_pd(v_lo, _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15), v_hi);
+      const __m512d dvy = _mm512_sub_pd(vy, vwv);
+      if (on_left) add_wall_avx512(on_left, k, eta_side, ri, left, 1, 0, vx, dvy, a_lo, a_hi);
+      if (on_right) add_wall_avx512(on_right, k, eta_side, ri, right, -1, 0, vx, dvy, a_lo, a_hi);
+      if (on_bottom) add_wall_avx512(on_bottom, k, eta_bottom, ri, bottom, 0, 1, vx, dvy, a_lo, a_hi);
+      _mm512_storeu_pd(a.a + 2 * i, a_lo);
+      _mm512_storeu_pd(a.a + 2 * i + 8, a_hi);
+    }
+    if (kick) {
+      _mm512_storeu_pd(a.v + 2 * i, _mm512_add_pd(v_lo, _mm512_mul_pd(h, a_lo)));
+      _mm512_storeu_pd(a.v + 2 * i + 8, _mm512_add_pd(v_hi, _mm512_mul_pd(h, a_hi)));
+    }
   }
   return i;
 }
