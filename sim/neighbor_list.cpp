@@ -15,6 +15,7 @@ namespace {
 
 // The entries of part q's slots.
 auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
+auto slots(Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
 
 // Whether |D_i - c|^2 > limit for a slot i in [lo, hi), D_i = (x_i - xb_i,
 // y_i - yb_i): an OR of beyond_bits.
@@ -103,10 +104,19 @@ bool NeighborList::drift_test(int n, double x0, double y0, DriftTest& out) const
 bool NeighborList::update(Particles& p, ThreadPool* pool, std::optional<bool> beyond_first) {
   if (!needs_rebuild(p, pool, beyond_first)) return false;
   sort_by_cell(p, pool);
-  run_parts(pool, parts(), [&](int t) { build(p, t); });
+  // Each part copies its own slots' positions at the build. Copied on the
+  // calling thread, the other parts read theirs from that thread's cache in
+  // every step's rebuild test: the 2-thread rate at N = 100,000 was 3.24e8
+  // instead of 3.35e8 (docs/performance.md, tenth round).
+  x_built_.resize(p.size());
+  y_built_.resize(p.size());
+  run_parts(pool, parts(), [&](int t) {
+    build(p, t);
+    const Part& q = parts_[std::size_t(t)];
+    slots(x_built_, q) = slots(p.x, q);
+    slots(y_built_, q) = slots(p.y, q);
+  });
   find_unshared();
-  x_built_ = p.x;
-  y_built_ = p.y;
   shift_x_ = shift_y_ = 0;
   ++builds_;
   return true;
