@@ -13,9 +13,11 @@ namespace grainflow::sim {
 
 namespace {
 
-// The entries of part q's slots.
-auto slots(const Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
-auto slots(Eigen::ArrayXd& a, const NeighborList::Part& q) { return a.segment(q.lo, q.hi - q.lo); }
+// The entries of part q's slots (of a const array, or to be written).
+template <class Array>
+auto slots(Array& a, const NeighborList::Part& q) {
+  return a.segment(q.lo, q.hi - q.lo);
+}
 
 // Whether |D_i - c|^2 > limit for a slot i in [lo, hi), D_i = (x_i - xb_i,
 // y_i - yb_i): an OR of beyond_bits.
