@@ -342,8 +342,8 @@ std::optional<ParamValue> value_of(const Params& p, std::string_view name) {
         e->field);
   auto v = numeric(p, e->field);
   if (!v) return std::nullopt;
-  if (e->type == ParamType::integer) return ParamValue{std::int64_t(*v)};
-  return ParamValue{*v};
+  if (e->type == ParamType::integer) return std::int64_t(*v);
+  return *v;
 }
 
 namespace {
