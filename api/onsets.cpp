@@ -75,10 +75,15 @@ struct Spec {
 };
 
 // One run of the study: base with this Gamma and seed, measuring `length`
-// times base's periods. nullopt and errors (named as in base, or
-// gamma_field for Gamma) when the parameters are bad.
-std::optional<Job> child_job(const json& base, double gamma, int seed, int length, std::int64_t now,
-                             std::vector<sim::FieldError>& errors, const std::string& gamma_field) {
+// times base's periods, and its parameters with their defaults (those of
+// the job's params_json), for the server's limits. nullopt and errors (named
+// as in base, or gamma_field for Gamma) when the parameters are bad.
+struct Child {
+  Job job;
+  sim::Params params;
+};
+std::optional<Child> child_job(const json& base, double gamma, int seed, int length, std::int64_t now,
+                               std::vector<sim::FieldError>& errors, const std::string& gamma_field) {
   json p = base;
   p["gamma"] = gamma;
   p["seed"] = seed;
@@ -90,7 +95,8 @@ std::optional<Job> child_job(const json& base, double gamma, int seed, int lengt
     sim::merge_errors(errors, parsed.errors);
     return std::nullopt;
   }
-  return queued_job(sim::with_defaults(parsed.params), now);
+  const sim::Params params = sim::with_defaults(parsed.params);
+  return Child{queued_job(params, now), params};
 }
 
 // An integer member in [lo, hi], or its default when absent.
@@ -205,8 +211,8 @@ int advance_one(store::JobStore& store, const std::string& id) {
       if (auto it = points.find(p.gamma); it != points.end())
         for (const Job* j : it->second) seed = std::max(seed, json::parse(j->params_json).value("seed", 0));
       for (int k = 0; k < p.runs; ++k)
-        if (auto job = child_job(spec.base, p.gamma, seed + 1 + k, p.length, now, errors, "gamma"))
-          round.children.push_back(std::move(*job));
+        if (auto child = child_job(spec.base, p.gamma, seed + 1 + k, p.length, now, errors, "gamma"))
+          round.children.push_back(std::move(child->job));
     }
     entry["next"] = next;
     if (!errors.empty()) {
@@ -332,19 +338,21 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
   if (!errors.empty()) return Reply::of(validation_failed(errors));
 
   std::vector<Job> children;
+  std::vector<sim::Params> children_params;
   const std::int64_t now = now_ms();
   const std::vector<double> grid = sim::coarse_grid(spec.from, spec.to, spec.points);
   for (std::size_t i = 0; i < grid.size(); ++i)
     for (int seed = 1; seed <= spec.seeds; ++seed) {
       // A Gamma inside the range is bad only when an end is: named by the lower one.
       const std::string field = i + 1 == grid.size() ? "gamma.to" : "gamma.from";
-      if (auto job = child_job(spec.base, grid[i], seed, 1, now, errors, field)) children.push_back(std::move(*job));
+      if (auto child = child_job(spec.base, grid[i], seed, 1, now, errors, field)) {
+        children.push_back(std::move(child->job));
+        children_params.push_back(child->params);
+      }
     }
   if (!errors.empty()) return Reply::of(validation_failed(errors));
-  for (const Job& child : children)
-    if (auto problem =
-            check_limits(limits_, sim::with_defaults(params_from_json(json::parse(child.params_json)).params)))
-      return Reply::of(*problem);
+  for (const sim::Params& params : children_params)
+    if (auto problem = check_limits(limits_, params)) return Reply::of(*problem);
 
   // The spec as understood, defaults filled in: what a reader needs to repeat it.
   spec.base = json::parse(children.front().params_json);
@@ -355,8 +363,7 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
     for (double g : {grid.front(), grid.back()}) {
       std::vector<sim::FieldError> ignored;
       const auto run = child_job(spec.base, g, 1, length, now, ignored, "gamma");
-      if (!run || check_limits(limits_, sim::with_defaults(params_from_json(json::parse(run->params_json)).params)))
-        return false;
+      if (!run || check_limits(limits_, run->params)) return false;
     }
     return true;
   };
