@@ -13,13 +13,22 @@
 //   T x the force (21 flops, one sqrt and one division among them, and the
 //       four additions into a_i and a_j),
 //   1 x the per-slot passes (kick and drift, kick, the rebuild test, max|v|,
-//       gravity: 22 flops).
+//       gravity: 22 flops),
+//   1 x the wall tests (left = x, right = W - x, bottom = y - y_b, each
+//       against the radius: 2 flops),
+//   C x a wall's force, C the wall contacts per particle-step (Contact's
+//       force with len = 1: 11 flops, the two additions into a_i among
+//       them),
+//   1 / N x the drive, y_b and v_b from one sincos (Vessel::bottom).
 // The same arithmetic is then timed on contiguous arrays (no indices, no
-// gathers, no scatter), compiled for the widest instruction set of the CPU
-// (sim/dispatch.hpp), over arrays of the size of the bed's: its rate
-//   1 / (L t_test + T t_force + t_slot)
+// gathers, no scatter, every wall's force on contacts in a row), compiled
+// for the widest instruction set of the CPU (sim/dispatch.hpp), over arrays
+// of the size of the bed's: its rate
+//   1 / (L t_test + T t_force + t_slot + t_wall_test + C t_wall + t_drive / N)
 // is the compute limit, the rate of a step whose loads and stores were free
-// of indexing and whose arithmetic was fully vectorised. The program also
+// of indexing and whose arithmetic was fully vectorised. The rate without
+// the walls and the drive, 1 / (L t_test + T t_force + t_slot), the limit
+// of the rounds before the eleventh, is printed too. The program also
 // times grainflow's own steps in the same process, right after, from the
 // same state, and prints
 // the bytes per particle-step grainflow's loops move. Times are the
@@ -122,6 +131,41 @@ GRAINFLOW_VARIANTS(double, slot_pass, slot_body,
                     const double* __restrict yb, double h, double g, int n),
                    (x, y, vx, vy, ax, ay, xb, yb, h, g, n))
 
+// The wall tests of n slots: how many wall contacts (for_each_wall_contact's
+// tests, sim/vessel.cpp).
+[[gnu::always_inline]] inline std::int64_t wall_test_body(const double* __restrict x, const double* __restrict y,
+                                                          double W, double yb, double r, int n) {
+  std::int64_t contacts = 0;
+  for (int i = 0; i < n; ++i) {
+    const double left = x[i], right = W - x[i], bottom = y[i] - yb;
+    contacts += std::int64_t(left < r) + std::int64_t(right < r) + std::int64_t(bottom < r);
+  }
+  return contacts;
+}
+GRAINFLOW_VARIANTS(std::int64_t, wall_tests, wall_test_body,
+                   (const double* __restrict x, const double* __restrict y, double W, double yb, double r, int n),
+                   (x, y, W, yb, r, n))
+
+// The force of n wall contacts (Contact with len = 1, as the wall pass),
+// each at its distance from the wall along the normal (nx, ny), added to
+// a_i.
+struct WallArrays {
+  std::vector<double> dist, nx, ny, eta, vx, vy, ax, ay;
+};
+#define GRAINFLOW_WALL_PARAMS                                                                                     \
+  (const double* __restrict dist, const double* __restrict nx, const double* __restrict ny,                       \
+   const double* __restrict eta, const double* __restrict vx, const double* __restrict vy, double* __restrict ax, \
+   double* __restrict ay, double k, double r, double vw, int n)
+[[gnu::always_inline]] inline void wall_force_body GRAINFLOW_WALL_PARAMS {
+  for (int m = 0; m < n; ++m) {
+    const double s = k * (r - dist[m]);
+    ax[m] += s * nx[m] - eta[m] * vx[m];
+    ay[m] += s * ny[m] - eta[m] * (vy[m] - vw);
+  }
+}
+GRAINFLOW_VARIANTS(void, wall_forces, wall_force_body, GRAINFLOW_WALL_PARAMS,
+                   (dist, nx, ny, eta, vx, vy, ax, ay, k, r, vw, n))
+
 // CPU seconds of this thread: on a shared machine the wall time also counts
 // the time spent waiting for a core.
 double cpu_now() {
@@ -158,8 +202,9 @@ void one(int n, int rounds) {
   sim::System s = bench::settled_bed(n, 1, warm_periods);
   const int period = bench::steps_per_period();
 
-  // L and T over count_periods periods, from the list the steps use.
-  double listed = 0, touching = 0;
+  // L, T and C over count_periods periods, from the list the steps use.
+  double listed = 0, touching = 0, wall_contacts = 0;
+  const double W = s.vessel.W, r_wall = s.walls.radius;
   const double d2 = s.contact.d * s.contact.d;
   const int counted = count_periods * period;
   for (int i = 0; i < counted; ++i) {
@@ -172,8 +217,12 @@ void one(int n, int rounds) {
           touching += rx * rx + ry * ry < d2;
         }
       }
+    const double yb = s.vessel.bottom_y(s.t);
+    for (int k = 0; k < n; ++k)
+      wall_contacts += double(s.p.x[k] < r_wall) + double(W - s.p.x[k] < r_wall) + double(s.p.y[k] - yb < r_wall);
   }
-  const double L = listed / (double(n) * counted), T = touching / (double(n) * counted);
+  const double L = listed / (double(n) * counted), T = touching / (double(n) * counted),
+               C = wall_contacts / (double(n) * counted);
 
   // Arrays of the bed's sizes, filled from the bed's own pairs and slots,
   // so that the share of touching pairs is the bed's.
@@ -218,9 +267,34 @@ void one(int n, int rounds) {
                                                    {&sa.yb, &s.p.y}})
     v->assign(src->data(), src->data() + n);
 
-  std::printf("%7d %6s %6.2f %6.2f", n, sim::isa_name(sim::isa()), L, T);
+  // The wall contacts of the bed's last state, repeated to C n of them.
+  const int nc = std::max(1, int(std::lround(C * n)));
+  WallArrays wa;
+  {
+    const double yb = s.vessel.bottom_y(s.t);
+    struct Touch {
+      double dist, nx, ny, eta;
+      int slot;
+    };
+    std::vector<Touch> touches;
+    for (int k = 0; k < n; ++k) {
+      if (s.p.x[k] < r_wall) touches.push_back({s.p.x[k], 1, 0, s.walls.eta_side, k});
+      if (W - s.p.x[k] < r_wall) touches.push_back({W - s.p.x[k], -1, 0, s.walls.eta_side, k});
+      if (s.p.y[k] - yb < r_wall) touches.push_back({s.p.y[k] - yb, 0, 1, s.walls.eta_bottom, k});
+    }
+    if (touches.empty()) touches.push_back({0.5 * r_wall, 0, 1, s.walls.eta_bottom, 0});
+    for (auto* v : {&wa.dist, &wa.nx, &wa.ny, &wa.eta, &wa.vx, &wa.vy, &wa.ax, &wa.ay}) v->assign(std::size_t(nc), 0.0);
+    for (int m = 0; m < nc; ++m) {
+      const Touch& c = touches[std::size_t(m) % touches.size()];
+      wa.dist[std::size_t(m)] = c.dist, wa.nx[std::size_t(m)] = c.nx, wa.ny[std::size_t(m)] = c.ny;
+      wa.eta[std::size_t(m)] = c.eta;
+      wa.vx[std::size_t(m)] = s.p.vx()[c.slot], wa.vy[std::size_t(m)] = s.p.vy()[c.slot];
+    }
+  }
+
+  std::printf("%7d %6s %6.2f %6.2f %6.3f", n, sim::isa_name(sim::isa()), L, T, C);
   const double k = s.contact.k, eta = s.contact.eta, d = s.contact.d;
-  std::vector<double> limit, ours, test_ns, force_ns, slot_ns;
+  std::vector<double> limit, pairs_limit, ours, test_ns, force_ns, slot_ns, wall_ns, drive_ns;
   for (int r = 0; r < rounds; ++r) {
     const double t_test =
         per_call([&] { sink = double(test_pairs(xi.data(), xj.data(), yi.data(), yj.data(), d2, nl)); });
@@ -232,10 +306,25 @@ void one(int n, int rounds) {
       sink = slot_pass(sa.x.data(), sa.y.data(), sa.vx.data(), sa.vy.data(), sa.ax.data(), sa.ay.data(), sa.xb.data(),
                        sa.yb.data(), 1e-12, 0.0, n);
     });
-    limit.push_back(n / (t_test + t_force + t_slot));
+    const double t_wall_test =
+        per_call([&] { sink = double(wall_tests(sa.x.data(), sa.y.data(), W, 0.3 * r_wall, r_wall, n)); });
+    const double t_wall = per_call([&] {
+      wall_forces(wa.dist.data(), wa.nx.data(), wa.ny.data(), wa.eta.data(), wa.vx.data(), wa.vy.data(), wa.ax.data(),
+                  wa.ay.data(), s.walls.k, r_wall, 0.1, nc);
+    });
+    // A new time for every call, as every step has.
+    double t_drive_at = s.t;
+    const double t_drive = per_call([&] {
+      t_drive_at += dt;
+      sink = s.vessel.bottom(t_drive_at).y;
+    });
+    pairs_limit.push_back(n / (t_test + t_force + t_slot));
+    limit.push_back(n / (t_test + t_force + t_slot + t_wall_test + t_wall + t_drive));
     test_ns.push_back(1e9 * t_test / n);
     force_ns.push_back(1e9 * t_force / n);
     slot_ns.push_back(1e9 * t_slot / n);
+    wall_ns.push_back(1e9 * (t_wall_test + t_wall) / n);
+    drive_ns.push_back(1e9 * t_drive / n);
     const int steps = std::max(period, int(2e7 / n));
     const double t0 = cpu_now();
     for (int i = 0; i < steps; ++i) sim::step(s, sim::Integrator::verlet, dt);
@@ -245,16 +334,19 @@ void one(int n, int rounds) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
-  const double lim = median(limit), got = median(ours);
-  // Flops per particle-step; bytes that grainflow's loops load and store
-  // (sim/contact.cpp, the touching lanes only: 8 B of indices and 32 B of
-  // positions per listed pair; per touching pair 24 B of slots and
-  // differences picked, 16 B read and 16 B written by the springs, 8 + 16 B
-  // of picked slots and springs, 32 B of velocities and 32 B of a_i, a_j
-  // read, and 32 B written by the scatter; the slot passes 224 B).
-  const double flops = 5 * L + 21 * T + 22, bytes = 40 * L + 176 * T + 224;
-  std::printf(" %7.1f %7.0f %7.2f %7.2f %7.2f %11.3g %11.3g %7.2f %11.3g\n", flops, bytes, median(test_ns),
-              median(force_ns), median(slot_ns), lim, got, lim / got, lim * flops);
+  const double lim = median(limit), got = median(ours), pairs_lim = median(pairs_limit);
+  // Flops per particle-step (the drive's sincos not counted); bytes that
+  // grainflow's loops load and store (sim/contact.cpp, the touching lanes
+  // only: 8 B of indices and 32 B of positions per listed pair; per touching
+  // pair 24 B of slots and differences picked, 16 B read and 16 B written
+  // by the springs, 8 + 16 B of picked slots and springs, 32 B of
+  // velocities and 32 B of a_i, a_j read, and 32 B written by the scatter;
+  // the slot passes 224 B; the wall tests 16 B of positions per slot, and
+  // 48 B of v_i and a_i read and a_i written per wall contact).
+  const double flops = 5 * L + 21 * T + 22 + 2 + 11 * C, bytes = 40 * L + 176 * T + 224 + 16 + 48 * C;
+  std::printf(" %7.1f %7.0f %7.2f %7.2f %7.2f %7.2f %7.2f %11.3g %11.3g %11.3g %7.2f %7.2f %11.3g\n", flops, bytes,
+              median(test_ns), median(force_ns), median(slot_ns), median(wall_ns), median(drive_ns), pairs_lim, lim,
+              got, pairs_lim / got, lim / got, lim * flops);
   std::fflush(stdout);
 }
 
@@ -280,11 +372,12 @@ int main(int argc, char** argv) {
     }
   }
   std::printf(
-      "# L, T: listed and touching pairs per particle-step; limit: particle-steps/s of the same arithmetic\n"
-      "# on contiguous arrays (ns-*: its parts per particle-step); grainflow: its steps in the same process,\n"
-      "# per CPU second; median of %d rounds\n",
+      "# L, T: listed and touching pairs per particle-step, C: wall contacts; limit: particle-steps/s of the\n"
+      "# same arithmetic on contiguous arrays (ns-*: its parts per particle-step), pairs-lim: without the\n"
+      "# walls and the drive; grainflow: its steps in the same process, per CPU second; median of %d rounds\n",
       rounds);
-  std::printf("%7s %6s %6s %6s %7s %7s %7s %7s %7s %11s %11s %7s %11s\n", "N", "isa", "L", "T", "flops", "bytes",
-              "ns-test", "ns-force", "ns-slot", "limit", "grainflow", "ratio", "flop/s@lim");
+  std::printf("%7s %6s %6s %6s %6s %7s %7s %7s %7s %7s %7s %7s %11s %11s %11s %7s %7s %11s\n", "N", "isa", "L", "T",
+              "C", "flops", "bytes", "ns-test", "ns-force", "ns-slot", "ns-wall", "ns-drive", "pairs-lim", "limit",
+              "grainflow", "ratio-p", "ratio", "flop/s@lim");
   for (int n : ns) one(n, rounds);
 }
