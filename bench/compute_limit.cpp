@@ -148,7 +148,8 @@ GRAINFLOW_VARIANTS(std::int64_t, wall_tests, wall_test_body,
 
 // The force of n wall contacts (Contact with len = 1, as the wall pass),
 // each at its distance from the wall along the normal (nx, ny), added to
-// a_i.
+// a_i. The normals and eta come from arrays, where the wall pass has
+// constants for each wall: 4 loads a contact more, which the limit pays.
 struct WallArrays {
   std::vector<double> dist, nx, ny, eta, vx, vy, ax, ay;
 };
@@ -316,7 +317,8 @@ void one(int n, int rounds) {
     double t_drive_at = s.t;
     const double t_drive = per_call([&] {
       t_drive_at += dt;
-      sink = s.vessel.bottom(t_drive_at).y;
+      const sim::Vessel::Bottom b = s.vessel.bottom(t_drive_at);
+      sink = b.y + b.v;
     });
     pairs_limit.push_back(n / (t_test + t_force + t_slot));
     limit.push_back(n / (t_test + t_force + t_slot + t_wall_test + t_wall + t_drive));
@@ -341,9 +343,11 @@ void one(int n, int rounds) {
   // pair 24 B of slots and differences picked, 16 B read and 16 B written
   // by the springs, 8 + 16 B of picked slots and springs, 32 B of
   // velocities and 32 B of a_i, a_j read, and 32 B written by the scatter;
-  // the slot passes 224 B; the wall tests 16 B of positions per slot, and
-  // 48 B of v_i and a_i read and a_i written per wall contact).
-  const double flops = 5 * L + 21 * T + 22 + 2 + 11 * C, bytes = 40 * L + 176 * T + 224 + 16 + 48 * C;
+  // the slot passes 224 B, with the end kick's loads of v_i and a_i that
+  // the wall pass makes; the wall tests 16 B of positions per slot, and
+  // the store of a_i per wall contact, 16 B, an upper bound: the wall pass
+  // stores a block of 4 or 8 slots once for all its contacts).
+  const double flops = 5 * L + 21 * T + 22 + 2 + 11 * C, bytes = 40 * L + 176 * T + 224 + 16 + 16 * C;
   std::printf(" %7.1f %7.0f %7.2f %7.2f %7.2f %7.2f %7.2f %11.3g %11.3g %11.3g %7.2f %7.2f %11.3g\n", flops, bytes,
               median(test_ns), median(force_ns), median(slot_ns), median(wall_ns), median(drive_ns), pairs_lim, lim,
               got, pairs_lim / got, lim / got, lim * flops);
