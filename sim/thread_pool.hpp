@@ -49,7 +49,11 @@ class ThreadPool {
 };
 
 // The slots [lo, hi) of part t when n slots are split into `parts` parts.
+// One part, the usual case, without the two 64-bit divisions: for_parts asks
+// before each pass over the slots, twice a step, and at N = 100 they stood
+// in the way of the pass (docs/performance.md, eleventh round).
 inline std::pair<int, int> part_range(int n, int parts, int t) {
+  if (parts == 1) return {0, n};
   return {int(std::int64_t(n) * t / parts), int(std::int64_t(n) * (t + 1) / parts)};
 }
 
