@@ -10,7 +10,8 @@
   after a restart without the limit.
 - A stop that cannot finish gracefully (a run going on to a checkpoint that is
   about 1.7 s away, past --stop-deadline 1) is ended at the deadline: status 1,
-  the job queued again without that checkpoint.
+  the job queued again without that checkpoint. Tried up to three times, when
+  the run's speed moves too far for the scenario before the stop.
 """
 import os
 import sqlite3
@@ -48,7 +49,31 @@ def runaway_job_stops_at_once(binary, tmp, log):
 
 
 def stop_deadline_ends_a_slow_stop(binary, tmp, log):
-    db = os.path.join(tmp, "deadline.db")
+    # The scenario needs the run's speed to stay within 1.7x of its
+    # measurement until the stop (below). On this VM a process's speed has
+    # moved by more (2026-12-23: the same job took 2.05-3.10 s from process
+    # to process, and a CI run failed here twice that evening, once with the
+    # machine otherwise idle): the run then reaches its checkpoint before the
+    # deadline, or expects it past 3 s and stops at once. The stop ends with
+    # 0 before the deadline, which says nothing of the deadline; such an
+    # attempt is made again, up to three. Any other outcome fails at once.
+    for attempt in range(1, 4):
+        missed = slow_stop(binary, os.path.join(tmp, f"deadline-{attempt}.db"), log)
+        if missed is None:
+            return
+        print(f"process_faults: attempt {attempt} at a stop past its deadline: {missed}; again")
+    sys.exit("process_faults: a stop past its deadline: three attempts, none at the speed the scenario needs")
+
+
+def checkpoint_period(db, job):
+    with sqlite3.connect(db) as c:
+        saved = c.execute("SELECT period FROM job_checkpoints WHERE job_id = ?", (job,)).fetchone()
+        return saved[0] if saved else None
+
+
+# None when the stop ended at the deadline as it should; a reason when the
+# run's speed moved too far for the scenario (stop_deadline_ends_a_slow_stop).
+def slow_stop(binary, db, log):
     server = serve(binary, db, log, "--stop-deadline", "1")
     api = server.api()
     # One checkpoint, at period `at`: a graceful stop runs on to it when it
@@ -78,18 +103,25 @@ def stop_deadline_ends_a_slow_stop(binary, tmp, log):
         sys.exit(f"process_faults: periods take {period * 1e3:.1f} ms; the checkpoint is too near to test the deadline")
     api.wait(job, lambda j: j["progress"]["periods_done"] >= target, seconds=120)
     status, seconds = server.stop()
+    deadline_passed = any("stop deadline passed" in line for line in server.lines)
+    if status == 0 and not deadline_passed and job_state(db, job) == "queued":
+        saved = checkpoint_period(db, job)
+        if saved is not None and saved >= at and seconds <= 1.1:
+            return f"the run reached its checkpoint within the deadline, {seconds:.2f} s after SIGTERM"
+        if (saved is None or saved < at) and seconds < 1.0:
+            return f"the run stopped at once, {seconds:.2f} s after SIGTERM: it expected its checkpoint past 3 s"
     if status != 1:
-        sys.exit(f"process_faults: a stop past its deadline: exit status {status}, expected 1")
+        sys.exit(f"process_faults: a stop past its deadline: exit status {status} after {seconds:.2f} s, expected 1")
     if not any("stop deadline passed: exiting, 1 running jobs released" in line for line in server.lines):
         sys.exit("process_faults: the log does not say the deadline released the job")
     if job_state(db, job) != "queued":
         sys.exit(f"process_faults: the job is {job_state(db, job)} after the deadline, not queued")
-    with sqlite3.connect(db) as c:
-        saved = c.execute("SELECT period FROM job_checkpoints WHERE job_id = ?", (job,)).fetchone()
-        if saved and saved[0] >= at:  # period 0 is a checkpoint too
-            sys.exit(f"process_faults: the job has its checkpoint at {at}: the run reached it before the deadline")
+    saved = checkpoint_period(db, job)
+    if saved is not None and saved >= at:  # period 0 is a checkpoint too
+        sys.exit(f"process_faults: the job has its checkpoint at {at}: the run reached it before the deadline")
     print(f"process_faults: a stop past --stop-deadline 1 ended after {seconds:.2f} s (period {period * 1e3:.1f} ms), "
           "exit 1, the job queued again")
+    return None
 
 
 def file_size_limit_is_503(binary, tmp, log):
