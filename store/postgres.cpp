@@ -114,9 +114,14 @@ class PgSession final : public Session {
 void PgConnection::Finish::operator()(pg_conn* c) const noexcept { PQfinish(c); }
 
 PgConnection::PgConnection(const std::string& uri) {
-  // connect_timeout first: a value in the URI overrides it.
-  const char* keywords[] = {"connect_timeout", "application_name", "dbname", nullptr};
-  const char* values[] = {"5", "grainflow", uri.c_str(), nullptr};
+  // connect_timeout first: a value in the URI overrides it. A session idle
+  // inside a transaction for 10 s is ended by the server: its process has
+  // stalled there (a stopped or swapped-out worker), and the row locks it
+  // holds would otherwise keep every other node's rescue of expired leases
+  // waiting for as long as it sleeps (tests/multi_node.py's SIGSTOP, when it
+  // fell inside a progress write). Its own transactions take milliseconds.
+  const char* keywords[] = {"connect_timeout", "application_name", "options", "dbname", nullptr};
+  const char* values[] = {"5", "grainflow", "-c idle_in_transaction_session_timeout=10000", uri.c_str(), nullptr};
   conn_.reset(PQconnectdbParams(keywords, values, 1));
   if (!conn_ || PQstatus(conn_.get()) != CONNECTION_OK) {
     throw Error(SQLITE_CANTOPEN, "cannot connect to PostgreSQL at '" + redact(uri) +

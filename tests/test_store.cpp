@@ -1045,3 +1045,14 @@ TEST_CASE("a checkpoint is kept for a running job, survives a restart and goes w
   store.finish_job(a, JobState::succeeded, 40, "{}", std::nullopt, {});
   CHECK_FALSE(store.load_checkpoint("a"));
 }
+
+TEST_CASE("a PostgreSQL session idle inside a transaction is ended by the server after 10 s") {
+  // A worker stopped inside a write would hold its job's row lock, and every other node's
+  // rescue of expired leases would wait on it for as long as it sleeps (store/postgres.cpp).
+  if (!std::getenv("GRAINFLOW_TEST_POSTGRES")) return;
+  TestDb db;
+  const std::unique_ptr<Database> d = open_database(db.uri());
+  std::string setting;
+  d->read([&](Session& s) { setting = s.run("SHOW idle_in_transaction_session_timeout").rows.at(0).column_text(0); });
+  CHECK(setting == "10s");
+}
