@@ -347,7 +347,7 @@ Reply OnsetService::create(const std::string& body, const std::optional<std::str
       const std::string field = i + 1 == grid.size() ? "gamma.to" : "gamma.from";
       if (auto child = child_job(spec.base, grid[i], seed, 1, now, errors, field)) {
         children.push_back(std::move(child->job));
-        children_params.push_back(child->params);
+        children_params.push_back(std::move(child->params));
       }
     }
   if (!errors.empty()) return Reply::of(validation_failed(errors));

@@ -218,9 +218,7 @@ void one(int n, int rounds) {
           touching += rx * rx + ry * ry < d2;
         }
       }
-    const double yb = s.vessel.bottom_y(s.t);
-    for (int k = 0; k < n; ++k)
-      wall_contacts += double(s.p.x[k] < r_wall) + double(W - s.p.x[k] < r_wall) + double(s.p.y[k] - yb < r_wall);
+    wall_contacts += double(wall_tests(s.p.x.data(), s.p.y.data(), W, s.vessel.bottom_y(s.t), r_wall, n));
   }
   const double L = listed / (double(n) * counted), T = touching / (double(n) * counted),
                C = wall_contacts / (double(n) * counted);
